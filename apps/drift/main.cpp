@@ -1,0 +1,223 @@
+// drift: the command-line driver. It owns the schedule (setup, stepping,
+// outputs); the physics and the communication live in drift::core.
+#include <mpi.h>
+
+#include <chrono>
+#include <cstdio>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "drift/engine.hpp"
+#include "drift/error.hpp"
+#include "drift/output.hpp"
+#include "drift/scene.hpp"
+#include "progress.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// Runs `fn` on every rank; if any rank throws drift::Error, the lowest such rank
+/// prints its message and every rank returns that rank's exit code (0 on success).
+int collective(MPI_Comm comm, const std::function<void()>& fn) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  int code = 0;
+  std::string msg;
+  try {
+    fn();
+  } catch (const drift::Error& e) {
+    code = e.exit_code();
+    msg = e.what();
+  } catch (const std::exception& e) {
+    code = 3;
+    msg = e.what();
+  }
+  int mine = code ? rank : size, first = size;
+  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm);
+  if (first == size) return 0;
+  if (rank == first) std::fprintf(stderr, "drift: error: %s\n", msg.c_str());
+  MPI_Bcast(&code, 1, MPI_INT, first, comm);
+  return code;
+}
+
+/// Reads the scene on rank 0 and broadcasts the text, so every rank parses the same bytes.
+std::string read_scene_text(MPI_Comm comm, const std::string& path) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  std::string text, err;
+  if (rank == 0) {
+    try {
+      FILE* f = std::fopen(path.c_str(), "rb");
+      if (!f) drift::load_scene(path);  // throws the canonical message
+      if (f) {
+        char buf[65536];
+        for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, n);
+        const bool bad = std::ferror(f);
+        std::fclose(f);
+        if (bad) throw drift::Error("cannot read scene file '" + path + "': read error");
+      }
+    } catch (const drift::Error& e) {
+      err = e.what();
+    }
+  }
+  long long sizes[2] = {(long long)text.size(), (long long)err.size()};
+  MPI_Bcast(sizes, 2, MPI_LONG_LONG, 0, comm);
+  text.resize(size_t(sizes[0]));
+  err.resize(size_t(sizes[1]));
+  MPI_Bcast(text.data(), int(sizes[0]), MPI_CHAR, 0, comm);
+  MPI_Bcast(err.data(), int(sizes[1]), MPI_CHAR, 0, comm);
+  if (!err.empty()) throw drift::Error(err);
+  return text;
+}
+
+struct RunArgs {
+  std::string scene_path;
+  std::vector<std::string> sets;
+  std::string out;
+  std::string backend = "auto";
+};
+
+int run(MPI_Comm comm, const RunArgs& a) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  drift::Scene scene;
+  std::string out = a.out;
+  std::unique_ptr<drift::Engine> engine;
+  const auto setup_start = Clock::now();
+
+  int code = collective(comm, [&] {
+    scene = drift::parse_scene(read_scene_text(comm, a.scene_path), a.scene_path, a.sets);
+    if (out.empty()) out = "out/" + scene.name;
+  });
+  if (code) return code;
+  code = collective(comm, [&] {
+    if (rank == 0) drift::prepare_output_dir(out);
+  });
+  if (code) return code;
+  const drift::BackendKind want = a.backend == "cuda" ? drift::BackendKind::cuda
+                                  : a.backend == "omp" ? drift::BackendKind::omp
+                                                       : drift::BackendKind::automatic;
+  code = collective(comm, [&] { engine = drift::make_engine(scene, want, comm); });
+  if (code) return code;
+  code = collective(comm, [&] {
+    if (rank == 0) drift::write_file_atomic(out + "/config.toml", drift::to_toml(scene));
+    if (!scene.initial_csv.empty()) {
+      auto p = engine->gather_particles(0);
+      if (rank == 0) drift::write_particles_csv(out + "/" + scene.initial_csv, p);
+    }
+  });
+  if (code) return code;
+  const double setup = seconds_since(setup_start);
+
+  const double n = double(engine->global_count());
+  if (rank == 0)
+    std::fprintf(stderr, "drift: %s: %.0f particles, %lld steps, %s backend on %s, %d rank(s) as %d x %d\n",
+                 scene.source.c_str(), n, (long long)scene.steps, engine->backend_name().c_str(),
+                 engine->device_name().c_str(), engine->nranks(), engine->grid().px(), engine->grid().py());
+  drift::app::Progress progress(scene.steps, n, rank == 0 ? scene.progress_seconds : 0.0, stderr);
+  const auto start = Clock::now();
+  try {
+    for (std::int64_t s = 0; s < scene.steps; ++s) {
+      engine->advance(1);
+      progress.update(engine->step(), engine->time());
+    }
+  } catch (const std::exception& e) {
+    // One rank failing mid-run cannot be recovered collectively: stop the whole job.
+    progress.finish();
+    std::fprintf(stderr, "drift: error: rank %d: %s\n", rank, e.what());
+    const auto* de = dynamic_cast<const drift::Error*>(&e);
+    MPI_Abort(comm, de ? de->exit_code() : 3);
+  }
+  MPI_Barrier(comm);
+  const double wall = seconds_since(start);
+  progress.finish();
+
+  return collective(comm, [&] {
+    if (!scene.final_csv.empty()) {
+      auto p = engine->gather_particles(0);
+      if (rank == 0) drift::write_particles_csv(out + "/" + scene.final_csv, p);
+    }
+    const std::string summary = drift::summary_json(*engine, wall, setup);
+    if (rank == 0) {
+      drift::write_file_atomic(out + "/summary.json", summary);
+      std::fprintf(stderr, "drift: done: %lld steps in %.3f s (%.3g particle-steps/s), t = %.6g; wrote %s/\n",
+                   (long long)engine->step(), wall, wall > 0 ? n * double(engine->step()) / wall : 0.0,
+                   engine->time(), out.c_str());
+    }
+  });
+}
+
+int info(MPI_Comm comm, bool keys) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  if (rank != 0) return 0;
+  if (keys) {
+    std::printf("%s", drift::describe_keys().c_str());
+    return 0;
+  }
+  char lib[MPI_MAX_LIBRARY_VERSION_STRING];
+  int len = 0;
+  MPI_Get_library_version(lib, &len);
+  std::string mpi(lib, size_t(len));
+  if (auto nl = mpi.find('\n'); nl != std::string::npos) mpi.resize(nl);
+  const int ndev = drift::cuda_device_count();
+  std::printf("drift %s\n", DRIFT_VERSION);
+  std::printf("backends built: omp%s\n", drift::cuda_backend_built() ? ", cuda" : "");
+  std::printf("CUDA devices visible: %d\n", ndev);
+  for (int i = 0; i < ndev; ++i) std::printf("  [%d] %s\n", i, drift::cuda_device_name(i).c_str());
+  std::printf("default backend here: %s\n", drift::to_string(drift::resolve_backend(drift::BackendKind::automatic)));
+  std::printf("MPI library: %s\n", mpi.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+
+  CLI::App app{"drift: passive tracer particles in 2D velocity fields on GPU clusters"};
+  app.set_version_flag("--version", std::string("drift ") + DRIFT_VERSION);
+  app.require_subcommand(1);
+  RunArgs ra;
+  auto* run_cmd = app.add_subcommand("run", "run a scene (directly as one rank, or under mpirun)");
+  run_cmd->add_option("scene", ra.scene_path, "scene file (TOML)")->required();
+  run_cmd->add_option("--set", ra.sets, "override a scene key: --set key=value (repeatable)");
+  run_cmd->add_option("--out", ra.out, "output directory (default: out/<scene name>)");
+  run_cmd->add_option("--backend", ra.backend, "auto (cuda when a GPU is visible), cuda or omp")
+      ->check(CLI::IsMember({"auto", "cuda", "omp"}));
+  bool keys = false;
+  auto* info_cmd = app.add_subcommand("info", "version, backends built, GPUs seen, MPI library");
+  info_cmd->add_flag("--keys", keys, "list every scene key with its default");
+
+  int code = 0;
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    code = rank == 0 ? app.exit(e) : 0;
+    MPI_Finalize();
+    return code;
+  } catch (const CLI::CallForVersion& e) {
+    code = rank == 0 ? app.exit(e) : 0;
+    MPI_Finalize();
+    return code;
+  } catch (const CLI::ParseError& e) {
+    if (rank == 0) std::fprintf(stderr, "drift: error: %s\nRun 'drift --help' for usage.\n", e.what());
+    MPI_Finalize();
+    return 2;
+  }
+  if (*run_cmd) code = run(MPI_COMM_WORLD, ra);
+  else if (*info_cmd) code = info(MPI_COMM_WORLD, keys);
+  MPI_Finalize();
+  return code;
+}

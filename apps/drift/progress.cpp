@@ -1,0 +1,37 @@
+#include "progress.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+
+namespace drift::app {
+
+Progress::Progress(std::int64_t total, double particles, double period, std::FILE* out)
+    : total_(total), particles_(particles), period_(period), out_(out),
+      tty_(::isatty(::fileno(out)) == 1), start_(std::chrono::steady_clock::now()),
+      next_(tty_ ? period : 5 * period) {}
+
+void Progress::update(std::int64_t step, double t) {
+  if (period_ <= 0) return;
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  if (elapsed < next_) return;
+  next_ = elapsed + (tty_ ? period_ : 5 * period_);
+  print(step, t, elapsed);
+}
+
+void Progress::print(std::int64_t step, double t, double elapsed) {
+  const double rate = elapsed > 0 ? particles_ * double(step) / elapsed : 0;
+  const double eta = step > 0 ? elapsed * double(total_ - step) / double(step) : 0;
+  const long e = std::lround(eta);
+  std::fprintf(out_, "%sstep %lld/%lld  t = %.6g  %.3g particle-steps/s  ETA %ld:%02ld:%02ld%s",
+               tty_ ? "\r" : "", static_cast<long long>(step), static_cast<long long>(total_), t, rate,
+               e / 3600, (e / 60) % 60, e % 60, tty_ ? "   " : "\n");
+  std::fflush(out_);
+  printed_ = true;
+}
+
+void Progress::finish() {
+  if (tty_ && printed_) std::fputc('\n', out_);
+}
+
+}  // namespace drift::app

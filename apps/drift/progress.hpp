@@ -1,0 +1,31 @@
+// Progress reporting on rank 0: one updating line on a terminal, plain
+// periodic lines otherwise (logs, batch systems).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+
+namespace drift::app {
+
+class Progress {
+ public:
+  /// `period` seconds between updates (0 = never); on a non-terminal lines come 5x less often.
+  Progress(std::int64_t total_steps, double particles, double period, std::FILE* out);
+  /// Called after every step; prints when the period has passed.
+  void update(std::int64_t step, double t);
+  /// Ends the updating line, if one was started.
+  void finish();
+
+ private:
+  void print(std::int64_t step, double t, double elapsed);
+
+  std::int64_t total_;
+  double particles_, period_;
+  std::FILE* out_;
+  bool tty_, printed_ = false;
+  std::chrono::steady_clock::time_point start_;
+  double next_;
+};
+
+}  // namespace drift::app

@@ -1,0 +1,88 @@
+// The public face of the distributed particle engine: one object per rank,
+// created collectively on a communicator, running the scene's step.
+#pragma once
+
+#include <mpi.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "drift/defrag.hpp"
+#include "drift/scene.hpp"
+#include "drift/slice_grid.hpp"
+#include "drift/timers.hpp"
+
+namespace drift {
+
+enum class BackendKind { automatic, cuda, omp };
+
+/// Particles copied to the host, in float64.
+struct ParticleData {
+  std::vector<std::uint64_t> id;
+  std::vector<double> x, y;
+  std::size_t size() const { return id.size(); }
+};
+
+/// Counters of the particle exchanges since the start.
+struct MigrationStats {
+  std::int64_t exchanges = 0;
+  std::int64_t sent = 0;      ///< particles this rank sent
+  std::int64_t received = 0;  ///< particles this rank received
+  std::int64_t messages = 0;  ///< point-to-point messages this rank sent
+  bool gpu_aware = false;     ///< device buffers handed to MPI directly
+};
+
+class Engine {
+ public:
+  virtual ~Engine() = default;
+
+  /// Runs `n` steps (collective).
+  virtual void advance(std::int64_t n) = 0;
+
+  virtual std::int64_t step() const = 0;
+  /// Simulated time t0 + step * dt.
+  virtual double time() const = 0;
+  /// Live particles on this rank.
+  virtual std::int64_t local_count() const = 0;
+  /// Live particles on all ranks (collective).
+  virtual std::int64_t global_count() const = 0;
+  /// Slots in use on this rank (live particles plus holes not yet removed).
+  virtual std::int64_t local_slots() const = 0;
+
+  /// This rank's live particles, in storage order.
+  virtual ParticleData local_particles() const = 0;
+  /// All particles on `root`, sorted by id (collective; the other ranks get an empty set).
+  virtual ParticleData gather_particles(int root) const = 0;
+
+  virtual const SliceGrid& grid() const = 0;
+  virtual const PhaseTimers& timers() const = 0;
+  virtual const MigrationStats& migration_stats() const = 0;
+  virtual const ResortScheduler& resort() const = 0;
+  virtual const Scene& scene() const = 0;
+  virtual int rank() const = 0;
+  virtual int nranks() const = 0;
+  /// The engine's own duplicate of the communicator it was given.
+  virtual MPI_Comm comm() const = 0;
+
+  virtual std::string backend_name() const = 0;
+  virtual std::string device_name() const = 0;
+};
+
+/// Creates the engine (collective over `comm`, which is duplicated) and sets up the
+/// initial state: particles generated from (seed, id) and moved to their owners.
+/// Throws drift::Error for a backend that is not available or a scene/rank mismatch.
+std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI_Comm comm);
+
+/// Whether this build contains the CUDA backend.
+bool cuda_backend_built();
+/// Number of CUDA devices visible (0 without the CUDA backend or without a GPU).
+int cuda_device_count();
+/// Name of CUDA device `i`, or "" when there is none.
+std::string cuda_device_name(int i);
+/// The backend `automatic` resolves to here: cuda when built and a GPU is visible.
+BackendKind resolve_backend(BackendKind requested);
+const char* to_string(BackendKind b);
+
+}  // namespace drift

@@ -1,0 +1,21 @@
+// The one exception type the library throws for user-facing failures.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace drift {
+
+/// A failure with a message meant for the user and the process exit code it maps to:
+/// 2 for bad input (scene, options, files), 3 for a failure during a run.
+class Error : public std::runtime_error {
+ public:
+  explicit Error(const std::string& what, int exit_code = 2)
+      : std::runtime_error(what), exit_code_(exit_code) {}
+  int exit_code() const { return exit_code_; }
+
+ private:
+  int exit_code_;
+};
+
+}  // namespace drift

@@ -1,0 +1,47 @@
+// Portability macros shared by host-only and device-compiled translation units.
+#pragma once
+
+#if defined(__CUDACC__)
+#define DRIFT_HD __host__ __device__
+#define DRIFT_INLINE __host__ __device__ __forceinline__
+#else
+#define DRIFT_HD
+#define DRIFT_INLINE inline
+#endif
+
+#include <cmath>
+
+namespace drift {
+
+/// pi in the working precision.
+template <class Real>
+DRIFT_INLINE constexpr Real pi() {
+  return Real(3.141592653589793238462643383279502884);
+}
+
+/// sin(pi*x) and cos(pi*x); on the device the fused CUDA intrinsic, on the host the plain pair.
+DRIFT_INLINE void sincospi(double x, double* s, double* c) {
+#if defined(__CUDA_ARCH__)
+  ::sincospi(x, s, c);
+#else
+  *s = std::sin(pi<double>() * x);
+  *c = std::cos(pi<double>() * x);
+#endif
+}
+
+DRIFT_INLINE void sincospi(float x, float* s, float* c) {
+#if defined(__CUDA_ARCH__)
+  ::sincospif(x, s, c);
+#else
+  *s = std::sin(pi<float>() * x);
+  *c = std::cos(pi<float>() * x);
+#endif
+}
+
+/// A 2D vector in the working precision.
+template <class Real>
+struct Vec2 {
+  Real x, y;
+};
+
+}  // namespace drift

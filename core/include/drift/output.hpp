@@ -1,0 +1,25 @@
+// Plain-file outputs of a run: the output directory, particle CSVs, summary.json.
+#pragma once
+
+#include <string>
+
+#include "drift/engine.hpp"
+
+namespace drift {
+
+/// Creates `dir` (and parents) and checks that a file can be written in it;
+/// throws drift::Error (exit code 2) naming the directory otherwise.
+void prepare_output_dir(const std::string& dir);
+
+/// Writes `text` to `path` through a temporary file and a rename, so readers never see
+/// a partial file; throws drift::Error (exit code 3) on failure.
+void write_file_atomic(const std::string& path, const std::string& text);
+
+/// Writes "id,x,y" rows with 17 significant digits (round-trip exact for float64).
+void write_particles_csv(const std::string& path, const ParticleData& p);
+
+/// The run summary as JSON (collective: phase times are reduced over the ranks;
+/// the result is meaningful on rank 0). `wall_seconds` is the stepping time.
+std::string summary_json(const Engine& engine, double wall_seconds, double setup_seconds);
+
+}  // namespace drift

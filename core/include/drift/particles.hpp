@@ -1,0 +1,90 @@
+// Structure-of-arrays particle storage on one backend, with the hole
+// bookkeeping of the paper's memory scheme (§2): a slot whose particle left
+// keeps its place and is marked `kHole` in `dest` until it is removed.
+#pragma once
+
+#include <climits>
+#include <cstdint>
+#include <string>
+
+#include <thrust/iterator/zip_iterator.h>
+#include <thrust/remove.h>
+#include <thrust/tuple.h>
+
+#include "drift/error.hpp"
+#include "drift/macros.hpp"
+
+namespace drift {
+
+/// Destination flag of an empty slot: larger than any rank (paper §2).
+constexpr int kHole = INT_MAX;
+
+/// One particle as it travels between ranks.
+template <class Real>
+struct PackedParticle {
+  Real x, y;
+  std::uint64_t id;
+};
+
+template <class Real, class Backend>
+struct ParticleStore {
+  template <class T>
+  using vec = typename Backend::template vector<T>;
+
+  vec<Real> x, y;
+  vec<std::uint64_t> id;
+  vec<int> dest;  ///< owner rank after the last advance; kHole for an empty slot
+  std::int64_t holes = 0;
+
+  std::size_t slots() const { return x.size(); }
+  std::int64_t live() const { return std::int64_t(slots()) - holes; }
+
+  /// Grows or shrinks the slot count, keeping the first min(old, n) slots. Growth is
+  /// geometric (Thrust's vectors); a failed allocation becomes a drift::Error naming
+  /// the rank and the sizes instead of an abort.
+  void resize(std::size_t n, int rank) {
+    constexpr std::size_t per = 2 * sizeof(Real) + sizeof(std::uint64_t) + sizeof(int);
+    const std::size_t free = Backend::free_memory();
+    if (n > x.capacity() && free != 0 && (n - x.capacity()) * per > free)
+      fail(n, rank, "only " + std::to_string(free) + " bytes free");
+    try {
+      x.resize(n);
+      y.resize(n);
+      id.resize(n);
+      dest.resize(n);
+    } catch (const std::exception& e) {
+      fail(n, rank, e.what());
+    }
+  }
+
+  /// Removes every hole, keeping the order of the live particles (a stable partition).
+  void remove_holes() {
+    if (holes == 0) return;
+    auto first = thrust::make_zip_iterator(thrust::make_tuple(x.begin(), y.begin(), id.begin(), dest.begin()));
+    auto last = thrust::remove_if(Backend::policy(), first, first + slots(), IsHole{});
+    const std::size_t n = std::size_t(last - first);
+    x.resize(n);
+    y.resize(n);
+    id.resize(n);
+    dest.resize(n);
+    holes = 0;
+  }
+
+  struct IsHole {
+    template <class Tuple>
+    DRIFT_INLINE bool operator()(const Tuple& t) const {
+      return thrust::get<3>(t) == kHole;
+    }
+  };
+
+ private:
+  [[noreturn]] void fail(std::size_t n, int rank, const std::string& why) const {
+    constexpr std::size_t per = 2 * sizeof(Real) + sizeof(std::uint64_t) + sizeof(int);
+    throw Error("rank " + std::to_string(rank) + ": cannot hold " + std::to_string(n) +
+                    " particle slots (" + std::to_string(n * per) + " bytes; now " +
+                    std::to_string(slots()) + " slots) on backend " + Backend::name + ": " + why,
+                3);
+  }
+};
+
+}  // namespace drift

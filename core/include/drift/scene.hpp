@@ -1,0 +1,71 @@
+// A validated run configuration. Every key, its type, default and accepted
+// values live in one table in scene.cpp; README.md lists them for users.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "drift/defrag.hpp"
+#include "drift/domain.hpp"
+#include "drift/fields.hpp"
+#include "drift/initial.hpp"
+
+namespace drift {
+
+enum class Precision { float64, float32 };
+/// Whether MPI is handed device buffers directly (CUDA-aware MPI) or host staging buffers.
+enum class GpuAwareMpi { auto_, on, off };
+
+struct Scene {
+  std::string source;  ///< file the scene came from (for messages)
+  std::string name;    ///< file stem, used for the default output directory
+
+  InitialSpec initial;  ///< particles.*; the box fields are filled from domain.*
+  double lo_x = 0, lo_y = 0, hi_x = 1, hi_y = 1;
+  Boundary boundary = Boundary::closed;
+
+  std::string field_type = "vortex";
+  FieldParams field;
+  std::string integrator = "rk4";
+  Precision precision = Precision::float64;
+
+  double dt = 0.01;
+  double t0 = 0.0;
+  std::int64_t steps = 800;
+
+  int px = 0, py = 0;  ///< 0 = chosen from the rank count
+  int exchange_every = 1;
+  GpuAwareMpi gpu_aware = GpuAwareMpi::auto_;
+
+  DefragMode defrag = DefragMode::compact;
+  int sort_interval = 100;
+
+  std::string initial_csv, final_csv;  ///< file names under the output directory; empty = off
+  double progress_seconds = 2.0;       ///< progress line period on rank 0; 0 = off
+
+  Box domain() const { return {lo_x, lo_y, hi_x, hi_y}; }
+};
+
+/// Parses and validates TOML text; `overrides` are "dotted.key=value" strings applied
+/// on top (the value is read as TOML, or as a string when it is not valid TOML).
+/// Throws drift::Error (exit code 2) naming the key or file and what is accepted.
+Scene parse_scene(const std::string& toml_text, const std::string& source,
+                  const std::vector<std::string>& overrides = {});
+
+/// Reads the file and calls parse_scene.
+Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {});
+
+/// The fully resolved scene (every key, defaults included) as TOML.
+std::string to_toml(const Scene& s);
+
+/// Every accepted key with its default and a one-line description, for `drift info --keys`.
+std::string describe_keys();
+
+const char* to_string(Precision p);
+const char* to_string(Boundary b);
+const char* to_string(Distribution d);
+const char* to_string(DefragMode m);
+const char* to_string(GpuAwareMpi g);
+
+}  // namespace drift

@@ -1,0 +1,254 @@
+// Simulation<Real, Backend>: the rank-local engine. Written once; instantiated
+// for OmpBackend by the host compiler (omp_engine.cpp) and for CudaBackend by
+// nvcc (cuda_engine.cu). It owns the store, the slice grid and the timers and
+// runs the step: advance (with owner lookup) -> exchange -> defragment.
+#pragma once
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+#include <numeric>
+
+#include <thrust/for_each.h>
+#include <thrust/iterator/counting_iterator.h>
+
+#include "drift/domain.hpp"
+#include "drift/engine.hpp"
+#include "drift/fields.hpp"
+#include "drift/initial.hpp"
+#include "drift/integrators.hpp"
+#include "drift/migration.hpp"
+#include "drift/particles.hpp"
+#include "drift/slice_grid.hpp"
+
+namespace drift {
+
+/// One step of one particle: integrate, apply the walls, look up the new owner.
+template <class Real, class Field, class Integrator>
+struct AdvanceKernel {
+  Real *x, *y;
+  int* dest;
+  Field field;
+  Domain<Real> domain;
+  SliceGridView grid;
+  Real t, dt;
+  DRIFT_INLINE void operator()(std::size_t i) const {
+    if (dest[i] == kHole) return;
+    Vec2<Real> p = Integrator::step(field, Vec2<Real>{x[i], y[i]}, t, dt);
+    p = domain.apply(p);
+    x[i] = p.x;
+    y[i] = p.y;
+    dest[i] = grid.owner(double(p.x), double(p.y));
+  }
+};
+
+/// Creates particles [first, first + n) of the run from (seed, id).
+template <class Real>
+struct InitKernel {
+  Real *x, *y;
+  std::uint64_t* id;
+  int* dest;
+  InitialSpec spec;
+  Domain<Real> domain;
+  SliceGridView grid;
+  std::uint64_t first;
+  DRIFT_INLINE void operator()(std::size_t i) const {
+    const std::uint64_t pid = first + i;
+    const Vec2<double> p0 = initial_position(spec, pid);
+    const Vec2<Real> p = domain.apply(Vec2<Real>{Real(p0.x), Real(p0.y)});
+    x[i] = p.x;
+    y[i] = p.y;
+    id[i] = pid;
+    dest[i] = grid.owner(double(p.x), double(p.y));
+  }
+};
+
+template <class Real, class Backend>
+class Simulation final : public Engine {
+ public:
+  template <class T>
+  using vec = typename Backend::template vector<T>;
+
+  Simulation(const Scene& scene, MPI_Comm comm, bool gpu_aware)
+      : scene_(scene), comm_(dup(comm)), grid_(make_grid(scene, comm_)),
+        resort_(scene.defrag, scene.sort_interval) {
+    MPI_Comm_rank(comm_, &rank_);
+    MPI_Comm_size(comm_, &size_);
+    upload_grid();
+    migrator_ = std::make_unique<Migrator<Real, Backend>>(comm_, gpu_aware);
+    domain_ = Domain<Real>{Real(scene.lo_x), Real(scene.lo_y), Real(scene.hi_x), Real(scene.hi_y), scene.boundary};
+    initialise();
+  }
+  ~Simulation() override {
+    migrator_.reset();
+    MPI_Comm_free(&comm_);
+  }
+
+  void advance(std::int64_t n) override {
+    for (std::int64_t k = 0; k < n; ++k) one_step();
+  }
+
+  std::int64_t step() const override { return step_; }
+  double time() const override { return scene_.t0 + double(step_) * scene_.dt; }
+  std::int64_t local_count() const override { return store_.live(); }
+  std::int64_t local_slots() const override { return std::int64_t(store_.slots()); }
+  std::int64_t global_count() const override {
+    long long mine = store_.live(), all = 0;
+    MPI_Allreduce(&mine, &all, 1, MPI_LONG_LONG, MPI_SUM, comm_);
+    return all;
+  }
+
+  ParticleData local_particles() const override {
+    const std::size_t n = store_.slots();
+    std::vector<Real> x(n), y(n);
+    std::vector<std::uint64_t> id(n);
+    std::vector<int> dest(n);
+    Backend::copy_to_host(x.data(), raw(store_.x), n * sizeof(Real));
+    Backend::copy_to_host(y.data(), raw(store_.y), n * sizeof(Real));
+    Backend::copy_to_host(id.data(), raw(store_.id), n * sizeof(std::uint64_t));
+    Backend::copy_to_host(dest.data(), raw(store_.dest), n * sizeof(int));
+    ParticleData out;
+    out.id.reserve(n);
+    out.x.reserve(n);
+    out.y.reserve(n);
+    for (std::size_t i = 0; i < n; ++i)
+      if (dest[i] != kHole) {
+        out.id.push_back(id[i]);
+        out.x.push_back(double(x[i]));
+        out.y.push_back(double(y[i]));
+      }
+    return out;
+  }
+
+  ParticleData gather_particles(int root) const override {
+    const ParticleData mine = local_particles();
+    int n = int(mine.size());
+    std::vector<int> counts(size_), displs(size_ + 1, 0);
+    MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, root, comm_);
+    for (int r = 0; r < size_; ++r) displs[r + 1] = displs[r] + (rank_ == root ? counts[r] : 0);
+    ParticleData all;
+    const std::size_t total = std::size_t(displs[size_]);
+    all.id.resize(total);
+    all.x.resize(total);
+    all.y.resize(total);
+    MPI_Gatherv(mine.id.data(), n, MPI_UINT64_T, all.id.data(), counts.data(), displs.data(),
+                MPI_UINT64_T, root, comm_);
+    MPI_Gatherv(mine.x.data(), n, MPI_DOUBLE, all.x.data(), counts.data(), displs.data(), MPI_DOUBLE, root, comm_);
+    MPI_Gatherv(mine.y.data(), n, MPI_DOUBLE, all.y.data(), counts.data(), displs.data(), MPI_DOUBLE, root, comm_);
+    if (rank_ != root) return {};
+    std::vector<std::size_t> order(total);
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return all.id[a] < all.id[b]; });
+    ParticleData sorted;
+    sorted.id.resize(total);
+    sorted.x.resize(total);
+    sorted.y.resize(total);
+    for (std::size_t i = 0; i < total; ++i) {
+      sorted.id[i] = all.id[order[i]];
+      sorted.x[i] = all.x[order[i]];
+      sorted.y[i] = all.y[order[i]];
+    }
+    return sorted;
+  }
+
+  const SliceGrid& grid() const override { return grid_; }
+  const PhaseTimers& timers() const override { return timers_; }
+  const MigrationStats& migration_stats() const override { return migrator_->stats(); }
+  const ResortScheduler& resort() const override { return resort_; }
+  const Scene& scene() const override { return scene_; }
+  int rank() const override { return rank_; }
+  int nranks() const override { return size_; }
+  MPI_Comm comm() const override { return comm_; }
+  std::string backend_name() const override { return Backend::name; }
+  std::string device_name() const override { return Backend::device_name(); }
+
+ private:
+  static MPI_Comm dup(MPI_Comm c) {
+    MPI_Comm d;
+    MPI_Comm_dup(c, &d);
+    return d;
+  }
+  static SliceGrid make_grid(const Scene& s, MPI_Comm comm) {
+    int size = 1;
+    MPI_Comm_size(comm, &size);
+    const Layout l = choose_layout(size, (s.hi_x - s.lo_x) / (s.hi_y - s.lo_y), s.px, s.py);
+    return SliceGrid(l.px, l.py, s.domain());
+  }
+  template <class V>
+  static auto raw(V& v) {
+    return thrust::raw_pointer_cast(v.data());
+  }
+  template <class V>
+  static auto raw(const V& v) {
+    return thrust::raw_pointer_cast(v.data());
+  }
+
+  void upload_grid() {
+    grid_x_.assign(grid_.xcuts().begin(), grid_.xcuts().end());
+    grid_y_.assign(grid_.ycuts().begin(), grid_.ycuts().end());
+    grid_view_ = SliceGridView{raw(grid_x_), raw(grid_y_), grid_.px(), grid_.py()};
+  }
+
+  void initialise() {
+    const std::uint64_t n = scene_.initial.count;
+    const std::uint64_t first = n * std::uint64_t(rank_) / std::uint64_t(size_);
+    const std::uint64_t last = n * std::uint64_t(rank_ + 1) / std::uint64_t(size_);
+    store_.resize(std::size_t(last - first), rank_);
+    thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+                     thrust::counting_iterator<std::size_t>(last - first),
+                     InitKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.id), raw(store_.dest),
+                                      scene_.initial, domain_, grid_view_, first});
+    // Every particle goes straight to its owner, however far (multi-hop in one exchange).
+    PhaseTimers setup;
+    migrator_->exchange(store_, true, setup);
+  }
+
+  void one_step() {
+    const auto start = std::chrono::steady_clock::now();
+    {
+      ScopedPhase t(timers_, Phase::integrate);
+      const Real t0 = Real(time());
+      const Real dt = Real(scene_.dt);
+      const std::size_t n = store_.slots();
+      bool ok = FieldTypes::visit<Real>(scene_.field_type, scene_.field, [&](auto field) {
+        IntegratorTypes::visit(scene_.integrator, [&](auto integrator) {
+          using F = decltype(field);
+          using I = decltype(integrator);
+          thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+                           thrust::counting_iterator<std::size_t>(n),
+                           AdvanceKernel<Real, F, I>{raw(store_.x), raw(store_.y), raw(store_.dest), field,
+                                                     domain_, grid_view_, t0, dt});
+        });
+      });
+      if (!ok) throw Error("unknown field '" + scene_.field_type + "'");
+    }
+    ++step_;
+    if (step_ % scene_.exchange_every == 0)
+      migrator_->exchange(store_, scene_.defrag == DefragMode::compact, timers_);
+    if (scene_.defrag != DefragMode::compact) {
+      resort_.record_step(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+      if (resort_.due()) {
+        ScopedPhase t(timers_, Phase::resort);
+        store_.remove_holes();
+        resort_.record_sort(t.stop());
+      }
+    }
+  }
+
+  Scene scene_;
+  MPI_Comm comm_;
+  int rank_ = 0, size_ = 1;
+  SliceGrid grid_;
+  vec<double> grid_x_, grid_y_;
+  SliceGridView grid_view_{};
+  Domain<Real> domain_{};
+  ParticleStore<Real, Backend> store_;
+  std::unique_ptr<Migrator<Real, Backend>> migrator_;
+  ResortScheduler resort_;
+  PhaseTimers timers_;
+  std::int64_t step_ = 0;
+};
+
+}  // namespace drift

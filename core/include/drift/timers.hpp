@@ -1,0 +1,49 @@
+// Per-phase wall-clock timers (paper Table 1). Device work in this library is
+// synchronous at phase boundaries, so host timers measure it.
+#pragma once
+
+#include <array>
+#include <chrono>
+
+namespace drift {
+
+enum class Phase { integrate, pack, transfer, mpi, unpack, resort, balance, output, count_ };
+
+constexpr int kPhaseCount = int(Phase::count_);
+
+/// The name of a phase as written to summary.json.
+const char* phase_name(Phase p);
+
+class PhaseTimers {
+ public:
+  void add(Phase p, double seconds) { total_[int(p)] += seconds; }
+  double total(Phase p) const { return total_[int(p)]; }
+  const std::array<double, kPhaseCount>& totals() const { return total_; }
+
+ private:
+  std::array<double, kPhaseCount> total_{};
+};
+
+/// Adds the time from construction to destruction (or stop()) to one phase.
+class ScopedPhase {
+ public:
+  ScopedPhase(PhaseTimers& t, Phase p) : t_(&t), p_(p), start_(std::chrono::steady_clock::now()) {}
+  ~ScopedPhase() { stop(); }
+  ScopedPhase(const ScopedPhase&) = delete;
+  ScopedPhase& operator=(const ScopedPhase&) = delete;
+  /// Stops the clock early and returns the seconds measured.
+  double stop() {
+    if (!t_) return 0.0;
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    t_->add(p_, s);
+    t_ = nullptr;
+    return s;
+  }
+
+ private:
+  PhaseTimers* t_;
+  Phase p_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace drift

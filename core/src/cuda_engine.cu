@@ -1,0 +1,40 @@
+// The CUDA instantiation of the engine (nvcc).
+#include "drift/backend_cuda.cuh"
+#include "drift/simulation.hpp"
+
+namespace drift {
+
+int cuda_device_count() {
+  int n = 0;
+  if (cudaGetDeviceCount(&n) != cudaSuccess) {
+    cudaGetLastError();  // clear the sticky "no device / no driver" error
+    return 0;
+  }
+  return n;
+}
+
+std::string cuda_device_name(int i) {
+  cudaDeviceProp prop{};
+  if (cudaGetDeviceProperties(&prop, i) != cudaSuccess) {
+    cudaGetLastError();
+    return "";
+  }
+  return prop.name;
+}
+
+std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool gpu_aware) {
+  const int ndev = cuda_device_count();
+  if (ndev == 0) throw Error("backend 'cuda' requested, but no CUDA device is visible", 2);
+  // One device per rank on a node, round robin: ranks sharing a node share the GPUs.
+  MPI_Comm node;
+  MPI_Comm_split_type(comm, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &node);
+  int local = 0;
+  MPI_Comm_rank(node, &local);
+  MPI_Comm_free(&node);
+  cuda_check(cudaSetDevice(local % ndev), "cudaSetDevice");
+  if (scene.precision == Precision::float32)
+    return std::make_unique<Simulation<float, CudaBackend>>(scene, comm, gpu_aware);
+  return std::make_unique<Simulation<double, CudaBackend>>(scene, comm, gpu_aware);
+}
+
+}  // namespace drift

@@ -1,0 +1,69 @@
+// Backend selection and the engine factory.
+#include "drift/engine.hpp"
+
+#if __has_include(<mpi-ext.h>)
+#include <mpi-ext.h>
+#endif
+
+#include "drift/error.hpp"
+
+namespace drift {
+
+std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm);
+#ifdef DRIFT_HAVE_CUDA
+std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool gpu_aware);
+#endif
+
+bool cuda_backend_built() {
+#ifdef DRIFT_HAVE_CUDA
+  return true;
+#else
+  return false;
+#endif
+}
+
+#ifndef DRIFT_HAVE_CUDA
+int cuda_device_count() { return 0; }
+std::string cuda_device_name(int) { return ""; }
+#endif
+
+const char* to_string(BackendKind b) {
+  return b == BackendKind::cuda ? "cuda" : b == BackendKind::omp ? "omp" : "auto";
+}
+
+BackendKind resolve_backend(BackendKind requested) {
+  if (requested != BackendKind::automatic) return requested;
+  return cuda_backend_built() && cuda_device_count() > 0 ? BackendKind::cuda : BackendKind::omp;
+}
+
+#ifdef DRIFT_HAVE_CUDA
+namespace {
+/// Whether the MPI library says it can take device pointers (Open MPI's extension).
+bool mpi_reports_cuda_support() {
+#if defined(MPIX_CUDA_AWARE_SUPPORT) && MPIX_CUDA_AWARE_SUPPORT
+  return MPIX_Query_cuda_support() == 1;
+#else
+  return false;
+#endif
+}
+}  // namespace
+#endif
+
+std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI_Comm comm) {
+  switch (resolve_backend(backend)) {
+    case BackendKind::cuda: {
+#ifdef DRIFT_HAVE_CUDA
+      const bool aware = scene.gpu_aware == GpuAwareMpi::on ||
+                         (scene.gpu_aware == GpuAwareMpi::auto_ && mpi_reports_cuda_support());
+      return make_cuda_engine(scene, comm, aware);
+#else
+      throw Error("backend 'cuda' requested, but this build of drift has no CUDA backend "
+                  "(configure where nvcc is found, or use --backend omp)");
+#endif
+    }
+    default:
+      return make_omp_engine(scene, comm);
+  }
+}
+
+}  // namespace drift

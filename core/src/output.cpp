@@ -1,0 +1,125 @@
+#include "drift/output.hpp"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "drift/error.hpp"
+
+namespace drift {
+
+namespace fs = std::filesystem;
+
+void prepare_output_dir(const std::string& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir))
+    throw Error("output directory '" + dir + "' cannot be created: " +
+                (ec ? ec.message() : std::string("a file of that name exists")));
+  const std::string probe = dir + "/.drift-write-test-" + std::to_string(::getpid());
+  std::FILE* f = std::fopen(probe.c_str(), "w");
+  if (!f) throw Error("output directory '" + dir + "' is not writable: " + std::strerror(errno));
+  std::fclose(f);
+  std::remove(probe.c_str());
+}
+
+void write_file_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw Error("cannot write '" + path + "': " + std::strerror(errno), 3);
+  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0 &&
+                  ::fsync(::fileno(f)) == 0;
+  const int err = errno;
+  if (std::fclose(f) != 0 || !ok) {
+    std::remove(tmp.c_str());
+    throw Error("cannot write '" + path + "': " + std::strerror(err), 3);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw Error("cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(errno), 3);
+}
+
+void write_particles_csv(const std::string& path, const ParticleData& p) {
+  std::string out = "id,x,y\n";
+  out.reserve(out.size() + p.size() * 48);
+  char line[96];
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const int n = std::snprintf(line, sizeof line, "%llu,%.17g,%.17g\n",
+                                static_cast<unsigned long long>(p.id[i]), p.x[i], p.y[i]);
+    out.append(line, std::size_t(n));
+  }
+  write_file_atomic(path, out);
+}
+
+std::string summary_json(const Engine& e, double wall, double setup) {
+  MPI_Comm comm = e.comm();
+  const int P = e.nranks();
+  const auto& local = e.timers().totals();
+  std::vector<double> maxv(kPhaseCount), sumv(kPhaseCount);
+  MPI_Reduce(local.data(), maxv.data(), kPhaseCount, MPI_DOUBLE, MPI_MAX, 0, comm);
+  MPI_Reduce(local.data(), sumv.data(), kPhaseCount, MPI_DOUBLE, MPI_SUM, 0, comm);
+  const auto& ms = e.migration_stats();
+  long long mig[3] = {ms.sent, ms.received, ms.messages}, migsum[3] = {0, 0, 0};
+  MPI_Reduce(mig, migsum, 3, MPI_LONG_LONG, MPI_SUM, 0, comm);
+  long long live = e.local_count(), lmax = 0, lmin = 0, lsum = 0;
+  MPI_Reduce(&live, &lmax, 1, MPI_LONG_LONG, MPI_MAX, 0, comm);
+  MPI_Reduce(&live, &lmin, 1, MPI_LONG_LONG, MPI_MIN, 0, comm);
+  MPI_Reduce(&live, &lsum, 1, MPI_LONG_LONG, MPI_SUM, 0, comm);
+  long long sorts = e.resort().sorts(), sorts_sum = 0;
+  MPI_Reduce(&sorts, &sorts_sum, 1, MPI_LONG_LONG, MPI_SUM, 0, comm);
+  if (e.rank() != 0) return "";
+
+  const Scene& s = e.scene();
+  const double steps = double(e.step());
+  nlohmann::json j;
+  j["drift_version"] = DRIFT_VERSION;
+  j["scene"] = s.source;
+  j["backend"] = e.backend_name();
+  j["device"] = e.device_name();
+  j["ranks"] = P;
+  j["decomposition"] = {{"px", e.grid().px()}, {"py", e.grid().py()}};
+  j["particles"] = lsum;
+  j["steps"] = e.step();
+  j["dt"] = s.dt;
+  j["final_time"] = e.time();
+  j["precision"] = to_string(s.precision);
+  j["integrator"] = s.integrator;
+  j["field"] = s.field_type;
+  j["wall_seconds"] = wall;
+  j["setup_seconds"] = setup;
+  j["particle_steps_per_second"] = wall > 0 ? double(lsum) * steps / wall : 0.0;
+  nlohmann::json phases;
+  for (int p = 0; p < kPhaseCount; ++p) {
+    const double mean = sumv[p] / P;
+    phases[phase_name(Phase(p))] = {{"total_seconds_max", maxv[p]},
+                                    {"total_seconds_mean", mean},
+                                    {"per_step_seconds_max", steps > 0 ? maxv[p] / steps : 0.0},
+                                    {"per_step_seconds_mean", steps > 0 ? mean / steps : 0.0}};
+  }
+  j["phases"] = phases;
+  j["migration"] = {{"exchanges", ms.exchanges},
+                    {"particles_sent", migsum[0]},
+                    {"particles_received", migsum[1]},
+                    {"messages", migsum[2]},
+                    {"gpu_aware_mpi", ms.gpu_aware}};
+  j["load"] = {{"max", lmax}, {"min", lmin}, {"mean", double(lsum) / P},
+               {"max_over_mean", lsum > 0 ? double(lmax) * P / double(lsum) : 0.0}};
+  const auto& r = e.resort();
+  j["defrag"] = {{"mode", to_string(s.defrag)},
+                 {"resorts_rank0", r.sorts()},
+                 {"resorts_all_ranks", sorts_sum},
+                 {"interval_rank0", r.interval()},
+                 {"fit_A_seconds", r.last_fit().A},
+                 {"fit_B_seconds", r.last_fit().B},
+                 {"tsort_seconds", r.last_tsort()},
+                 {"s_opt", r.last_optimum()}};
+  return j.dump(2) + "\n";
+}
+
+}  // namespace drift

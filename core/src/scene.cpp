@@ -1,0 +1,390 @@
+// Scene parsing and validation: one table of keys (KeyRule) drives the
+// parsing, the error messages, the resolved config.toml and `drift info --keys`.
+#include "drift/scene.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
+#include <sstream>
+
+#define TOML_HEADER_ONLY 1
+#define TOML_EXCEPTIONS 1
+#include <toml++/toml.h>
+
+#include "drift/error.hpp"
+#include "drift/integrators.hpp"
+
+namespace drift {
+
+const char* to_string(Precision p) { return p == Precision::float64 ? "float64" : "float32"; }
+const char* to_string(Boundary b) { return b == Boundary::periodic ? "periodic" : "closed"; }
+const char* to_string(Distribution d) {
+  return d == Distribution::uniform ? "uniform" : d == Distribution::gaussian ? "gaussian" : "lattice";
+}
+const char* to_string(DefragMode m) {
+  return m == DefragMode::compact ? "compact" : m == DefragMode::interval ? "interval" : "auto";
+}
+const char* to_string(GpuAwareMpi g) {
+  return g == GpuAwareMpi::auto_ ? "auto" : g == GpuAwareMpi::on ? "on" : "off";
+}
+
+namespace {
+
+/// A value that failed its rule; the caller adds the key and the source.
+struct BadValue {
+  std::string what;
+};
+
+std::string show(const toml::node& n) {
+  std::ostringstream os;
+  n.visit([&](auto&& v) { os << v; });
+  std::string s = os.str();
+  if (s.size() > 60) s = s.substr(0, 57) + "...";
+  return s;
+}
+
+std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
+  std::string out;
+  for (std::size_t i = 0; i < v.size(); ++i) out += (i ? sep : "") + v[i];
+  return out;
+}
+
+struct KeyRule {
+  std::string path;      // dotted key
+  std::string accepted;  // what values are accepted, for messages and docs
+  std::string doc;       // one line for `drift info --keys`
+  std::function<void(const toml::node&, Scene&)> apply;
+  std::function<void(toml::table&, const Scene&)> emit;
+};
+
+void insert_path(toml::table& root, const std::string& path, toml::node&& value) {
+  toml::table* t = &root;
+  std::size_t start = 0;
+  for (std::size_t dot; (dot = path.find('.', start)) != std::string::npos; start = dot + 1) {
+    const std::string part = path.substr(start, dot - start);
+    auto [it, fresh] = t->insert(part, toml::table{});
+    t = it->second.as_table();
+  }
+  t->insert_or_assign(path.substr(start), std::move(value));
+}
+
+double as_number(const toml::node& n) {
+  if (auto i = n.as_integer()) return double(i->get());
+  if (auto f = n.as_floating_point()) return f->get();
+  throw BadValue{"a number"};
+}
+
+template <class Ref>
+KeyRule number(std::string path, std::string accepted, std::string doc, Ref ref,
+               std::function<bool(double)> ok) {
+  return {path, accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            const double v = as_number(n);
+            if (!std::isfinite(v) || !ok(v)) throw BadValue{accepted};
+            ref(s) = v;
+          },
+          [=](toml::table& t, const Scene& s) {
+            Scene c = s;
+            insert_path(t, path, toml::value<double>(ref(c)));
+          }};
+}
+
+template <class Ref>
+KeyRule integer(std::string path, std::string accepted, std::string doc, Ref ref,
+                std::int64_t lo, std::int64_t hi) {
+  return {path, accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            auto i = n.as_integer();
+            if (!i || i->get() < lo || i->get() > hi) throw BadValue{accepted};
+            using T = std::decay_t<decltype(ref(s))>;
+            ref(s) = T(i->get());
+          },
+          [=](toml::table& t, const Scene& s) {
+            Scene c = s;
+            insert_path(t, path, toml::value<std::int64_t>(std::int64_t(ref(c))));
+          }};
+}
+
+KeyRule choice(std::string path, std::vector<std::string> names, std::string doc,
+               std::function<void(Scene&, const std::string&)> set,
+               std::function<std::string(const Scene&)> get) {
+  std::string accepted = "one of \"" + join(names, "\", \"") + "\"";
+  return {path, accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            auto str = n.as_string();
+            if (!str) throw BadValue{accepted};
+            for (const auto& name : names)
+              if (name == str->get()) return set(s, name);
+            throw BadValue{accepted};
+          },
+          [=](toml::table& t, const Scene& s) { insert_path(t, path, toml::value<std::string>(get(s))); }};
+}
+
+template <class Ref>
+KeyRule text(std::string path, std::string doc, Ref ref) {
+  const std::string accepted = "a file name (a string; \"\" = off)";
+  return {path, accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            auto str = n.as_string();
+            if (!str) throw BadValue{accepted};
+            ref(s) = str->get();
+          },
+          [=](toml::table& t, const Scene& s) {
+            Scene c = s;
+            insert_path(t, path, toml::value<std::string>(ref(c)));
+          }};
+}
+
+template <class RefX, class RefY>
+KeyRule pair(std::string path, std::string doc, RefX rx, RefY ry) {
+  const std::string accepted = "an array of two finite numbers [x, y]";
+  return {path, accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            auto a = n.as_array();
+            if (!a || a->size() != 2) throw BadValue{accepted};
+            const double x = as_number(*a->get(0)), y = as_number(*a->get(1));
+            if (!std::isfinite(x) || !std::isfinite(y)) throw BadValue{accepted};
+            rx(s) = x;
+            ry(s) = y;
+          },
+          [=](toml::table& t, const Scene& s) {
+            Scene c = s;
+            insert_path(t, path, toml::array{rx(c), ry(c)});
+          }};
+}
+
+#define REF(member) [](Scene& s) -> auto& { return s.member; }
+
+const std::vector<KeyRule>& rules() {
+  const auto positive = [](double v) { return v > 0; };
+  const auto any = [](double) { return true; };
+  const auto nonneg = [](double v) { return v >= 0; };
+  static const std::vector<KeyRule> r = {
+      integer("particles.count", "an integer >= 1", "number of particles in the whole run",
+              REF(initial.count), 1, std::int64_t(1) << 40),
+      integer("particles.seed", "an integer >= 0", "seed of the initial distribution",
+              REF(initial.seed), 0, std::numeric_limits<std::int64_t>::max()),
+      choice("particles.distribution", {"gaussian", "uniform", "lattice"}, "initial distribution",
+             [](Scene& s, const std::string& v) {
+               s.initial.kind = v == "uniform" ? Distribution::uniform
+                                : v == "lattice" ? Distribution::lattice : Distribution::gaussian;
+             },
+             [](const Scene& s) { return to_string(s.initial.kind); }),
+      pair("particles.mean", "gaussian: centre [x, y]", REF(initial.mean_x), REF(initial.mean_y)),
+      number("particles.sigma", "a finite number > 0", "gaussian: standard deviation",
+             REF(initial.sigma), positive),
+      pair("particles.region_lo", "uniform/lattice: lower corner of the filled region (default: domain.lo)",
+           REF(initial.region_lo_x), REF(initial.region_lo_y)),
+      pair("particles.region_hi", "uniform/lattice: upper corner of the filled region (default: domain.hi)",
+           REF(initial.region_hi_x), REF(initial.region_hi_y)),
+      pair("domain.lo", "lower corner of the box", REF(lo_x), REF(lo_y)),
+      pair("domain.hi", "upper corner of the box", REF(hi_x), REF(hi_y)),
+      choice("domain.boundary", {"closed", "periodic"}, "wall behaviour",
+             [](Scene& s, const std::string& v) {
+               s.boundary = v == "periodic" ? Boundary::periodic : Boundary::closed;
+             },
+             [](const Scene& s) { return to_string(s.boundary); }),
+      choice("field.type", FieldTypes::names(), "velocity field",
+             [](Scene& s, const std::string& v) { s.field_type = v; },
+             [](const Scene& s) { return s.field_type; }),
+      number("field.u", "a finite number", "uniform: x velocity", REF(field.u), any),
+      number("field.v", "a finite number", "uniform: y velocity", REF(field.v), any),
+      number("field.period", "a finite number > 0", "vortex/rotation: period T", REF(field.period),
+             positive),
+      number("field.amplitude", "a finite number", "rotation: speed", REF(field.amplitude), any),
+      choice("integrator", IntegratorTypes::names(), "time integrator",
+             [](Scene& s, const std::string& v) { s.integrator = v; },
+             [](const Scene& s) { return s.integrator; }),
+      choice("precision", {"float64", "float32"}, "floating-point precision of the particles",
+             [](Scene& s, const std::string& v) {
+               s.precision = v == "float32" ? Precision::float32 : Precision::float64;
+             },
+             [](const Scene& s) { return to_string(s.precision); }),
+      number("time.dt", "a finite number > 0", "time step", REF(dt), positive),
+      number("time.t0", "a finite number", "start time", REF(t0), any),
+      integer("time.steps", "an integer >= 0", "number of steps", REF(steps), 0,
+              std::numeric_limits<std::int64_t>::max()),
+      integer("decomposition.px", "an integer >= 0 (0 = automatic)", "columns of the slice grid",
+              REF(px), 0, 1 << 20),
+      integer("decomposition.py", "an integer >= 0 (0 = automatic)", "rows per column", REF(py), 0,
+              1 << 20),
+      integer("migration.exchange_every", "an integer >= 1", "steps between particle exchanges",
+              REF(exchange_every), 1, 1 << 30),
+      choice("migration.gpu_aware", {"auto", "on", "off"},
+             "hand device buffers to MPI (on), stage through pinned host memory (off), or ask MPI (auto)",
+             [](Scene& s, const std::string& v) {
+               s.gpu_aware = v == "on" ? GpuAwareMpi::on : v == "off" ? GpuAwareMpi::off : GpuAwareMpi::auto_;
+             },
+             [](const Scene& s) { return to_string(s.gpu_aware); }),
+      choice("memory.defrag", {"compact", "interval", "auto"}, "how holes left by leavers are removed",
+             [](Scene& s, const std::string& v) {
+               s.defrag = v == "interval" ? DefragMode::interval
+                          : v == "auto" ? DefragMode::auto_ : DefragMode::compact;
+             },
+             [](const Scene& s) { return to_string(s.defrag); }),
+      integer("memory.sort_interval", "an integer >= 1",
+              "interval: steps between re-sorts; auto: the first interval", REF(sort_interval), 1,
+              1 << 30),
+      text("output.initial_csv", "write id,x,y of the initial state to this file in OUT",
+           REF(initial_csv)),
+      text("output.final_csv", "write id,x,y of the final state to this file in OUT", REF(final_csv)),
+      number("output.progress_seconds", "a finite number >= 0", "seconds between progress lines (0 = off)",
+             REF(progress_seconds), nonneg),
+  };
+  return r;
+}
+#undef REF
+
+const KeyRule* find_rule(const std::string& path) {
+  for (const auto& r : rules())
+    if (r.path == path) return &r;
+  return nullptr;
+}
+
+std::string known_under(const std::string& path) {
+  const auto dot = path.find('.');
+  const std::string prefix = dot == std::string::npos ? "" : path.substr(0, dot + 1);
+  std::vector<std::string> names;
+  for (const auto& r : rules())
+    if (prefix.empty() || r.path.rfind(prefix, 0) == 0) names.push_back(r.path);
+  return join(names);
+}
+
+void collect_leaves(const toml::table& t, const std::string& prefix,
+                    std::vector<std::pair<std::string, const toml::node*>>& out) {
+  for (const auto& [k, v] : t) {
+    const std::string path = prefix + std::string(k.str());
+    if (auto sub = v.as_table(); sub && !find_rule(path)) collect_leaves(*sub, path + ".", out);
+    else out.emplace_back(path, &v);
+  }
+}
+
+/// The value of `--set key=text` as a table {v = value}: TOML when it parses, else a string.
+toml::table parse_override_value(const std::string& text) {
+  try {
+    toml::table t = toml::parse("v = " + text);
+    if (t.get("v") && t.size() == 1) return t;
+  } catch (const toml::parse_error&) {
+  }
+  toml::table t;
+  t.insert("v", text);
+  return t;
+}
+
+}  // namespace
+
+Scene parse_scene(const std::string& text, const std::string& source,
+                  const std::vector<std::string>& overrides) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    const auto& b = e.source().begin;
+    throw Error(source + ":" + std::to_string(b.line) + ":" + std::to_string(b.column) +
+                ": malformed TOML: " + std::string(e.description()));
+  }
+  for (const auto& o : overrides) {
+    const auto eq = o.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw Error("--set '" + o + "': expected key=value");
+    const std::string key = o.substr(0, eq);
+    if (!find_rule(key))
+      throw Error("--set '" + o + "': unknown key '" + key + "' (known keys: " + known_under(key) + ")");
+    const toml::table holder = parse_override_value(o.substr(eq + 1));
+    // Replace whatever the file had at this path, creating tables on the way.
+    toml::table* t = &root;
+    std::size_t start = 0;
+    for (std::size_t dot; (dot = key.find('.', start)) != std::string::npos; start = dot + 1) {
+      const std::string part = key.substr(start, dot - start);
+      auto* existing = t->get(part);
+      if (!existing || !existing->is_table()) t->insert_or_assign(part, toml::table{});
+      t = t->get(part)->as_table();
+    }
+    holder.get("v")->visit([&](auto&& v) { t->insert_or_assign(key.substr(start), v); });
+  }
+
+  Scene s;
+  s.source = source;
+  {
+    auto slash = source.find_last_of('/');
+    std::string stem = slash == std::string::npos ? source : source.substr(slash + 1);
+    if (auto dot = stem.rfind('.'); dot != std::string::npos && dot > 0) stem = stem.substr(0, dot);
+    s.name = stem.empty() ? "scene" : stem;
+  }
+  s.initial.region_lo_x = std::numeric_limits<double>::quiet_NaN();  // default: the domain
+  s.initial.region_hi_x = std::numeric_limits<double>::quiet_NaN();
+
+  std::vector<std::pair<std::string, const toml::node*>> leaves;
+  collect_leaves(root, "", leaves);
+  for (const auto& [path, node] : leaves) {
+    const KeyRule* rule = find_rule(path);
+    if (!rule) throw Error(source + ": unknown key '" + path + "' (known keys: " + known_under(path) + ")");
+    try {
+      rule->apply(*node, s);
+    } catch (const BadValue& bad) {
+      throw Error(source + ": key '" + path + "' must be " + bad.what + " (got " + show(*node) + ")");
+    }
+  }
+
+  // Rules that tie keys together.
+  if (!(s.lo_x < s.hi_x) || !(s.lo_y < s.hi_y))
+    throw Error(source + ": keys 'domain.lo' and 'domain.hi' must satisfy lo < hi on both axes");
+  if (std::isnan(s.initial.region_lo_x)) {
+    s.initial.region_lo_x = s.lo_x;
+    s.initial.region_lo_y = s.lo_y;
+  }
+  if (std::isnan(s.initial.region_hi_x)) {
+    s.initial.region_hi_x = s.hi_x;
+    s.initial.region_hi_y = s.hi_y;
+  }
+  const auto& in = s.initial;
+  if (!(in.region_lo_x < in.region_hi_x && in.region_lo_y < in.region_hi_y &&
+        in.region_lo_x >= s.lo_x && in.region_lo_y >= s.lo_y && in.region_hi_x <= s.hi_x &&
+        in.region_hi_y <= s.hi_y))
+    throw Error(source + ": keys 'particles.region_lo' and 'particles.region_hi' must span a "
+                "non-empty rectangle inside the domain");
+  s.initial.box_lo_x = s.lo_x;
+  s.initial.box_lo_y = s.lo_y;
+  s.initial.box_hi_x = s.hi_x;
+  s.initial.box_hi_y = s.hi_y;
+  return s;
+}
+
+Scene load_scene(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error("cannot read scene file '" + path + "': " + std::strerror(errno));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw Error("cannot read scene file '" + path + "': read error");
+  return parse_scene(ss.str(), path, overrides);
+}
+
+std::string to_toml(const Scene& s) {
+  toml::table t;
+  for (const auto& r : rules()) r.emit(t, s);
+  std::ostringstream os;
+  os << "# drift resolved scene (from " << s.source << ")\n" << t << "\n";
+  return os.str();
+}
+
+std::string describe_keys() {
+  Scene defaults = parse_scene("", "defaults");
+  toml::table t;
+  std::ostringstream os;
+  for (const auto& r : rules()) {
+    toml::table one;
+    r.emit(one, defaults);
+    std::ostringstream v;
+    // The emitted value sits at the end of the dotted path.
+    const toml::node* n = one.at_path(r.path).node();
+    if (n) n->visit([&](auto&& x) { v << x; });
+    os << r.path << " = " << v.str() << "\n    " << r.doc << "; " << r.accepted << "\n";
+  }
+  return os.str();
+}
+
+}  // namespace drift
