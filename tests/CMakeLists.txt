@@ -1,1 +1,33 @@
+find_package(GTest REQUIRED)
 
+# Ranks on a 2-core CI machine: oversubscribe, one OpenMP thread per rank, yield when idle.
+set(DRIFT_TEST_ENV
+  OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+  OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_mpi_yield_when_idle=1
+  OMP_NUM_THREADS=1)
+
+function(drift_test name)
+  add_executable(${name} ${name}.cpp mpi_main.cpp)
+  target_link_libraries(${name} PRIVATE drift::core GTest::gtest drift_warnings)
+endfunction()
+
+# add_mpi_test(<test> <executable> NP <n>...): one ctest entry per rank count.
+function(add_mpi_test name exe)
+  cmake_parse_arguments(A "" "" "NP" ${ARGN})
+  foreach(np IN LISTS A_NP)
+    add_test(NAME ${name}.np${np}
+      COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}
+              $<TARGET_FILE:${exe}> ${MPIEXEC_POSTFLAGS})
+    set_tests_properties(${name}.np${np} PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" PROCESSORS ${np})
+  endforeach()
+endfunction()
+
+drift_test(test_accuracy)
+add_mpi_test(accuracy test_accuracy NP 1)
+
+add_executable(test_cli test_cli.cpp)
+target_link_libraries(test_cli PRIVATE GTest::gtest_main drift_warnings)
+target_compile_definitions(test_cli PRIVATE DRIFT_BIN="$<TARGET_FILE:drift>")
+add_dependencies(test_cli drift)
+add_test(NAME cli COMMAND test_cli)
+set_tests_properties(cli PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}")

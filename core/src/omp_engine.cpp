@@ -1,6 +1,7 @@
 // The OpenMP instantiation of the engine (host compiler).
 #include <omp.h>
 
+#include <cstdlib>
 #include <fstream>
 
 #include "drift/backend_omp.hpp"
@@ -19,7 +20,23 @@ std::string OmpBackend::device_name() {
   return model + " (" + std::to_string(omp_get_max_threads()) + " OpenMP threads)";
 }
 
+namespace {
+/// Without OMP_NUM_THREADS, ranks sharing a node split its cores instead of each taking
+/// all of them (OpenMP threads spinning on oversubscribed cores slow a job by 100x).
+void share_cores_between_ranks(MPI_Comm comm) {
+  if (std::getenv("OMP_NUM_THREADS")) return;
+  MPI_Comm node;
+  MPI_Comm_split_type(comm, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &node);
+  int local = 1;
+  MPI_Comm_size(node, &local);
+  MPI_Comm_free(&node);
+  const int threads = omp_get_num_procs() / local;
+  omp_set_num_threads(threads > 1 ? threads : 1);
+}
+}  // namespace
+
 std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm) {
+  share_cores_between_ranks(comm);
   if (scene.precision == Precision::float32)
     return std::make_unique<Simulation<float, OmpBackend>>(scene, comm, false);
   return std::make_unique<Simulation<double, OmpBackend>>(scene, comm, false);

@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -41,7 +42,15 @@ struct BadValue {
 
 std::string show(const toml::node& n) {
   std::ostringstream os;
-  n.visit([&](auto&& v) { os << v; });
+  if (auto str = n.as_string()) {
+    os << '"' << str->get() << '"';
+  } else if (auto f = n.as_floating_point()) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.10g", f->get());
+    os << buf;
+  } else {
+    n.visit([&](auto&& v) { os << v; });
+  }
   std::string s = os.str();
   if (s.size() > 60) s = s.substr(0, 57) + "...";
   return s;

@@ -1,0 +1,144 @@
+// Convergence orders measured, not assumed: each integrator against the exact
+// rotation-field path and against a fine-step vortex reference.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "helpers.hpp"
+
+namespace drift::test {
+namespace {
+
+const char* kRotation = R"(
+[particles]
+count = 64
+distribution = "lattice"
+[domain]
+boundary = "periodic"
+[field]
+type = "rotation"
+period = 1.0
+)";
+
+// A blob well inside the box, so the closed walls never touch it.
+const char* kVortex = R"(
+[particles]
+count = 64
+distribution = "lattice"
+region_lo = [0.3, 0.55]
+region_hi = [0.6, 0.85]
+[domain]
+boundary = "closed"
+[field]
+type = "vortex"
+period = 8.0
+)";
+
+ParticleData run(const char* toml, const std::string& integ, double t_end, int steps) {
+  Scene s = scene(toml, {"integrator=\"" + integ + "\"", "time.steps=" + std::to_string(steps),
+                         "time.dt=" + std::to_string(t_end / steps)});
+  s.dt = t_end / steps;  // exact, not the decimal text above
+  return run_and_gather(s, MPI_COMM_WORLD);
+}
+
+struct Case {
+  const char* integrator;
+  double order;
+};
+const Case kCases[] = {{"euler", 1}, {"heun", 2}, {"rk4", 4}};
+
+TEST(Convergence, RotationFieldAgainstExactSolution) {
+  const double T = 1.0, t_end = 0.7;  // t_end away from the symmetric points of the field
+  Scene s0 = scene(kRotation, {"time.steps=0"});
+  const ParticleData p0 = run_and_gather(s0, MPI_COMM_WORLD);
+  ParticleData exact = p0;
+  for (std::size_t i = 0; i < exact.size(); ++i) {
+    exact.x[i] = p0.x[i] - (T / M_PI) * std::sin(M_PI * t_end / T);
+    exact.y[i] = p0.y[i] + (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
+  }
+  for (const Case& c : kCases) {
+    std::vector<double> dts, errs;
+    for (int steps : {8, 16, 32, 64}) {
+      dts.push_back(t_end / steps);
+      errs.push_back(max_distance(run(kRotation, c.integrator, t_end, steps), exact, 1.0));
+    }
+    const double k = slope(dts, errs);
+    std::printf("rotation %-5s: error at dt=%.4g: %.3e ... dt=%.4g: %.3e, measured order %.3f\n",
+                c.integrator, dts.front(), errs.front(), dts.back(), errs.back(), k);
+    EXPECT_NEAR(k, c.order, 0.3) << c.integrator;
+  }
+}
+
+TEST(Convergence, VortexAtHalfPeriodAgainstFineReference) {
+  const double t_end = 4.0;  // T/2: maximum deformation, no help from the reversal
+  const ParticleData ref = run(kVortex, "rk4", t_end, 12800);
+  for (const Case& c : kCases) {
+    std::vector<double> dts, errs;
+    const std::vector<int> steps = c.order == 1 ? std::vector<int>{800, 1600, 3200, 6400}
+                                                : std::vector<int>{100, 200, 400, 800};
+    for (int n : steps) {
+      dts.push_back(t_end / n);
+      errs.push_back(max_distance(run(kVortex, c.integrator, t_end, n), ref));
+    }
+    const double k = slope(dts, errs);
+    std::printf("vortex t=T/2 %-5s: error at dt=%.4g: %.3e ... dt=%.4g: %.3e, measured order %.3f\n",
+                c.integrator, dts.front(), errs.front(), dts.back(), errs.back(), k);
+    EXPECT_NEAR(k, c.order, 0.3) << c.integrator;
+  }
+}
+
+// At t = T the field has reversed exactly, so the particles return to their start.
+// The velocity is u(x) cos(pi t/T): the flow is time-reversible about T/2, and the
+// leading error term of a method whose error expansion is symmetric under that
+// reversal cancels over the full period. Measured here (64 particles):
+//   euler  order 1.0 (dt = T/800 ... T/6400): not symmetric, no gain
+//   heun   order 3.0 (dt = T/100 ... T/800):  one order above nominal
+//   rk4    order 5.0 (dt = T/100 ... T/800):  one order above nominal
+// The assertions pin these measured orders with a 0.3 margin, so losing the gain
+// (a wrong stage time or weight) fails as well as losing the nominal order.
+TEST(Convergence, VortexReturnToStartAtFullPeriod) {
+  const double T = 8.0;
+  Scene s0 = scene(kVortex, {"time.steps=0"});
+  const ParticleData start = run_and_gather(s0, MPI_COMM_WORLD);
+  const Case measured[] = {{"euler", 1}, {"heun", 3}, {"rk4", 5}};
+  for (const Case& c : measured) {
+    std::vector<double> dts, errs;
+    const std::vector<int> steps = c.order == 1 ? std::vector<int>{800, 1600, 3200, 6400}
+                                                : std::vector<int>{100, 200, 400, 800};
+    for (int n : steps) {
+      dts.push_back(T / n);
+      errs.push_back(max_distance(run(kVortex, c.integrator, T, n), start));
+    }
+    const double k = slope(dts, errs);
+    std::printf("vortex return t=T %-5s: error at dt=%.4g: %.3e ... dt=%.4g: %.3e, measured order %.3f\n",
+                c.integrator, dts.front(), errs.front(), dts.back(), errs.back(), k);
+    EXPECT_NEAR(k, c.order, 0.3) << c.integrator;
+  }
+}
+
+// The paper's vortex benchmark setting: RK4, dt = 0.01, 800 steps = one period.
+// Measured maximum return error for this 4,096-particle blob: 9.7e-9 (float64, OpenMP).
+TEST(Accuracy, Rk4VortexReturnsWithinTolerance) {
+  const char* blob = R"(
+integrator = "rk4"
+[particles]
+count = 4096
+seed = 2013
+distribution = "gaussian"
+mean = [0.5, 0.75]
+sigma = 0.08
+[field]
+type = "vortex"
+[time]
+dt = 0.01
+steps = 800
+)";
+  Scene s = scene(blob);
+  Scene s0 = scene(blob, {"time.steps=0"});
+  const double err = max_distance(run_and_gather(s, MPI_COMM_WORLD), run_and_gather(s0, MPI_COMM_WORLD));
+  std::printf("rk4 vortex dt=0.01, 800 steps: max return error %.3e\n", err);
+  EXPECT_LT(err, 1e-7);
+}
+
+}  // namespace
+}  // namespace drift::test

@@ -1,0 +1,179 @@
+// The drift executable on bad input: one clear message naming the key or file,
+// exit code 2, and no output written. Runs the real binary (no MPI in this process).
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int code;
+  std::string output;
+};
+
+Result drift(const std::string& args) {
+  const std::string cmd = std::string(DRIFT_BIN) + " " + args + " 2>&1";
+  std::FILE* p = ::popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+  const int status = ::pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("drift-cli-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    scene_ = (dir_ / "s.toml").string();
+    write(scene_, "[particles]\ncount = 16\n[time]\nsteps = 2\n");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  static void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+  std::string out() const { return (dir_ / "out").string(); }
+  /// Runs `drift run` on the scene and expects exit code 2, `message`, and no output directory.
+  void expect_bad(const std::string& extra, const std::string& message) {
+    const Result r = drift("run " + scene_ + " --out " + out() + " " + extra);
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find(message), std::string::npos) << "expected: " << message << "\ngot: " << r.output;
+    EXPECT_FALSE(fs::exists(out())) << "partial output written for: " << extra;
+  }
+  fs::path dir_;
+  std::string scene_;
+};
+
+TEST_F(Cli, GoodRunWritesConfigAndSummary) {
+  const Result r = drift("run " + scene_ + " --out " + out() + " --set output.final_csv=final.csv");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(out() + "/config.toml"));
+  EXPECT_TRUE(fs::exists(out() + "/summary.json"));
+  std::ifstream f(out() + "/final.csv");
+  std::string header, first;
+  std::getline(f, header);
+  std::getline(f, first);
+  EXPECT_EQ(header, "id,x,y");
+  EXPECT_EQ(first.rfind("0,", 0), 0u) << first;
+}
+
+TEST_F(Cli, ResolvedConfigReproducesTheRun) {
+  ASSERT_EQ(drift("run " + scene_ + " --out " + out() + " --set output.final_csv=a.csv").code, 0);
+  const Result r = drift("run " + out() + "/config.toml --out " + out() + "2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream a(out() + "/a.csv"), b(out() + "2/a.csv");
+  std::string sa((std::istreambuf_iterator<char>(a)), {}), sb((std::istreambuf_iterator<char>(b)), {});
+  EXPECT_FALSE(sa.empty());
+  EXPECT_EQ(sa, sb);
+  fs::remove_all(out() + "2");
+}
+
+TEST_F(Cli, UnknownKey) {
+  write(scene_, "[time]\ndtt = 0.1\n");
+  expect_bad("", "unknown key 'time.dtt'");
+}
+TEST_F(Cli, UnknownKeyFromSet) { expect_bad("--set time.dtt=1", "--set 'time.dtt=1': unknown key 'time.dtt'"); }
+TEST_F(Cli, SetWithoutEquals) { expect_bad("--set time.dt", "--set 'time.dt': expected key=value"); }
+TEST_F(Cli, WrongType) { expect_bad("--set particles.count=\\\"many\\\"", "key 'particles.count' must be an integer >= 1 (got \"many\")"); }
+TEST_F(Cli, CountZero) { expect_bad("--set particles.count=0", "key 'particles.count' must be an integer >= 1 (got 0)"); }
+TEST_F(Cli, CountNegative) { expect_bad("--set particles.count=-5", "key 'particles.count' must be an integer >= 1 (got -5)"); }
+TEST_F(Cli, DtZero) { expect_bad("--set time.dt=0", "key 'time.dt' must be a finite number > 0 (got 0)"); }
+TEST_F(Cli, DtNegative) { expect_bad("--set time.dt=-0.1", "key 'time.dt' must be a finite number > 0 (got -0.1)"); }
+TEST_F(Cli, DtNotFinite) { expect_bad("--set time.dt=inf", "key 'time.dt' must be a finite number > 0 (got inf)"); }
+TEST_F(Cli, DtNaN) { expect_bad("--set time.dt=nan", "key 'time.dt' must be a finite number > 0 (got nan)"); }
+TEST_F(Cli, StepsNegative) { expect_bad("--set time.steps=-1", "key 'time.steps' must be an integer >= 0 (got -1)"); }
+TEST_F(Cli, SigmaZero) { expect_bad("--set particles.sigma=0", "key 'particles.sigma' must be a finite number > 0 (got 0)"); }
+TEST_F(Cli, UnknownField) {
+  expect_bad("--set field.type=swirl",
+             "key 'field.type' must be one of \"uniform\", \"vortex\", \"rotation\" (got \"swirl\")");
+}
+TEST_F(Cli, UnknownIntegrator) {
+  expect_bad("--set integrator=rk5", "key 'integrator' must be one of \"euler\", \"heun\", \"rk4\" (got \"rk5\")");
+}
+TEST_F(Cli, UnknownPrecision) {
+  expect_bad("--set precision=float16", "key 'precision' must be one of \"float64\", \"float32\" (got \"float16\")");
+}
+TEST_F(Cli, BadDomain) {
+  expect_bad("--set domain.hi=[0.0,1.0]", "keys 'domain.lo' and 'domain.hi' must satisfy lo < hi on both axes");
+}
+TEST_F(Cli, MalformedToml) {
+  write(scene_, "[time\ndt = 1\n");
+  expect_bad("", scene_ + ":1:");
+  expect_bad("", "malformed TOML");
+}
+TEST_F(Cli, UnreadableScene) {
+  const Result r = drift("run " + (dir_ / "missing.toml").string() + " --out " + out());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("cannot read scene file '" + (dir_ / "missing.toml").string() +
+                          "': No such file or directory"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(out()));
+}
+TEST_F(Cli, SceneIsADirectory) {
+  const Result r = drift("run " + dir_.string() + " --out " + out());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("cannot read scene file '" + dir_.string() + "'"), std::string::npos) << r.output;
+}
+TEST_F(Cli, UnwritableOutputDirectory) {
+  write((dir_ / "afile").string(), "x");
+  const Result r = drift("run " + scene_ + " --out " + (dir_ / "afile" / "sub").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("output directory '" + (dir_ / "afile" / "sub").string() + "' cannot be created"),
+            std::string::npos)
+      << r.output;
+}
+TEST_F(Cli, ReadOnlyOutputDirectory) {
+  if (::geteuid() == 0) {
+    // root writes through permission bits; /proc is a directory nobody can create files in.
+    const Result r = drift("run " + scene_ + " --out /proc/drift-test");
+    EXPECT_EQ(r.code, 2);
+    EXPECT_NE(r.output.find("output directory '/proc/drift-test' cannot be created"), std::string::npos) << r.output;
+    return;
+  }
+  fs::create_directories(out());
+  fs::permissions(out(), fs::perms::owner_read | fs::perms::owner_exec);
+  const Result r = drift("run " + scene_ + " --out " + out());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("output directory '" + out() + "' is not writable"), std::string::npos) << r.output;
+  fs::permissions(out(), fs::perms::owner_all);
+}
+TEST_F(Cli, BadBackendName) {
+  const Result r = drift("run " + scene_ + " --out " + out() + " --backend opencl");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("--backend: opencl not in {auto,cuda,omp}"), std::string::npos) << r.output;
+}
+TEST_F(Cli, CudaWithoutGpuIsAClearError) {
+  const Result info = drift("info");
+  if (info.output.find("CUDA devices visible: 0") == std::string::npos) {
+    GTEST_SKIP() << "a CUDA device is visible here; this test is for machines without one";
+  }
+  const Result r = drift("run " + scene_ + " --out " + out() + " --backend cuda");
+  EXPECT_EQ(r.code, 2) << r.output;
+  const bool no_device = r.output.find("backend 'cuda' requested, but no CUDA device is visible") != std::string::npos;
+  const bool not_built = r.output.find("backend 'cuda' requested, but this build of drift has no CUDA backend") !=
+                         std::string::npos;
+  EXPECT_TRUE(no_device || not_built) << r.output;
+}
+TEST_F(Cli, MissingSubcommand) {
+  const Result r = drift("");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("A subcommand is required"), std::string::npos) << r.output;
+}
+TEST_F(Cli, InfoNamesBackendsAndMpi) {
+  const Result r = drift("info");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.output.find("backends built: omp"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("MPI library: "), std::string::npos) << r.output;
+}
+
+}  // namespace
