@@ -18,7 +18,8 @@ function(add_mpi_test name exe)
     add_test(NAME ${name}.np${np}
       COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} ${MPIEXEC_PREFLAGS}
               $<TARGET_FILE:${exe}> ${MPIEXEC_POSTFLAGS})
-    set_tests_properties(${name}.np${np} PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" PROCESSORS ${np})
+    # A deadlock fails the test instead of hanging CI.
+    set_tests_properties(${name}.np${np} PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600)
   endforeach()
 endfunction()
 
@@ -30,4 +31,14 @@ target_link_libraries(test_cli PRIVATE GTest::gtest_main drift_warnings)
 target_compile_definitions(test_cli PRIVATE DRIFT_BIN="$<TARGET_FILE:drift>")
 add_dependencies(test_cli drift)
 add_test(NAME cli COMMAND test_cli)
-set_tests_properties(cli PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}")
+set_tests_properties(cli PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600)
+
+drift_test(test_units)
+target_compile_definitions(test_units PRIVATE DRIFT_SCENES="${PROJECT_SOURCE_DIR}/data/scenes")
+add_mpi_test(units test_units NP 1)
+
+drift_test(test_migration)
+add_mpi_test(migration test_migration NP 1 2 3 4 6)
+
+drift_test(test_backends)
+add_mpi_test(backends test_backends NP 1 2)

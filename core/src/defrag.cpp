@@ -6,13 +6,14 @@
 namespace drift {
 
 ResortFit fit_resort_model(const std::vector<double>& acc) {
-  // Basis f1(m) = 1 + m, f2(m) = m + m^2 with m = 1..n; normal equations of the 2x2 system.
+  // acc[m] is the time of steps 0..m since the re-sort: Tsum(m) = A (1 + m) + B (m + m^2)
+  // (eq. 14 is this sum of T_i = A + 2 B i). Normal equations of the 2x2 system.
   ResortFit r;
   const std::size_t n = acc.size();
   if (n < 3) return r;
   double s11 = 0, s12 = 0, s22 = 0, b1 = 0, b2 = 0;
   for (std::size_t k = 0; k < n; ++k) {
-    const double m = double(k + 1);
+    const double m = double(k);
     const double f1 = 1 + m, f2 = m + m * m;
     s11 += f1 * f1;
     s12 += f1 * f2;

@@ -19,7 +19,8 @@ namespace drift {
 
 enum class DefragMode { compact, interval, auto_ };
 
-/// The least-squares fit of Tsum(m) = A (1 + m) + B (m + m^2) to samples (m, Tsum(m)).
+/// The least-squares fit of Tsum(m) = A (1 + m) + B (m + m^2) to accumulated_seconds[m],
+/// the time of steps 0..m after a re-sort.
 struct ResortFit {
   double A = 0, B = 0;
   bool ok = false;  ///< false with fewer than 3 samples or a singular system
@@ -51,7 +52,7 @@ class ResortScheduler {
  private:
   DefragMode mode_;
   int interval_, min_interval_, max_interval_;
-  std::vector<double> accumulated_;  // Tsum(m) for m = 1.. since the last re-sort
+  std::vector<double> accumulated_;  // Tsum(m), m = 0.. steps since the last re-sort
   ResortFit fit_;
   double tsort_ = 0, s_opt_ = 0;
   std::int64_t sorts_ = 0;

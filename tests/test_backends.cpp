@@ -1,0 +1,80 @@
+// Reproducibility: float64 results bitwise identical between runs and between
+// OpenMP thread counts; CUDA and OpenMP agree to a stated tolerance where a GPU is visible.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include "helpers.hpp"
+
+namespace drift::test {
+namespace {
+
+const char* kVortex = R"(
+[particles]
+count = 5000
+mean = [0.5, 0.7]
+sigma = 0.12
+[time]
+dt = 0.01
+steps = 200
+)";
+
+void expect_bitwise_equal(const ParticleData& a, const ParticleData& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a.id[i], b.id[i]);
+    ASSERT_EQ(a.x[i], b.x[i]) << "id " << a.id[i];
+    ASSERT_EQ(a.y[i], b.y[i]) << "id " << a.id[i];
+  }
+}
+
+TEST(Reproducibility, SameSceneSameBitsAcrossRunsAndThreads) {
+  const Scene s = scene(kVortex);
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const ParticleData one = run_and_gather(s, MPI_COMM_WORLD);
+  const ParticleData again = run_and_gather(s, MPI_COMM_WORLD);
+  omp_set_num_threads(2);
+  const ParticleData two = run_and_gather(s, MPI_COMM_WORLD);
+  omp_set_num_threads(threads);
+  expect_bitwise_equal(one, again);
+  expect_bitwise_equal(one, two);
+}
+
+TEST(Reproducibility, Float32RunsAreDeterministicToo) {
+  const Scene s = scene(kVortex, {"precision=float32"});
+  expect_bitwise_equal(run_and_gather(s, MPI_COMM_WORLD), run_and_gather(s, MPI_COMM_WORLD));
+}
+
+TEST(Reproducibility, Float32TracksFloat64) {
+  // 200 RK4 steps of the vortex: float32 stays within 1e-4 of float64 (measured 5e-6).
+  const ParticleData d = run_and_gather(scene(kVortex), MPI_COMM_WORLD);
+  const ParticleData f = run_and_gather(scene(kVortex, {"precision=float32"}), MPI_COMM_WORLD);
+  const double err = max_distance(d, f);
+  std::printf("float32 vs float64 after 200 vortex steps: %.3e\n", err);
+  EXPECT_LT(err, 1e-4);
+}
+
+// The same scene on both backends. Not bitwise: nvcc contracts a*b+c into FMAs and
+// the device's sin/cos differ from glibc's in the last bit. Measured on an H100:
+// see docs/BENCHMARKS.md; the bound here is 1e-11 after 200 steps in float64.
+TEST(Backends, CudaAgreesWithOpenMp) {
+  if (!cuda_backend_built() || cuda_device_count() == 0) {
+    GTEST_SKIP() << "no CUDA device visible: the CUDA backend is compared on the GPU machine";
+  }
+  const Scene s = scene(kVortex);
+  const ParticleData omp = run_and_gather(s, MPI_COMM_WORLD, BackendKind::omp);
+  const ParticleData gpu = run_and_gather(s, MPI_COMM_WORLD, BackendKind::cuda);
+  ASSERT_EQ(omp.size(), gpu.size());
+  for (std::size_t i = 0; i < omp.size(); ++i) ASSERT_EQ(omp.id[i], gpu.id[i]);
+  const double err = max_distance(omp, gpu);
+  std::printf("cuda vs omp after 200 vortex steps (float64): max distance %.3e\n", err);
+  EXPECT_LT(err, 1e-11);
+  const ParticleData omp32 = run_and_gather(scene(kVortex, {"precision=float32"}), MPI_COMM_WORLD, BackendKind::omp);
+  const ParticleData gpu32 = run_and_gather(scene(kVortex, {"precision=float32"}), MPI_COMM_WORLD, BackendKind::cuda);
+  const double err32 = max_distance(omp32, gpu32);
+  std::printf("cuda vs omp after 200 vortex steps (float32): max distance %.3e\n", err32);
+  EXPECT_LT(err32, 1e-4);
+}
+
+}  // namespace
+}  // namespace drift::test

@@ -1,0 +1,219 @@
+// Distributed invariants, run under mpiexec at several rank counts: nothing is
+// lost or duplicated by an exchange, every particle lives on its owner, and the
+// result does not depend on the number of ranks or on the memory scheme.
+#include <gtest/gtest.h>
+
+#include "drift/initial.hpp"
+#include "helpers.hpp"
+
+namespace drift::test {
+namespace {
+
+int world_rank() {
+  int r = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &r);
+  return r;
+}
+int world_size() {
+  int s = 1;
+  MPI_Comm_size(MPI_COMM_WORLD, &s);
+  return s;
+}
+
+/// Count and an order-free id checksum over all ranks.
+std::pair<long long, std::uint64_t> census(const Engine& e) {
+  const ParticleData p = e.local_particles();
+  long long n = (long long)p.size(), total = 0;
+  std::uint64_t h = 0, all = 0;
+  for (auto id : p.id) h += mix64(id);
+  MPI_Allreduce(&n, &total, 1, MPI_LONG_LONG, MPI_SUM, e.comm());
+  MPI_Allreduce(&h, &all, 1, MPI_UINT64_T, MPI_SUM, e.comm());
+  return {total, all};
+}
+
+std::uint64_t expected_checksum(std::uint64_t n) {
+  std::uint64_t h = 0;
+  for (std::uint64_t i = 0; i < n; ++i) h += mix64(i);
+  return h;
+}
+
+/// Every local particle lies in this rank's subdomain (the owner invariant).
+void expect_owned(const Engine& e) {
+  const ParticleData p = e.local_particles();
+  long long bad = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) bad += e.grid().owner(p.x[i], p.y[i]) != e.rank();
+  long long all = 0;
+  MPI_Allreduce(&bad, &all, 1, MPI_LONG_LONG, MPI_SUM, e.comm());
+  EXPECT_EQ(all, 0) << "particles on a rank that does not own them";
+}
+
+void expect_bitwise_equal(const ParticleData& a, const ParticleData& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a.id[i], b.id[i]);
+    ASSERT_EQ(a.x[i], b.x[i]) << "id " << a.id[i];
+    ASSERT_EQ(a.y[i], b.y[i]) << "id " << a.id[i];
+  }
+}
+
+const char* kCrossing = R"(
+[particles]
+count = 3000
+distribution = "uniform"
+[domain]
+boundary = "periodic"
+[field]
+type = "uniform"
+u = 0.7
+v = -0.45
+[time]
+dt = 0.05
+steps = 40
+)";
+
+TEST(Migration, CountAndIdsConservedAndOwnedAfterEveryExchange) {
+  for (const char* defrag : {"compact", "interval"}) {
+    const Scene s = scene(kCrossing, {std::string("memory.defrag=") + defrag, "memory.sort_interval=5"});
+    auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+    const std::uint64_t want = expected_checksum(3000);
+    long long sent = 0;
+    for (int k = 0; k < 40; ++k) {
+      e->advance(1);
+      const auto [n, h] = census(*e);
+      ASSERT_EQ(n, 3000) << defrag << " step " << e->step();
+      ASSERT_EQ(h, want) << defrag << " step " << e->step();
+      expect_owned(*e);
+    }
+    sent = e->migration_stats().sent;
+    long long all = 0;
+    MPI_Allreduce(&sent, &all, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+    if (world_size() > 1) {
+      EXPECT_GT(all, 3000) << "the scene should make particles cross every step";
+    }
+  }
+}
+
+TEST(Migration, ResultIndependentOfRankCount) {
+  const char* vortex = R"(
+[particles]
+count = 2000
+sigma = 0.15
+mean = [0.5, 0.6]
+[time]
+dt = 0.01
+steps = 150
+)";
+  for (const char* text : {vortex, kCrossing}) {
+    const Scene s = scene(text);
+    const ParticleData many = run_and_gather(s, MPI_COMM_WORLD);
+    const ParticleData one = run_and_gather(s, MPI_COMM_SELF);  // the 1-rank run, on every rank
+    expect_bitwise_equal(many, one);
+  }
+}
+
+TEST(Migration, MultiHopCrossesSeveralSubdomainsPerStep) {
+  // |u dt| = 0.85 and |v dt| = 0.63 of a unit box: with 2+ ranks per axis a step jumps
+  // over whole subdomains, and the exact answer is known.
+  const Scene s = scene(kCrossing, {"field.u=2.3", "field.v=-1.7", "time.dt=0.37", "time.steps=25",
+                                    "decomposition.px=" + std::to_string(world_size()), "decomposition.py=1"});
+  auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+  const ParticleData start = e->gather_particles(0);
+  e->advance(s.steps);
+  const auto [n, h] = census(*e);
+  EXPECT_EQ(n, 3000);
+  EXPECT_EQ(h, expected_checksum(3000));
+  expect_owned(*e);
+  const ParticleData end = e->gather_particles(0);
+  if (e->rank() == 0) {
+    ParticleData exact = start;
+    const double t = s.dt * double(s.steps);
+    for (std::size_t i = 0; i < exact.size(); ++i) {
+      exact.x[i] += 2.3 * t;
+      exact.y[i] += -1.7 * t;
+    }
+    EXPECT_LT(max_distance(end, exact, 1.0), 1e-11);
+  }
+  expect_bitwise_equal(run_and_gather(s, MPI_COMM_WORLD), run_and_gather(scene(kCrossing, {"field.u=2.3",
+                                                                               "field.v=-1.7", "time.dt=0.37",
+                                                                               "time.steps=25"}),
+                                                                         MPI_COMM_SELF));
+}
+
+TEST(Migration, MoreRanksThanParticlesAndEmptyRanks) {
+  const Scene s = scene(kCrossing, {"particles.count=3", "time.steps=30"});
+  auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+  for (int k = 0; k < 30; ++k) {
+    e->advance(1);
+    const auto [n, h] = census(*e);
+    ASSERT_EQ(n, 3);
+    ASSERT_EQ(h, expected_checksum(3));
+    expect_owned(*e);
+  }
+  const ParticleData all = e->gather_particles(0);  // collective; only rank 0 holds the set
+  if (world_rank() == 0) expect_bitwise_equal(all, run_and_gather(s, MPI_COMM_SELF));
+}
+
+TEST(Migration, AllParticlesInOneSubdomainMoveTogether) {
+  // A tight blob: every particle starts on one rank and the whole blob crosses
+  // from subdomain to subdomain.
+  const Scene s = scene(kCrossing, {"particles.distribution=gaussian", "particles.mean=[0.1, 0.9]",
+                                    "particles.sigma=1e-4", "time.steps=60"});
+  auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+  long long busy = e->local_count() > 0, ranks_with = 0;
+  MPI_Allreduce(&busy, &ranks_with, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  EXPECT_EQ(ranks_with, 1);
+  for (int k = 0; k < 60; ++k) {
+    e->advance(1);
+    const auto [n, h] = census(*e);
+    ASSERT_EQ(n, 3000);
+    ASSERT_EQ(h, expected_checksum(3000));
+  }
+  expect_owned(*e);
+}
+
+TEST(Migration, DefragModesAndExchangeIntervalGiveIdenticalStates) {
+  const Scene base = scene(kCrossing, {"time.steps=37"});
+  const ParticleData ref = run_and_gather(base, MPI_COMM_WORLD);
+  for (const std::vector<std::string>& sets :
+       {std::vector<std::string>{"memory.defrag=interval", "memory.sort_interval=6"},
+        std::vector<std::string>{"memory.defrag=auto", "memory.sort_interval=3"},
+        std::vector<std::string>{"migration.exchange_every=4"}}) {
+    std::vector<std::string> all = sets;
+    all.push_back("time.steps=37");
+    expect_bitwise_equal(run_and_gather(scene(kCrossing, all), MPI_COMM_WORLD), ref);
+  }
+}
+
+TEST(Migration, IntervalModeKeepsHolesUntilTheResort) {
+  const Scene s = scene(kCrossing, {"memory.defrag=interval", "memory.sort_interval=10"});
+  auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+  long long holes = 0, total = 0;
+  e->advance(9);
+  holes = e->local_slots() - e->local_count();
+  MPI_Allreduce(&holes, &total, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  if (world_size() > 1) {
+    EXPECT_GT(total, 0);
+  }
+  e->advance(1);  // step 10: re-sorted
+  EXPECT_EQ(e->local_slots(), e->local_count());
+  EXPECT_EQ(e->resort().sorts(), 1);
+}
+
+TEST(Communicator, EngineUsesItsOwnDuplicate) {
+  const Scene s = scene(kCrossing, {"time.steps=1"});
+  auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+  int cmp = MPI_IDENT;
+  MPI_Comm_compare(e->comm(), MPI_COMM_WORLD, &cmp);
+  EXPECT_EQ(cmp, MPI_CONGRUENT);
+  // Two engines on disjoint halves of the job run independently.
+  MPI_Comm half;
+  MPI_Comm_split(MPI_COMM_WORLD, world_rank() % 2, world_rank(), &half);
+  {
+    const ParticleData p = run_and_gather(s, half);
+    EXPECT_EQ(p.size(), 3000u);
+  }
+  MPI_Comm_free(&half);
+}
+
+}  // namespace
+}  // namespace drift::test

@@ -1,0 +1,207 @@
+// Unit tests of the host-side pieces: slice grid and layout, re-sort model,
+// initial distributions, boundary rules, scene defaults and round trip.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "drift/domain.hpp"
+#include "drift/error.hpp"
+#include "drift/initial.hpp"
+#include "drift/scene.hpp"
+#include "drift/slice_grid.hpp"
+#include "helpers.hpp"
+
+namespace drift::test {
+namespace {
+
+TEST(SliceGrid, EqualSplitOwnersAndSubdomains) {
+  const SliceGrid g(2, 3, Box{0, 0, 1, 1});
+  EXPECT_EQ(g.size(), 6);
+  EXPECT_EQ(g.owner(0.1, 0.1), 0);
+  EXPECT_EQ(g.owner(0.1, 0.5), 1);
+  EXPECT_EQ(g.owner(0.1, 0.9), 2);
+  EXPECT_EQ(g.owner(0.6, 0.1), 3);
+  EXPECT_EQ(g.owner(0.5, 0.0), 3);  // on a cut: the upper cell
+  EXPECT_EQ(g.owner(1.0, 1.0), 5);  // the upper walls belong to the last cells
+  EXPECT_EQ(g.owner(-1.0, 2.0), 2);  // outside: the nearest cell
+  for (int r = 0; r < g.size(); ++r) {
+    const Box b = g.subdomain(r);
+    EXPECT_EQ(g.owner(0.5 * (b.lo_x + b.hi_x), 0.5 * (b.lo_y + b.hi_y)), r);
+    EXPECT_EQ(g.owner(b.lo_x, b.lo_y), r);
+  }
+}
+
+TEST(SliceGrid, GeneralCutsPerColumn) {
+  // Two columns cut at x = 0.3; the left column cut at y = 0.8, the right at y = 0.1.
+  const SliceGrid g(2, 2, {0, 0.3, 1}, {0, 0.8, 1, 0, 0.1, 1});
+  EXPECT_EQ(g.owner(0.2, 0.5), 0);
+  EXPECT_EQ(g.owner(0.2, 0.9), 1);
+  EXPECT_EQ(g.owner(0.5, 0.05), 2);
+  EXPECT_EQ(g.owner(0.5, 0.5), 3);
+  EXPECT_THROW(SliceGrid(2, 2, {0, 0.3, 1}, {0, 0.8, 1}), Error);
+  EXPECT_THROW(SliceGrid(2, 1, {0, 0.7, 0.3}, {0, 1, 0, 1}), Error);
+}
+
+TEST(Layout, NearSquareAnyRankCount) {
+  EXPECT_EQ(choose_layout(1, 1.0).px, 1);
+  const Layout l4 = choose_layout(4, 1.0);
+  EXPECT_EQ(l4.px * 10 + l4.py, 22);
+  const Layout l6 = choose_layout(6, 1.0);
+  EXPECT_EQ(l6.px * 10 + l6.py, 23);  // ties go to fewer columns
+  const Layout l7 = choose_layout(7, 1.0);
+  EXPECT_EQ(l7.px * 10 + l7.py, 17);  // a prime: one column of 7
+  const Layout l8 = choose_layout(8, 2.0);
+  EXPECT_EQ(l8.px * 10 + l8.py, 42);  // a wide box gets more columns
+  const Layout l64 = choose_layout(64, 1.0);
+  EXPECT_EQ(l64.px * 100 + l64.py, 808);
+}
+
+TEST(Layout, GivenFactorsAreCheckedAgainstTheRanks) {
+  EXPECT_EQ(choose_layout(6, 1.0, 3, 0).py, 2);
+  EXPECT_EQ(choose_layout(6, 1.0, 0, 6).px, 1);
+  try {
+    choose_layout(4, 1.0, 3, 2);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(),
+                 "scene key 'decomposition.px' x 'decomposition.py' = 3 x 2 = 6 does not match the 4 MPI ranks");
+    EXPECT_EQ(e.exit_code(), 2);
+  }
+  try {
+    choose_layout(4, 1.0, 3, 0);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "scene key 'decomposition.px' = 3 does not divide the 4 MPI ranks");
+  }
+}
+
+TEST(ResortModel, FitRecoversAAndBExactly) {
+  const double A = 2.3319, B = 0.0015;  // the paper's fitted values (Fig. 9)
+  std::vector<double> acc;
+  for (int m = 0; m < 500; ++m) acc.push_back(A + (A + B) * m + B * m * m);
+  const ResortFit f = fit_resort_model(acc);
+  ASSERT_TRUE(f.ok);
+  EXPECT_NEAR(f.A, A, 1e-9);
+  EXPECT_NEAR(f.B, B, 1e-12);
+  // eq. 19 with the paper's Tsort = 85.4: sqrt((2.3319 + 85.4) / 0.0015) = 241.8
+  // (the paper prints 238, from A and B before rounding).
+  EXPECT_NEAR(optimal_interval(f.A, f.B, 85.4, 1, 1e6), 241.84, 0.01);
+}
+
+TEST(ResortModel, SchedulerRefitsInAutoMode) {
+  ResortScheduler s(DefragMode::auto_, 50, 4, 100000);
+  for (int m = 0; m < 49; ++m) {
+    s.record_step(1.0 + 0.01 * m);
+    EXPECT_FALSE(s.due());
+  }
+  s.record_step(1.49);
+  EXPECT_TRUE(s.due());
+  s.record_sort(3.0);
+  // Step i costs 1 + 0.01 i = A + 2 B i: A = 1, B = 0.005; S_opt = sqrt((1 + 3) / 0.005) = 28.3.
+  EXPECT_NEAR(s.last_fit().B, 0.005, 1e-3);
+  EXPECT_NEAR(s.interval(), 28, 1);
+  ResortScheduler never(DefragMode::compact, 10);
+  for (int m = 0; m < 100; ++m) never.record_step(1);
+  EXPECT_FALSE(never.due());
+}
+
+TEST(Initial, PureFunctionOfSeedAndId) {
+  InitialSpec s;
+  s.count = 1000;
+  s.seed = 42;
+  const Vec2<double> a = initial_position(s, 17), b = initial_position(s, 17);
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.y, b.y);
+  s.seed = 43;
+  EXPECT_NE(initial_position(s, 17).x, a.x);
+}
+
+TEST(Initial, GaussianMomentsAndTruncation) {
+  InitialSpec s;
+  s.count = 200000;
+  s.mean_x = 0.4;
+  s.mean_y = 0.6;
+  s.sigma = 0.05;
+  double mx = 0, my = 0, vx = 0;
+  for (std::uint64_t i = 0; i < s.count; ++i) {
+    const auto p = initial_position(s, i);
+    mx += p.x;
+    my += p.y;
+    vx += (p.x - 0.4) * (p.x - 0.4);
+  }
+  mx /= double(s.count);
+  my /= double(s.count);
+  EXPECT_NEAR(mx, 0.4, 5e-4);
+  EXPECT_NEAR(my, 0.6, 5e-4);
+  EXPECT_NEAR(std::sqrt(vx / double(s.count)), 0.05, 5e-4);
+  s.mean_x = 0.0;  // half the mass outside: redrawn, so everything lies inside
+  s.sigma = 0.5;
+  for (std::uint64_t i = 0; i < 10000; ++i) {
+    const auto p = initial_position(s, i);
+    EXPECT_TRUE(p.x >= 0 && p.x < 1 && p.y >= 0 && p.y < 1);
+  }
+}
+
+TEST(Initial, LatticeFillsDistinctCellCentres) {
+  InitialSpec s;
+  s.kind = Distribution::lattice;
+  s.count = 100;
+  std::set<std::pair<double, double>> seen;
+  for (std::uint64_t i = 0; i < s.count; ++i) {
+    const auto p = initial_position(s, i);
+    seen.insert({p.x, p.y});
+  }
+  EXPECT_EQ(seen.size(), 100u);
+  EXPECT_DOUBLE_EQ(initial_position(s, 0).x, 0.05);
+  EXPECT_DOUBLE_EQ(initial_position(s, 11).y, 0.15);
+}
+
+TEST(Domain, PeriodicWrapAndClosedClamp) {
+  const Domain<double> p{0, 0, 1, 1, Boundary::periodic};
+  EXPECT_DOUBLE_EQ(p.apply({1.25, -0.25}).x, 0.25);
+  EXPECT_DOUBLE_EQ(p.apply({1.25, -0.25}).y, 0.75);
+  EXPECT_DOUBLE_EQ(p.apply({3.5, 0.5}).x, 0.5);
+  EXPECT_EQ(p.apply({1.0, 0.5}).x, 0.0);
+  EXPECT_EQ(p.apply({0.3, 0.5}).x, 0.3);  // inside: untouched, bit for bit
+  const Domain<double> c{0, 0, 1, 1, Boundary::closed};
+  EXPECT_EQ(c.apply({1.0 + 1e-15, -1e-17}).x, 1.0);
+  EXPECT_EQ(c.apply({1.0 + 1e-15, -1e-17}).y, 0.0);
+}
+
+TEST(Scene, DefaultsAndOverrides) {
+  const Scene s = scene("", {"time.dt=0.5", "particles.count=10", "field.type=\"uniform\"", "integrator=heun"});
+  EXPECT_EQ(s.dt, 0.5);
+  EXPECT_EQ(s.initial.count, 10u);
+  EXPECT_EQ(s.field_type, "uniform");
+  EXPECT_EQ(s.integrator, "heun");
+  EXPECT_EQ(s.initial.region_hi_x, 1.0);  // region defaults to the domain
+}
+
+TEST(Scene, ResolvedTomlRoundTrips) {
+  const Scene a = scene("[particles]\ncount = 77\n[domain]\nhi = [2.0, 1.0]\nboundary = \"periodic\"\n",
+                        {"memory.defrag=auto", "output.final_csv=f.csv"});
+  const Scene b = parse_scene(to_toml(a), "resolved");
+  EXPECT_EQ(to_toml(b).substr(to_toml(b).find('\n')), to_toml(a).substr(to_toml(a).find('\n')));
+  EXPECT_EQ(b.initial.count, 77u);
+  EXPECT_EQ(b.hi_x, 2.0);
+  EXPECT_EQ(b.defrag, DefragMode::auto_);
+  EXPECT_EQ(b.final_csv, "f.csv");
+}
+
+TEST(Scene, ShippedScenesAreValid) {
+  for (const char* name : {"vortex", "uniform", "rotation"}) {
+    const Scene s = load_scene(std::string(DRIFT_SCENES) + "/" + name + ".toml");
+    EXPECT_EQ(s.name, name);
+  }
+  const Scene v = load_scene(std::string(DRIFT_SCENES) + "/vortex.toml");
+  EXPECT_EQ(v.initial.count, 4096u);
+  EXPECT_EQ(v.steps, 800);
+  EXPECT_EQ(v.dt, 0.01);
+  const Scene r = load_scene(std::string(DRIFT_SCENES) + "/rotation.toml");
+  EXPECT_EQ(r.dt, 1e-6);
+  EXPECT_EQ(r.steps, 10000);
+}
+
+}  // namespace
+}  // namespace drift::test
