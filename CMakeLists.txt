@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(drift VERSION 0.1.0 DESCRIPTION "Passive tracer particles on GPU clusters" LANGUAGES CXX)
+project(drift VERSION 0.1.0 DESCRIPTION "Passive tracer particles on GPU clusters" LANGUAGES C CXX)
 
 option(DRIFT_ENABLE_CUDA "Build the CUDA backend when nvcc is found" ON)
 option(DRIFT_BUILD_TESTS "Build the test suite" ON)
@@ -14,7 +14,7 @@ endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-find_package(MPI REQUIRED COMPONENTS CXX)
+find_package(MPI REQUIRED COMPONENTS C)   # the C API only: no libmpi_cxx at run time
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(tomlplusplus REQUIRED)   # used header-only (TOML_HEADER_ONLY)
 find_package(CLI11 REQUIRED)
@@ -54,6 +54,9 @@ target_compile_options(drift_warnings INTERFACE
 add_subdirectory(core)
 add_subdirectory(viz)
 add_subdirectory(apps)
+if(DRIFT_HAVE_CUDA)
+  add_subdirectory(bench)
+endif()
 
 if(DRIFT_BUILD_TESTS)
   enable_testing()

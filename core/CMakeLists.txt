@@ -15,9 +15,10 @@ target_compile_definitions(drift_core
     # Host-compiled files use Thrust's OpenMP system; the code names its systems
     # explicitly (thrust::omp / thrust::cuda), so this only keeps CUDA headers out of g++.
     $<$<COMPILE_LANGUAGE:CXX>:THRUST_DEVICE_SYSTEM=THRUST_DEVICE_SYSTEM_OMP>
+    OMPI_SKIP_MPICXX=1
   PRIVATE DRIFT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(drift_core
-  PUBLIC MPI::MPI_CXX OpenMP::OpenMP_CXX
+  PUBLIC MPI::MPI_C OpenMP::OpenMP_CXX
   PRIVATE nlohmann_json::nlohmann_json drift_warnings)
 # toml++ header-only: its include directory, without Debian's compiled library.
 get_target_property(_toml_inc tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)

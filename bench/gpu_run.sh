@@ -1,0 +1,72 @@
+#!/usr/bin/env bash
+# Everything measured on the GPU machine in one call (docs/BENCHMARKS.md):
+# the test suite on the CUDA build, the baselines, and drift's own runs.
+#   bench/gpu_run.sh BUILD_DIR OUT_DIR
+set -uo pipefail
+B=${1:-build-gpu}/bin
+OUT=${2:-/tmp/drift-bench}
+mkdir -p "$OUT"
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
+nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/device.txt"
+nproc >> "$OUT/device.txt"
+ldd "$B/drift" | grep 'not found' && exit 1
+# The tests were built with absolute paths into the source tree.
+src=$(cd "$(dirname "$0")/.." && pwd)
+built_src=$(sed -n 's/^CMAKE_HOME_DIRECTORY:INTERNAL=//p' "$B/../CMakeCache.txt")
+[ -e "$built_src" ] || { mkdir -p "$(dirname "$built_src")" && ln -s "$src" "$built_src"; }
+
+{
+  echo "== tests"
+  "$B/test_units" --gtest_brief=1
+  OMP_NUM_THREADS=8 "$B/test_accuracy" --gtest_brief=1
+  OMP_NUM_THREADS=8 "$B/test_backends" --gtest_brief=1
+  OMP_NUM_THREADS=4 mpirun -np 2 "$B/test_backends" --gtest_brief=1
+  for np in 1 2 3 4 6; do OMP_NUM_THREADS=2 mpirun -np $np "$B/test_migration" --gtest_brief=1 || echo "migration np$np FAILED"; done
+  "$B/test_cli" --gtest_brief=1
+} > "$OUT/tests.log" 2>&1
+grep -E 'PASSED|FAILED|cuda vs omp|Skipped' "$OUT/tests.log"
+
+"$B/drift-baseline" 100000000 20 > "$OUT/baseline.jsonl"
+cat "$OUT/baseline.jsonl"
+
+runs="$OUT/runs.jsonl"
+: > "$runs"
+case_() {  # case_ LABEL NP drift-run-args...
+  local label=$1 np=$2
+  shift 2
+  rm -rf /tmp/drift-run
+  if mpirun -np "$np" "$B/drift" run "$@" --out /tmp/drift-run > /tmp/drift-run.log 2>&1; then
+    printf '{"label":"%s","np":%d,"summary":%s}\n' "$label" "$np" "$(tr -d '\n' < /tmp/drift-run/summary.json)" >> "$runs"
+    echo "$label np=$np: $(grep -o '"particle_steps_per_second": [0-9.e+]*' /tmp/drift-run/summary.json)"
+  else
+    echo "$label np=$np FAILED"; tail -5 /tmp/drift-run.log
+  fi
+}
+V=data/scenes/vortex.toml
+for prec in float64 float32; do
+  for n in 1000000 10000000 100000000; do
+    steps=$((n >= 100000000 ? 50 : 200))
+    case_ "vortex-cuda-$prec-$n" 1 $V --backend cuda --set precision=$prec --set particles.count=$n \
+      --set particles.sigma=0.15 --set time.steps=$steps --set output.progress_seconds=0
+  done
+  for n in 1000000 10000000; do
+    OMP_NUM_THREADS=$(nproc) case_ "vortex-omp-$prec-$n" 1 $V --backend omp --set precision=$prec \
+      --set particles.count=$n --set particles.sigma=0.15 --set time.steps=20 --set output.progress_seconds=0
+  done
+done
+U=data/scenes/uniform.toml
+# Several ranks sharing the one GPU: per-phase times with crossings every step.
+for np in 1 2 4; do
+  case_ "uniform-weak-4M-per-rank" $np $U --backend cuda --set particles.count=$((4194304 * np)) \
+    --set memory.defrag=interval --set memory.sort_interval=250 --set output.progress_seconds=0
+done
+# Re-sort interval: the paper's model (auto) against a sweep (paper Figs. 8-11 redone, 4 ranks, 2^24).
+for s in 10 25 50 100 250 1000000; do
+  case_ "uniform-interval-$s" 4 $U --backend cuda --set particles.count=16777216 --set time.steps=1000 \
+    --set time.dt=0.002 --set memory.defrag=interval --set memory.sort_interval=$s --set output.progress_seconds=0
+done
+case_ "uniform-auto" 4 $U --backend cuda --set particles.count=16777216 --set time.steps=1000 \
+  --set time.dt=0.002 --set memory.defrag=auto --set memory.sort_interval=100 --set output.progress_seconds=0
+case_ "uniform-compact" 4 $U --backend cuda --set particles.count=16777216 --set time.steps=1000 \
+  --set time.dt=0.002 --set memory.defrag=compact --set output.progress_seconds=0
+cp "$OUT/tests.log" "$OUT/tests.txt" 2>/dev/null

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Installs what drift needs on Debian 12 (idempotent, non-interactive), then
+# configures and builds it. The CUDA 13 toolkit is expected at /usr/local/cuda
+# (its CCCL headers are needed even for the CPU backend).
+#   scripts/setup.sh [build-dir]     (default: build)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:-build}
+
+packages=(build-essential cmake ninja-build pkg-config
+          libopenmpi-dev openmpi-bin
+          libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libgtest-dev)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}"
+  sudo=""
+  [ "$(id -u)" -eq 0 ] || sudo="sudo"
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get update -qq
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+if [ ! -x /usr/local/cuda/bin/nvcc ] && ! command -v nvcc >/dev/null; then
+  echo "setup: the CUDA toolkit (13.x) is required for its Thrust/CUB headers; install it at /usr/local/cuda" >&2
+  exit 1
+fi
+
+cmake -S . -B "$build" -G Ninja ${DRIFT_CMAKE_ARGS:-}
+cmake --build "$build" --parallel "$(nproc)"
