@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
 # Everything measured on the GPU machine in one call (docs/BENCHMARKS.md):
 # the test suite on the CUDA build, the baselines, and drift's own runs.
-#   bench/gpu_run.sh BUILD_DIR OUT_DIR
+#   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]   (parts: tests baseline vortex uniform; default all)
 set -uo pipefail
 B=${1:-build-gpu}/bin
 OUT=${2:-/tmp/drift-bench}
+shift 2 || true
+parts=${*:-tests baseline vortex uniform}
+want() { [[ " $parts " == *" $1 "* ]]; }
 mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/device.txt"
@@ -15,6 +18,7 @@ src=$(cd "$(dirname "$0")/.." && pwd)
 built_src=$(sed -n 's/^CMAKE_HOME_DIRECTORY:INTERNAL=//p' "$B/../CMakeCache.txt")
 [ -e "$built_src" ] || { mkdir -p "$(dirname "$built_src")" && ln -s "$src" "$built_src"; }
 
+if want tests; then
 {
   echo "== tests"
   "$B/test_units" --gtest_brief=1
@@ -25,12 +29,15 @@ built_src=$(sed -n 's/^CMAKE_HOME_DIRECTORY:INTERNAL=//p' "$B/../CMakeCache.txt"
   "$B/test_cli" --gtest_brief=1
 } > "$OUT/tests.log" 2>&1
 grep -E 'PASSED|FAILED|cuda vs omp|Skipped' "$OUT/tests.log"
+fi
 
+if want baseline; then
 "$B/drift-baseline" 100000000 20 > "$OUT/baseline.jsonl"
 cat "$OUT/baseline.jsonl"
+fi
 
 runs="$OUT/runs.jsonl"
-: > "$runs"
+touch "$runs"
 case_() {  # case_ LABEL NP drift-run-args...
   local label=$1 np=$2
   shift 2
@@ -43,6 +50,7 @@ case_() {  # case_ LABEL NP drift-run-args...
   fi
 }
 V=data/scenes/vortex.toml
+if want vortex; then
 for prec in float64 float32; do
   for n in 1000000 10000000 100000000; do
     steps=$((n >= 100000000 ? 50 : 200))
@@ -54,7 +62,9 @@ for prec in float64 float32; do
       --set particles.count=$n --set particles.sigma=0.15 --set time.steps=20 --set output.progress_seconds=0
   done
 done
+fi
 U=data/scenes/uniform.toml
+if want uniform; then
 # Several ranks sharing the one GPU: per-phase times with crossings every step.
 for np in 1 2 4; do
   case_ "uniform-weak-4M-per-rank" $np $U --backend cuda --set particles.count=$((4194304 * np)) \
@@ -69,4 +79,4 @@ case_ "uniform-auto" 4 $U --backend cuda --set particles.count=16777216 --set ti
   --set time.dt=0.002 --set memory.defrag=auto --set memory.sort_interval=100 --set output.progress_seconds=0
 case_ "uniform-compact" 4 $U --backend cuda --set particles.count=16777216 --set time.steps=1000 \
   --set time.dt=0.002 --set memory.defrag=compact --set output.progress_seconds=0
-cp "$OUT/tests.log" "$OUT/tests.txt" 2>/dev/null
+fi

@@ -1,10 +1,13 @@
 #!/usr/bin/env bash
-# Installs what drift needs on Debian 12 (idempotent, non-interactive), then
-# configures and builds it. The CUDA 13 toolkit is expected at /usr/local/cuda
-# (its CCCL headers are needed even for the CPU backend).
-#   scripts/setup.sh [build-dir]     (default: build)
+# Installs what drift needs on Debian 12 (idempotent, non-interactive),
+# configures and builds it, and runs the default scene (the paper's vortex) on
+# 4 MPI ranks. The CUDA 13 toolkit is expected at /usr/local/cuda (its CCCL
+# headers are needed even for the CPU backend; nvcc builds the GPU backend).
+#   scripts/setup.sh [--no-run] [build-dir]     (default build dir: build)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+run=1
+if [ "${1:-}" = "--no-run" ]; then run=0; shift; fi
 build=${1:-build}
 
 packages=(build-essential cmake ninja-build pkg-config
@@ -28,3 +31,11 @@ fi
 
 cmake -S . -B "$build" -G Ninja ${DRIFT_CMAKE_ARGS:-}
 cmake --build "$build" --parallel "$(nproc)"
+
+if ((run)); then
+  # --oversubscribe: 4 ranks also on a 2-core machine; root needs Open MPI's consent.
+  flags=(--oversubscribe)
+  [ "$(id -u)" -ne 0 ] || flags+=(--allow-run-as-root)
+  mpirun "${flags[@]}" -np 4 "$build/bin/drift" run data/scenes/vortex.toml \
+    --set output.initial_csv=initial.csv --set output.final_csv=final.csv
+fi

@@ -387,11 +387,8 @@ std::string describe_keys() {
   for (const auto& r : rules()) {
     toml::table one;
     r.emit(one, defaults);
-    std::ostringstream v;
-    // The emitted value sits at the end of the dotted path.
     const toml::node* n = one.at_path(r.path).node();
-    if (n) n->visit([&](auto&& x) { v << x; });
-    os << r.path << " = " << v.str() << "\n    " << r.doc << "; " << r.accepted << "\n";
+    os << r.path << " = " << (n ? show(*n) : "") << "\n    " << r.doc << "; " << r.accepted << "\n";
   }
   return os.str();
 }

@@ -16,7 +16,7 @@ enum class Distribution { uniform, gaussian, lattice };
 struct InitialSpec {
   Distribution kind = Distribution::gaussian;
   std::uint64_t seed = 1;
-  std::uint64_t count = 0;
+  std::uint64_t count = 4096;  ///< the paper's vortex run (2^12)
   double mean_x = 0.5, mean_y = 0.5, sigma = 0.1;  ///< gaussian
   double region_lo_x = 0, region_lo_y = 0;         ///< uniform / lattice: the filled rectangle
   double region_hi_x = 1, region_hi_y = 1;
