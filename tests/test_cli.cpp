@@ -105,6 +105,11 @@ TEST_F(Cli, UnknownPrecision) {
 TEST_F(Cli, BadDomain) {
   expect_bad("--set domain.hi=[0.0,1.0]", "keys 'domain.lo' and 'domain.hi' must satisfy lo < hi on both axes");
 }
+TEST_F(Cli, DecompositionDoesNotMatchRanks) {
+  expect_bad("--set decomposition.px=2", "scene key 'decomposition.px' = 2 does not divide the 1 MPI ranks");
+  expect_bad("--set decomposition.px=2 --set decomposition.py=2",
+             "scene key 'decomposition.px' x 'decomposition.py' = 2 x 2 = 4 does not match the 1 MPI ranks");
+}
 TEST_F(Cli, MalformedToml) {
   write(scene_, "[time\ndt = 1\n");
   expect_bad("", scene_ + ":1:");

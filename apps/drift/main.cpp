@@ -99,14 +99,15 @@ int run(MPI_Comm comm, const RunArgs& a) {
     if (out.empty()) out = "out/" + scene.name;
   });
   if (code) return code;
-  code = collective(comm, [&] {
-    if (rank == 0) drift::prepare_output_dir(out);
-  });
-  if (code) return code;
+  // Everything that can reject the input runs before the output directory is made.
   const drift::BackendKind want = a.backend == "cuda" ? drift::BackendKind::cuda
                                   : a.backend == "omp" ? drift::BackendKind::omp
                                                        : drift::BackendKind::automatic;
   code = collective(comm, [&] { engine = drift::make_engine(scene, want, comm); });
+  if (code) return code;
+  code = collective(comm, [&] {
+    if (rank == 0) drift::prepare_output_dir(out);
+  });
   if (code) return code;
   code = collective(comm, [&] {
     if (rank == 0) drift::write_file_atomic(out + "/config.toml", drift::to_toml(scene));
