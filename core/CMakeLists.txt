@@ -1,4 +1,5 @@
 add_library(drift_core STATIC
+  src/balance.cpp
   src/defrag.cpp
   src/engine.cpp
   src/omp_engine.cpp

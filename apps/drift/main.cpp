@@ -149,6 +149,7 @@ int run(MPI_Comm comm, const RunArgs& a) {
     }
     const std::string summary = drift::summary_json(*engine, wall, setup);
     if (rank == 0) {
+      drift::write_load_csv(out + "/balance.csv", engine->load_history());
       drift::write_file_atomic(out + "/summary.json", summary);
       std::fprintf(stderr, "drift: done: %lld steps in %.3f s (%.3g particle-steps/s), t = %.6g; wrote %s/\n",
                    (long long)engine->step(), wall, wall > 0 ? n * double(engine->step()) / wall : 0.0,

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -52,6 +53,18 @@ void write_particles_csv(const std::string& path, const ParticleData& p) {
   for (std::size_t i = 0; i < p.size(); ++i) {
     const int n = std::snprintf(line, sizeof line, "%llu,%.17g,%.17g\n",
                                 static_cast<unsigned long long>(p.id[i]), p.x[i], p.y[i]);
+    out.append(line, std::size_t(n));
+  }
+  write_file_atomic(path, out);
+}
+
+void write_load_csv(const std::string& path, const std::vector<LoadRecord>& h) {
+  std::string out = "step,t,max_over_min,max_over_mean,balanced\n";
+  char line[128];
+  for (const auto& r : h) {
+    const double mm = r.min > 0 ? double(r.max) / double(r.min) : HUGE_VAL;
+    const int n = std::snprintf(line, sizeof line, "%lld,%.10g,%.6g,%.6g,%d\n", static_cast<long long>(r.step), r.t,
+                                mm, r.max_over_mean, r.balanced ? 1 : 0);
     out.append(line, std::size_t(n));
   }
   write_file_atomic(path, out);
@@ -110,6 +123,21 @@ std::string summary_json(const Engine& e, double wall, double setup) {
                     {"gpu_aware_mpi", ms.gpu_aware}};
   j["load"] = {{"max", lmax}, {"min", lmin}, {"mean", double(lsum) / P},
                {"max_over_mean", lsum > 0 ? double(lmax) * P / double(lsum) : 0.0}};
+  {
+    const auto& h = e.load_history();
+    long long balances = 0;
+    double worst = 0, sum = 0;
+    for (const auto& l : h) {
+      balances += l.balanced;
+      worst = std::max(worst, l.max_over_mean);
+      sum += l.max_over_mean;
+    }
+    j["balance"] = {{"mode", to_string(s.balance.mode)},
+                    {"balances", balances},
+                    {"max_over_mean_final", h.empty() ? 1.0 : h.back().max_over_mean},
+                    {"max_over_mean_worst", worst},
+                    {"max_over_mean_average", h.empty() ? 1.0 : sum / double(h.size())}};
+  }
   const auto& r = e.resort();
   j["defrag"] = {{"mode", to_string(s.defrag)},
                  {"resorts_rank0", r.sorts()},

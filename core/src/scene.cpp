@@ -33,6 +33,10 @@ const char* to_string(GpuAwareMpi g) {
   return g == GpuAwareMpi::auto_ ? "auto" : g == GpuAwareMpi::on ? "on" : "off";
 }
 
+const char* to_string(BalanceMode m) {
+  return m == BalanceMode::off ? "off" : m == BalanceMode::every ? "every" : "threshold";
+}
+
 namespace {
 
 /// A value that failed its rule; the caller adds the key and the source.
@@ -238,6 +242,25 @@ const std::vector<KeyRule>& rules() {
       integer("memory.sort_interval", "an integer >= 1",
               "interval: steps between re-sorts; auto: the first interval", REF(sort_interval), 1,
               1 << 30),
+      choice("balance.mode", {"off", "every", "threshold"},
+             "slice-grid load balance: never, every balance.every steps, or when a rank deviates from "
+             "the even share by more than balance.threshold",
+             [](Scene& s, const std::string& v) {
+               s.balance.mode = v == "every" ? BalanceMode::every
+                                : v == "threshold" ? BalanceMode::threshold : BalanceMode::off;
+             },
+             [](const Scene& s) { return to_string(s.balance.mode); }),
+      integer("balance.every", "an integer >= 1", "every: steps between balances", REF(balance.every), 1, 1 << 30),
+      number("balance.threshold", "a finite number > 0", "threshold: the largest tolerated |N_i - N/P| / (N/P)",
+             REF(balance.threshold), positive),
+      number("balance.tolerance", "a finite number > 0", "a cut is final within this fraction of the even share",
+             REF(balance.tolerance), positive),
+      integer("balance.cells", "an integer from 2 to 65536", "cells per histogram pass", REF(balance.cells), 2, 65536),
+      integer("balance.max_levels", "an integer from 1 to 64", "histogram passes per axis (recursive refinement)",
+              REF(balance.max_levels), 1, 64),
+      number("balance.min_width", "a finite number in (0, 1)",
+             "narrowest subdomain as a fraction of the domain side", REF(balance.min_width),
+             [](double v) { return v > 0 && v < 1; }),
       text("output.initial_csv", "write id,x,y of the initial state to this file in OUT",
            REF(initial_csv)),
       text("output.final_csv", "write id,x,y of the final state to this file in OUT", REF(final_csv)),

@@ -34,6 +34,15 @@ struct MigrationStats {
   bool gpu_aware = false;     ///< device buffers handed to MPI directly
 };
 
+/// The load after one step (one allreduce): the counts' spread over the ranks.
+struct LoadRecord {
+  std::int64_t step;
+  double t;
+  std::int64_t max, min;  ///< particles on the fullest and the emptiest rank
+  double max_over_mean;
+  bool balanced;  ///< the balancer ran in this step (the counts are after it)
+};
+
 class Engine {
  public:
   virtual ~Engine() = default;
@@ -55,6 +64,12 @@ class Engine {
   virtual ParticleData local_particles() const = 0;
   /// All particles on `root`, sorted by id (collective; the other ranks get an empty set).
   virtual ParticleData gather_particles(int root) const = 0;
+
+  /// Moves the slice-grid cuts so that every rank holds the even share (to the scene's
+  /// balance.tolerance) and moves the particles to their new owners (collective).
+  virtual void rebalance() = 0;
+  /// The load after every step so far (and after setup, as step 0).
+  virtual const std::vector<LoadRecord>& load_history() const = 0;
 
   virtual const SliceGrid& grid() const = 0;
   virtual const PhaseTimers& timers() const = 0;

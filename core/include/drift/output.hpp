@@ -18,6 +18,10 @@ void write_file_atomic(const std::string& path, const std::string& text);
 /// Writes "id,x,y" rows with 17 significant digits (round-trip exact for float64).
 void write_particles_csv(const std::string& path, const ParticleData& p);
 
+/// Writes the load history as "step,t,max_over_min,max_over_mean,balanced" (max/min is inf
+/// while some rank is empty).
+void write_load_csv(const std::string& path, const std::vector<LoadRecord>& history);
+
 /// The run summary as JSON (collective: phase times are reduced over the ranks;
 /// the result is meaningful on rank 0). `wall_seconds` is the stepping time.
 std::string summary_json(const Engine& engine, double wall_seconds, double setup_seconds);

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "drift/balance.hpp"
 #include "drift/defrag.hpp"
 #include "drift/domain.hpp"
 #include "drift/fields.hpp"
@@ -41,6 +42,8 @@ struct Scene {
   DefragMode defrag = DefragMode::compact;
   int sort_interval = 100;
 
+  BalanceOptions balance;
+
   std::string initial_csv, final_csv;  ///< file names under the output directory; empty = off
   double progress_seconds = 2.0;       ///< progress line period on rank 0; 0 = off
 
@@ -67,5 +70,6 @@ const char* to_string(Boundary b);
 const char* to_string(Distribution d);
 const char* to_string(DefragMode m);
 const char* to_string(GpuAwareMpi g);
+const char* to_string(BalanceMode m);
 
 }  // namespace drift

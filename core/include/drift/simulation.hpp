@@ -14,6 +14,7 @@
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 
+#include "drift/balancer.hpp"
 #include "drift/domain.hpp"
 #include "drift/engine.hpp"
 #include "drift/fields.hpp"
@@ -41,6 +42,17 @@ struct AdvanceKernel {
     x[i] = p.x;
     y[i] = p.y;
     dest[i] = grid.owner(double(p.x), double(p.y));
+  }
+};
+
+/// Looks up every particle's owner in a new grid.
+template <class Real>
+struct RelabelKernel {
+  const Real *x, *y;
+  int* dest;
+  SliceGridView grid;
+  DRIFT_INLINE void operator()(std::size_t i) const {
+    if (dest[i] != kHole) dest[i] = grid.owner(double(x[i]), double(y[i]));
   }
 };
 
@@ -153,6 +165,19 @@ class Simulation final : public Engine {
     return sorted;
   }
 
+  void rebalance() override {
+    ScopedPhase t(timers_, Phase::balance);
+    grid_ = balance_slice_grid(store_, grid_, scene_.domain(), scene_.balance, total_, comm_);
+    upload_grid();
+    thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+                     thrust::counting_iterator<std::size_t>(store_.slots()),
+                     RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_});
+    t.stop();
+    migrator_->exchange(store_, scene_.defrag == DefragMode::compact, timers_);
+    ++balances_;
+  }
+  const std::vector<LoadRecord>& load_history() const override { return load_; }
+
   const SliceGrid& grid() const override { return grid_; }
   const PhaseTimers& timers() const override { return timers_; }
   const MigrationStats& migration_stats() const override { return migrator_->stats(); }
@@ -203,6 +228,30 @@ class Simulation final : public Engine {
     // Every particle goes straight to its owner, however far (multi-hop in one exchange).
     PhaseTimers setup;
     migrator_->exchange(store_, true, setup);
+    total_ = std::uint64_t(global_count());
+    record_load(false);
+  }
+
+  /// One allreduce: the fullest and the emptiest rank (the total is conserved).
+  LoadRecord measure_load(bool balanced) const {
+    long long v[2] = {store_.live(), -store_.live()}, r[2] = {0, 0};
+    MPI_Allreduce(v, r, 2, MPI_LONG_LONG, MPI_MAX, comm_);
+    const double mean = double(total_) / size_;
+    return {step_, time(), r[0], -r[1], mean > 0 ? double(r[0]) / mean : 1.0, balanced};
+  }
+  void record_load(bool balanced) { load_.push_back(measure_load(balanced)); }
+
+  bool balance_due(const LoadRecord& l) const {
+    const BalanceOptions& b = scene_.balance;
+    switch (b.mode) {
+      case BalanceMode::every: return step_ % b.every == 0;
+      case BalanceMode::threshold: {
+        const double mean = double(total_) / size_;
+        if (mean <= 0) return false;
+        return std::max(double(l.max) - mean, mean - double(l.min)) / mean > b.threshold;  // eq. 28
+      }
+      default: return false;
+    }
   }
 
   void one_step() {
@@ -235,6 +284,12 @@ class Simulation final : public Engine {
         resort_.record_sort(t.stop());
       }
     }
+    LoadRecord load = measure_load(false);
+    if (balance_due(load)) {
+      rebalance();
+      load = measure_load(true);
+    }
+    load_.push_back(load);
   }
 
   Scene scene_;
@@ -249,6 +304,9 @@ class Simulation final : public Engine {
   ResortScheduler resort_;
   PhaseTimers timers_;
   std::int64_t step_ = 0;
+  std::uint64_t total_ = 0;
+  std::int64_t balances_ = 0;
+  std::vector<LoadRecord> load_;
 };
 
 }  // namespace drift
