@@ -1,0 +1,160 @@
+// The slice-grid load balancer under mpiexec: balanced loads within the stated
+// tolerance, nothing lost, owners right, deterministic cuts, unchanged physics,
+// and pathological inputs that must not hang or collapse a subdomain.
+#include <gtest/gtest.h>
+
+#include "drift/balance.hpp"
+#include "drift/initial.hpp"
+#include "helpers.hpp"
+
+namespace drift::test {
+namespace {
+
+int world_size() {
+  int s = 1;
+  MPI_Comm_size(MPI_COMM_WORLD, &s);
+  return s;
+}
+
+const char* kBlob = R"(
+[particles]
+count = 100000
+distribution = "gaussian"
+mean = [0.3, 0.7]
+sigma = 0.08
+[balance]
+tolerance = 0.01
+[time]
+dt = 0.01
+steps = 0
+)";
+
+void expect_conserved_and_owned(const Engine& e, std::uint64_t n) {
+  const ParticleData p = e.local_particles();
+  long long count = (long long)p.size(), all = 0, bad = 0, bad_all = 0;
+  std::uint64_t h = 0, h_all = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    h += mix64(p.id[i]);
+    bad += e.grid().owner(p.x[i], p.y[i]) != e.rank();
+  }
+  MPI_Allreduce(&count, &all, 1, MPI_LONG_LONG, MPI_SUM, e.comm());
+  MPI_Allreduce(&bad, &bad_all, 1, MPI_LONG_LONG, MPI_SUM, e.comm());
+  MPI_Allreduce(&h, &h_all, 1, MPI_UINT64_T, MPI_SUM, e.comm());
+  std::uint64_t want = 0;
+  for (std::uint64_t i = 0; i < n; ++i) want += mix64(i);
+  EXPECT_EQ(all, (long long)n);
+  EXPECT_EQ(h_all, want);
+  EXPECT_EQ(bad_all, 0);
+}
+
+TEST(Balance, OneBalanceEvensTheLoad) {
+  auto e = make_engine(scene(kBlob), BackendKind::omp, MPI_COMM_WORLD);
+  const double before = e->load_history().back().max_over_mean;
+  e->rebalance();
+  long long v[2] = {e->local_count(), -e->local_count()}, r[2];
+  MPI_Allreduce(v, r, 2, MPI_LONG_LONG, MPI_MAX, MPI_COMM_WORLD);
+  const double mean = 100000.0 / world_size();
+  const double ratio = double(r[0]) / mean;
+  if (e->rank() == 0)
+    std::printf("%d ranks (%d x %d): max/mean %.4f before, %.4f after one balance; min %lld\n", world_size(),
+                e->grid().px(), e->grid().py(), before, ratio, -r[1]);
+  // Each rank's count is bounded by the errors of its four cuts: 4 x tolerance.
+  EXPECT_LE(ratio, 1.04);
+  EXPECT_GE(double(-r[1]) / mean, 0.96);
+  expect_conserved_and_owned(*e, 100000);
+}
+
+TEST(Balance, CutsAreDeterministic) {
+  auto a = make_engine(scene(kBlob), BackendKind::omp, MPI_COMM_WORLD);
+  auto b = make_engine(scene(kBlob), BackendKind::omp, MPI_COMM_WORLD);
+  a->rebalance();
+  b->rebalance();
+  EXPECT_TRUE(a->grid() == b->grid());
+}
+
+TEST(Balance, BalancingNeverChangesTrajectories) {
+  const std::vector<std::string> run = {"particles.count=5000", "time.steps=120"};
+  std::vector<std::string> every = run;
+  every.push_back("balance.mode=every");
+  every.push_back("balance.every=7");
+  std::vector<std::string> threshold = run;
+  threshold.push_back("balance.mode=threshold");
+  const ParticleData ref = run_and_gather(scene(kBlob, run), MPI_COMM_WORLD);
+  for (const auto& sets : {every, threshold}) {
+    const ParticleData p = run_and_gather(scene(kBlob, sets), MPI_COMM_WORLD);
+    ASSERT_EQ(p.size(), ref.size());
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      ASSERT_EQ(p.x[i], ref.x[i]);
+      ASSERT_EQ(p.y[i], ref.y[i]);
+    }
+  }
+}
+
+TEST(Balance, ThresholdTriggerKeepsTheLoadBelowIt) {
+  auto e = make_engine(scene(kBlob, {"particles.count=20000", "balance.mode=threshold", "balance.threshold=0.2"}),
+                       BackendKind::omp, MPI_COMM_WORLD);
+  e->advance(200);
+  for (const LoadRecord& l : e->load_history())
+    if (l.step > 0 && world_size() > 1) {
+      const double mean = 20000.0 / world_size();
+      EXPECT_LE((double(l.max) - mean) / mean, 0.2 + 1e-9) << "step " << l.step;
+    }
+  expect_conserved_and_owned(*e, 20000);
+}
+
+TEST(Balance, AllParticlesAtOnePointKeepMinimumWidth) {
+  // sigma far below min_width: every particle at (almost) the same point.
+  auto e = make_engine(scene(kBlob, {"particles.count=1000", "particles.sigma=1e-12", "balance.min_width=0.01"}),
+                       BackendKind::omp, MPI_COMM_WORLD);
+  e->rebalance();
+  for (int r = 0; r < e->grid().size(); ++r) {
+    const Box b = e->grid().subdomain(r);
+    EXPECT_GE(b.hi_x - b.lo_x, 0.01 - 1e-12);
+    EXPECT_GE(b.hi_y - b.lo_y, 0.01 - 1e-12);
+  }
+  expect_conserved_and_owned(*e, 1000);
+  e->advance(3);  // and the run goes on
+  expect_conserved_and_owned(*e, 1000);
+}
+
+TEST(Balance, FewerDistinctPositionsThanRanks) {
+  auto e = make_engine(scene(kBlob, {"particles.count=2", "particles.distribution=lattice"}), BackendKind::omp,
+                       MPI_COMM_WORLD);
+  e->rebalance();
+  expect_conserved_and_owned(*e, 2);
+}
+
+TEST(Balance, SingleColumnAndSingleRowLayouts) {
+  const std::string n = std::to_string(world_size());
+  for (const auto& layout : {std::vector<std::string>{"decomposition.px=1", "decomposition.py=" + n},
+                             std::vector<std::string>{"decomposition.px=" + n, "decomposition.py=1"}}) {
+    auto e = make_engine(scene(kBlob, layout), BackendKind::omp, MPI_COMM_WORLD);
+    e->rebalance();
+    long long v = e->local_count(), mx = 0;
+    MPI_Allreduce(&v, &mx, 1, MPI_LONG_LONG, MPI_MAX, MPI_COMM_WORLD);
+    EXPECT_LE(double(mx) / (100000.0 / world_size()), 1.03);
+    expect_conserved_and_owned(*e, 100000);
+  }
+}
+
+TEST(CutSearch, RefinesUntilWithinTolerance) {
+  // 100 particles in cell 2 of 4 on [0, 1): the cut for 2 parts lands inside that cell.
+  CutSearch s = start_cut_search({100}, {2}, 0.0, 1.0, 4);
+  ASSERT_EQ(s.cuts.size(), 1u);
+  EXPECT_TRUE(refine_cuts(s, {0, 0, 100, 0}, 1.0, 1e-9, false));
+  EXPECT_DOUBLE_EQ(s.cuts[0].lo, 0.5);
+  EXPECT_DOUBLE_EQ(s.cuts[0].hi, 0.75);
+  EXPECT_FALSE(refine_cuts(s, {25, 25, 25, 25}, 1.0, 1e-9, false));
+  EXPECT_DOUBLE_EQ(s.cuts[0].value, 0.625);
+}
+
+TEST(CutSearch, SeparatedCutsKeepMinimumWidth) {
+  const auto v = separate_cuts({0.5, 0.5, 0.5}, 4, 0.0, 1.0, 0.1);
+  ASSERT_EQ(v.size(), 5u);
+  for (int k = 0; k < 4; ++k) EXPECT_GE(v[k + 1] - v[k], 0.1 - 1e-12);
+  EXPECT_EQ(v.front(), 0.0);
+  EXPECT_EQ(v.back(), 1.0);
+}
+
+}  // namespace
+}  // namespace drift::test
