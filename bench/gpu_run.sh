@@ -43,7 +43,8 @@ case_() {  # case_ LABEL NP drift-run-args...
   local label=$1 np=$2
   shift 2
   rm -rf /tmp/drift-run
-  if mpirun -np "$np" "$B/drift" run "$@" --out /tmp/drift-run > /tmp/drift-run.log 2>&1; then
+  # --bind-to none: Open MPI binds a lone rank to one core, which would serialise its OpenMP threads.
+  if mpirun --bind-to none -np "$np" "$B/drift" run "$@" --out /tmp/drift-run > /tmp/drift-run.log 2>&1; then
     printf '{"label":"%s","np":%d,"summary":%s}\n' "$label" "$np" "$(tr -d '\n' < /tmp/drift-run/summary.json)" >> "$runs"
     echo "$label np=$np: $(grep -o '"particle_steps_per_second": [0-9.e+]*' /tmp/drift-run/summary.json)"
   else
@@ -51,6 +52,14 @@ case_() {  # case_ LABEL NP drift-run-args...
   fi
 }
 V=data/scenes/vortex.toml
+if want omp; then
+for prec in float64 float32; do
+  for n in 1000000 10000000; do
+    OMP_NUM_THREADS=$(nproc) case_ "vortex-omp-$prec-$n" 1 $V --backend omp --set precision=$prec \
+      --set particles.count=$n --set particles.sigma=0.15 --set time.steps=20 --set output.progress_seconds=0
+  done
+done
+fi
 if want vortex; then
 for prec in float64 float32; do
   for n in 1000000 10000000 100000000; do
@@ -72,7 +81,7 @@ for np in 1 2 4; do
     --set memory.defrag=interval --set memory.sort_interval=250 --set output.progress_seconds=0
 done
 # Re-sort interval: the paper's model (auto) against a sweep (paper Figs. 8-11 redone, 4 ranks, 2^24).
-for s in 10 25 50 100 250 1000000; do
+for s in 10 50 250 1000000; do
   case_ "uniform-interval-$s" 4 $U --backend cuda --set particles.count=16777216 --set time.steps=1000 \
     --set time.dt=0.002 --set memory.defrag=interval --set memory.sort_interval=$s --set output.progress_seconds=0
 done
