@@ -1,6 +1,7 @@
 // Small helpers shared by the tests.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <mpi.h>
 
 #include <cmath>
@@ -61,6 +62,27 @@ inline double slope(const std::vector<double>& dt, const std::vector<double>& er
     sxy += x * y;
   }
   return (n * sxy - sx * sy) / (n * sxx - sx * sx);
+}
+
+inline int world_rank() {
+  int r = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &r);
+  return r;
+}
+inline int world_size() {
+  int s = 1;
+  MPI_Comm_size(MPI_COMM_WORLD, &s);
+  return s;
+}
+
+/// Same ids, same float64 bits.
+inline void expect_bitwise_equal(const ParticleData& a, const ParticleData& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a.id[i], b.id[i]);
+    ASSERT_EQ(a.x[i], b.x[i]) << "id " << a.id[i];
+    ASSERT_EQ(a.y[i], b.y[i]) << "id " << a.id[i];
+  }
 }
 
 }  // namespace drift::test

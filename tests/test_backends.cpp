@@ -18,15 +18,6 @@ dt = 0.01
 steps = 200
 )";
 
-void expect_bitwise_equal(const ParticleData& a, const ParticleData& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    ASSERT_EQ(a.id[i], b.id[i]);
-    ASSERT_EQ(a.x[i], b.x[i]) << "id " << a.id[i];
-    ASSERT_EQ(a.y[i], b.y[i]) << "id " << a.id[i];
-  }
-}
-
 TEST(Reproducibility, SameSceneSameBitsAcrossRunsAndThreads) {
   const Scene s = scene(kVortex);
   const int threads = omp_get_max_threads();

@@ -10,12 +10,6 @@
 namespace drift::test {
 namespace {
 
-int world_size() {
-  int s = 1;
-  MPI_Comm_size(MPI_COMM_WORLD, &s);
-  return s;
-}
-
 const char* kBlob = R"(
 [particles]
 count = 100000
@@ -82,11 +76,7 @@ TEST(Balance, BalancingNeverChangesTrajectories) {
   const ParticleData ref = run_and_gather(scene(kBlob, run), MPI_COMM_WORLD);
   for (const auto& sets : {every, threshold}) {
     const ParticleData p = run_and_gather(scene(kBlob, sets), MPI_COMM_WORLD);
-    ASSERT_EQ(p.size(), ref.size());
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      ASSERT_EQ(p.x[i], ref.x[i]);
-      ASSERT_EQ(p.y[i], ref.y[i]);
-    }
+    expect_bitwise_equal(p, ref);
   }
 }
 

@@ -9,17 +9,6 @@
 namespace drift::test {
 namespace {
 
-int world_rank() {
-  int r = 0;
-  MPI_Comm_rank(MPI_COMM_WORLD, &r);
-  return r;
-}
-int world_size() {
-  int s = 1;
-  MPI_Comm_size(MPI_COMM_WORLD, &s);
-  return s;
-}
-
 /// Count and an order-free id checksum over all ranks.
 std::pair<long long, std::uint64_t> census(const Engine& e) {
   const ParticleData p = e.local_particles();
@@ -45,15 +34,6 @@ void expect_owned(const Engine& e) {
   long long all = 0;
   MPI_Allreduce(&bad, &all, 1, MPI_LONG_LONG, MPI_SUM, e.comm());
   EXPECT_EQ(all, 0) << "particles on a rank that does not own them";
-}
-
-void expect_bitwise_equal(const ParticleData& a, const ParticleData& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    ASSERT_EQ(a.id[i], b.id[i]);
-    ASSERT_EQ(a.x[i], b.x[i]) << "id " << a.id[i];
-    ASSERT_EQ(a.y[i], b.y[i]) << "id " << a.id[i];
-  }
 }
 
 const char* kCrossing = R"(
