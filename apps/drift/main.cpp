@@ -56,15 +56,7 @@ std::string read_scene_text(MPI_Comm comm, const std::string& path) {
   std::string text, err;
   if (rank == 0) {
     try {
-      FILE* f = std::fopen(path.c_str(), "rb");
-      if (!f) drift::load_scene(path);  // throws the canonical message
-      if (f) {
-        char buf[65536];
-        for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, n);
-        const bool bad = std::ferror(f);
-        std::fclose(f);
-        if (bad) throw drift::Error("cannot read scene file '" + path + "': read error");
-      }
+      text = drift::read_scene_file(path);
     } catch (const drift::Error& e) {
       err = e.what();
     }

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <functional>
 #include <limits>
 #include <map>
@@ -386,13 +385,20 @@ Scene parse_scene(const std::string& text, const std::string& source,
   return s;
 }
 
+std::string read_scene_file(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw Error("cannot read scene file '" + path + "': " + std::strerror(errno));
+  std::string text;
+  char buf[65536];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, n);
+  const int err = std::ferror(f) ? errno : 0;
+  std::fclose(f);
+  if (err) throw Error("cannot read scene file '" + path + "': " + std::strerror(err));
+  return text;
+}
+
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("cannot read scene file '" + path + "': " + std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw Error("cannot read scene file '" + path + "': read error");
-  return parse_scene(ss.str(), path, overrides);
+  return parse_scene(read_scene_file(path), path, overrides);
 }
 
 std::string to_toml(const Scene& s) {

@@ -56,6 +56,9 @@ struct Scene {
 Scene parse_scene(const std::string& toml_text, const std::string& source,
                   const std::vector<std::string>& overrides = {});
 
+/// The bytes of a scene file; throws drift::Error (exit code 2) naming the file and the reason.
+std::string read_scene_file(const std::string& path);
+
 /// Reads the file and calls parse_scene.
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides = {});
 

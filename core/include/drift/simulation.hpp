@@ -174,7 +174,6 @@ class Simulation final : public Engine {
                      RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_});
     t.stop();
     migrator_->exchange(store_, scene_.defrag == DefragMode::compact, timers_);
-    ++balances_;
   }
   const std::vector<LoadRecord>& load_history() const override { return load_; }
 
@@ -305,7 +304,6 @@ class Simulation final : public Engine {
   PhaseTimers timers_;
   std::int64_t step_ = 0;
   std::uint64_t total_ = 0;
-  std::int64_t balances_ = 0;
   std::vector<LoadRecord> load_;
 };
 
