@@ -73,8 +73,10 @@ TEST(Balance, BalancingNeverChangesTrajectories) {
   every.push_back("balance.every=7");
   std::vector<std::string> threshold = run;
   threshold.push_back("balance.mode=threshold");
+  std::vector<std::string> automatic = run;
+  automatic.push_back("balance.mode=auto");
   const ParticleData ref = run_and_gather(scene(kBlob, run), MPI_COMM_WORLD);
-  for (const auto& sets : {every, threshold}) {
+  for (const auto& sets : {every, threshold, automatic}) {
     const ParticleData p = run_and_gather(scene(kBlob, sets), MPI_COMM_WORLD);
     expect_bitwise_equal(p, ref);
   }
@@ -125,6 +127,29 @@ TEST(Balance, SingleColumnAndSingleRowLayouts) {
     EXPECT_LE(double(mx) / (100000.0 / world_size()), 1.03);
     expect_conserved_and_owned(*e, 100000);
   }
+}
+
+TEST(Balance, AutoModeBalancesAnImbalancedRun) {
+  auto e = make_engine(scene(kBlob, {"particles.count=20000", "balance.mode=auto"}), BackendKind::omp,
+                       MPI_COMM_WORLD);
+  e->advance(50);
+  int balances = 0;
+  for (const LoadRecord& l : e->load_history()) balances += l.balanced;
+  if (world_size() > 1) {
+    EXPECT_GE(balances, 1);
+    EXPECT_LT(e->load_history().back().max_over_mean, 1.5);
+  }
+  expect_conserved_and_owned(*e, 20000);
+}
+
+TEST(AutoBalanceRule, BalancesOnceTheLossExceedsTheCost) {
+  AutoBalanceRule r;
+  EXPECT_TRUE(r.record(1.0, 2.0));  // no cost known yet: balance at the first loss
+  r.balanced(3.0);
+  EXPECT_FALSE(r.record(1.0, 1.0));  // balanced steps lose nothing
+  EXPECT_FALSE(r.record(2.0, 2.0));  // lost 1.0 of 3.0
+  EXPECT_FALSE(r.record(2.0, 2.0));  // lost 2.0
+  EXPECT_TRUE(r.record(4.0, 2.0));   // lost 4.0 > 3.0
 }
 
 TEST(CutSearch, RefinesUntilWithinTolerance) {

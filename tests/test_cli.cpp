@@ -104,7 +104,7 @@ TEST_F(Cli, UnknownPrecision) {
 }
 TEST_F(Cli, BadBalanceKeys) {
   expect_bad("--set balance.mode=sometimes",
-             "key 'balance.mode' must be one of \"off\", \"every\", \"threshold\" (got \"sometimes\")");
+             "key 'balance.mode' must be one of \"off\", \"every\", \"threshold\", \"auto\" (got \"sometimes\")");
   expect_bad("--set balance.cells=1", "key 'balance.cells' must be an integer from 2 to 65536 (got 1)");
   expect_bad("--set balance.min_width=1.5", "key 'balance.min_width' must be a finite number in (0, 1) (got 1.5)");
   expect_bad("--set balance.threshold=0", "key 'balance.threshold' must be a finite number > 0 (got 0)");

@@ -33,7 +33,8 @@ const char* to_string(GpuAwareMpi g) {
 }
 
 const char* to_string(BalanceMode m) {
-  return m == BalanceMode::off ? "off" : m == BalanceMode::every ? "every" : "threshold";
+  return m == BalanceMode::off ? "off" : m == BalanceMode::every ? "every"
+                                  : m == BalanceMode::threshold ? "threshold" : "auto";
 }
 
 namespace {
@@ -241,12 +242,14 @@ const std::vector<KeyRule>& rules() {
       integer("memory.sort_interval", "an integer >= 1",
               "interval: steps between re-sorts; auto: the first interval", REF(sort_interval), 1,
               1 << 30),
-      choice("balance.mode", {"off", "every", "threshold"},
-             "slice-grid load balance: never, every balance.every steps, or when a rank deviates from "
-             "the even share by more than balance.threshold",
+      choice("balance.mode", {"off", "every", "threshold", "auto"},
+             "slice-grid load balance: never, every balance.every steps, when a rank deviates from "
+             "the even share by more than balance.threshold, or when the time lost to imbalance "
+             "exceeds the cost of a balance",
              [](Scene& s, const std::string& v) {
                s.balance.mode = v == "every" ? BalanceMode::every
-                                : v == "threshold" ? BalanceMode::threshold : BalanceMode::off;
+                                : v == "threshold" ? BalanceMode::threshold
+                                : v == "auto" ? BalanceMode::auto_ : BalanceMode::off;
              },
              [](const Scene& s) { return to_string(s.balance.mode); }),
       integer("balance.every", "an integer >= 1", "every: steps between balances", REF(balance.every), 1, 1 << 30),

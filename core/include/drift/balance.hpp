@@ -12,7 +12,33 @@
 
 namespace drift {
 
-enum class BalanceMode { off, every, threshold };
+/// off: never. every: every N steps. threshold: when a rank deviates from the even share
+/// by more than the threshold (eq. 28). auto: when the time lost to imbalance since the
+/// last balance exceeds what the last balance cost (see AutoBalanceRule).
+enum class BalanceMode { off, every, threshold, auto_ };
+
+/// The auto trigger, a ski-rental rule: a step whose slowest rank holds max particles
+/// where mean would do loses (1 - mean/max) of its time; once the losses accumulated
+/// since the last balance exceed the measured cost of that balance, balancing pays, and
+/// the rule never spends more than twice what an oracle would.
+class AutoBalanceRule {
+ public:
+  /// Records one step of `seconds` (the slowest rank's) at the given load; true when due.
+  bool record(double seconds, double max_over_mean) {
+    if (max_over_mean > 1) lost_ += seconds * (1 - 1 / max_over_mean);
+    return lost_ > cost_;
+  }
+  /// Records a balance that took `seconds`.
+  void balanced(double seconds) {
+    cost_ = seconds;
+    lost_ = 0;
+  }
+  double lost() const { return lost_; }
+  double cost() const { return cost_; }
+
+ private:
+  double lost_ = 0, cost_ = 0;
+};
 
 struct BalanceOptions {
   BalanceMode mode = BalanceMode::off;

@@ -231,18 +231,21 @@ class Simulation final : public Engine {
     record_load(false);
   }
 
-  /// One allreduce: the fullest and the emptiest rank (the total is conserved).
-  LoadRecord measure_load(bool balanced) const {
-    long long v[2] = {store_.live(), -store_.live()}, r[2] = {0, 0};
-    MPI_Allreduce(v, r, 2, MPI_LONG_LONG, MPI_MAX, comm_);
+  /// One allreduce: the fullest and the emptiest rank (the total is conserved) and the
+  /// slowest rank's step time. Counts travel as doubles: exact below 2^53.
+  LoadRecord measure_load(bool balanced, double step_seconds = 0) {
+    double v[3] = {double(store_.live()), -double(store_.live()), step_seconds}, r[3] = {0, 0, 0};
+    MPI_Allreduce(v, r, 3, MPI_DOUBLE, MPI_MAX, comm_);
+    slowest_step_ = r[2];
     const double mean = double(total_) / size_;
-    return {step_, time(), r[0], -r[1], mean > 0 ? double(r[0]) / mean : 1.0, balanced};
+    return {step_, time(), std::int64_t(r[0]), std::int64_t(-r[1]), mean > 0 ? r[0] / mean : 1.0, balanced};
   }
   void record_load(bool balanced) { load_.push_back(measure_load(balanced)); }
 
-  bool balance_due(const LoadRecord& l) const {
+  bool balance_due(const LoadRecord& l) {
     const BalanceOptions& b = scene_.balance;
     switch (b.mode) {
+      case BalanceMode::auto_: return auto_rule_.record(slowest_step_, l.max_over_mean);
       case BalanceMode::every: return step_ % b.every == 0;
       case BalanceMode::threshold: {
         const double mean = double(total_) / size_;
@@ -283,10 +286,13 @@ class Simulation final : public Engine {
         resort_.record_sort(t.stop());
       }
     }
-    LoadRecord load = measure_load(false);
+    LoadRecord load =
+        measure_load(false, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     if (balance_due(load)) {
+      const auto b0 = std::chrono::steady_clock::now();
       rebalance();
-      load = measure_load(true);
+      load = measure_load(true, std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count());
+      auto_rule_.balanced(slowest_step_);
     }
     load_.push_back(load);
   }
@@ -305,6 +311,8 @@ class Simulation final : public Engine {
   std::int64_t step_ = 0;
   std::uint64_t total_ = 0;
   std::vector<LoadRecord> load_;
+  AutoBalanceRule auto_rule_;
+  double slowest_step_ = 0;
 };
 
 }  // namespace drift
