@@ -190,7 +190,7 @@ TEST(Scene, ResolvedTomlRoundTrips) {
 }
 
 TEST(Scene, ShippedScenesAreValid) {
-  for (const char* name : {"vortex", "uniform", "rotation"}) {
+  for (const char* name : {"vortex", "uniform", "rotation", "vortex_balanced", "rotation_balanced"}) {
     const Scene s = load_scene(std::string(DRIFT_SCENES) + "/" + name + ".toml");
     EXPECT_EQ(s.name, name);
   }
