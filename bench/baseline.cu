@@ -71,9 +71,10 @@ void bench_plain(std::size_t n, int steps) {
   float ms = 0;
   cudaEventElapsedTime(&ms, a, e);
   const double per = ms * 1e-3 / steps;
-  std::printf("{\"bench\":\"plain_rk4_vortex\",\"precision\":\"%s\",\"n\":%zu,\"steps\":%d,\"seconds_per_step\":%.6e,"
-              "\"particle_steps_per_second\":%.4e}\n",
-              sizeof(Real) == 8 ? "float64" : "float32", n, steps, per, double(n) / per);
+  std::printf(
+      "{\"bench\":\"plain_rk4_vortex\",\"precision\":\"%s\",\"n\":%zu,\"steps\":%d,\"seconds_per_step\":%.6e,"
+      "\"particle_steps_per_second\":%.4e}\n",
+      sizeof(Real) == 8 ? "float64" : "float32", n, steps, per, double(n) / per);
   cudaFree(x0);
   cudaFree(y0);
   cudaFree(x);
@@ -123,9 +124,10 @@ void bench_sort(std::size_t n) {
   thrust::sort(d.begin(), d.end());
   cudaDeviceSynchronize();
   const double gpu = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("{\"bench\":\"sort_4M_keys\",\"n\":%zu,\"cpu_std_sort_seconds\":%.6e,\"gpu_thrust_sort_seconds\":%.6e,"
-              "\"gpu_with_pcie_seconds\":%.6e}\n",
-              n, cpu, gpu, gpu_pcie);
+  std::printf(
+      "{\"bench\":\"sort_4M_keys\",\"n\":%zu,\"cpu_std_sort_seconds\":%.6e,\"gpu_thrust_sort_seconds\":%.6e,"
+      "\"gpu_with_pcie_seconds\":%.6e}\n",
+      n, cpu, gpu, gpu_pcie);
 }
 
 }  // namespace

@@ -74,8 +74,8 @@ TEST(Convergence, VortexAtHalfPeriodAgainstFineReference) {
   const ParticleData ref = run(kVortex, "rk4", t_end, 12800);
   for (const Case& c : kCases) {
     std::vector<double> dts, errs;
-    const std::vector<int> steps = c.order == 1 ? std::vector<int>{800, 1600, 3200, 6400}
-                                                : std::vector<int>{100, 200, 400, 800};
+    const std::vector<int> steps =
+        c.order == 1 ? std::vector<int>{800, 1600, 3200, 6400} : std::vector<int>{100, 200, 400, 800};
     for (int n : steps) {
       dts.push_back(t_end / n);
       errs.push_back(max_distance(run(kVortex, c.integrator, t_end, n), ref));
@@ -103,8 +103,8 @@ TEST(Convergence, VortexReturnToStartAtFullPeriod) {
   const Case measured[] = {{"euler", 1}, {"heun", 3}, {"rk4", 5}};
   for (const Case& c : measured) {
     std::vector<double> dts, errs;
-    const std::vector<int> steps = c.order == 1 ? std::vector<int>{800, 1600, 3200, 6400}
-                                                : std::vector<int>{100, 200, 400, 800};
+    const std::vector<int> steps =
+        c.order == 1 ? std::vector<int>{800, 1600, 3200, 6400} : std::vector<int>{100, 200, 400, 800};
     for (int n : steps) {
       dts.push_back(T / n);
       errs.push_back(max_distance(run(kVortex, c.integrator, T, n), start));

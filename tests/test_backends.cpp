@@ -60,8 +60,10 @@ TEST(Backends, CudaAgreesWithOpenMp) {
   const double err = max_distance(omp, gpu);
   std::printf("cuda vs omp after 200 vortex steps (float64): max distance %.3e\n", err);
   EXPECT_LT(err, 1e-11);
-  const ParticleData omp32 = run_and_gather(scene(kVortex, {"precision=float32"}), MPI_COMM_WORLD, BackendKind::omp);
-  const ParticleData gpu32 = run_and_gather(scene(kVortex, {"precision=float32"}), MPI_COMM_WORLD, BackendKind::cuda);
+  const ParticleData omp32 =
+      run_and_gather(scene(kVortex, {"precision=float32"}), MPI_COMM_WORLD, BackendKind::omp);
+  const ParticleData gpu32 =
+      run_and_gather(scene(kVortex, {"precision=float32"}), MPI_COMM_WORLD, BackendKind::cuda);
   const double err32 = max_distance(omp32, gpu32);
   std::printf("cuda vs omp after 200 vortex steps (float32): max distance %.3e\n", err32);
   EXPECT_LT(err32, 1e-4);

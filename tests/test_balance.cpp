@@ -83,8 +83,9 @@ TEST(Balance, BalancingNeverChangesTrajectories) {
 }
 
 TEST(Balance, ThresholdTriggerKeepsTheLoadBelowIt) {
-  auto e = make_engine(scene(kBlob, {"particles.count=20000", "balance.mode=threshold", "balance.threshold=0.2"}),
-                       BackendKind::omp, MPI_COMM_WORLD);
+  auto e =
+      make_engine(scene(kBlob, {"particles.count=20000", "balance.mode=threshold", "balance.threshold=0.2"}),
+                  BackendKind::omp, MPI_COMM_WORLD);
   e->advance(200);
   for (const LoadRecord& l : e->load_history())
     if (l.step > 0 && world_size() > 1) {
@@ -96,8 +97,9 @@ TEST(Balance, ThresholdTriggerKeepsTheLoadBelowIt) {
 
 TEST(Balance, AllParticlesAtOnePointKeepMinimumWidth) {
   // sigma far below min_width: every particle at (almost) the same point.
-  auto e = make_engine(scene(kBlob, {"particles.count=1000", "particles.sigma=1e-12", "balance.min_width=0.01"}),
-                       BackendKind::omp, MPI_COMM_WORLD);
+  auto e =
+      make_engine(scene(kBlob, {"particles.count=1000", "particles.sigma=1e-12", "balance.min_width=0.01"}),
+                  BackendKind::omp, MPI_COMM_WORLD);
   e->rebalance();
   for (int r = 0; r < e->grid().size(); ++r) {
     const Box b = e->grid().subdomain(r);
@@ -110,8 +112,8 @@ TEST(Balance, AllParticlesAtOnePointKeepMinimumWidth) {
 }
 
 TEST(Balance, FewerDistinctPositionsThanRanks) {
-  auto e = make_engine(scene(kBlob, {"particles.count=2", "particles.distribution=lattice"}), BackendKind::omp,
-                       MPI_COMM_WORLD);
+  auto e = make_engine(scene(kBlob, {"particles.count=2", "particles.distribution=lattice"}),
+                       BackendKind::omp, MPI_COMM_WORLD);
   e->rebalance();
   expect_conserved_and_owned(*e, 2);
 }

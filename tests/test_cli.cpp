@@ -81,36 +81,64 @@ TEST_F(Cli, UnknownKey) {
   write(scene_, "[time]\ndtt = 0.1\n");
   expect_bad("", "unknown key 'time.dtt'");
 }
-TEST_F(Cli, UnknownKeyFromSet) { expect_bad("--set time.dtt=1", "--set 'time.dtt=1': unknown key 'time.dtt'"); }
-TEST_F(Cli, SetWithoutEquals) { expect_bad("--set time.dt", "--set 'time.dt': expected key=value"); }
-TEST_F(Cli, WrongType) { expect_bad("--set particles.count=\\\"many\\\"", "key 'particles.count' must be an integer >= 1 (got \"many\")"); }
-TEST_F(Cli, CountZero) { expect_bad("--set particles.count=0", "key 'particles.count' must be an integer >= 1 (got 0)"); }
-TEST_F(Cli, CountNegative) { expect_bad("--set particles.count=-5", "key 'particles.count' must be an integer >= 1 (got -5)"); }
-TEST_F(Cli, DtZero) { expect_bad("--set time.dt=0", "key 'time.dt' must be a finite number > 0 (got 0)"); }
-TEST_F(Cli, DtNegative) { expect_bad("--set time.dt=-0.1", "key 'time.dt' must be a finite number > 0 (got -0.1)"); }
-TEST_F(Cli, DtNotFinite) { expect_bad("--set time.dt=inf", "key 'time.dt' must be a finite number > 0 (got inf)"); }
-TEST_F(Cli, DtNaN) { expect_bad("--set time.dt=nan", "key 'time.dt' must be a finite number > 0 (got nan)"); }
-TEST_F(Cli, StepsNegative) { expect_bad("--set time.steps=-1", "key 'time.steps' must be an integer >= 0 (got -1)"); }
-TEST_F(Cli, SigmaZero) { expect_bad("--set particles.sigma=0", "key 'particles.sigma' must be a finite number > 0 (got 0)"); }
+TEST_F(Cli, UnknownKeyFromSet) {
+  expect_bad("--set time.dtt=1", "--set 'time.dtt=1': unknown key 'time.dtt'");
+}
+TEST_F(Cli, SetWithoutEquals) {
+  expect_bad("--set time.dt", "--set 'time.dt': expected key=value");
+}
+TEST_F(Cli, WrongType) {
+  expect_bad("--set particles.count=\\\"many\\\"",
+             "key 'particles.count' must be an integer >= 1 (got \"many\")");
+}
+TEST_F(Cli, CountZero) {
+  expect_bad("--set particles.count=0", "key 'particles.count' must be an integer >= 1 (got 0)");
+}
+TEST_F(Cli, CountNegative) {
+  expect_bad("--set particles.count=-5", "key 'particles.count' must be an integer >= 1 (got -5)");
+}
+TEST_F(Cli, DtZero) {
+  expect_bad("--set time.dt=0", "key 'time.dt' must be a finite number > 0 (got 0)");
+}
+TEST_F(Cli, DtNegative) {
+  expect_bad("--set time.dt=-0.1", "key 'time.dt' must be a finite number > 0 (got -0.1)");
+}
+TEST_F(Cli, DtNotFinite) {
+  expect_bad("--set time.dt=inf", "key 'time.dt' must be a finite number > 0 (got inf)");
+}
+TEST_F(Cli, DtNaN) {
+  expect_bad("--set time.dt=nan", "key 'time.dt' must be a finite number > 0 (got nan)");
+}
+TEST_F(Cli, StepsNegative) {
+  expect_bad("--set time.steps=-1", "key 'time.steps' must be an integer >= 0 (got -1)");
+}
+TEST_F(Cli, SigmaZero) {
+  expect_bad("--set particles.sigma=0", "key 'particles.sigma' must be a finite number > 0 (got 0)");
+}
 TEST_F(Cli, UnknownField) {
   expect_bad("--set field.type=swirl",
              "key 'field.type' must be one of \"uniform\", \"vortex\", \"rotation\" (got \"swirl\")");
 }
 TEST_F(Cli, UnknownIntegrator) {
-  expect_bad("--set integrator=rk5", "key 'integrator' must be one of \"euler\", \"heun\", \"rk4\" (got \"rk5\")");
+  expect_bad("--set integrator=rk5",
+             "key 'integrator' must be one of \"euler\", \"heun\", \"rk4\" (got \"rk5\")");
 }
 TEST_F(Cli, UnknownPrecision) {
-  expect_bad("--set precision=float16", "key 'precision' must be one of \"float64\", \"float32\" (got \"float16\")");
+  expect_bad("--set precision=float16",
+             "key 'precision' must be one of \"float64\", \"float32\" (got \"float16\")");
 }
 TEST_F(Cli, BadBalanceKeys) {
-  expect_bad("--set balance.mode=sometimes",
-             "key 'balance.mode' must be one of \"off\", \"every\", \"threshold\", \"auto\" (got \"sometimes\")");
+  expect_bad(
+      "--set balance.mode=sometimes",
+      "key 'balance.mode' must be one of \"off\", \"every\", \"threshold\", \"auto\" (got \"sometimes\")");
   expect_bad("--set balance.cells=1", "key 'balance.cells' must be an integer from 2 to 65536 (got 1)");
-  expect_bad("--set balance.min_width=1.5", "key 'balance.min_width' must be a finite number in (0, 1) (got 1.5)");
+  expect_bad("--set balance.min_width=1.5",
+             "key 'balance.min_width' must be a finite number in (0, 1) (got 1.5)");
   expect_bad("--set balance.threshold=0", "key 'balance.threshold' must be a finite number > 0 (got 0)");
 }
 TEST_F(Cli, BadDomain) {
-  expect_bad("--set domain.hi=[0.0,1.0]", "keys 'domain.lo' and 'domain.hi' must satisfy lo < hi on both axes");
+  expect_bad("--set domain.hi=[0.0,1.0]",
+             "keys 'domain.lo' and 'domain.hi' must satisfy lo < hi on both axes");
 }
 TEST_F(Cli, DecompositionDoesNotMatchRanks) {
   expect_bad("--set decomposition.px=2", "scene key 'decomposition.px' = 2 does not divide the 1 MPI ranks");
@@ -149,7 +177,8 @@ TEST_F(Cli, ReadOnlyOutputDirectory) {
     // root writes through permission bits; /proc is a directory nobody can create files in.
     const Result r = drift("run " + scene_ + " --out /proc/drift-test");
     EXPECT_EQ(r.code, 2);
-    EXPECT_NE(r.output.find("output directory '/proc/drift-test' cannot be created"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("output directory '/proc/drift-test' cannot be created"), std::string::npos)
+        << r.output;
     return;
   }
   fs::create_directories(out());
@@ -171,9 +200,11 @@ TEST_F(Cli, CudaWithoutGpuIsAClearError) {
   }
   const Result r = drift("run " + scene_ + " --out " + out() + " --backend cuda");
   EXPECT_EQ(r.code, 2) << r.output;
-  const bool no_device = r.output.find("backend 'cuda' requested, but no CUDA device is visible") != std::string::npos;
-  const bool not_built = r.output.find("backend 'cuda' requested, but this build of drift has no CUDA backend") !=
-                         std::string::npos;
+  const bool no_device =
+      r.output.find("backend 'cuda' requested, but no CUDA device is visible") != std::string::npos;
+  const bool not_built =
+      r.output.find("backend 'cuda' requested, but this build of drift has no CUDA backend") !=
+      std::string::npos;
   EXPECT_TRUE(no_device || not_built) << r.output;
 }
 TEST_F(Cli, MissingSubcommand) {

@@ -94,8 +94,9 @@ steps = 150
 TEST(Migration, MultiHopCrossesSeveralSubdomainsPerStep) {
   // |u dt| = 0.85 and |v dt| = 0.63 of a unit box: with 2+ ranks per axis a step jumps
   // over whole subdomains, and the exact answer is known.
-  const Scene s = scene(kCrossing, {"field.u=2.3", "field.v=-1.7", "time.dt=0.37", "time.steps=25",
-                                    "decomposition.px=" + std::to_string(world_size()), "decomposition.py=1"});
+  const Scene s =
+      scene(kCrossing, {"field.u=2.3", "field.v=-1.7", "time.dt=0.37", "time.steps=25",
+                        "decomposition.px=" + std::to_string(world_size()), "decomposition.py=1"});
   auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
   const ParticleData start = e->gather_particles(0);
   e->advance(s.steps);
@@ -113,10 +114,10 @@ TEST(Migration, MultiHopCrossesSeveralSubdomainsPerStep) {
     }
     EXPECT_LT(max_distance(end, exact, 1.0), 1e-11);
   }
-  expect_bitwise_equal(run_and_gather(s, MPI_COMM_WORLD), run_and_gather(scene(kCrossing, {"field.u=2.3",
-                                                                               "field.v=-1.7", "time.dt=0.37",
-                                                                               "time.steps=25"}),
-                                                                         MPI_COMM_SELF));
+  expect_bitwise_equal(
+      run_and_gather(s, MPI_COMM_WORLD),
+      run_and_gather(scene(kCrossing, {"field.u=2.3", "field.v=-1.7", "time.dt=0.37", "time.steps=25"}),
+                     MPI_COMM_SELF));
 }
 
 TEST(Migration, MoreRanksThanParticlesAndEmptyRanks) {

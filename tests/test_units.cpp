@@ -22,8 +22,8 @@ TEST(SliceGrid, EqualSplitOwnersAndSubdomains) {
   EXPECT_EQ(g.owner(0.1, 0.5), 1);
   EXPECT_EQ(g.owner(0.1, 0.9), 2);
   EXPECT_EQ(g.owner(0.6, 0.1), 3);
-  EXPECT_EQ(g.owner(0.5, 0.0), 3);  // on a cut: the upper cell
-  EXPECT_EQ(g.owner(1.0, 1.0), 5);  // the upper walls belong to the last cells
+  EXPECT_EQ(g.owner(0.5, 0.0), 3);   // on a cut: the upper cell
+  EXPECT_EQ(g.owner(1.0, 1.0), 5);   // the upper walls belong to the last cells
   EXPECT_EQ(g.owner(-1.0, 2.0), 2);  // outside: the nearest cell
   for (int r = 0; r < g.size(); ++r) {
     const Box b = g.subdomain(r);
@@ -64,8 +64,9 @@ TEST(Layout, GivenFactorsAreCheckedAgainstTheRanks) {
     choose_layout(4, 1.0, 3, 2);
     FAIL();
   } catch (const Error& e) {
-    EXPECT_STREQ(e.what(),
-                 "scene key 'decomposition.px' x 'decomposition.py' = 3 x 2 = 6 does not match the 4 MPI ranks");
+    EXPECT_STREQ(
+        e.what(),
+        "scene key 'decomposition.px' x 'decomposition.py' = 3 x 2 = 6 does not match the 4 MPI ranks");
     EXPECT_EQ(e.exit_code(), 2);
   }
   try {
@@ -170,7 +171,8 @@ TEST(Domain, PeriodicWrapAndClosedClamp) {
 }
 
 TEST(Scene, DefaultsAndOverrides) {
-  const Scene s = scene("", {"time.dt=0.5", "particles.count=10", "field.type=\"uniform\"", "integrator=heun"});
+  const Scene s =
+      scene("", {"time.dt=0.5", "particles.count=10", "field.type=\"uniform\"", "integrator=heun"});
   EXPECT_EQ(s.dt, 0.5);
   EXPECT_EQ(s.initial.count, 10u);
   EXPECT_EQ(s.field_type, "uniform");

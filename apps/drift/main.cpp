@@ -92,7 +92,7 @@ int run(MPI_Comm comm, const RunArgs& a) {
   });
   if (code) return code;
   // Everything that can reject the input runs before the output directory is made.
-  const drift::BackendKind want = a.backend == "cuda" ? drift::BackendKind::cuda
+  const drift::BackendKind want = a.backend == "cuda"  ? drift::BackendKind::cuda
                                   : a.backend == "omp" ? drift::BackendKind::omp
                                                        : drift::BackendKind::automatic;
   code = collective(comm, [&] { engine = drift::make_engine(scene, want, comm); });
@@ -168,7 +168,8 @@ int info(MPI_Comm comm, bool keys) {
   std::printf("backends built: omp%s\n", drift::cuda_backend_built() ? ", cuda" : "");
   std::printf("CUDA devices visible: %d\n", ndev);
   for (int i = 0; i < ndev; ++i) std::printf("  [%d] %s\n", i, drift::cuda_device_name(i).c_str());
-  std::printf("default backend here: %s\n", drift::to_string(drift::resolve_backend(drift::BackendKind::automatic)));
+  std::printf("default backend here: %s\n",
+              drift::to_string(drift::resolve_backend(drift::BackendKind::automatic)));
   std::printf("MPI library: %s\n", mpi.c_str());
   return 0;
 }
@@ -210,8 +211,10 @@ int main(int argc, char** argv) {
     MPI_Finalize();
     return 2;
   }
-  if (*run_cmd) code = run(MPI_COMM_WORLD, ra);
-  else if (*info_cmd) code = info(MPI_COMM_WORLD, keys);
+  if (*run_cmd)
+    code = run(MPI_COMM_WORLD, ra);
+  else if (*info_cmd)
+    code = info(MPI_COMM_WORLD, keys);
   MPI_Finalize();
   return code;
 }

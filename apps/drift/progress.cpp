@@ -7,8 +7,12 @@
 namespace drift::app {
 
 Progress::Progress(std::int64_t total, double particles, double period, std::FILE* out)
-    : total_(total), particles_(particles), period_(period), out_(out),
-      tty_(::isatty(::fileno(out)) == 1), start_(std::chrono::steady_clock::now()),
+    : total_(total),
+      particles_(particles),
+      period_(period),
+      out_(out),
+      tty_(::isatty(::fileno(out)) == 1),
+      start_(std::chrono::steady_clock::now()),
       next_(tty_ ? period : 5 * period) {}
 
 void Progress::update(std::int64_t step, double t) {

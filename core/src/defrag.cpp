@@ -36,7 +36,9 @@ double optimal_interval(double A, double B, double tsort, double lo, double hi) 
 }
 
 ResortScheduler::ResortScheduler(DefragMode mode, int interval, int min_interval, int max_interval)
-    : mode_(mode), interval_(std::max(interval, 1)), min_interval_(min_interval),
+    : mode_(mode),
+      interval_(std::max(interval, 1)),
+      min_interval_(min_interval),
       max_interval_(max_interval) {}
 
 void ResortScheduler::record_step(double seconds) {

@@ -23,8 +23,12 @@ bool cuda_backend_built() {
 }
 
 #ifndef DRIFT_HAVE_CUDA
-int cuda_device_count() { return 0; }
-std::string cuda_device_name(int) { return ""; }
+int cuda_device_count() {
+  return 0;
+}
+std::string cuda_device_name(int) {
+  return "";
+}
 #endif
 
 const char* to_string(BackendKind b) {
@@ -57,8 +61,9 @@ std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI
                          (scene.gpu_aware == GpuAwareMpi::auto_ && mpi_reports_cuda_support());
       return make_cuda_engine(scene, comm, aware);
 #else
-      throw Error("backend 'cuda' requested, but this build of drift has no CUDA backend "
-                  "(configure where nvcc is found, or use --backend omp)");
+      throw Error(
+          "backend 'cuda' requested, but this build of drift has no CUDA backend "
+          "(configure where nvcc is found, or use --backend omp)");
 #endif
     }
     default:

@@ -22,8 +22,8 @@ void prepare_output_dir(const std::string& dir) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir))
-    throw Error("output directory '" + dir + "' cannot be created: " +
-                (ec ? ec.message() : std::string("a file of that name exists")));
+    throw Error("output directory '" + dir +
+                "' cannot be created: " + (ec ? ec.message() : std::string("a file of that name exists")));
   const std::string probe = dir + "/.drift-write-test-" + std::to_string(::getpid());
   std::FILE* f = std::fopen(probe.c_str(), "w");
   if (!f) throw Error("output directory '" + dir + "' is not writable: " + std::strerror(errno));
@@ -63,8 +63,8 @@ void write_load_csv(const std::string& path, const std::vector<LoadRecord>& h) {
   char line[128];
   for (const auto& r : h) {
     const double mm = r.min > 0 ? double(r.max) / double(r.min) : HUGE_VAL;
-    const int n = std::snprintf(line, sizeof line, "%lld,%.10g,%.6g,%.6g,%d\n", static_cast<long long>(r.step), r.t,
-                                mm, r.max_over_mean, r.balanced ? 1 : 0);
+    const int n = std::snprintf(line, sizeof line, "%lld,%.10g,%.6g,%.6g,%d\n",
+                                static_cast<long long>(r.step), r.t, mm, r.max_over_mean, r.balanced ? 1 : 0);
     out.append(line, std::size_t(n));
   }
   write_file_atomic(path, out);
@@ -121,7 +121,9 @@ std::string summary_json(const Engine& e, double wall, double setup) {
                     {"particles_received", migsum[1]},
                     {"messages", migsum[2]},
                     {"gpu_aware_mpi", ms.gpu_aware}};
-  j["load"] = {{"max", lmax}, {"min", lmin}, {"mean", double(lsum) / P},
+  j["load"] = {{"max", lmax},
+               {"min", lmin},
+               {"mean", double(lsum) / P},
                {"max_over_mean", lsum > 0 ? double(lmax) * P / double(lsum) : 0.0}};
   {
     const auto& h = e.load_history();
@@ -139,14 +141,10 @@ std::string summary_json(const Engine& e, double wall, double setup) {
                     {"max_over_mean_average", h.empty() ? 1.0 : sum / double(h.size())}};
   }
   const auto& r = e.resort();
-  j["defrag"] = {{"mode", to_string(s.defrag)},
-                 {"resorts_rank0", r.sorts()},
-                 {"resorts_all_ranks", sorts_sum},
-                 {"interval_rank0", r.interval()},
-                 {"fit_A_seconds", r.last_fit().A},
-                 {"fit_B_seconds", r.last_fit().B},
-                 {"tsort_seconds", r.last_tsort()},
-                 {"s_opt", r.last_optimum()}};
+  j["defrag"] = {{"mode", to_string(s.defrag)},     {"resorts_rank0", r.sorts()},
+                 {"resorts_all_ranks", sorts_sum},  {"interval_rank0", r.interval()},
+                 {"fit_A_seconds", r.last_fit().A}, {"fit_B_seconds", r.last_fit().B},
+                 {"tsort_seconds", r.last_tsort()}, {"s_opt", r.last_optimum()}};
   return j.dump(2) + "\n";
 }
 

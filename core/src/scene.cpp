@@ -20,8 +20,12 @@
 
 namespace drift {
 
-const char* to_string(Precision p) { return p == Precision::float64 ? "float64" : "float32"; }
-const char* to_string(Boundary b) { return b == Boundary::periodic ? "periodic" : "closed"; }
+const char* to_string(Precision p) {
+  return p == Precision::float64 ? "float64" : "float32";
+}
+const char* to_string(Boundary b) {
+  return b == Boundary::periodic ? "periodic" : "closed";
+}
 const char* to_string(Distribution d) {
   return d == Distribution::uniform ? "uniform" : d == Distribution::gaussian ? "gaussian" : "lattice";
 }
@@ -33,8 +37,10 @@ const char* to_string(GpuAwareMpi g) {
 }
 
 const char* to_string(BalanceMode m) {
-  return m == BalanceMode::off ? "off" : m == BalanceMode::every ? "every"
-                                  : m == BalanceMode::threshold ? "threshold" : "auto";
+  return m == BalanceMode::off         ? "off"
+         : m == BalanceMode::every     ? "every"
+         : m == BalanceMode::threshold ? "threshold"
+                                       : "auto";
 }
 
 namespace {
@@ -107,8 +113,8 @@ KeyRule number(std::string path, std::string accepted, std::string doc, Ref ref,
 }
 
 template <class Ref>
-KeyRule integer(std::string path, std::string accepted, std::string doc, Ref ref,
-                std::int64_t lo, std::int64_t hi) {
+KeyRule integer(std::string path, std::string accepted, std::string doc, Ref ref, std::int64_t lo,
+                std::int64_t hi) {
   return {path, accepted, doc,
           [=](const toml::node& n, Scene& s) {
             auto i = n.as_integer();
@@ -170,7 +176,10 @@ KeyRule pair(std::string path, std::string doc, RefX rx, RefY ry) {
           }};
 }
 
-#define REF(member) [](Scene& s) -> auto& { return s.member; }
+#define REF(member)        \
+  [](Scene & s) -> auto& { \
+    return s.member;       \
+  }
 
 const std::vector<KeyRule>& rules() {
   const auto positive = [](double v) { return v > 0; };
@@ -179,92 +188,101 @@ const std::vector<KeyRule>& rules() {
   static const std::vector<KeyRule> r = {
       integer("particles.count", "an integer >= 1", "number of particles in the whole run",
               REF(initial.count), 1, std::int64_t(1) << 40),
-      integer("particles.seed", "an integer >= 0", "seed of the initial distribution",
-              REF(initial.seed), 0, std::numeric_limits<std::int64_t>::max()),
-      choice("particles.distribution", {"gaussian", "uniform", "lattice"}, "initial distribution",
-             [](Scene& s, const std::string& v) {
-               s.initial.kind = v == "uniform" ? Distribution::uniform
-                                : v == "lattice" ? Distribution::lattice : Distribution::gaussian;
-             },
-             [](const Scene& s) { return to_string(s.initial.kind); }),
+      integer("particles.seed", "an integer >= 0", "seed of the initial distribution", REF(initial.seed), 0,
+              std::numeric_limits<std::int64_t>::max()),
+      choice(
+          "particles.distribution", {"gaussian", "uniform", "lattice"}, "initial distribution",
+          [](Scene& s, const std::string& v) {
+            s.initial.kind = v == "uniform"   ? Distribution::uniform
+                             : v == "lattice" ? Distribution::lattice
+                                              : Distribution::gaussian;
+          },
+          [](const Scene& s) { return to_string(s.initial.kind); }),
       pair("particles.mean", "gaussian: centre [x, y]", REF(initial.mean_x), REF(initial.mean_y)),
-      number("particles.sigma", "a finite number > 0", "gaussian: standard deviation",
-             REF(initial.sigma), positive),
+      number("particles.sigma", "a finite number > 0", "gaussian: standard deviation", REF(initial.sigma),
+             positive),
       pair("particles.region_lo", "uniform/lattice: lower corner of the filled region (default: domain.lo)",
            REF(initial.region_lo_x), REF(initial.region_lo_y)),
       pair("particles.region_hi", "uniform/lattice: upper corner of the filled region (default: domain.hi)",
            REF(initial.region_hi_x), REF(initial.region_hi_y)),
       pair("domain.lo", "lower corner of the box", REF(lo_x), REF(lo_y)),
       pair("domain.hi", "upper corner of the box", REF(hi_x), REF(hi_y)),
-      choice("domain.boundary", {"closed", "periodic"}, "wall behaviour",
-             [](Scene& s, const std::string& v) {
-               s.boundary = v == "periodic" ? Boundary::periodic : Boundary::closed;
-             },
-             [](const Scene& s) { return to_string(s.boundary); }),
-      choice("field.type", FieldTypes::names(), "velocity field",
-             [](Scene& s, const std::string& v) { s.field_type = v; },
-             [](const Scene& s) { return s.field_type; }),
+      choice(
+          "domain.boundary", {"closed", "periodic"}, "wall behaviour",
+          [](Scene& s, const std::string& v) {
+            s.boundary = v == "periodic" ? Boundary::periodic : Boundary::closed;
+          },
+          [](const Scene& s) { return to_string(s.boundary); }),
+      choice(
+          "field.type", FieldTypes::names(), "velocity field",
+          [](Scene& s, const std::string& v) { s.field_type = v; },
+          [](const Scene& s) { return s.field_type; }),
       number("field.u", "a finite number", "uniform: x velocity", REF(field.u), any),
       number("field.v", "a finite number", "uniform: y velocity", REF(field.v), any),
-      number("field.period", "a finite number > 0", "vortex/rotation: period T", REF(field.period),
-             positive),
+      number("field.period", "a finite number > 0", "vortex/rotation: period T", REF(field.period), positive),
       number("field.amplitude", "a finite number", "rotation: speed", REF(field.amplitude), any),
-      choice("integrator", IntegratorTypes::names(), "time integrator",
-             [](Scene& s, const std::string& v) { s.integrator = v; },
-             [](const Scene& s) { return s.integrator; }),
-      choice("precision", {"float64", "float32"}, "floating-point precision of the particles",
-             [](Scene& s, const std::string& v) {
-               s.precision = v == "float32" ? Precision::float32 : Precision::float64;
-             },
-             [](const Scene& s) { return to_string(s.precision); }),
+      choice(
+          "integrator", IntegratorTypes::names(), "time integrator",
+          [](Scene& s, const std::string& v) { s.integrator = v; },
+          [](const Scene& s) { return s.integrator; }),
+      choice(
+          "precision", {"float64", "float32"}, "floating-point precision of the particles",
+          [](Scene& s, const std::string& v) {
+            s.precision = v == "float32" ? Precision::float32 : Precision::float64;
+          },
+          [](const Scene& s) { return to_string(s.precision); }),
       number("time.dt", "a finite number > 0", "time step", REF(dt), positive),
       number("time.t0", "a finite number", "start time", REF(t0), any),
       integer("time.steps", "an integer >= 0", "number of steps", REF(steps), 0,
               std::numeric_limits<std::int64_t>::max()),
-      integer("decomposition.px", "an integer >= 0 (0 = automatic)", "columns of the slice grid",
-              REF(px), 0, 1 << 20),
-      integer("decomposition.py", "an integer >= 0 (0 = automatic)", "rows per column", REF(py), 0,
+      integer("decomposition.px", "an integer >= 0 (0 = automatic)", "columns of the slice grid", REF(px), 0,
               1 << 20),
+      integer("decomposition.py", "an integer >= 0 (0 = automatic)", "rows per column", REF(py), 0, 1 << 20),
       integer("migration.exchange_every", "an integer >= 1", "steps between particle exchanges",
               REF(exchange_every), 1, 1 << 30),
-      choice("migration.gpu_aware", {"auto", "on", "off"},
-             "hand device buffers to MPI (on), stage through pinned host memory (off), or ask MPI (auto)",
-             [](Scene& s, const std::string& v) {
-               s.gpu_aware = v == "on" ? GpuAwareMpi::on : v == "off" ? GpuAwareMpi::off : GpuAwareMpi::auto_;
-             },
-             [](const Scene& s) { return to_string(s.gpu_aware); }),
-      choice("memory.defrag", {"compact", "interval", "auto"}, "how holes left by leavers are removed",
-             [](Scene& s, const std::string& v) {
-               s.defrag = v == "interval" ? DefragMode::interval
-                          : v == "auto" ? DefragMode::auto_ : DefragMode::compact;
-             },
-             [](const Scene& s) { return to_string(s.defrag); }),
+      choice(
+          "migration.gpu_aware", {"auto", "on", "off"},
+          "hand device buffers to MPI (on), stage through pinned host memory (off), or ask MPI (auto)",
+          [](Scene& s, const std::string& v) {
+            s.gpu_aware = v == "on" ? GpuAwareMpi::on : v == "off" ? GpuAwareMpi::off : GpuAwareMpi::auto_;
+          },
+          [](const Scene& s) { return to_string(s.gpu_aware); }),
+      choice(
+          "memory.defrag", {"compact", "interval", "auto"}, "how holes left by leavers are removed",
+          [](Scene& s, const std::string& v) {
+            s.defrag = v == "interval" ? DefragMode::interval
+                       : v == "auto"   ? DefragMode::auto_
+                                       : DefragMode::compact;
+          },
+          [](const Scene& s) { return to_string(s.defrag); }),
       integer("memory.sort_interval", "an integer >= 1",
-              "interval: steps between re-sorts; auto: the first interval", REF(sort_interval), 1,
+              "interval: steps between re-sorts; auto: the first interval", REF(sort_interval), 1, 1 << 30),
+      choice(
+          "balance.mode", {"off", "every", "threshold", "auto"},
+          "slice-grid load balance: never, every balance.every steps, when a rank deviates from "
+          "the even share by more than balance.threshold, or when the time lost to imbalance "
+          "exceeds the cost of a balance",
+          [](Scene& s, const std::string& v) {
+            s.balance.mode = v == "every"       ? BalanceMode::every
+                             : v == "threshold" ? BalanceMode::threshold
+                             : v == "auto"      ? BalanceMode::auto_
+                                                : BalanceMode::off;
+          },
+          [](const Scene& s) { return to_string(s.balance.mode); }),
+      integer("balance.every", "an integer >= 1", "every: steps between balances", REF(balance.every), 1,
               1 << 30),
-      choice("balance.mode", {"off", "every", "threshold", "auto"},
-             "slice-grid load balance: never, every balance.every steps, when a rank deviates from "
-             "the even share by more than balance.threshold, or when the time lost to imbalance "
-             "exceeds the cost of a balance",
-             [](Scene& s, const std::string& v) {
-               s.balance.mode = v == "every" ? BalanceMode::every
-                                : v == "threshold" ? BalanceMode::threshold
-                                : v == "auto" ? BalanceMode::auto_ : BalanceMode::off;
-             },
-             [](const Scene& s) { return to_string(s.balance.mode); }),
-      integer("balance.every", "an integer >= 1", "every: steps between balances", REF(balance.every), 1, 1 << 30),
-      number("balance.threshold", "a finite number > 0", "threshold: the largest tolerated |N_i - N/P| / (N/P)",
-             REF(balance.threshold), positive),
-      number("balance.tolerance", "a finite number > 0", "a cut is final within this fraction of the even share",
-             REF(balance.tolerance), positive),
-      integer("balance.cells", "an integer from 2 to 65536", "cells per histogram pass", REF(balance.cells), 2, 65536),
-      integer("balance.max_levels", "an integer from 1 to 64", "histogram passes per axis (recursive refinement)",
-              REF(balance.max_levels), 1, 64),
+      number("balance.threshold", "a finite number > 0",
+             "threshold: the largest tolerated |N_i - N/P| / (N/P)", REF(balance.threshold), positive),
+      number("balance.tolerance", "a finite number > 0",
+             "a cut is final within this fraction of the even share", REF(balance.tolerance), positive),
+      integer("balance.cells", "an integer from 2 to 65536", "cells per histogram pass", REF(balance.cells),
+              2, 65536),
+      integer("balance.max_levels", "an integer from 1 to 64",
+              "histogram passes per axis (recursive refinement)", REF(balance.max_levels), 1, 64),
       number("balance.min_width", "a finite number in (0, 1)",
              "narrowest subdomain as a fraction of the domain side", REF(balance.min_width),
              [](double v) { return v > 0 && v < 1; }),
-      text("output.initial_csv", "write id,x,y of the initial state to this file in OUT",
-           REF(initial_csv)),
+      text("output.initial_csv", "write id,x,y of the initial state to this file in OUT", REF(initial_csv)),
       text("output.final_csv", "write id,x,y of the final state to this file in OUT", REF(final_csv)),
       number("output.progress_seconds", "a finite number >= 0", "seconds between progress lines (0 = off)",
              REF(progress_seconds), nonneg),
@@ -292,8 +310,10 @@ void collect_leaves(const toml::table& t, const std::string& prefix,
                     std::vector<std::pair<std::string, const toml::node*>>& out) {
   for (const auto& [k, v] : t) {
     const std::string path = prefix + std::string(k.str());
-    if (auto sub = v.as_table(); sub && !find_rule(path)) collect_leaves(*sub, path + ".", out);
-    else out.emplace_back(path, &v);
+    if (auto sub = v.as_table(); sub && !find_rule(path))
+      collect_leaves(*sub, path + ".", out);
+    else
+      out.emplace_back(path, &v);
   }
 }
 
@@ -323,8 +343,7 @@ Scene parse_scene(const std::string& text, const std::string& source,
   }
   for (const auto& o : overrides) {
     const auto eq = o.find('=');
-    if (eq == std::string::npos || eq == 0)
-      throw Error("--set '" + o + "': expected key=value");
+    if (eq == std::string::npos || eq == 0) throw Error("--set '" + o + "': expected key=value");
     const std::string key = o.substr(0, eq);
     if (!find_rule(key))
       throw Error("--set '" + o + "': unknown key '" + key + "' (known keys: " + known_under(key) + ")");
@@ -376,10 +395,10 @@ Scene parse_scene(const std::string& text, const std::string& source,
     s.initial.region_hi_y = s.hi_y;
   }
   const auto& in = s.initial;
-  if (!(in.region_lo_x < in.region_hi_x && in.region_lo_y < in.region_hi_y &&
-        in.region_lo_x >= s.lo_x && in.region_lo_y >= s.lo_y && in.region_hi_x <= s.hi_x &&
-        in.region_hi_y <= s.hi_y))
-    throw Error(source + ": keys 'particles.region_lo' and 'particles.region_hi' must span a "
+  if (!(in.region_lo_x < in.region_hi_x && in.region_lo_y < in.region_hi_y && in.region_lo_x >= s.lo_x &&
+        in.region_lo_y >= s.lo_y && in.region_hi_x <= s.hi_x && in.region_hi_y <= s.hi_y))
+    throw Error(source +
+                ": keys 'particles.region_lo' and 'particles.region_hi' must span a "
                 "non-empty rectangle inside the domain");
   s.initial.box_lo_x = s.lo_x;
   s.initial.box_lo_y = s.lo_y;

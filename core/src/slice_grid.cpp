@@ -48,8 +48,8 @@ Box SliceGrid::subdomain(int rank) const {
 Layout choose_layout(int nranks, double aspect, int want_px, int want_py) {
   if (want_px > 0 && want_py > 0) {
     if (want_px * want_py != nranks)
-      throw Error("scene key 'decomposition.px' x 'decomposition.py' = " + std::to_string(want_px) +
-                  " x " + std::to_string(want_py) + " = " + std::to_string(want_px * want_py) +
+      throw Error("scene key 'decomposition.px' x 'decomposition.py' = " + std::to_string(want_px) + " x " +
+                  std::to_string(want_py) + " = " + std::to_string(want_px * want_py) +
                   " does not match the " + std::to_string(nranks) + " MPI ranks");
     return {want_px, want_py};
   }
@@ -57,8 +57,7 @@ Layout choose_layout(int nranks, double aspect, int want_px, int want_py) {
     const int given = want_px > 0 ? want_px : want_py;
     if (nranks % given != 0)
       throw Error(std::string("scene key 'decomposition.") + (want_px > 0 ? "px" : "py") + "' = " +
-                  std::to_string(given) + " does not divide the " + std::to_string(nranks) +
-                  " MPI ranks");
+                  std::to_string(given) + " does not divide the " + std::to_string(nranks) + " MPI ranks");
     return want_px > 0 ? Layout{given, nranks / given} : Layout{nranks / given, given};
   }
   Layout best{1, nranks};

@@ -4,15 +4,24 @@ namespace drift {
 
 const char* phase_name(Phase p) {
   switch (p) {
-    case Phase::integrate: return "integrate";
-    case Phase::pack: return "pack";
-    case Phase::transfer: return "transfer";
-    case Phase::mpi: return "mpi";
-    case Phase::unpack: return "unpack";
-    case Phase::resort: return "resort";
-    case Phase::balance: return "balance";
-    case Phase::output: return "output";
-    default: return "?";
+    case Phase::integrate:
+      return "integrate";
+    case Phase::pack:
+      return "pack";
+    case Phase::transfer:
+      return "transfer";
+    case Phase::mpi:
+      return "mpi";
+    case Phase::unpack:
+      return "unpack";
+    case Phase::resort:
+      return "resort";
+    case Phase::balance:
+      return "balance";
+    case Phase::output:
+      return "output";
+    default:
+      return "?";
   }
 }
 

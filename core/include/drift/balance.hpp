@@ -42,8 +42,9 @@ class AutoBalanceRule {
 
 struct BalanceOptions {
   BalanceMode mode = BalanceMode::off;
-  int every = 1;            ///< every: steps between balances
-  double threshold = 0.2;   ///< threshold: balance when a rank deviates more than this from the even share (eq. 28)
+  int every = 1;  ///< every: steps between balances
+  double threshold =
+      0.2;  ///< threshold: balance when a rank deviates more than this from the even share (eq. 28)
   double tolerance = 0.01;  ///< a cut is final when its count error is below tolerance x the even share
   int cells = 256;          ///< cells per histogram pass
   int max_levels = 8;       ///< refinement passes per cut
@@ -55,10 +56,10 @@ struct CutSearch {
   /// Per cut k: the interval being refined and the particles to its left in the group.
   struct Cut {
     int group;
-    double target;          ///< particles that should lie left of the cut (within the group)
-    double lo, hi;          ///< the interval that holds the cut
-    std::uint64_t below;    ///< particles of the group left of lo
-    double value;           ///< the cut, once final
+    double target;        ///< particles that should lie left of the cut (within the group)
+    double lo, hi;        ///< the interval that holds the cut
+    std::uint64_t below;  ///< particles of the group left of lo
+    double value;         ///< the cut, once final
     bool done;
   };
   std::vector<Cut> cuts;

@@ -22,21 +22,24 @@ namespace detail {
 /// Counts the store's particles in the given intervals (collective sum over comm).
 template <class Real, class Backend>
 std::vector<std::uint64_t> count_in_intervals(const ParticleStore<Real, Backend>& s, int axis,
-                                              const std::vector<double>& group_cuts, const std::vector<int>& first,
-                                              const std::vector<double>& lo, const std::vector<double>& hi,
-                                              double top, int cells, MPI_Comm comm) {
+                                              const std::vector<double>& group_cuts,
+                                              const std::vector<int>& first, const std::vector<double>& lo,
+                                              const std::vector<double>& hi, double top, int cells,
+                                              MPI_Comm comm) {
   using VD = typename Backend::template vector<double>;
   using VI = typename Backend::template vector<int>;
   using VC = typename Backend::template vector<unsigned long long>;
-  const VD d_groups(group_cuts.begin(), group_cuts.end()), d_lo(lo.begin(), lo.end()), d_hi(hi.begin(), hi.end());
+  const VD d_groups(group_cuts.begin(), group_cuts.end()), d_lo(lo.begin(), lo.end()),
+      d_hi(hi.begin(), hi.end());
   const VI d_first(first.begin(), first.end());
   VC d_counts(lo.size() * std::size_t(cells), 0ull);
   auto raw = [](const auto& v) { return thrust::raw_pointer_cast(v.data()); };
-  thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
-                   thrust::counting_iterator<std::size_t>(s.slots()),
-                   IntervalHistogramKernel<Real>{raw(s.x), raw(s.y), raw(s.dest), axis, raw(d_groups),
-                                                 int(group_cuts.size()) - 1, raw(d_first), raw(d_lo), raw(d_hi),
-                                                 top, cells, thrust::raw_pointer_cast(d_counts.data())});
+  thrust::for_each(
+      Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+      thrust::counting_iterator<std::size_t>(s.slots()),
+      IntervalHistogramKernel<Real>{raw(s.x), raw(s.y), raw(s.dest), axis, raw(d_groups),
+                                    int(group_cuts.size()) - 1, raw(d_first), raw(d_lo), raw(d_hi), top,
+                                    cells, thrust::raw_pointer_cast(d_counts.data())});
   std::vector<std::uint64_t> local(d_counts.size()), all(d_counts.size());
   Backend::copy_to_host(local.data(), raw(d_counts), local.size() * sizeof(std::uint64_t));
   MPI_Allreduce(local.data(), all.data(), int(all.size()), MPI_UINT64_T, MPI_SUM, comm);
@@ -45,9 +48,10 @@ std::vector<std::uint64_t> count_in_intervals(const ParticleStore<Real, Backend>
 
 /// Runs the recursive cut search along one axis for every group.
 template <class Real, class Backend>
-std::vector<double> search_cuts(const ParticleStore<Real, Backend>& s, int axis, const std::vector<double>& groups,
-                                const std::vector<std::uint64_t>& totals, int parts, double lo, double hi,
-                                const BalanceOptions& o, double tol_count, MPI_Comm comm) {
+std::vector<double> search_cuts(const ParticleStore<Real, Backend>& s, int axis,
+                                const std::vector<double>& groups, const std::vector<std::uint64_t>& totals,
+                                int parts, double lo, double hi, const BalanceOptions& o, double tol_count,
+                                MPI_Comm comm) {
   const int ngroups = int(groups.size()) - 1;
   CutSearch cs = start_cut_search(totals, std::vector<int>(ngroups, parts), lo, hi, o.cells);
   const double min_w = o.min_width * (hi - lo);

@@ -28,9 +28,9 @@ struct IntervalHistogramKernel {
   int axis;                  ///< 0: count x, 1: count y
   const double* group_cuts;  ///< ngroups + 1 x-cuts grouping the particles (the columns)
   int ngroups;
-  const int* first;          ///< the intervals of group g are [first[g], first[g+1])
-  const double *lo, *hi;     ///< per interval; lo == hi for a cut already final
-  double top;                ///< the domain's upper edge on this axis (belongs to the last cell)
+  const int* first;       ///< the intervals of group g are [first[g], first[g+1])
+  const double *lo, *hi;  ///< per interval; lo == hi for a cut already final
+  double top;             ///< the domain's upper edge on this axis (belongs to the last cell)
   int cells;
   unsigned long long* counts;  ///< intervals x cells
 

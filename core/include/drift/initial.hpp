@@ -16,7 +16,7 @@ enum class Distribution { uniform, gaussian, lattice };
 struct InitialSpec {
   Distribution kind = Distribution::gaussian;
   std::uint64_t seed = 1;
-  std::uint64_t count = 4096;  ///< the paper's vortex run (2^12)
+  std::uint64_t count = 4096;                      ///< the paper's vortex run (2^12)
   double mean_x = 0.5, mean_y = 0.5, sigma = 0.1;  ///< gaussian
   double region_lo_x = 0, region_lo_y = 0;         ///< uniform / lattice: the filled rectangle
   double region_hi_x = 1, region_hi_y = 1;
@@ -48,8 +48,7 @@ DRIFT_INLINE Vec2<double> initial_position(const InitialSpec& s, std::uint64_t i
   const double rw = s.region_hi_x - s.region_lo_x, rh = s.region_hi_y - s.region_lo_y;
   switch (s.kind) {
     case Distribution::uniform:
-      return {s.region_lo_x + rw * uniform01(s.seed, id, 0),
-              s.region_lo_y + rh * uniform01(s.seed, id, 1)};
+      return {s.region_lo_x + rw * uniform01(s.seed, id, 0), s.region_lo_y + rh * uniform01(s.seed, id, 1)};
     case Distribution::lattice: {
       const double n = double(s.count);
       std::uint64_t nx = std::uint64_t(std::ceil(std::sqrt(n * rw / rh)));
@@ -68,8 +67,7 @@ DRIFT_INLINE Vec2<double> initial_position(const InitialSpec& s, std::uint64_t i
         const double r = s.sigma * std::sqrt(-2.0 * std::log(u1));
         const double a = 2.0 * pi<double>() * u2;
         p = {s.mean_x + r * std::cos(a), s.mean_y + r * std::sin(a)};
-        if (p.x >= s.box_lo_x && p.x < s.box_hi_x && p.y >= s.box_lo_y && p.y < s.box_hi_y)
-          return p;
+        if (p.x >= s.box_lo_x && p.x < s.box_hi_x && p.y >= s.box_lo_y && p.y < s.box_hi_y) return p;
       }
       p.x = std::fmin(std::fmax(p.x, s.box_lo_x), std::nextafter(s.box_hi_x, s.box_lo_x));
       p.y = std::fmin(std::fmax(p.y, s.box_lo_y), std::nextafter(s.box_hi_y, s.box_lo_y));

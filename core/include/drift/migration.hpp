@@ -98,8 +98,8 @@ class Migrator {
       leaver_dest_.resize(nl);
       if (nl) {
         thrust::copy_if(pol, thrust::counting_iterator<std::uint32_t>(0),
-                        thrust::counting_iterator<std::uint32_t>(std::uint32_t(n)), d,
-                        leaver_idx_.begin(), detail::IsLeaver{rank_});
+                        thrust::counting_iterator<std::uint32_t>(std::uint32_t(n)), d, leaver_idx_.begin(),
+                        detail::IsLeaver{rank_});
         thrust::gather(pol, leaver_idx_.begin(), leaver_idx_.end(), d, leaver_dest_.begin());
         // Stable: leavers keep storage order within a destination, so runs are reproducible.
         thrust::stable_sort_by_key(pol, leaver_dest_.begin(), leaver_dest_.end(), leaver_idx_.begin());
@@ -168,8 +168,9 @@ class Migrator {
       if (nr) {
         const std::size_t base = s.slots();
         s.resize(base + nr, rank_);
-        thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0), thrust::counting_iterator<std::size_t>(nr),
-                         detail::UnpackOne<Real>{raw(recv_), raw(s.x), raw(s.y), raw(s.id), raw(s.dest), base, rank_});
+        thrust::for_each(
+            pol, thrust::counting_iterator<std::size_t>(0), thrust::counting_iterator<std::size_t>(nr),
+            detail::UnpackOne<Real>{raw(recv_), raw(s.x), raw(s.y), raw(s.id), raw(s.dest), base, rank_});
       }
     }
     ++stats_.exchanges;

@@ -60,7 +60,8 @@ struct ParticleStore {
   /// Removes every hole, keeping the order of the live particles (a stable partition).
   void remove_holes() {
     if (holes == 0) return;
-    auto first = thrust::make_zip_iterator(thrust::make_tuple(x.begin(), y.begin(), id.begin(), dest.begin()));
+    auto first =
+        thrust::make_zip_iterator(thrust::make_tuple(x.begin(), y.begin(), id.begin(), dest.begin()));
     auto last = thrust::remove_if(Backend::policy(), first, first + slots(), IsHole{});
     const std::size_t n = std::size_t(last - first);
     x.resize(n);
@@ -80,9 +81,9 @@ struct ParticleStore {
  private:
   [[noreturn]] void fail(std::size_t n, int rank, const std::string& why) const {
     constexpr std::size_t per = 2 * sizeof(Real) + sizeof(std::uint64_t) + sizeof(int);
-    throw Error("rank " + std::to_string(rank) + ": cannot hold " + std::to_string(n) +
-                    " particle slots (" + std::to_string(n * per) + " bytes; now " +
-                    std::to_string(slots()) + " slots) on backend " + Backend::name + ": " + why,
+    throw Error("rank " + std::to_string(rank) + ": cannot hold " + std::to_string(n) + " particle slots (" +
+                    std::to_string(n * per) + " bytes; now " + std::to_string(slots()) +
+                    " slots) on backend " + Backend::name + ": " + why,
                 3);
   }
 };

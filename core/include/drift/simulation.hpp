@@ -84,13 +84,16 @@ class Simulation final : public Engine {
   using vec = typename Backend::template vector<T>;
 
   Simulation(const Scene& scene, MPI_Comm comm, bool gpu_aware)
-      : scene_(scene), comm_(dup(comm)), grid_(make_grid(scene, comm_)),
+      : scene_(scene),
+        comm_(dup(comm)),
+        grid_(make_grid(scene, comm_)),
         resort_(scene.defrag, scene.sort_interval) {
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &size_);
     upload_grid();
     migrator_ = std::make_unique<Migrator<Real, Backend>>(comm_, gpu_aware);
-    domain_ = Domain<Real>{Real(scene.lo_x), Real(scene.lo_y), Real(scene.hi_x), Real(scene.hi_y), scene.boundary};
+    domain_ =
+        Domain<Real>{Real(scene.lo_x), Real(scene.lo_y), Real(scene.hi_x), Real(scene.hi_y), scene.boundary};
     initialise();
   }
   ~Simulation() override {
@@ -145,14 +148,17 @@ class Simulation final : public Engine {
     all.id.resize(total);
     all.x.resize(total);
     all.y.resize(total);
-    MPI_Gatherv(mine.id.data(), n, MPI_UINT64_T, all.id.data(), counts.data(), displs.data(),
-                MPI_UINT64_T, root, comm_);
-    MPI_Gatherv(mine.x.data(), n, MPI_DOUBLE, all.x.data(), counts.data(), displs.data(), MPI_DOUBLE, root, comm_);
-    MPI_Gatherv(mine.y.data(), n, MPI_DOUBLE, all.y.data(), counts.data(), displs.data(), MPI_DOUBLE, root, comm_);
+    MPI_Gatherv(mine.id.data(), n, MPI_UINT64_T, all.id.data(), counts.data(), displs.data(), MPI_UINT64_T,
+                root, comm_);
+    MPI_Gatherv(mine.x.data(), n, MPI_DOUBLE, all.x.data(), counts.data(), displs.data(), MPI_DOUBLE, root,
+                comm_);
+    MPI_Gatherv(mine.y.data(), n, MPI_DOUBLE, all.y.data(), counts.data(), displs.data(), MPI_DOUBLE, root,
+                comm_);
     if (rank_ != root) return {};
     std::vector<std::size_t> order(total);
     std::iota(order.begin(), order.end(), std::size_t(0));
-    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return all.id[a] < all.id[b]; });
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return all.id[a] < all.id[b]; });
     ParticleData sorted;
     sorted.id.resize(total);
     sorted.x.resize(total);
@@ -245,14 +251,17 @@ class Simulation final : public Engine {
   bool balance_due(const LoadRecord& l) {
     const BalanceOptions& b = scene_.balance;
     switch (b.mode) {
-      case BalanceMode::auto_: return auto_rule_.record(slowest_step_, l.max_over_mean);
-      case BalanceMode::every: return step_ % b.every == 0;
+      case BalanceMode::auto_:
+        return auto_rule_.record(slowest_step_, l.max_over_mean);
+      case BalanceMode::every:
+        return step_ % b.every == 0;
       case BalanceMode::threshold: {
         const double mean = double(total_) / size_;
         if (mean <= 0) return false;
         return std::max(double(l.max) - mean, mean - double(l.min)) / mean > b.threshold;  // eq. 28
       }
-      default: return false;
+      default:
+        return false;
     }
   }
 

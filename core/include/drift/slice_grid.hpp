@@ -21,7 +21,10 @@ struct SliceGridView {
     int lo = 0, hi = n;
     while (lo < hi) {
       const int mid = (lo + hi) >> 1;
-      if (c[mid] <= v) lo = mid + 1; else hi = mid;
+      if (c[mid] <= v)
+        lo = mid + 1;
+      else
+        hi = mid;
     }
     return lo;
   }
