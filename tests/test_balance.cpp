@@ -132,14 +132,15 @@ TEST(Balance, SingleColumnAndSingleRowLayouts) {
 }
 
 TEST(Balance, AutoModeBalancesAnImbalancedRun) {
+  // Before the first balance its cost is unknown (zero), so the first imbalanced step
+  // balances; later decisions depend on measured times and are not asserted here.
   auto e = make_engine(scene(kBlob, {"particles.count=20000", "balance.mode=auto"}), BackendKind::omp,
                        MPI_COMM_WORLD);
   e->advance(50);
-  int balances = 0;
-  for (const LoadRecord& l : e->load_history()) balances += l.balanced;
   if (world_size() > 1) {
-    EXPECT_GE(balances, 1);
-    EXPECT_LT(e->load_history().back().max_over_mean, 1.5);
+    const LoadRecord& first = e->load_history().at(1);
+    EXPECT_TRUE(first.balanced);
+    EXPECT_LE(first.max_over_mean, 1.04);
   }
   expect_conserved_and_owned(*e, 20000);
 }
