@@ -47,6 +47,25 @@ struct Case {
 };
 const Case kCases[] = {{"euler", 1}, {"heun", 2}, {"rk4", 4}};
 
+/// Error against `reference` at t_end for each step count, printed, and its slope in log-log.
+double measured_order(const char* label, const char* toml, const char* integrator, double t_end,
+                      const std::vector<int>& steps, const ParticleData& reference, double period = 0) {
+  std::vector<double> dts, errs;
+  for (int n : steps) {
+    dts.push_back(t_end / n);
+    errs.push_back(max_distance(run(toml, integrator, t_end, n), reference, period));
+  }
+  const double k = slope(dts, errs);
+  std::printf("%s %-5s: error at dt=%.4g: %.3e ... dt=%.4g: %.3e, measured order %.3f\n", label, integrator,
+              dts.front(), errs.front(), dts.back(), errs.back(), k);
+  return k;
+}
+
+/// Euler needs smaller steps than the higher-order methods to be in its asymptotic range.
+std::vector<int> steps_for(double order) {
+  return order == 1 ? std::vector<int>{800, 1600, 3200, 6400} : std::vector<int>{100, 200, 400, 800};
+}
+
 TEST(Convergence, RotationFieldAgainstExactSolution) {
   const double T = 1.0, t_end = 0.7;  // t_end away from the symmetric points of the field
   Scene s0 = scene(kRotation, {"time.steps=0"});
@@ -57,14 +76,7 @@ TEST(Convergence, RotationFieldAgainstExactSolution) {
     exact.y[i] = p0.y[i] + (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
   }
   for (const Case& c : kCases) {
-    std::vector<double> dts, errs;
-    for (int steps : {8, 16, 32, 64}) {
-      dts.push_back(t_end / steps);
-      errs.push_back(max_distance(run(kRotation, c.integrator, t_end, steps), exact, 1.0));
-    }
-    const double k = slope(dts, errs);
-    std::printf("rotation %-5s: error at dt=%.4g: %.3e ... dt=%.4g: %.3e, measured order %.3f\n",
-                c.integrator, dts.front(), errs.front(), dts.back(), errs.back(), k);
+    const double k = measured_order("rotation", kRotation, c.integrator, t_end, {8, 16, 32, 64}, exact, 1.0);
     EXPECT_NEAR(k, c.order, 0.3) << c.integrator;
   }
 }
@@ -73,16 +85,7 @@ TEST(Convergence, VortexAtHalfPeriodAgainstFineReference) {
   const double t_end = 4.0;  // T/2: maximum deformation, no help from the reversal
   const ParticleData ref = run(kVortex, "rk4", t_end, 12800);
   for (const Case& c : kCases) {
-    std::vector<double> dts, errs;
-    const std::vector<int> steps =
-        c.order == 1 ? std::vector<int>{800, 1600, 3200, 6400} : std::vector<int>{100, 200, 400, 800};
-    for (int n : steps) {
-      dts.push_back(t_end / n);
-      errs.push_back(max_distance(run(kVortex, c.integrator, t_end, n), ref));
-    }
-    const double k = slope(dts, errs);
-    std::printf("vortex t=T/2 %-5s: error at dt=%.4g: %.3e ... dt=%.4g: %.3e, measured order %.3f\n",
-                c.integrator, dts.front(), errs.front(), dts.back(), errs.back(), k);
+    const double k = measured_order("vortex t=T/2", kVortex, c.integrator, t_end, steps_for(c.order), ref);
     EXPECT_NEAR(k, c.order, 0.3) << c.integrator;
   }
 }
@@ -102,16 +105,7 @@ TEST(Convergence, VortexReturnToStartAtFullPeriod) {
   const ParticleData start = run_and_gather(s0, MPI_COMM_WORLD);
   const Case measured[] = {{"euler", 1}, {"heun", 3}, {"rk4", 5}};
   for (const Case& c : measured) {
-    std::vector<double> dts, errs;
-    const std::vector<int> steps =
-        c.order == 1 ? std::vector<int>{800, 1600, 3200, 6400} : std::vector<int>{100, 200, 400, 800};
-    for (int n : steps) {
-      dts.push_back(T / n);
-      errs.push_back(max_distance(run(kVortex, c.integrator, T, n), start));
-    }
-    const double k = slope(dts, errs);
-    std::printf("vortex return t=T %-5s: error at dt=%.4g: %.3e ... dt=%.4g: %.3e, measured order %.3f\n",
-                c.integrator, dts.front(), errs.front(), dts.back(), errs.back(), k);
+    const double k = measured_order("vortex return t=T", kVortex, c.integrator, T, steps_for(c.order), start);
     EXPECT_NEAR(k, c.order, 0.3) << c.integrator;
   }
 }

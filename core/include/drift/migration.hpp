@@ -74,6 +74,7 @@ class Migrator {
     MPI_Comm_size(comm_, &size_);
     MPI_Type_contiguous(int(sizeof(Packed)), MPI_BYTE, &type_);
     MPI_Type_commit(&type_);
+    recv_offsets_.assign(size_ + 1, 0);
     send_counts_.resize(size_);
     recv_counts_.resize(size_);
     offsets_.resize(size_ + 1);
@@ -129,7 +130,7 @@ class Migrator {
       s.remove_holes();
     }
 
-    std::vector<int> recv_offsets(size_ + 1, 0);
+    std::vector<int>& recv_offsets = recv_offsets_;
     Packed* recv_ptr = nullptr;
     std::size_t nr = 0;
     {
@@ -195,7 +196,7 @@ class Migrator {
   vec<int> leaver_dest_, dev_offsets_;
   vec<Packed> send_, recv_;
   typename Backend::HostBuffer send_host_, recv_host_;
-  std::vector<int> send_counts_, recv_counts_, offsets_;
+  std::vector<int> send_counts_, recv_counts_, offsets_, recv_offsets_;
   std::vector<MPI_Request> requests_;
   MigrationStats stats_;
 };
