@@ -66,6 +66,31 @@ TEST(Balance, CutsAreDeterministic) {
   EXPECT_TRUE(a->grid() == b->grid());
 }
 
+TEST(Balance, EveryHistogramMethodGivesTheSameCuts) {
+  auto a = make_engine(scene(kBlob, {"balance.histogram=privatized"}), BackendKind::omp, MPI_COMM_WORLD);
+  a->rebalance();
+  for (const char* m : {"balance.histogram=atomic", "balance.histogram=reduction"}) {
+    auto b = make_engine(scene(kBlob, {m}), BackendKind::omp, MPI_COMM_WORLD);
+    b->rebalance();
+    EXPECT_TRUE(a->grid() == b->grid()) << m;
+  }
+}
+
+TEST(Balance, EmptyColumnsAndRows) {
+  // Every particle in a thin strip x in [0.40, 0.41): after the x pass most columns hold
+  // (almost) nothing, and their y passes work on empty sums.
+  auto e = make_engine(scene(kBlob, {"particles.distribution=uniform", "particles.region_lo=[0.40, 0.0]",
+                                     "particles.region_hi=[0.41, 1.0]", "particles.count=4000"}),
+                       BackendKind::omp, MPI_COMM_WORLD);
+  e->rebalance();
+  expect_conserved_and_owned(*e, 4000);
+  for (int r = 0; r < e->grid().size(); ++r) {
+    const Box b = e->grid().subdomain(r);
+    EXPECT_GT(b.hi_x - b.lo_x, 0.0);
+    EXPECT_GT(b.hi_y - b.lo_y, 0.0);
+  }
+}
+
 TEST(Balance, BalancingNeverChangesTrajectories) {
   const std::vector<std::string> run = {"particles.count=5000", "time.steps=120"};
   std::vector<std::string> every = run;

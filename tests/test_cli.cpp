@@ -53,6 +53,25 @@ class Cli : public ::testing::Test {
   std::string scene_;
 };
 
+TEST_F(Cli, HistogramBenchmarkPrintsEveryMethod) {
+  const std::string json = (dir_ / "h.json").string();
+  const Result r =
+      drift("bench histogram --particles 2000 --cells 10,64 --reps 1 --backend omp --json " + json);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* m : {"privatized", "atomic", "reduction"}) EXPECT_NE(r.output.find(m), std::string::npos);
+  EXPECT_EQ(r.output.find("MISMATCH"), std::string::npos) << r.output;
+  std::ifstream in(json);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("\"counts_agree\": true"), std::string::npos) << text;
+  EXPECT_EQ(text.find("\"counts_agree\": false"), std::string::npos) << text;
+}
+
+TEST_F(Cli, HistogramBenchmarkRejectsZeroCells) {
+  const Result r = drift("bench histogram --cells 0 --backend omp");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--cells"), std::string::npos) << r.output;
+}
+
 TEST_F(Cli, GoodRunWritesConfigAndSummary) {
   const Result r = drift("run " + scene_ + " --out " + out() + " --set output.final_csv=final.csv");
   ASSERT_EQ(r.code, 0) << r.output;

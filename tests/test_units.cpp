@@ -1,10 +1,13 @@
 // Unit tests of the host-side pieces: slice grid and layout, re-sort model,
-// initial distributions, boundary rules, scene defaults and round trip.
+// initial distributions, boundary rules, scene defaults and round trip, and the
+// histogram methods against a plain count.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <set>
 
+#include "drift/backend_omp.hpp"
+#include "drift/benchmarks.hpp"
 #include "drift/domain.hpp"
 #include "drift/error.hpp"
 #include "drift/initial.hpp"
@@ -41,6 +44,51 @@ TEST(SliceGrid, GeneralCutsPerColumn) {
   EXPECT_EQ(g.owner(0.5, 0.5), 3);
   EXPECT_THROW(SliceGrid(2, 2, {0, 0.3, 1}, {0, 0.8, 1}), Error);
   EXPECT_THROW(SliceGrid(2, 1, {0, 0.7, 0.3}, {0, 1, 0, 1}), Error);
+}
+
+/// Counts a bin map on the host, one particle at a time.
+template <class Bins>
+std::vector<unsigned long long> host_count(const Bins& bins, std::size_t n, int nbins) {
+  std::vector<unsigned long long> c(static_cast<std::size_t>(nbins), 0ull);
+  for (std::size_t i = 0; i < n; ++i) bins(i, [&](int b) { ++c[std::size_t(b)]; });
+  return c;
+}
+
+TEST(Histogram, EveryMethodMatchesAPlainCount) {
+  // Two columns (x-cut 0.5); the left one refines two overlapping intervals, the right one
+  // an interval ending at the top edge (counted) and a finished cut (lo == hi, no counts).
+  const std::size_t n = 20000;
+  std::vector<double> x(n), y(n);
+  std::vector<int> dest(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = uniform01(7, i, 0);
+    y[i] = i % 97 == 0 ? 1.0 : (i % 89 == 0 ? 0.25 : uniform01(7, i, 1));  // edges on purpose
+    if (i % 13 == 0) dest[i] = kHole;                                      // holes count nowhere
+  }
+  const std::vector<double> groups = {0.0, 0.5, 1.0}, lo = {0.0, 0.2, 0.25, 0.3}, hi = {0.5, 0.25, 1.0, 0.3};
+  const std::vector<int> first = {0, 2, 4};
+  const int cells = 16, nbins = 4 * cells;
+  const IntervalBins<double> bins{x.data(),      y.data(), dest.data(), 1,        groups.data(), 2,
+                                  first.data(),  lo.data(), hi.data(),  1.0,      cells};
+  const auto want = host_count(bins, n, nbins);
+  EXPECT_GT(want[std::size_t(2 * cells + cells - 1)], 0u);  // the top edge landed in the last cell
+  for (auto m : {HistogramMethod::privatized, HistogramMethod::atomic, HistogramMethod::reduction}) {
+    std::vector<unsigned long long> got(static_cast<std::size_t>(nbins), 12345ull);  // overwritten
+    OmpBackend::histogram(n, bins, nbins, m, got.data());
+    EXPECT_EQ(got, want) << to_string(m);
+  }
+}
+
+TEST(Histogram, BenchmarkCountsEveryParticleWithEveryMethod) {
+  for (int cells : {1, 10, 1024}) {
+    const auto r = benchmark_histogram(BackendKind::omp, 5000, cells, 1);
+    ASSERT_EQ(r.size(), 3u);
+    for (const auto& m : r) {
+      EXPECT_EQ(m.counted, 5000u) << m.method;
+      EXPECT_TRUE(m.agrees) << m.method;
+      EXPECT_GT(m.seconds, 0.0);
+    }
+  }
 }
 
 TEST(Layout, NearSquareAnyRankCount) {

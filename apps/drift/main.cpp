@@ -14,6 +14,7 @@
 #include "drift/error.hpp"
 #include "drift/output.hpp"
 #include "drift/scene.hpp"
+#include "bench.hpp"
 #include "progress.hpp"
 
 namespace {
@@ -195,6 +196,21 @@ int main(int argc, char** argv) {
   auto* info_cmd = app.add_subcommand("info", "version, backends built, GPUs seen, MPI library");
   info_cmd->add_flag("--keys", keys, "list every scene key with its default");
 
+  drift::app::HistogramBenchArgs hb;
+  auto* bench_cmd = app.add_subcommand("bench", "micro-benchmarks of the library's kernels (rank 0)");
+  bench_cmd->require_subcommand(1);
+  auto* hist_cmd = bench_cmd->add_subcommand(
+      "histogram", "per-cell counts with every method: privatized, atomic, reduction (paper Fig. 16)");
+  hist_cmd->add_option("--particles", hb.particles, "particles counted")->check(CLI::PositiveNumber);
+  hist_cmd->add_option("--cells", hb.cells, "cell counts to try (repeatable)")
+      ->check(CLI::Range(1, 1 << 20))
+      ->delimiter(',');
+  hist_cmd->add_option("--reps", hb.reps, "timed repetitions per method (the best is kept)")
+      ->check(CLI::Range(1, 100000));
+  hist_cmd->add_option("--backend", hb.backend, "auto (cuda when a GPU is visible), cuda or omp")
+      ->check(CLI::IsMember({"auto", "cuda", "omp"}));
+  hist_cmd->add_option("--json", hb.json, "also write the results as JSON to this file");
+
   int code = 0;
   try {
     app.parse(argc, argv);
@@ -215,6 +231,8 @@ int main(int argc, char** argv) {
     code = run(MPI_COMM_WORLD, ra);
   else if (*info_cmd)
     code = info(MPI_COMM_WORLD, keys);
+  else if (*hist_cmd)
+    code = drift::app::bench_histogram(MPI_COMM_WORLD, hb);
   MPI_Finalize();
   return code;
 }

@@ -1,5 +1,6 @@
 // The CUDA instantiation of the engine (nvcc).
 #include "drift/backend_cuda.cuh"
+#include "drift/histogram_bench.hpp"
 #include "drift/simulation.hpp"
 
 namespace drift {
@@ -35,6 +36,11 @@ std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool
   if (scene.precision == Precision::float32)
     return std::make_unique<Simulation<float, CudaBackend>>(scene, comm, gpu_aware);
   return std::make_unique<Simulation<double, CudaBackend>>(scene, comm, gpu_aware);
+}
+
+std::vector<HistogramTiming> cuda_histogram_bench(std::size_t n, int cells, int reps) {
+  if (cuda_device_count() == 0) throw Error("backend 'cuda' requested, but no CUDA device is visible", 2);
+  return histogram_bench<CudaBackend>(n, cells, reps);
 }
 
 }  // namespace drift

@@ -5,9 +5,15 @@
 #include <mpi-ext.h>
 #endif
 
+#include "drift/benchmarks.hpp"
 #include "drift/error.hpp"
 
 namespace drift {
+
+std::vector<HistogramTiming> omp_histogram_bench(std::size_t n, int cells, int reps);
+#ifdef DRIFT_HAVE_CUDA
+std::vector<HistogramTiming> cuda_histogram_bench(std::size_t n, int cells, int reps);
+#endif
 
 std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm);
 #ifdef DRIFT_HAVE_CUDA
@@ -29,6 +35,16 @@ int cuda_device_count() {
 std::string cuda_device_name(int) {
   return "";
 }
+#endif
+
+#ifndef DRIFT_HAVE_CUDA
+namespace {
+[[noreturn]] void no_cuda_backend() {
+  throw Error(
+      "backend 'cuda' requested, but this build of drift has no CUDA backend "
+      "(configure where nvcc is found, or use --backend omp)");
+}
+}  // namespace
 #endif
 
 const char* to_string(BackendKind b) {
@@ -61,14 +77,24 @@ std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI
                          (scene.gpu_aware == GpuAwareMpi::auto_ && mpi_reports_cuda_support());
       return make_cuda_engine(scene, comm, aware);
 #else
-      throw Error(
-          "backend 'cuda' requested, but this build of drift has no CUDA backend "
-          "(configure where nvcc is found, or use --backend omp)");
+      no_cuda_backend();
 #endif
     }
     default:
       return make_omp_engine(scene, comm);
   }
+}
+
+std::vector<HistogramTiming> benchmark_histogram(BackendKind backend, std::size_t n, int cells, int reps) {
+  if (cells < 1) throw Error("histogram benchmark: cells must be >= 1", 2);
+  if (resolve_backend(backend) == BackendKind::cuda) {
+#ifdef DRIFT_HAVE_CUDA
+    return cuda_histogram_bench(n, cells, reps);
+#else
+    no_cuda_backend();
+#endif
+  }
+  return omp_histogram_bench(n, cells, reps);
 }
 
 }  // namespace drift

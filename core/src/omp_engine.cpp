@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "drift/backend_omp.hpp"
+#include "drift/histogram_bench.hpp"
 #include "drift/simulation.hpp"
 
 namespace drift {
@@ -40,6 +41,10 @@ std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm) {
   if (scene.precision == Precision::float32)
     return std::make_unique<Simulation<float, OmpBackend>>(scene, comm, false);
   return std::make_unique<Simulation<double, OmpBackend>>(scene, comm, false);
+}
+
+std::vector<HistogramTiming> omp_histogram_bench(std::size_t n, int cells, int reps) {
+  return histogram_bench<OmpBackend>(n, cells, reps);
 }
 
 }  // namespace drift

@@ -134,8 +134,14 @@ std::string summary_json(const Engine& e, double wall, double setup) {
       worst = std::max(worst, l.max_over_mean);
       sum += l.max_over_mean;
     }
+    double spent = 0;  // the slowest rank's time in each balance phase, summed
+    for (Phase p : {Phase::balance_histogram, Phase::balance_reduce, Phase::balance_search,
+                    Phase::balance_migrate})
+      spent += maxv[int(p)];
     j["balance"] = {{"mode", to_string(s.balance.mode)},
+                    {"histogram", to_string(s.balance.histogram)},
                     {"balances", balances},
+                    {"seconds_per_balance", balances > 0 ? spent / double(balances) : 0.0},
                     {"max_over_mean_final", h.empty() ? 1.0 : h.back().max_over_mean},
                     {"max_over_mean_worst", worst},
                     {"max_over_mean_average", h.empty() ? 1.0 : sum / double(h.size())}};

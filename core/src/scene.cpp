@@ -43,6 +43,10 @@ const char* to_string(BalanceMode m) {
                                        : "auto";
 }
 
+const char* to_string(HistogramMethod m) {
+  return m == HistogramMethod::atomic ? "atomic" : m == HistogramMethod::reduction ? "reduction" : "privatized";
+}
+
 namespace {
 
 /// A value that failed its rule; the caller adds the key and the source.
@@ -282,6 +286,16 @@ const std::vector<KeyRule>& rules() {
       number("balance.min_width", "a finite number in (0, 1)",
              "narrowest subdomain as a fraction of the domain side", REF(balance.min_width),
              [](double v) { return v > 0 && v < 1; }),
+      choice(
+          "balance.histogram", {"privatized", "atomic", "reduction"},
+          "how cells are counted on the device: private per-block/per-thread counts, global "
+          "atomics, or the paper's table reduction (all give the same counts)",
+          [](Scene& s, const std::string& v) {
+            s.balance.histogram = v == "atomic"      ? HistogramMethod::atomic
+                                  : v == "reduction" ? HistogramMethod::reduction
+                                                     : HistogramMethod::privatized;
+          },
+          [](const Scene& s) { return to_string(s.balance.histogram); }),
       text("output.initial_csv", "write id,x,y of the initial state to this file in OUT", REF(initial_csv)),
       text("output.final_csv", "write id,x,y of the final state to this file in OUT", REF(final_csv)),
       number("output.progress_seconds", "a finite number >= 0", "seconds between progress lines (0 = off)",

@@ -16,8 +16,14 @@ const char* phase_name(Phase p) {
       return "unpack";
     case Phase::resort:
       return "resort";
-    case Phase::balance:
-      return "balance";
+    case Phase::balance_histogram:
+      return "balance_histogram";
+    case Phase::balance_reduce:
+      return "balance_reduce";
+    case Phase::balance_search:
+      return "balance_search";
+    case Phase::balance_migrate:
+      return "balance_migrate";
     case Phase::output:
       return "output";
     default:

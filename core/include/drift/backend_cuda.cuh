@@ -6,12 +6,98 @@
 #include <cstddef>
 #include <string>
 
+#include <cub/device/device_histogram.cuh>
+#include <thrust/fill.h>
+#include <thrust/for_each.h>
+#include <thrust/iterator/counting_iterator.h>
 #include <thrust/system/cuda/execution_policy.h>
 #include <thrust/system/cuda/vector.h>
 
 #include "drift/error.hpp"
+#include "drift/histogram.hpp"
 
 namespace drift {
+
+namespace cuda_detail {
+
+constexpr int kHistThreads = 256;
+/// Shared memory the histogram kernels may use per block (the default limit).
+constexpr int kHistSharedBytes = 48 * 1024;
+/// Bins a privatized block histogram holds (32-bit shared counters).
+constexpr int kPrivatizedMaxBins = kHistSharedBytes / 4;
+/// The reduction method's table: kReductionThreads columns x kReductionChunk bins (32-bit).
+constexpr int kReductionThreads = 128;
+constexpr int kReductionChunk = kHistSharedBytes / (4 * kReductionThreads);
+
+/// Per-block counts in shared memory (shared-memory atomics), merged into the global
+/// counts with one atomic per non-zero bin and block. Grid-stride over the particles.
+template <class Bins>
+__global__ void privatized_histogram(std::size_t n, Bins bins, int nbins, unsigned long long* counts) {
+  extern __shared__ unsigned int block_counts[];
+  for (int b = threadIdx.x; b < nbins; b += blockDim.x) block_counts[b] = 0;
+  __syncthreads();
+  for (std::size_t i = std::size_t(blockIdx.x) * blockDim.x + threadIdx.x; i < n;
+       i += std::size_t(gridDim.x) * blockDim.x)
+    bins(i, [](int b) { atomicAdd(block_counts + b, 1u); });
+  __syncthreads();
+  for (int b = threadIdx.x; b < nbins; b += blockDim.x)
+    if (block_counts[b]) atomicAdd(counts + b, (unsigned long long)block_counts[b]);
+}
+
+/// The paper's reduction (§5.2): a (bin x thread) table in shared memory, each thread
+/// counting its particles in its own column (no atomics), then each bin's row summed by
+/// a warp; the block's totals go to its row of `partial` (blocks x nbins). Bins beyond
+/// one table are done in chunks, each a further pass over the block's particles.
+template <class Bins>
+__global__ void reduction_histogram(std::size_t n, Bins bins, int nbins, unsigned long long* partial) {
+  __shared__ unsigned int table[kReductionChunk][kReductionThreads];
+  const int lane = threadIdx.x & 31, warp = threadIdx.x >> 5, warps = kReductionThreads / 32;
+  for (int b0 = 0; b0 < nbins; b0 += kReductionChunk) {
+    const int chunk = nbins - b0 < kReductionChunk ? nbins - b0 : kReductionChunk;
+    for (int k = 0; k < chunk; ++k) table[k][threadIdx.x] = 0;
+    for (std::size_t i = std::size_t(blockIdx.x) * blockDim.x + threadIdx.x; i < n;
+         i += std::size_t(gridDim.x) * blockDim.x) {
+      const int t = threadIdx.x;
+      bins(i, [b0, chunk, t](int b) {
+        if (b >= b0 && b < b0 + chunk) ++table[b - b0][t];
+      });
+    }
+    __syncthreads();
+    for (int k = warp; k < chunk; k += warps) {
+      unsigned long long s = 0;
+      for (int t = lane; t < kReductionThreads; t += 32) s += table[k][t];
+      for (int off = 16; off > 0; off >>= 1) s += __shfl_down_sync(0xffffffffu, s, off);
+      if (lane == 0) partial[std::size_t(blockIdx.x) * nbins + b0 + k] = s;
+    }
+    __syncthreads();
+  }
+}
+
+/// counts[b] = sum over blocks of partial[block][b].
+__global__ inline void sum_block_rows(const unsigned long long* partial, int blocks, int nbins,
+                                      unsigned long long* counts) {
+  const int b = blockIdx.x * blockDim.x + threadIdx.x;
+  if (b >= nbins) return;
+  unsigned long long s = 0;
+  for (int k = 0; k < blocks; ++k) s += partial[std::size_t(k) * nbins + b];
+  counts[b] = s;
+}
+
+/// Blocks for a grid-stride kernel: enough to fill the device a few times over.
+inline int grid_blocks(std::size_t n, int threads, int per_sm) {
+  static int sms = [] {
+    int dev = 0, v = 0;
+    if (cudaGetDevice(&dev) != cudaSuccess || cudaDeviceGetAttribute(&v, cudaDevAttrMultiProcessorCount, dev) !=
+                                                  cudaSuccess)
+      return 80;
+    return v;
+  }();
+  const std::size_t need = (n + threads - 1) / threads;
+  const std::size_t cap = std::size_t(sms) * per_sm;
+  return int(need < 1 ? 1 : (need < cap ? need : cap));
+}
+
+}  // namespace cuda_detail
 
 /// Throws drift::Error (exit code 3) naming the call when a CUDA runtime call fails.
 inline void cuda_check(cudaError_t e, const char* what) {
@@ -55,6 +141,51 @@ struct CudaBackend {
   static void copy_to_device(void* dst, const void* src, std::size_t bytes) {
     if (bytes) cuda_check(cudaMemcpy(dst, src, bytes, cudaMemcpyHostToDevice), "cudaMemcpy H->D");
   }
+  /// Counts the bin map over particles [0, n) into device counts[0, nbins) (overwritten).
+  /// privatized: shared-memory block histograms (global atomics past kPrivatizedMaxBins);
+  /// reduction: the paper's per-block table and a second pass over the block rows;
+  /// atomic: one global atomic per count.
+  template <class Bins>
+  static void histogram(std::size_t n, const Bins& bins, int nbins, HistogramMethod m,
+                        unsigned long long* counts) {
+    using namespace cuda_detail;
+    if (m == HistogramMethod::reduction && n > 0) {
+      const int blocks = grid_blocks(n, kReductionThreads, 8);
+      thrust::cuda::vector<unsigned long long> partial(std::size_t(blocks) * nbins);
+      reduction_histogram<<<blocks, kReductionThreads>>>(n, bins, nbins,
+                                                         thrust::raw_pointer_cast(partial.data()));
+      sum_block_rows<<<(nbins + 255) / 256, 256>>>(thrust::raw_pointer_cast(partial.data()), blocks, nbins,
+                                                   counts);
+      cuda_check(cudaDeviceSynchronize(), "reduction histogram");
+      return;
+    }
+    cuda_check(cudaMemset(counts, 0, std::size_t(nbins) * sizeof(unsigned long long)), "cudaMemset");
+    if (n == 0) return;
+    if (m == HistogramMethod::privatized && nbins <= kPrivatizedMaxBins) {
+      privatized_histogram<<<grid_blocks(n, kHistThreads, 8), kHistThreads, std::size_t(nbins) * 4>>>(
+          n, bins, nbins, counts);
+      cuda_check(cudaDeviceSynchronize(), "privatized histogram");
+      return;
+    }
+    thrust::for_each(policy(), thrust::counting_iterator<std::size_t>(0),
+                     thrust::counting_iterator<std::size_t>(n), AtomicHistogramKernel<Bins>{bins, counts});
+  }
+
+  /// CUB's DeviceHistogram::HistogramEven: `cells` equal cells over [lo, hi) (bench reference).
+  static constexpr bool has_library_histogram = true;
+  static void library_histogram(const double* v, std::size_t n, double lo, double hi, int cells,
+                                unsigned long long* counts) {
+    std::size_t bytes = 0;
+    const auto num = static_cast<long long>(n);
+    cuda_check(cub::DeviceHistogram::HistogramEven(nullptr, bytes, v, counts, cells + 1, lo, hi, num),
+               "cub::DeviceHistogram::HistogramEven");
+    thrust::cuda::vector<char> scratch(bytes);
+    cuda_check(cub::DeviceHistogram::HistogramEven(thrust::raw_pointer_cast(scratch.data()), bytes, v, counts,
+                                                   cells + 1, lo, hi, num),
+               "cub::DeviceHistogram::HistogramEven");
+  }
+  static void synchronize() { cuda_check(cudaDeviceSynchronize(), "cudaDeviceSynchronize"); }
+
   static std::string device_name() {
     int dev = 0;
     cudaDeviceProp prop{};

@@ -3,12 +3,18 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <cstring>
 #include <string>
 #include <vector>
 
+#include <thrust/fill.h>
+#include <thrust/for_each.h>
+#include <thrust/iterator/counting_iterator.h>
 #include <thrust/system/omp/execution_policy.h>
 #include <thrust/system/omp/vector.h>
+
+#include "drift/histogram.hpp"
 
 namespace drift {
 
@@ -38,6 +44,39 @@ struct OmpBackend {
   static void copy_to_device(void* dst, const void* src, std::size_t bytes) {
     if (bytes) std::memcpy(dst, src, bytes);
   }
+  /// Counts the bin map over particles [0, n) into counts[0, nbins) (overwritten).
+  /// privatized: one array per thread, merged at the end; reduction: an OpenMP array
+  /// reduction over all bins at once; atomic: one atomic increment per count.
+  template <class Bins>
+  static void histogram(std::size_t n, const Bins& bins, int nbins, HistogramMethod m,
+                        unsigned long long* counts) {
+    thrust::fill(policy(), counts, counts + nbins, 0ull);
+    if (m == HistogramMethod::atomic) {
+      thrust::for_each(policy(), thrust::counting_iterator<std::size_t>(0),
+                       thrust::counting_iterator<std::size_t>(n), AtomicHistogramKernel<Bins>{bins, counts});
+    } else if (m == HistogramMethod::reduction) {
+      const std::int64_t nn = std::int64_t(n);
+#pragma omp parallel for schedule(static) reduction(+ : counts[:nbins])
+      for (std::int64_t i = 0; i < nn; ++i) bins(std::size_t(i), [counts](int b) { ++counts[b]; });
+    } else {
+#pragma omp parallel
+      {
+        std::vector<unsigned long long> mine(std::size_t(nbins), 0ull);
+        unsigned long long* c = mine.data();
+        const std::int64_t nn = std::int64_t(n);
+#pragma omp for schedule(static) nowait
+        for (std::int64_t i = 0; i < nn; ++i) bins(std::size_t(i), [c](int b) { ++c[b]; });
+#pragma omp critical(drift_histogram_merge)
+        for (int b = 0; b < nbins; ++b) counts[b] += mine[std::size_t(b)];
+      }
+    }
+  }
+
+  /// No library histogram on the host (the CUDA backend has CUB's).
+  static constexpr bool has_library_histogram = false;
+  static void library_histogram(const double*, std::size_t, double, double, int, unsigned long long*) {}
+  static void synchronize() {}
+
   static std::string device_name();
   /// Bytes the backend could still allocate (0 = unknown).
   static std::size_t free_memory() { return 0; }

@@ -17,6 +17,10 @@ namespace drift {
 /// last balance exceeds what the last balance cost (see AutoBalanceRule).
 enum class BalanceMode { off, every, threshold, auto_ };
 
+/// How the per-cell counts are taken on the device (histogram.hpp): per-block or
+/// per-thread private counts, global atomics, or the paper's table reduction.
+enum class HistogramMethod { privatized, atomic, reduction };
+
 /// The auto trigger, a ski-rental rule: a step whose slowest rank holds max particles
 /// where mean would do loses (1 - mean/max) of its time; once the losses accumulated
 /// since the last balance exceed the measured cost of that balance, balancing pays, and
@@ -49,6 +53,7 @@ struct BalanceOptions {
   int cells = 256;          ///< cells per histogram pass
   int max_levels = 8;       ///< refinement passes per cut
   double min_width = 1e-6;  ///< the narrowest subdomain, as a fraction of the domain's side
+  HistogramMethod histogram = HistogramMethod::privatized;
 };
 
 /// One axis's cut problem: intervals (disjoint, sorted within a group) each split into `cells`.

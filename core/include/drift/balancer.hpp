@@ -1,107 +1,172 @@
-// balance_slice_grid: the device side of the balancer. Histograms on the
-// backend, sums over the ranks with MPI_Allreduce, cut decisions on the host
-// (balance.cpp); every rank computes the same cuts from the same sums.
+// SliceGridBalancer: the device side of the slice-grid balance (paper §5.3).
+//
+// Two passes, each returning a new SliceGrid that the caller adopts and then
+// migrates the particles to:
+//   columns  the x-cuts, from x histograms of every rank: summed inside each
+//            column (column communicator), then across the columns (row
+//            communicator); each column keeps its y-cuts;
+//   rows     once the particles are in their new columns, the y-cuts of each
+//            column from y histograms summed over that column's ranks only;
+//            the columns' cuts are then shared along the rows.
+// Cut decisions are made on the host (balance.cpp) from sums that every rank of
+// a communicator holds identically, so every rank computes the same cuts.
 #pragma once
 
 #include <mpi.h>
 
+#include <chrono>
 #include <vector>
-
-#include <thrust/fill.h>
-#include <thrust/for_each.h>
-#include <thrust/iterator/counting_iterator.h>
 
 #include "drift/balance.hpp"
 #include "drift/histogram.hpp"
 #include "drift/particles.hpp"
+#include "drift/slice_grid.hpp"
+#include "drift/timers.hpp"
 
 namespace drift {
 
-namespace detail {
-
-/// Counts the store's particles in the given intervals (collective sum over comm).
 template <class Real, class Backend>
-std::vector<std::uint64_t> count_in_intervals(const ParticleStore<Real, Backend>& s, int axis,
-                                              const std::vector<double>& group_cuts,
-                                              const std::vector<int>& first, const std::vector<double>& lo,
-                                              const std::vector<double>& hi, double top, int cells,
-                                              MPI_Comm comm) {
-  using VD = typename Backend::template vector<double>;
-  using VI = typename Backend::template vector<int>;
-  using VC = typename Backend::template vector<unsigned long long>;
-  const VD d_groups(group_cuts.begin(), group_cuts.end()), d_lo(lo.begin(), lo.end()),
-      d_hi(hi.begin(), hi.end());
-  const VI d_first(first.begin(), first.end());
-  VC d_counts(lo.size() * std::size_t(cells), 0ull);
-  auto raw = [](const auto& v) { return thrust::raw_pointer_cast(v.data()); };
-  thrust::for_each(
-      Backend::policy(), thrust::counting_iterator<std::size_t>(0),
-      thrust::counting_iterator<std::size_t>(s.slots()),
-      IntervalHistogramKernel<Real>{raw(s.x), raw(s.y), raw(s.dest), axis, raw(d_groups),
-                                    int(group_cuts.size()) - 1, raw(d_first), raw(d_lo), raw(d_hi), top,
-                                    cells, thrust::raw_pointer_cast(d_counts.data())});
-  std::vector<std::uint64_t> local(d_counts.size()), all(d_counts.size());
-  Backend::copy_to_host(local.data(), raw(d_counts), local.size() * sizeof(std::uint64_t));
-  MPI_Allreduce(local.data(), all.data(), int(all.size()), MPI_UINT64_T, MPI_SUM, comm);
-  return all;
-}
+class SliceGridBalancer {
+ public:
+  /// Splits `comm` by the grid's columns and rows (collective); the grid's shape is fixed.
+  SliceGridBalancer(MPI_Comm comm, const SliceGrid& grid) {
+    int rank = 0;
+    MPI_Comm_rank(comm, &rank);
+    column_ = grid.column_of(rank);
+    MPI_Comm_split(comm, column_, grid.row_of(rank), &column_comm_);
+    MPI_Comm_split(comm, grid.row_of(rank), column_, &row_comm_);
+  }
+  ~SliceGridBalancer() {
+    MPI_Comm_free(&column_comm_);
+    MPI_Comm_free(&row_comm_);
+  }
+  SliceGridBalancer(const SliceGridBalancer&) = delete;
+  SliceGridBalancer& operator=(const SliceGridBalancer&) = delete;
 
-/// Runs the recursive cut search along one axis for every group.
-template <class Real, class Backend>
-std::vector<double> search_cuts(const ParticleStore<Real, Backend>& s, int axis,
-                                const std::vector<double>& groups, const std::vector<std::uint64_t>& totals,
-                                int parts, double lo, double hi, const BalanceOptions& o, double tol_count,
-                                MPI_Comm comm) {
-  const int ngroups = int(groups.size()) - 1;
-  CutSearch cs = start_cut_search(totals, std::vector<int>(ngroups, parts), lo, hi, o.cells);
-  const double min_w = o.min_width * (hi - lo);
-  std::vector<int> first(ngroups + 1, 0);
-  for (int g = 0; g < ngroups; ++g) first[g + 1] = first[g] + (parts - 1);
-  for (int level = 0; !cs.cuts.empty(); ++level) {
-    std::vector<double> ilo(cs.cuts.size()), ihi(cs.cuts.size());
-    for (std::size_t k = 0; k < cs.cuts.size(); ++k) {
-      ilo[k] = cs.cuts[k].done ? 0.0 : cs.cuts[k].lo;
-      ihi[k] = cs.cuts[k].done ? 0.0 : cs.cuts[k].hi;
+  /// New x-cuts giving every column N/px particles; each column keeps its y-cuts (collective).
+  SliceGrid balance_columns(const ParticleStore<Real, Backend>& s, const SliceGrid& old, const Box& d,
+                            const BalanceOptions& o, std::uint64_t global_n, PhaseTimers& timers) {
+    const int px = old.px();
+    if (px == 1) return old;
+    const double tol = tolerance_count(o, global_n, old.size());
+    const auto sum_all = [this](std::vector<std::uint64_t>& v) {
+      reduce(v, column_comm_);  // this column's ranks
+      reduce(v, row_comm_);     // then one rank of every column
+    };
+    const std::vector<double> xcuts =
+        search(s, 0, {d.lo_x, d.hi_x}, {global_n}, px, d.lo_x, d.hi_x, o, tol, sum_all, timers);
+    return SliceGrid(px, old.py(), xcuts, old.ycuts());
+  }
+
+  /// New y-cuts inside every column giving each rank of the column an equal share; the
+  /// particles must be in their columns already (collective).
+  SliceGrid balance_rows(const ParticleStore<Real, Backend>& s, const SliceGrid& old, const Box& d,
+                         const BalanceOptions& o, std::uint64_t global_n, PhaseTimers& timers) {
+    const int px = old.px(), py = old.py();
+    if (py == 1) return old;
+    const double tol = tolerance_count(o, global_n, old.size());
+    const auto sum_column = [this](std::vector<std::uint64_t>& v) { reduce(v, column_comm_); };
+    std::vector<std::uint64_t> total = {std::uint64_t(s.live())};
+    {
+      ScopedPhase t(timers, Phase::balance_reduce);
+      sum_column(total);
     }
-    const auto counts = count_in_intervals(s, axis, groups, first, ilo, ihi, hi, o.cells, comm);
-    if (!refine_cuts(cs, counts, tol_count, min_w, level + 1 >= o.max_levels)) break;
+    const std::vector<double> mine =
+        search(s, 1, {d.lo_x, d.hi_x}, total, py, d.lo_y, d.hi_y, o, tol, sum_column, timers);
+    std::vector<double> ycuts(std::size_t(px) * (py + 1));
+    {
+      ScopedPhase t(timers, Phase::balance_reduce);
+      MPI_Allgather(mine.data(), py + 1, MPI_DOUBLE, ycuts.data(), py + 1, MPI_DOUBLE, row_comm_);
+    }
+    return SliceGrid(px, py, old.xcuts(), ycuts);
   }
-  std::vector<double> out;
-  for (int g = 0; g < ngroups; ++g) {
-    std::vector<double> mine;
-    for (int k = 0; k < parts - 1; ++k) mine.push_back(cs.cuts[std::size_t(g) * (parts - 1) + k].value);
-    const auto v = separate_cuts(mine, parts, lo, hi, min_w);
-    out.insert(out.end(), v.begin(), v.end());
-  }
-  return out;
-}
 
-}  // namespace detail
+ private:
+  template <class T>
+  using vec = typename Backend::template vector<T>;
 
-/// A new slice grid of the same shape with px columns holding equal counts, and in each
-/// column py rows holding equal counts, to within the tolerance (collective).
-template <class Real, class Backend>
-SliceGrid balance_slice_grid(const ParticleStore<Real, Backend>& s, const SliceGrid& old, const Box& d,
-                             const BalanceOptions& o, std::uint64_t global_n, MPI_Comm comm) {
-  const int px = old.px(), py = old.py();
-  const double share = double(global_n) / (px * py);
-  const double tol = std::max(o.tolerance * share, 0.5);
-  const std::vector<double> whole_x = {d.lo_x, d.hi_x};
-  const std::vector<double> xcuts =
-      px > 1 ? detail::search_cuts(s, 0, whole_x, {global_n}, px, d.lo_x, d.hi_x, o, tol, comm)
-             : std::vector<double>{d.lo_x, d.hi_x};
-  // Column totals under the new x-cuts: one cell over the whole height per column.
-  std::vector<int> first(px + 1);
-  for (int g = 0; g <= px; ++g) first[g] = g;
-  const auto totals = detail::count_in_intervals(s, 1, xcuts, first, std::vector<double>(px, d.lo_y),
-                                                 std::vector<double>(px, d.hi_y), d.hi_y, 1, comm);
-  std::vector<double> ycuts;
-  if (py > 1) {
-    ycuts = detail::search_cuts(s, 1, xcuts, totals, py, d.lo_y, d.hi_y, o, tol, comm);
-  } else {
-    for (int c = 0; c < px; ++c) ycuts.insert(ycuts.end(), {d.lo_y, d.hi_y});
+  static double tolerance_count(const BalanceOptions& o, std::uint64_t global_n, int ranks) {
+    return std::max(o.tolerance * double(global_n) / ranks, 0.5);
   }
-  return SliceGrid(px, py, xcuts, ycuts);
-}
+
+  static void reduce(std::vector<std::uint64_t>& v, MPI_Comm comm) {
+    MPI_Allreduce(MPI_IN_PLACE, v.data(), int(v.size()), MPI_UINT64_T, MPI_SUM, comm);
+  }
+
+  /// This rank's counts of its particles in the given intervals (host copy).
+  std::vector<std::uint64_t> count(const ParticleStore<Real, Backend>& s, int axis,
+                                   const std::vector<double>& group_cuts, const std::vector<int>& first,
+                                   const std::vector<double>& lo, const std::vector<double>& hi, double top,
+                                   int cells, HistogramMethod method) {
+    d_groups_.assign(group_cuts.begin(), group_cuts.end());
+    d_lo_.assign(lo.begin(), lo.end());
+    d_hi_.assign(hi.begin(), hi.end());
+    d_first_.assign(first.begin(), first.end());
+    const int nbins = int(lo.size()) * cells;
+    d_counts_.resize(std::size_t(nbins));
+    const IntervalBins<Real> bins{raw(s.x),      raw(s.y),        raw(s.dest),          axis,
+                                  raw(d_groups_), int(group_cuts.size()) - 1, raw(d_first_), raw(d_lo_),
+                                  raw(d_hi_),     top,            cells};
+    Backend::histogram(s.slots(), bins, nbins, method, raw(d_counts_));
+    std::vector<std::uint64_t> out(static_cast<std::size_t>(nbins));
+    Backend::copy_to_host(out.data(), raw(d_counts_), out.size() * sizeof(std::uint64_t));
+    return out;
+  }
+
+  /// The recursive cut search along one axis for every group: `parts` equal parts of
+  /// each group total, refined level by level; `sum` makes each level's counts global.
+  template <class Sum>
+  std::vector<double> search(const ParticleStore<Real, Backend>& s, int axis, const std::vector<double>& groups,
+                             const std::vector<std::uint64_t>& totals, int parts, double lo, double hi,
+                             const BalanceOptions& o, double tol_count, const Sum& sum, PhaseTimers& timers) {
+    const int ngroups = int(groups.size()) - 1;
+    CutSearch cs = start_cut_search(totals, std::vector<int>(ngroups, parts), lo, hi, o.cells);
+    const double min_w = o.min_width * (hi - lo);
+    std::vector<int> first(ngroups + 1, 0);
+    for (int g = 0; g < ngroups; ++g) first[g + 1] = first[g] + (parts - 1);
+    for (int level = 0; !cs.cuts.empty(); ++level) {
+      std::vector<double> ilo(cs.cuts.size()), ihi(cs.cuts.size());
+      for (std::size_t k = 0; k < cs.cuts.size(); ++k) {
+        ilo[k] = cs.cuts[k].done ? 0.0 : cs.cuts[k].lo;
+        ihi[k] = cs.cuts[k].done ? 0.0 : cs.cuts[k].hi;
+      }
+      std::vector<std::uint64_t> counts;
+      {
+        ScopedPhase t(timers, Phase::balance_histogram);
+        counts = count(s, axis, groups, first, ilo, ihi, hi, o.cells, o.histogram);
+      }
+      {
+        ScopedPhase t(timers, Phase::balance_reduce);
+        sum(counts);
+      }
+      ScopedPhase t(timers, Phase::balance_search);
+      if (!refine_cuts(cs, counts, tol_count, min_w, level + 1 >= o.max_levels)) break;
+    }
+    ScopedPhase t(timers, Phase::balance_search);
+    std::vector<double> out;
+    for (int g = 0; g < ngroups; ++g) {
+      std::vector<double> mine;
+      for (int k = 0; k < parts - 1; ++k) mine.push_back(cs.cuts[std::size_t(g) * (parts - 1) + k].value);
+      const auto v = separate_cuts(mine, parts, lo, hi, min_w);
+      out.insert(out.end(), v.begin(), v.end());
+    }
+    return out;
+  }
+
+  template <class V>
+  static auto raw(V& v) {
+    return thrust::raw_pointer_cast(v.data());
+  }
+  template <class V>
+  static auto raw(const V& v) {
+    return thrust::raw_pointer_cast(v.data());
+  }
+
+  int column_ = 0;
+  MPI_Comm column_comm_ = MPI_COMM_NULL, row_comm_ = MPI_COMM_NULL;
+  vec<double> d_groups_, d_lo_, d_hi_;
+  vec<int> d_first_;
+  vec<unsigned long long> d_counts_;
+};
 
 }  // namespace drift

@@ -1,12 +1,20 @@
 // Per-cell particle counts along one axis, for the balancer (paper §5.2).
-// Each open cut has an interval split into `cells` equal cells; a particle adds
-// one to the cell that holds its coordinate in each interval of its group (the
-// slice-grid column it falls in, for the y pass). Written once with atomic
-// increments for both backends.
+//
+// A bin map says, for particle i, which bins it counts in (a particle may count
+// in several: the balancer refines several cut intervals in one pass). Each
+// backend counts a bin map with one of three methods (Backend::histogram):
+//   atomic      one increment per (particle, bin) on the global counts;
+//   privatized  per-block counts in shared memory (CUDA) or per-thread counts
+//               (OpenMP), merged once per block or thread;
+//   reduction   the paper's method: a (bin x thread) table per block, each thread
+//               counting in its own column without atomics, summed per bin by a
+//               block reduction; per-block rows summed by a second pass.
+// All three give the same counts; they differ in speed (bench: `drift bench histogram`).
 #pragma once
 
 #include <cstdint>
 
+#include "drift/balance.hpp"
 #include "drift/macros.hpp"
 #include "drift/particles.hpp"
 #include "drift/slice_grid.hpp"
@@ -21,8 +29,19 @@ DRIFT_INLINE void atomic_increment(unsigned long long* p) {
 #endif
 }
 
+/// The cell of v in `cells` equal cells over [a, b]; v == b counts in the last cell only
+/// when b is the domain's upper edge `top`. Returns -1 when v is outside.
+DRIFT_INLINE int cell_of(double v, double a, double b, double top, int cells) {
+  if (!(a < b) || v < a || v > b || (v == b && b != top)) return -1;
+  int c = int((v - a) / (b - a) * cells);
+  return c < 0 ? 0 : (c >= cells ? cells - 1 : c);
+}
+
+/// The balancer's bin map: each open cut has an interval split into `cells` equal cells;
+/// a particle counts in the cell holding its coordinate in each interval of its group
+/// (the slice-grid column it falls in, for a y pass over several columns).
 template <class Real>
-struct IntervalHistogramKernel {
+struct IntervalBins {
   const Real *x, *y;
   const int* dest;
   int axis;                  ///< 0: count x, 1: count y
@@ -32,20 +51,40 @@ struct IntervalHistogramKernel {
   const double *lo, *hi;  ///< per interval; lo == hi for a cut already final
   double top;             ///< the domain's upper edge on this axis (belongs to the last cell)
   int cells;
-  unsigned long long* counts;  ///< intervals x cells
 
-  DRIFT_INLINE void operator()(std::size_t i) const {
+  template <class Emit>
+  DRIFT_INLINE void operator()(std::size_t i, Emit&& emit) const {
     if (dest[i] == kHole) return;
     const double px = double(x[i]);
     const int g = ngroups > 1 ? SliceGridView::count_le(group_cuts + 1, ngroups - 1, px) : 0;
     const double v = axis == 0 ? px : double(y[i]);
     for (int j = first[g]; j < first[g + 1]; ++j) {
-      const double a = lo[j], b = hi[j];
-      if (!(a < b) || v < a || v > b || (v == b && b != top)) continue;
-      int c = int((v - a) / (b - a) * cells);
-      c = c < 0 ? 0 : (c >= cells ? cells - 1 : c);
-      atomic_increment(counts + std::size_t(j) * cells + c);
+      const int c = cell_of(v, lo[j], hi[j], top, cells);
+      if (c >= 0) emit(j * cells + c);
     }
+  }
+};
+
+/// The micro-benchmark's bin map (paper Fig. 16): one coordinate, `cells` cells over [lo, hi].
+struct UniformBins {
+  const double* v;
+  double lo, hi;
+  int cells;
+  template <class Emit>
+  DRIFT_INLINE void operator()(std::size_t i, Emit&& emit) const {
+    const int c = cell_of(v[i], lo, hi, hi, cells);
+    if (c >= 0) emit(c);
+  }
+};
+
+/// Adapts a bin map to thrust::for_each with atomic increments on the global counts.
+template <class Bins>
+struct AtomicHistogramKernel {
+  Bins bins;
+  unsigned long long* counts;
+  DRIFT_INLINE void operator()(std::size_t i) const {
+    unsigned long long* c = counts;
+    bins(i, [c](int b) { atomic_increment(c + b); });
   }
 };
 

@@ -74,5 +74,6 @@ const char* to_string(Distribution d);
 const char* to_string(DefragMode m);
 const char* to_string(GpuAwareMpi g);
 const char* to_string(BalanceMode m);
+const char* to_string(HistogramMethod m);
 
 }  // namespace drift

@@ -92,12 +92,14 @@ class Simulation final : public Engine {
     MPI_Comm_size(comm_, &size_);
     upload_grid();
     migrator_ = std::make_unique<Migrator<Real, Backend>>(comm_, gpu_aware);
+    balancer_ = std::make_unique<SliceGridBalancer<Real, Backend>>(comm_, grid_);
     domain_ =
         Domain<Real>{Real(scene.lo_x), Real(scene.lo_y), Real(scene.hi_x), Real(scene.hi_y), scene.boundary};
     initialise();
   }
   ~Simulation() override {
     migrator_.reset();
+    balancer_.reset();
     MPI_Comm_free(&comm_);
   }
 
@@ -172,14 +174,9 @@ class Simulation final : public Engine {
   }
 
   void rebalance() override {
-    ScopedPhase t(timers_, Phase::balance);
-    grid_ = balance_slice_grid(store_, grid_, scene_.domain(), scene_.balance, total_, comm_);
-    upload_grid();
-    thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
-                     thrust::counting_iterator<std::size_t>(store_.slots()),
-                     RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_});
-    t.stop();
-    migrator_->exchange(store_, scene_.defrag == DefragMode::compact, timers_);
+    // Columns first, then the rows inside the columns once the particles are in them.
+    adopt(balancer_->balance_columns(store_, grid_, scene_.domain(), scene_.balance, total_, timers_));
+    adopt(balancer_->balance_rows(store_, grid_, scene_.domain(), scene_.balance, total_, timers_));
   }
   const std::vector<LoadRecord>& load_history() const override { return load_; }
 
@@ -219,6 +216,24 @@ class Simulation final : public Engine {
     grid_x_.assign(grid_.xcuts().begin(), grid_.xcuts().end());
     grid_y_.assign(grid_.ycuts().begin(), grid_.ycuts().end());
     grid_view_ = SliceGridView{raw(grid_x_), raw(grid_y_), grid_.px(), grid_.py()};
+  }
+
+  /// Makes `g` the grid: relabels every particle's owner and moves the particles.
+  void adopt(const SliceGrid& g) {
+    if (g == grid_) return;
+    {
+      ScopedPhase t(timers_, Phase::balance_search);
+      grid_ = g;
+      upload_grid();
+      thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+                       thrust::counting_iterator<std::size_t>(store_.slots()),
+                       RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_});
+    }
+    PhaseTimers moved;
+    const auto t0 = std::chrono::steady_clock::now();
+    migrator_->exchange(store_, scene_.defrag == DefragMode::compact, moved);
+    timers_.add(Phase::balance_migrate,
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
 
   void initialise() {
@@ -315,6 +330,7 @@ class Simulation final : public Engine {
   Domain<Real> domain_{};
   ParticleStore<Real, Backend> store_;
   std::unique_ptr<Migrator<Real, Backend>> migrator_;
+  std::unique_ptr<SliceGridBalancer<Real, Backend>> balancer_;
   ResortScheduler resort_;
   PhaseTimers timers_;
   std::int64_t step_ = 0;

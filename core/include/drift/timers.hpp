@@ -7,7 +7,23 @@
 
 namespace drift {
 
-enum class Phase { integrate, pack, transfer, mpi, unpack, resort, balance, output, count_ };
+/// The phases of a step. pack..unpack are the step's exchanges; a balance is split into
+/// its histograms, its reductions over the ranks, its cut search (with the owner
+/// relabelling) and the particle exchange that follows it (balance_migrate).
+enum class Phase {
+  integrate,
+  pack,
+  transfer,
+  mpi,
+  unpack,
+  resort,
+  balance_histogram,
+  balance_reduce,
+  balance_search,
+  balance_migrate,
+  output,
+  count_
+};
 
 constexpr int kPhaseCount = int(Phase::count_);
 

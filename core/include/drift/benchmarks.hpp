@@ -1,0 +1,25 @@
+// Micro-benchmarks run by `drift bench`: the library's kernels timed on one
+// rank's backend, without a scene.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "drift/engine.hpp"
+
+namespace drift {
+
+/// One method of counting particles into cells (paper Fig. 16).
+struct HistogramTiming {
+  std::string method;     ///< privatized | atomic | reduction | cub (CUDA only: CUB DeviceHistogram)
+  double seconds;         ///< fastest of the repetitions, device work complete
+  std::uint64_t counted;  ///< particles counted (all of them: the cells cover the range)
+  bool agrees;            ///< the counts equal those of the first method, cell by cell
+};
+
+/// Counts `n` uniform random coordinates in [0, 1) into `cells` equal cells with every
+/// method on the backend, `reps` times each (after one warm-up), on this rank alone.
+std::vector<HistogramTiming> benchmark_histogram(BackendKind backend, std::size_t n, int cells, int reps);
+
+}  // namespace drift

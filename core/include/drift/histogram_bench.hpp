@@ -1,0 +1,66 @@
+// The histogram micro-benchmark (benchmarks.hpp), written once for both backends.
+#pragma once
+
+#include <algorithm>
+#include <chrono>
+#include <functional>
+#include <limits>
+#include <vector>
+
+#include <thrust/iterator/counting_iterator.h>
+#include <thrust/tabulate.h>
+
+#include "drift/benchmarks.hpp"
+#include "drift/histogram.hpp"
+#include "drift/initial.hpp"
+
+namespace drift {
+
+namespace detail {
+struct UniformSample {
+  DRIFT_INLINE double operator()(std::size_t i) const { return uniform01(0x5eedULL, i, 0); }
+};
+}  // namespace detail
+
+template <class Backend>
+std::vector<HistogramTiming> histogram_bench(std::size_t n, int cells, int reps) {
+  typename Backend::template vector<double> v(n);
+  typename Backend::template vector<unsigned long long> counts(static_cast<std::size_t>(cells));
+  thrust::tabulate(Backend::policy(), v.begin(), v.end(), detail::UniformSample{});
+  const UniformBins bins{thrust::raw_pointer_cast(v.data()), 0.0, 1.0, cells};
+  unsigned long long* c = thrust::raw_pointer_cast(counts.data());
+
+  struct Method {
+    const char* name;
+    std::function<void()> run;
+  };
+  std::vector<Method> methods = {
+      {"privatized", [&] { Backend::histogram(n, bins, cells, HistogramMethod::privatized, c); }},
+      {"atomic", [&] { Backend::histogram(n, bins, cells, HistogramMethod::atomic, c); }},
+      {"reduction", [&] { Backend::histogram(n, bins, cells, HistogramMethod::reduction, c); }},
+  };
+  if constexpr (Backend::has_library_histogram)
+    methods.push_back({"cub", [&] { Backend::library_histogram(thrust::raw_pointer_cast(v.data()), n, 0.0, 1.0, cells, c); }});
+
+  std::vector<HistogramTiming> out;
+  std::vector<unsigned long long> first, now(static_cast<std::size_t>(cells));
+  for (const auto& m : methods) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int r = -1; r < reps; ++r) {  // r = -1: warm-up
+      Backend::synchronize();
+      const auto t0 = std::chrono::steady_clock::now();
+      m.run();
+      Backend::synchronize();
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (r >= 0) best = std::min(best, s);
+    }
+    Backend::copy_to_host(now.data(), c, now.size() * sizeof(unsigned long long));
+    if (first.empty()) first = now;
+    std::uint64_t total = 0;
+    for (auto k : now) total += k;
+    out.push_back({m.name, best, total, now == first});
+  }
+  return out;
+}
+
+}  // namespace drift
