@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Everything measured on the GPU machine in one call (docs/BENCHMARKS.md):
 # the test suite on the CUDA build, the baselines, and drift's own runs.
-#   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]   (parts: tests baseline vortex uniform; default all)
+#   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
+#   parts: tests baseline omp vortex uniform histogram balance rotation (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
 OUT=${2:-/tmp/drift-bench}
@@ -27,6 +28,7 @@ if want tests; then
   OMP_NUM_THREADS=4 mpirun -np 2 "$B/test_backends" --gtest_brief=1
   for np in 1 2 3 4 6; do OMP_NUM_THREADS=2 mpirun -np $np "$B/test_migration" --gtest_brief=1 || echo "migration np$np FAILED"; done
   for np in 1 4 6; do OMP_NUM_THREADS=2 mpirun -np $np "$B/test_balance" --gtest_brief=1 || echo "balance np$np FAILED"; done
+  OMP_NUM_THREADS=4 mpirun -np 4 "$B/test_backends" --gtest_brief=1 || echo "backends np4 FAILED"
   "$B/test_cli" --gtest_brief=1
 } > "$OUT/tests.log" 2>&1
 grep -E 'PASSED|FAILED|cuda vs omp|Skipped' "$OUT/tests.log"
@@ -89,4 +91,43 @@ case_ "uniform-auto" 4 $U --backend cuda --set particles.count=16777216 --set ti
   --set time.dt=0.002 --set memory.defrag=auto --set memory.sort_interval=100 --set output.progress_seconds=0
 case_ "uniform-compact" 4 $U --backend cuda --set particles.count=16777216 --set time.steps=1000 \
   --set time.dt=0.002 --set memory.defrag=compact --set output.progress_seconds=0
+fi
+if want histogram; then
+# Paper Fig. 16: 16,777,216 particles into 10 and 1,024 cells (and more), every method.
+"$B/drift" bench histogram --backend cuda --particles 16777216 --cells 10,256,1024,4096,65536 --reps 20 \
+  --json "$OUT/histogram-cuda-16M.json"
+"$B/drift" bench histogram --backend cuda --particles 100000000 --cells 1024 --reps 10 \
+  --json "$OUT/histogram-cuda-1e8.json"
+OMP_NUM_THREADS=$(nproc) "$B/drift" bench histogram --backend omp --particles 16777216 --cells 10,1024 --reps 5 \
+  --json "$OUT/histogram-omp-16M.json"
+fi
+B4=data/scenes/vortex.toml
+if want balance; then
+# One balance of a Gaussian blob (almost all particles on one rank) by phase.
+for n in 10000000 100000000; do
+  for h in privatized atomic reduction; do
+    case_ "balance-once-$n-$h" 4 $B4 --backend cuda --set particles.count=$n --set particles.mean=[0.3,0.7] \
+      --set particles.sigma=0.08 --set time.steps=1 --set balance.mode=every --set balance.histogram=$h \
+      --set output.progress_seconds=0
+  done
+done
+case_ "balance-once-10000000-16ranks" 16 $B4 --backend cuda --set particles.count=10000000 \
+  --set particles.mean=[0.3,0.7] --set particles.sigma=0.08 --set time.steps=1 --set balance.mode=every \
+  --set output.progress_seconds=0
+# Paper Fig. 17 on the GPU: the vortex with a balance every step vs none, 16 ranks sharing it.
+for mode in every off; do
+  case_ "vortex-balanced-16-$mode" 16 data/scenes/vortex_balanced.toml --backend cuda \
+    --set particles.count=1000000 --set balance.mode=$mode --set output.progress_seconds=0
+  cp /tmp/drift-run/balance.csv "$OUT/vortex-balanced-16-$mode.csv" 2>/dev/null
+done
+fi
+R=data/scenes/rotation_balanced.toml
+if want rotation; then
+# Paper §6.2 / Fig. 19: the Gaussian rotation with the eq. 28 trigger vs no balancing.
+for mode in threshold off; do
+  case_ "rotation-cuda-4-$mode" 4 $R --backend cuda --set particles.count=10000000 --set time.steps=2000 \
+    --set balance.mode=$mode --set output.progress_seconds=0
+  OMP_NUM_THREADS=1 case_ "rotation-omp-16-$mode" 16 $R --backend omp --set particles.count=1000000 \
+    --set time.steps=1000 --set balance.mode=$mode --set output.progress_seconds=0
+done
 fi

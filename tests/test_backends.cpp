@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include "drift/benchmarks.hpp"
 #include "helpers.hpp"
 
 namespace drift::test {
@@ -67,6 +68,32 @@ TEST(Backends, CudaAgreesWithOpenMp) {
   const double err32 = max_distance(omp32, gpu32);
   std::printf("cuda vs omp after 200 vortex steps (float32): max distance %.3e\n", err32);
   EXPECT_LT(err32, 1e-4);
+}
+
+// The balancer's counts on the device: every histogram method on CUDA gives the cuts the
+// OpenMP backend gives (the initial positions are the same bits: computed in float64).
+TEST(Backends, CudaBalanceCutsEqualOpenMpCuts) {
+  if (!cuda_backend_built() || cuda_device_count() == 0) {
+    GTEST_SKIP() << "no CUDA device visible: the CUDA balancer is compared on the GPU machine";
+  }
+  const std::vector<std::string> blob = {"particles.count=200000", "particles.mean=[0.3, 0.7]",
+                                         "particles.sigma=0.08", "time.steps=0"};
+  auto ref = make_engine(scene(kVortex, blob), BackendKind::omp, MPI_COMM_WORLD);
+  ref->rebalance();
+  for (const char* m : {"balance.histogram=privatized", "balance.histogram=atomic", "balance.histogram=reduction"}) {
+    std::vector<std::string> sets = blob;
+    sets.push_back(m);
+    auto gpu = make_engine(scene(kVortex, sets), BackendKind::cuda, MPI_COMM_WORLD);
+    gpu->rebalance();
+    EXPECT_TRUE(gpu->grid() == ref->grid()) << m;
+  }
+  for (int cells : {10, 1024, 20000}) {  // 20000: beyond a shared-memory block histogram
+    const auto r = benchmark_histogram(BackendKind::cuda, 1000003, cells, 1);
+    for (const auto& h : r) {
+      EXPECT_TRUE(h.agrees) << h.method << " with " << cells << " cells";
+      EXPECT_EQ(h.counted, 1000003u) << h.method << " with " << cells << " cells";
+    }
+  }
 }
 
 }  // namespace
