@@ -26,9 +26,15 @@ template <class Real>
 __global__ void plain_rk4(Real* x, Real* y, std::size_t n, Real t, Real dt, drift::VortexField<Real> f) {
   const std::size_t i = blockIdx.x * std::size_t(blockDim.x) + threadIdx.x;
   if (i >= n) return;
-  const drift::Vec2<Real> p = drift::Rk4::step(f, drift::Vec2<Real>{x[i], y[i]}, t, dt);
-  x[i] = p.x;
-  y[i] = p.y;
+  // Classical RK4 with the field evaluated at (x, y, t) per stage, as a plain kernel does.
+  const Real px = x[i], py = y[i], h = dt * Real(0.5);
+  const drift::Vec2<Real> k1 = f.velocity(px, py, t);
+  const drift::Vec2<Real> k2 = f.velocity(px + h * k1.x, py + h * k1.y, t + h);
+  const drift::Vec2<Real> k3 = f.velocity(px + h * k2.x, py + h * k2.y, t + h);
+  const drift::Vec2<Real> k4 = f.velocity(px + dt * k3.x, py + dt * k3.y, t + dt);
+  const Real s = dt / Real(6);
+  x[i] = px + s * (k1.x + Real(2) * (k2.x + k3.x) + k4.x);
+  y[i] = py + s * (k1.y + Real(2) * (k2.y + k3.y) + k4.y);
 }
 
 __global__ void init(double* x, double* y, std::size_t n) {

@@ -2,7 +2,7 @@
 # Everything measured on the GPU machine in one call (docs/BENCHMARKS.md):
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
-#   parts: tests baseline omp vortex uniform histogram balance rotation (default: tests baseline vortex uniform)
+#   parts: tests baseline omp vortex uniform histogram balance rotation step (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
 OUT=${2:-/tmp/drift-bench}
@@ -130,4 +130,13 @@ for mode in threshold off; do
   OMP_NUM_THREADS=1 case_ "rotation-omp-16-$mode" 16 $R --backend omp --set particles.count=1000000 \
     --set time.steps=1000 --set balance.mode=$mode --set output.progress_seconds=0
 done
+fi
+if want step; then
+# drift bench step: one rank, 1e6 to 1e9, both precisions, single and fused launches.
+"$B/drift" bench step --backend cuda --particles 1e6,1e7,1e8,1e9 --precision float64,float32 --steps 50 \
+  --json "$OUT/step-cuda.json"
+"$B/drift" bench step --backend cuda --particles 1e8 --precision float64,float32 --steps 100 --fused 10 \
+  --json "$OUT/step-cuda-fused10.json"
+OMP_NUM_THREADS=$(nproc) "$B/drift" bench step --backend omp --particles 1e6,1e7 --precision float64,float32 \
+  --steps 10 --json "$OUT/step-omp.json"
 fi

@@ -70,6 +70,20 @@ TEST(Backends, CudaAgreesWithOpenMp) {
   EXPECT_LT(err32, 1e-4);
 }
 
+// Fused sub-stepping on the device: k steps per launch give the bits of k launches.
+TEST(Backends, CudaFusedStepsAreBitwiseSingleSteps) {
+  if (!cuda_backend_built() || cuda_device_count() == 0) {
+    GTEST_SKIP() << "no CUDA device visible: fused steps on the device are checked on the GPU machine";
+  }
+  for (const char* prec : {"precision=float64", "precision=float32"}) {
+    const ParticleData one = run_and_gather(scene(kVortex, {prec}), MPI_COMM_WORLD, BackendKind::cuda);
+    for (const char* k : {"migration.exchange_every=5", "migration.exchange_every=16"}) {
+      const ParticleData fused = run_and_gather(scene(kVortex, {prec, k}), MPI_COMM_WORLD, BackendKind::cuda);
+      expect_bitwise_equal(fused, one);
+    }
+  }
+}
+
 // The balancer's counts on the device: every histogram method on CUDA gives the cuts the
 // OpenMP backend gives (the initial positions are the same bits: computed in float64).
 TEST(Backends, CudaBalanceCutsEqualOpenMpCuts) {

@@ -1,12 +1,18 @@
 #include "bench.hpp"
 
+#include <algorithm>
 #include <cstdio>
 
 #include <nlohmann/json.hpp>
 
+#include <chrono>
+#include <memory>
+
 #include "drift/benchmarks.hpp"
+#include "drift/engine.hpp"
 #include "drift/error.hpp"
 #include "drift/output.hpp"
+#include "drift/scene.hpp"
 
 namespace drift::app {
 
@@ -14,7 +20,85 @@ namespace {
 drift::BackendKind parse_backend(const std::string& b) {
   return b == "cuda" ? drift::BackendKind::cuda : b == "omp" ? drift::BackendKind::omp : drift::BackendKind::automatic;
 }
+/// The benchmark scene: the RK4 vortex, particles spread over the middle of the box.
+const char* kStepScene = R"(
+integrator = "rk4"
+[particles]
+distribution = "uniform"
+region_lo = [0.25, 0.25]
+region_hi = [0.75, 0.75]
+[field]
+type = "vortex"
+period = 8.0
+[time]
+dt = 0.001
+[output]
+progress_seconds = 0
+)";
 }  // namespace
+
+int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  if (rank != 0) return 0;
+  try {
+    const BackendKind backend = resolve_backend(parse_backend(a.backend));
+    double largest = 0;
+    for (double n : a.particles) largest = std::max(largest, n);
+    // The roof: copies of 8 B x min(N, 1e8) so that caches do not help.
+    const double bandwidth = benchmark_copy_bandwidth(
+        backend, std::size_t(std::min(largest, 1e8) * 8), 10);
+    nlohmann::json j;
+    j["benchmark"] = "step";
+    j["backend"] = to_string(backend);
+    j["device"] = backend == BackendKind::cuda ? cuda_device_name(0) : std::string("host");
+    j["copy_bandwidth_bytes_per_second"] = bandwidth;
+    j["steps"] = a.steps;
+    j["steps_per_launch"] = a.fused;
+    std::printf("drift bench step: RK4 vortex, %s backend (%s), %d steps, %d per launch; copy roof %.4g GB/s\n",
+                to_string(backend), j["device"].get<std::string>().c_str(), a.steps, a.fused, bandwidth * 1e-9);
+    std::printf("%12s  %-8s  %12s  %12s  %12s  %10s  %9s\n", "particles", "prec", "step p-s/s", "advance p-s/s",
+                "other ms/step", "B/p-step", "of roof");
+    for (const std::string& prec : a.precisions) {
+      for (double n : a.particles) {
+        const Scene s = parse_scene(kStepScene, "drift bench step",
+                                    {"particles.count=" + std::to_string(std::uint64_t(n)), "precision=" + prec,
+                                     "migration.exchange_every=" + std::to_string(a.fused)});
+        auto e = make_engine(s, backend, MPI_COMM_SELF);
+        e->advance(2 * a.fused);  // warm-up: first launches, scratch allocations
+        const auto before = e->timers().totals();
+        const auto t0 = std::chrono::steady_clock::now();
+        e->advance(a.steps);
+        const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const auto after = e->timers().totals();
+        const double ps = n * a.steps;
+        const double adv = after[int(Phase::integrate)] - before[int(Phase::integrate)];
+        // The advance reads and writes x, y and dest once per launch.
+        const double real = prec == "float32" ? 4 : 8;
+        const double bytes = 2 * (2 * real + 4) / a.fused;
+        const double roof_fraction = adv > 0 ? ps / adv * bytes / bandwidth : 0.0;
+        std::printf("%12.4g  %-8s  %12.4g  %12.4g  %12.4f  %10.1f  %8.1f%%\n", n, prec.c_str(), ps / wall,
+                    ps / adv, (wall - adv) / a.steps * 1e3, bytes, roof_fraction * 100);
+        nlohmann::json phases;
+        for (int p = 0; p < kPhaseCount; ++p)
+          phases[phase_name(Phase(p))] = (after[std::size_t(p)] - before[std::size_t(p)]) / a.steps;
+        j["results"].push_back({{"particles", n},
+                                {"precision", prec},
+                                {"seconds_per_step", wall / a.steps},
+                                {"particle_steps_per_second", ps / wall},
+                                {"advance_particle_steps_per_second", ps / adv},
+                                {"advance_bytes_per_particle_step", bytes},
+                                {"advance_fraction_of_copy_roof", roof_fraction},
+                                {"phase_seconds_per_step", phases}});
+      }
+    }
+    if (!a.json.empty()) write_file_atomic(a.json, j.dump(2) + "\n");
+  } catch (const Error& e) {
+    std::fprintf(stderr, "drift: error: %s\n", e.what());
+    return e.exit_code();
+  }
+  return 0;
+}
 
 int bench_histogram(MPI_Comm comm, const HistogramBenchArgs& a) {
   int rank = 0;

@@ -2,6 +2,7 @@
 // outputs); the physics and the communication live in drift::core.
 #include <mpi.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <functional>
@@ -120,8 +121,10 @@ int run(MPI_Comm comm, const RunArgs& a) {
   drift::app::Progress progress(scene.steps, n, rank == 0 ? scene.progress_seconds : 0.0, stderr);
   const auto start = Clock::now();
   try {
-    for (std::int64_t s = 0; s < scene.steps; ++s) {
-      engine->advance(1);
+    // One exchange interval per call, so that its steps run fused in one launch.
+    const std::int64_t chunk = scene.exchange_every;
+    for (std::int64_t s = 0; s < scene.steps; s += chunk) {
+      engine->advance(std::min(chunk, scene.steps - s));
       progress.update(engine->step(), engine->time());
     }
   } catch (const std::exception& e) {
@@ -210,6 +213,21 @@ int main(int argc, char** argv) {
   hist_cmd->add_option("--backend", hb.backend, "auto (cuda when a GPU is visible), cuda or omp")
       ->check(CLI::IsMember({"auto", "cuda", "omp"}));
   hist_cmd->add_option("--json", hb.json, "also write the results as JSON to this file");
+  drift::app::StepBenchArgs sb;
+  auto* step_cmd = bench_cmd->add_subcommand(
+      "step", "the RK4 vortex step by phase for several sizes, against the measured copy bandwidth");
+  step_cmd->add_option("--particles", sb.particles, "particle counts (comma separated)")
+      ->check(CLI::Range(1.0, 1e10))
+      ->delimiter(',');
+  step_cmd->add_option("--precision", sb.precisions, "float64 and/or float32 (comma separated)")
+      ->check(CLI::IsMember({"float64", "float32"}))
+      ->delimiter(',');
+  step_cmd->add_option("--steps", sb.steps, "timed steps per case")->check(CLI::Range(1, 1000000));
+  step_cmd->add_option("--fused", sb.fused, "steps per launch (migration.exchange_every)")
+      ->check(CLI::Range(1, 1000000));
+  step_cmd->add_option("--backend", sb.backend, "auto (cuda when a GPU is visible), cuda or omp")
+      ->check(CLI::IsMember({"auto", "cuda", "omp"}));
+  step_cmd->add_option("--json", sb.json, "also write the results as JSON to this file");
 
   int code = 0;
   try {
@@ -231,6 +249,8 @@ int main(int argc, char** argv) {
     code = run(MPI_COMM_WORLD, ra);
   else if (*info_cmd)
     code = info(MPI_COMM_WORLD, keys);
+  else if (*step_cmd)
+    code = drift::app::bench_step(MPI_COMM_WORLD, sb);
   else if (*hist_cmd)
     code = drift::app::bench_histogram(MPI_COMM_WORLD, hb);
   MPI_Finalize();

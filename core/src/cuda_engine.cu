@@ -23,9 +23,15 @@ std::string cuda_device_name(int i) {
   return prop.name;
 }
 
+namespace {
+void require_device() {
+  if (cuda_device_count() == 0) throw Error("backend 'cuda' requested, but no CUDA device is visible", 2);
+}
+}  // namespace
+
 std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool gpu_aware) {
+  require_device();
   const int ndev = cuda_device_count();
-  if (ndev == 0) throw Error("backend 'cuda' requested, but no CUDA device is visible", 2);
   // One device per rank on a node, round robin: ranks sharing a node share the GPUs.
   MPI_Comm node;
   MPI_Comm_split_type(comm, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &node);
@@ -39,8 +45,13 @@ std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool
 }
 
 std::vector<HistogramTiming> cuda_histogram_bench(std::size_t n, int cells, int reps) {
-  if (cuda_device_count() == 0) throw Error("backend 'cuda' requested, but no CUDA device is visible", 2);
+  require_device();
   return histogram_bench<CudaBackend>(n, cells, reps);
+}
+
+double cuda_copy_bandwidth(std::size_t bytes, int reps) {
+  require_device();
+  return copy_bandwidth_bench<CudaBackend>(bytes, reps);
 }
 
 }  // namespace drift

@@ -11,8 +11,10 @@
 namespace drift {
 
 std::vector<HistogramTiming> omp_histogram_bench(std::size_t n, int cells, int reps);
+double omp_copy_bandwidth(std::size_t bytes, int reps);
 #ifdef DRIFT_HAVE_CUDA
 std::vector<HistogramTiming> cuda_histogram_bench(std::size_t n, int cells, int reps);
+double cuda_copy_bandwidth(std::size_t bytes, int reps);
 #endif
 
 std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm);
@@ -95,6 +97,17 @@ std::vector<HistogramTiming> benchmark_histogram(BackendKind backend, std::size_
 #endif
   }
   return omp_histogram_bench(n, cells, reps);
+}
+
+double benchmark_copy_bandwidth(BackendKind backend, std::size_t bytes, int reps) {
+  if (resolve_backend(backend) == BackendKind::cuda) {
+#ifdef DRIFT_HAVE_CUDA
+    return cuda_copy_bandwidth(bytes, reps);
+#else
+    no_cuda_backend();
+#endif
+  }
+  return omp_copy_bandwidth(bytes, reps);
 }
 
 }  // namespace drift

@@ -47,4 +47,8 @@ std::vector<HistogramTiming> omp_histogram_bench(std::size_t n, int cells, int r
   return histogram_bench<OmpBackend>(n, cells, reps);
 }
 
+double omp_copy_bandwidth(std::size_t bytes, int reps) {
+  return copy_bandwidth_bench<OmpBackend>(bytes, reps);
+}
+
 }  // namespace drift

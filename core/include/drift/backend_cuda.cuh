@@ -7,6 +7,7 @@
 #include <string>
 
 #include <cub/device/device_histogram.cuh>
+#include <cub/util_allocator.cuh>
 #include <thrust/fill.h>
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
@@ -17,6 +18,11 @@
 #include "drift/histogram.hpp"
 
 namespace drift {
+
+/// Throws drift::Error (exit code 3) naming the call when a CUDA runtime call fails.
+inline void cuda_check(cudaError_t e, const char* what) {
+  if (e != cudaSuccess) throw Error(std::string("CUDA error in ") + what + ": " + cudaGetErrorString(e), 3);
+}
 
 namespace cuda_detail {
 
@@ -97,18 +103,37 @@ inline int grid_blocks(std::size_t n, int threads, int per_sm) {
   return int(need < 1 ? 1 : (need < cap ? need : cap));
 }
 
+/// Scratch memory for Thrust's algorithms from CUB's caching allocator: a step calls a
+/// dozen algorithms, each of which would otherwise cudaMalloc and cudaFree its
+/// temporary storage. Blocks are binned by powers of two from 1 KiB to 16 GiB; at most
+/// 4 GiB stay cached. Never destroyed: freeing after the CUDA runtime has shut down at
+/// exit would fail, and the process's memory goes with it anyway.
+struct ScratchAllocator {
+  using value_type = char;
+  static cub::CachingDeviceAllocator& cache() {
+    static auto* c = new cub::CachingDeviceAllocator(2, 10, 34, std::size_t(4) << 30, true);
+    return *c;
+  }
+  char* allocate(std::ptrdiff_t n) {
+    void* p = nullptr;
+    cuda_check(cache().DeviceAllocate(&p, std::size_t(n)), "device scratch allocation");
+    return static_cast<char*>(p);
+  }
+  void deallocate(char* p, std::size_t) { cache().DeviceFree(p); }
+};
+
 }  // namespace cuda_detail
 
-/// Throws drift::Error (exit code 3) naming the call when a CUDA runtime call fails.
-inline void cuda_check(cudaError_t e, const char* what) {
-  if (e != cudaSuccess) throw Error(std::string("CUDA error in ") + what + ": " + cudaGetErrorString(e), 3);
-}
 
 struct CudaBackend {
   static constexpr const char* name = "cuda";
   template <class T>
   using vector = thrust::cuda::vector<T>;
-  static auto policy() { return thrust::cuda::par; }
+  /// Thrust's CUDA system with cached scratch memory (cuda_detail::ScratchAllocator).
+  static auto policy() {
+    static cuda_detail::ScratchAllocator alloc;
+    return thrust::cuda::par(alloc);
+  }
   static constexpr bool memory_is_host = false;
 
   /// Pinned (page-locked) host staging buffer for MPI: one D->H and one H->D copy per exchange.

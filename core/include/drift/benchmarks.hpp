@@ -22,4 +22,8 @@ struct HistogramTiming {
 /// method on the backend, `reps` times each (after one warm-up), on this rank alone.
 std::vector<HistogramTiming> benchmark_histogram(BackendKind backend, std::size_t n, int cells, int reps);
 
+/// Device-to-device copy bandwidth of the backend (the memory roof), in bytes/s: the
+/// best of `reps` copies of `bytes` bytes, counting each byte read and written.
+double benchmark_copy_bandwidth(BackendKind backend, std::size_t bytes, int reps);
+
 }  // namespace drift

@@ -6,9 +6,16 @@
 //   Vec2<Real> velocity(Real x, Real y, Real t) const;  // host and device
 // and an entry in `FieldTypes` at the bottom of this file. Nothing else in the
 // code base needs to change to add one (docs/FIELDS.md walks through it).
+//
+// A field may also give `Slice at(double t) const`: the field frozen at time t,
+// with `velocity(x, y)`. The engine builds the slices of a step's stage times
+// once on the host, so a time factor such as cos(pi t / T) is evaluated once per
+// stage for all particles instead of once per particle. Fields without `at`
+// are frozen generically (`FrozenField`).
 #pragma once
 
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "drift/macros.hpp"
@@ -30,6 +37,11 @@ struct UniformField {
   Real u, v;
   explicit UniformField(const FieldParams& p) : u(Real(p.u)), v(Real(p.v)) {}
   DRIFT_INLINE Vec2<Real> velocity(Real, Real, Real) const { return {u, v}; }
+  struct Slice {
+    Real u, v;
+    DRIFT_INLINE Vec2<Real> velocity(Real, Real) const { return {u, v}; }
+  };
+  Slice at(double) const { return {u, v}; }
 };
 
 /// Single-vortex deformation (paper eqs. 23-24), on [0,1]^2:
@@ -40,16 +52,24 @@ struct UniformField {
 template <class Real>
 struct VortexField {
   static constexpr const char* name = "vortex";
-  Real inv_period;
-  explicit VortexField(const FieldParams& p) : inv_period(Real(1.0 / p.period)) {}
+  double inv_period;
+  explicit VortexField(const FieldParams& p) : inv_period(1.0 / p.period) {}
   DRIFT_INLINE Vec2<Real> velocity(Real x, Real y, Real t) const {
-    Real sx, cx, sy, cy, st, ct;
-    sincospi(x, &sx, &cx);
-    sincospi(y, &sy, &cy);
-    sincospi(t * inv_period, &st, &ct);
-    const Real a = Real(2) * ct;
-    return {-a * sx * sx * sy * cy, a * sx * cx * sy * sy};
+    Real st, ct;
+    sincospi(t * Real(inv_period), &st, &ct);
+    return Slice{Real(2) * ct}.velocity(x, y);
   }
+  /// The field at one time: a = 2 cos(pi t / T) times the steady pattern.
+  struct Slice {
+    Real a;
+    DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const {
+      Real sx, cx, sy, cy;
+      sincospi(x, &sx, &cx);
+      sincospi(y, &sy, &cy);
+      return {-a * sx * sx * sy * cy, a * sx * cx * sy * sy};
+    }
+  };
+  Slice at(double t) const { return {Real(2 * std::cos(pi<double>() * t * inv_period))}; }
 };
 
 /// Uniform rotation of the velocity vector (paper eqs. 25-26):
@@ -58,15 +78,48 @@ struct VortexField {
 template <class Real>
 struct RotationField {
   static constexpr const char* name = "rotation";
-  Real amplitude, inv_period;
-  explicit RotationField(const FieldParams& p)
-      : amplitude(Real(p.amplitude)), inv_period(Real(1.0 / p.period)) {}
+  double amplitude, inv_period;
+  explicit RotationField(const FieldParams& p) : amplitude(p.amplitude), inv_period(1.0 / p.period) {}
   DRIFT_INLINE Vec2<Real> velocity(Real, Real, Real t) const {
     Real s, c;
-    sincospi(t * inv_period, &s, &c);
+    sincospi(t * Real(inv_period), &s, &c);
+    const Real amplitude = Real(this->amplitude);
     return {-amplitude * c, amplitude * s};
   }
+  /// Uniform in space: the slice is the velocity itself.
+  struct Slice {
+    Real u, v;
+    DRIFT_INLINE Vec2<Real> velocity(Real, Real) const { return {u, v}; }
+  };
+  Slice at(double t) const {
+    const double w = pi<double>() * t * inv_period;
+    return {Real(-amplitude * std::cos(w)), Real(amplitude * std::sin(w))};
+  }
 };
+
+/// Any field frozen at time t, for fields that do not give their own `at`.
+template <class Field, class Real>
+struct FrozenField {
+  Field field;
+  Real t;
+  DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const { return field.velocity(x, y, t); }
+};
+
+namespace detail {
+template <class F, class = void>
+struct has_at : std::false_type {};
+template <class F>
+struct has_at<F, std::void_t<decltype(std::declval<const F&>().at(0.0))>> : std::true_type {};
+}  // namespace detail
+
+/// The field frozen at time t (host side): its own slice when it has one.
+template <class Real, class Field>
+auto slice_at(const Field& f, double t) {
+  if constexpr (detail::has_at<Field>::value)
+    return f.at(t);
+  else
+    return FrozenField<Field, Real>{f, Real(t)};
+}
 
 /// The registry of fields: `visit` calls `f(Field{params})` for the one named.
 template <template <class> class... Fs>

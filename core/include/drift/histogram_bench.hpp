@@ -1,4 +1,4 @@
-// The histogram micro-benchmark (benchmarks.hpp), written once for both backends.
+// The micro-benchmarks of benchmarks.hpp, written once for both backends.
 #pragma once
 
 #include <algorithm>
@@ -7,6 +7,7 @@
 #include <limits>
 #include <vector>
 
+#include <thrust/copy.h>
 #include <thrust/iterator/counting_iterator.h>
 #include <thrust/tabulate.h>
 
@@ -61,6 +62,22 @@ std::vector<HistogramTiming> histogram_bench(std::size_t n, int cells, int reps)
     out.push_back({m.name, best, total, now == first});
   }
   return out;
+}
+
+template <class Backend>
+double copy_bandwidth_bench(std::size_t bytes, int reps) {
+  const std::size_t n = bytes / sizeof(double);
+  typename Backend::template vector<double> a(n, 1.0), b(n);
+  double best = std::numeric_limits<double>::infinity();
+  for (int r = -1; r < reps; ++r) {
+    Backend::synchronize();
+    const auto t0 = std::chrono::steady_clock::now();
+    thrust::copy(Backend::policy(), a.begin(), a.end(), b.begin());
+    Backend::synchronize();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (r >= 0) best = std::min(best, s);
+  }
+  return 2.0 * double(n * sizeof(double)) / best;
 }
 
 }  // namespace drift

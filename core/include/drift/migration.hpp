@@ -7,6 +7,7 @@
 
 #include <mpi.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -86,15 +87,18 @@ class Migrator {
 
   /// Sends every particle whose dest is another rank to that rank and appends the
   /// arrivals. Leavers' slots become holes; with `compact` the holes are removed
-  /// before the arrivals are appended (collective).
-  void exchange(ParticleStore<Real, Backend>& s, bool compact, PhaseTimers& timers) {
+  /// before the arrivals are appended (collective). `leavers`, when >= 0, is the
+  /// number of leavers already known (counted by the advance), saving a pass.
+  void exchange(ParticleStore<Real, Backend>& s, bool compact, PhaseTimers& timers,
+                std::int64_t leavers = -1) {
     const auto pol = Backend::policy();
     const std::size_t n = s.slots();
     std::size_t nl = 0;
     {
       ScopedPhase t(timers, Phase::pack);
       auto d = s.dest.begin();
-      nl = std::size_t(thrust::count_if(pol, d, d + n, detail::IsLeaver{rank_}));
+      nl = leavers >= 0 ? std::size_t(leavers)
+                        : std::size_t(thrust::count_if(pol, d, d + n, detail::IsLeaver{rank_}));
       leaver_idx_.resize(nl);
       leaver_dest_.resize(nl);
       if (nl) {
@@ -111,14 +115,19 @@ class Migrator {
                      thrust::make_permutation_iterator(d, leaver_idx_.end()), kHole);
         s.holes += std::int64_t(nl);
       }
-      dev_offsets_.resize(size_ + 1);
-      thrust::lower_bound(pol, leaver_dest_.begin(), leaver_dest_.end(), thrust::counting_iterator<int>(0),
-                          thrust::counting_iterator<int>(size_ + 1), dev_offsets_.begin());
+      if (nl) {
+        dev_offsets_.resize(size_ + 1);
+        thrust::lower_bound(pol, leaver_dest_.begin(), leaver_dest_.end(), thrust::counting_iterator<int>(0),
+                            thrust::counting_iterator<int>(size_ + 1), dev_offsets_.begin());
+      }
     }
     const Packed* send_ptr = raw(send_);
     {
       ScopedPhase t(timers, Phase::transfer);
-      Backend::copy_to_host(offsets_.data(), raw(dev_offsets_), sizeof(int) * (size_ + 1));
+      if (nl)
+        Backend::copy_to_host(offsets_.data(), raw(dev_offsets_), sizeof(int) * (size_ + 1));
+      else
+        std::fill(offsets_.begin(), offsets_.end(), 0);
       if (!gpu_aware_ && nl) {
         void* h = send_host_.reserve(nl * sizeof(Packed));
         Backend::copy_to_host(h, send_ptr, nl * sizeof(Packed));

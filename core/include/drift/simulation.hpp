@@ -12,7 +12,9 @@
 #include <numeric>
 
 #include <thrust/for_each.h>
+#include <thrust/functional.h>
 #include <thrust/iterator/counting_iterator.h>
+#include <thrust/transform_reduce.h>
 
 #include "drift/balancer.hpp"
 #include "drift/domain.hpp"
@@ -26,22 +28,39 @@
 
 namespace drift {
 
-/// One step of one particle: integrate, apply the walls, look up the new owner.
-template <class Real, class Field, class Integrator>
+/// Steps fused into one launch at most (exchange_every > 1): the particle stays in
+/// registers between them.
+constexpr int kMaxFusedSteps = 16;
+
+/// The stages of up to kMaxFusedSteps consecutive steps, built on the host.
+template <class Slice>
+struct StepTable {
+  Stages<Slice> step[kMaxFusedSteps];
+  int count;
+};
+
+/// `count` steps of one particle (integrate, apply the walls, each step), then the
+/// owner lookup. Returns 1 for a particle that now belongs to another rank, so the
+/// launch counts the leavers as it goes (transform_reduce) and the exchange needs no
+/// pass of its own to find out whether there are any.
+template <class Real, class Slice, class Integrator>
 struct AdvanceKernel {
   Real *x, *y;
   int* dest;
-  Field field;
+  StepTable<Slice> steps;
   Domain<Real> domain;
   SliceGridView grid;
-  Real t, dt;
-  DRIFT_INLINE void operator()(std::size_t i) const {
-    if (dest[i] == kHole) return;
-    Vec2<Real> p = Integrator::step(field, Vec2<Real>{x[i], y[i]}, t, dt);
-    p = domain.apply(p);
+  Real dt;
+  int rank;
+  DRIFT_INLINE int operator()(std::size_t i) const {
+    if (dest[i] == kHole) return 0;
+    Vec2<Real> p{x[i], y[i]};
+    for (int k = 0; k < steps.count; ++k) p = domain.apply(Integrator::step(steps.step[k], p, dt));
     x[i] = p.x;
     y[i] = p.y;
-    dest[i] = grid.owner(double(p.x), double(p.y));
+    const int d = grid.owner(double(p.x), double(p.y));
+    dest[i] = d;
+    return d != rank ? 1 : 0;
   }
 };
 
@@ -104,7 +123,13 @@ class Simulation final : public Engine {
   }
 
   void advance(std::int64_t n) override {
-    for (std::int64_t k = 0; k < n; ++k) one_step();
+    while (n > 0) {
+      // Up to the next exchange, at most kMaxFusedSteps per launch.
+      const std::int64_t k = scene_.exchange_every, to_exchange = k - step_ % k;
+      const int m = int(std::min<std::int64_t>({n, to_exchange, std::int64_t(kMaxFusedSteps)}));
+      advance_block(m);
+      n -= m;
+    }
   }
 
   std::int64_t step() const override { return step_; }
@@ -263,13 +288,14 @@ class Simulation final : public Engine {
   }
   void record_load(bool balanced) { load_.push_back(measure_load(balanced)); }
 
-  bool balance_due(const LoadRecord& l) {
+  /// Whether the trigger fires after a block of `m` steps that ended at step_.
+  bool balance_due(const LoadRecord& l, int m) {
     const BalanceOptions& b = scene_.balance;
     switch (b.mode) {
       case BalanceMode::auto_:
         return auto_rule_.record(slowest_step_, l.max_over_mean);
       case BalanceMode::every:
-        return step_ % b.every == 0;
+        return step_ / b.every != (step_ - m) / b.every;  // a multiple of `every` was reached
       case BalanceMode::threshold: {
         const double mean = double(total_) / size_;
         if (mean <= 0) return false;
@@ -280,30 +306,43 @@ class Simulation final : public Engine {
     }
   }
 
-  void one_step() {
-    const auto start = std::chrono::steady_clock::now();
-    {
-      ScopedPhase t(timers_, Phase::integrate);
-      const Real t0 = Real(time());
-      const Real dt = Real(scene_.dt);
-      const std::size_t n = store_.slots();
-      bool ok = FieldTypes::visit<Real>(scene_.field_type, scene_.field, [&](auto field) {
-        IntegratorTypes::visit(scene_.integrator, [&](auto integrator) {
-          using F = decltype(field);
-          using I = decltype(integrator);
-          thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
-                           thrust::counting_iterator<std::size_t>(n),
-                           AdvanceKernel<Real, F, I>{raw(store_.x), raw(store_.y), raw(store_.dest), field,
-                                                     domain_, grid_view_, t0, dt});
-        });
+  /// Launches `m` fused steps over all slots; returns the leavers (particles now owned
+  /// by another rank).
+  std::size_t integrate(int m) {
+    ScopedPhase t(timers_, Phase::integrate);
+    const std::size_t n = store_.slots();
+    std::size_t leavers = 0;
+    bool ok = FieldTypes::visit<Real>(scene_.field_type, scene_.field, [&](auto field) {
+      IntegratorTypes::visit(scene_.integrator, [&](auto integrator) {
+        using S = decltype(slice_at<Real>(field, 0.0));
+        using K = AdvanceKernel<Real, S, decltype(integrator)>;
+        StepTable<S> table{};
+        table.count = m;
+        for (int k = 0; k < m; ++k)
+          table.step[k] = make_stages<Real>(field, scene_.t0 + double(step_ + k) * scene_.dt, scene_.dt);
+        const K kernel{raw(store_.x), raw(store_.y), raw(store_.dest), table, domain_,
+                       grid_view_,    Real(scene_.dt), rank_};
+        leavers = std::size_t(thrust::transform_reduce(
+            Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+            thrust::counting_iterator<std::size_t>(n), kernel, std::int64_t(0), thrust::plus<std::int64_t>()));
       });
-      if (!ok) throw Error("unknown field '" + scene_.field_type + "'");
-    }
-    ++step_;
+    });
+    if (!ok) throw Error("unknown field '" + scene_.field_type + "'");
+    return leavers;
+  }
+
+  /// `m` steps in one launch, then the exchange when one is due, the re-sort when the
+  /// model says so, the load measurement and the balance trigger.
+  void advance_block(int m) {
+    const auto start = std::chrono::steady_clock::now();
+    const std::size_t leavers = integrate(m);
+    step_ += m;
     if (step_ % scene_.exchange_every == 0)
-      migrator_->exchange(store_, scene_.defrag == DefragMode::compact, timers_);
+      migrator_->exchange(store_, scene_.defrag == DefragMode::compact, timers_, std::int64_t(leavers));
     if (scene_.defrag != DefragMode::compact) {
-      resort_.record_step(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+      const double block =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / m;
+      for (int k = 0; k < m; ++k) resort_.record_step(block);
       if (resort_.due()) {
         ScopedPhase t(timers_, Phase::resort);
         store_.remove_holes();
@@ -312,7 +351,7 @@ class Simulation final : public Engine {
     }
     LoadRecord load =
         measure_load(false, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-    if (balance_due(load)) {
+    if (balance_due(load, m)) {
       const auto b0 = std::chrono::steady_clock::now();
       rebalance();
       load = measure_load(true, std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count());
