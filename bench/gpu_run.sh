@@ -104,11 +104,14 @@ fi
 B4=data/scenes/vortex.toml
 if want balance; then
 # One balance of a Gaussian blob (almost all particles on one rank) by phase.
+# Three balances (steps 1-3): the first moves most particles, the later ones few;
+# balance.csv has the slowest rank's seconds for each.
 for n in 10000000 100000000; do
   for h in privatized atomic reduction; do
     case_ "balance-once-$n-$h" 4 $B4 --backend cuda --set particles.count=$n --set particles.mean=[0.3,0.7] \
-      --set particles.sigma=0.08 --set time.steps=1 --set balance.mode=every --set balance.histogram=$h \
+      --set particles.sigma=0.08 --set time.steps=3 --set balance.mode=every --set balance.histogram=$h \
       --set output.progress_seconds=0
+    cp /tmp/drift-run/balance.csv "$OUT/balance-once-$n-$h.csv" 2>/dev/null
   done
 done
 case_ "balance-once-10000000-16ranks" 16 $B4 --backend cuda --set particles.count=10000000 \
@@ -125,8 +128,9 @@ R=data/scenes/rotation_balanced.toml
 if want rotation; then
 # Paper §6.2 / Fig. 19: the Gaussian rotation with the eq. 28 trigger vs no balancing.
 for mode in threshold off; do
+  # Off the 2 x 2 corner, so that one rank starts with most of the blob.
   case_ "rotation-cuda-4-$mode" 4 $R --backend cuda --set particles.count=10000000 --set time.steps=2000 \
-    --set balance.mode=$mode --set output.progress_seconds=0
+    --set particles.mean=[0.3,0.3] --set balance.mode=$mode --set output.progress_seconds=0
   OMP_NUM_THREADS=1 case_ "rotation-omp-16-$mode" 16 $R --backend omp --set particles.count=1000000 \
     --set time.steps=1000 --set balance.mode=$mode --set output.progress_seconds=0
 done
@@ -140,3 +144,5 @@ if want step; then
 OMP_NUM_THREADS=$(nproc) "$B/drift" bench step --backend omp --particles 1e6,1e7 --precision float64,float32 \
   --steps 10 --json "$OUT/step-omp.json"
 fi
+# Everything in one archive (the runner brings back a few files only).
+tar -czf /tmp/drift-gpu-results.tgz -C "$OUT" . && rm -rf "${OUT:?}"/* && mv /tmp/drift-gpu-results.tgz "$OUT/"

@@ -79,6 +79,8 @@ TEST(Backends, CudaFusedStepsAreBitwiseSingleSteps) {
     const ParticleData one = run_and_gather(scene(kVortex, {prec}), MPI_COMM_WORLD, BackendKind::cuda);
     for (const char* k : {"migration.exchange_every=5", "migration.exchange_every=16"}) {
       const ParticleData fused = run_and_gather(scene(kVortex, {prec, k}), MPI_COMM_WORLD, BackendKind::cuda);
+      if (world_rank() == 0)
+        std::printf("cuda fused (%s, %s) vs single steps: max distance %.3e\n", k, prec, max_distance(fused, one));
       expect_bitwise_equal(fused, one);
     }
   }

@@ -59,12 +59,13 @@ void write_particles_csv(const std::string& path, const ParticleData& p) {
 }
 
 void write_load_csv(const std::string& path, const std::vector<LoadRecord>& h) {
-  std::string out = "step,t,max_over_min,max_over_mean,balanced\n";
-  char line[128];
+  std::string out = "step,t,max_over_min,max_over_mean,balanced,step_seconds,balance_seconds\n";
+  char line[192];
   for (const auto& r : h) {
     const double mm = r.min > 0 ? double(r.max) / double(r.min) : HUGE_VAL;
-    const int n = std::snprintf(line, sizeof line, "%lld,%.10g,%.6g,%.6g,%d\n",
-                                static_cast<long long>(r.step), r.t, mm, r.max_over_mean, r.balanced ? 1 : 0);
+    const int n = std::snprintf(line, sizeof line, "%lld,%.10g,%.6g,%.6g,%d,%.6g,%.6g\n",
+                                static_cast<long long>(r.step), r.t, mm, r.max_over_mean, r.balanced ? 1 : 0,
+                                r.step_seconds, r.balance_seconds);
     out.append(line, std::size_t(n));
   }
   write_file_atomic(path, out);

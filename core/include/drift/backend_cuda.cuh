@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <string>
 
+#include <cub/block/block_reduce.cuh>
 #include <cub/device/device_histogram.cuh>
 #include <cub/util_allocator.cuh>
 #include <thrust/fill.h>
@@ -103,6 +104,21 @@ inline int grid_blocks(std::size_t n, int threads, int per_sm) {
   return int(need < 1 ? 1 : (need < cap ? need : cap));
 }
 
+constexpr int kCountThreads = 256;
+
+/// One thread per index: f(i) returns 0 or 1 (with its side effects); each block sums
+/// its results and adds them to *total with one atomic.
+template <class F>
+__global__ void __launch_bounds__(kCountThreads) transform_count_kernel(std::size_t n, F f,
+                                                                         unsigned long long* total) {
+  using Reduce = cub::BlockReduce<int, kCountThreads>;
+  __shared__ typename Reduce::TempStorage tmp;
+  const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;
+  const int mine = i < n ? f(i) : 0;
+  const int sum = Reduce(tmp).Sum(mine);
+  if (threadIdx.x == 0 && sum) atomicAdd(total, (unsigned long long)sum);
+}
+
 /// Scratch memory for Thrust's algorithms from CUB's caching allocator: a step calls a
 /// dozen algorithms, each of which would otherwise cudaMalloc and cudaFree its
 /// temporary storage. Blocks are binned by powers of two from 1 KiB to 16 GiB; at most
@@ -194,6 +210,27 @@ struct CudaBackend {
     }
     thrust::for_each(policy(), thrust::counting_iterator<std::size_t>(0),
                      thrust::counting_iterator<std::size_t>(n), AtomicHistogramKernel<Bins>{bins, counts});
+  }
+
+  /// Runs f(i) for every i in [0, n) and returns the sum of its results (0 or 1 each):
+  /// one thread per index, so a heavy f (the advance) keeps its registers and occupancy.
+  template <class F>
+  static std::size_t transform_count(std::size_t n, const F& f) {
+    using namespace cuda_detail;
+    static unsigned long long* total = [] {
+      unsigned long long* p = nullptr;
+      cuda_check(cudaMalloc(&p, sizeof(unsigned long long)), "cudaMalloc (counter)");
+      return p;
+    }();
+    unsigned long long host = 0;
+    cuda_check(cudaMemsetAsync(total, 0, sizeof host), "cudaMemsetAsync");
+    if (n) {
+      const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
+      transform_count_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, total);
+      cuda_check(cudaGetLastError(), "advance kernel launch");
+    }
+    cuda_check(cudaMemcpy(&host, total, sizeof host, cudaMemcpyDeviceToHost), "advance kernel");
+    return std::size_t(host);
   }
 
   /// CUB's DeviceHistogram::HistogramEven: `cells` equal cells over [lo, hi) (bench reference).

@@ -72,6 +72,16 @@ struct OmpBackend {
     }
   }
 
+  /// Runs f(i) for every i in [0, n) and returns the sum of its results (0 or 1 each).
+  template <class F>
+  static std::size_t transform_count(std::size_t n, const F& f) {
+    const std::int64_t nn = std::int64_t(n);
+    std::int64_t total = 0;
+#pragma omp parallel for schedule(static) reduction(+ : total)
+    for (std::int64_t i = 0; i < nn; ++i) total += f(std::size_t(i));
+    return std::size_t(total);
+  }
+
   /// No library histogram on the host (the CUDA backend has CUB's).
   static constexpr bool has_library_histogram = false;
   static void library_histogram(const double*, std::size_t, double, double, int, unsigned long long*) {}

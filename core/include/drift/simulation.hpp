@@ -12,9 +12,7 @@
 #include <numeric>
 
 #include <thrust/for_each.h>
-#include <thrust/functional.h>
 #include <thrust/iterator/counting_iterator.h>
-#include <thrust/transform_reduce.h>
 
 #include "drift/balancer.hpp"
 #include "drift/domain.hpp"
@@ -41,8 +39,8 @@ struct StepTable {
 
 /// `count` steps of one particle (integrate, apply the walls, each step), then the
 /// owner lookup. Returns 1 for a particle that now belongs to another rank, so the
-/// launch counts the leavers as it goes (transform_reduce) and the exchange needs no
-/// pass of its own to find out whether there are any.
+/// launch counts the leavers as it goes (Backend::transform_count) and the exchange
+/// needs no pass of its own to find out how many there are.
 template <class Real, class Slice, class Integrator>
 struct AdvanceKernel {
   Real *x, *y;
@@ -282,9 +280,9 @@ class Simulation final : public Engine {
   LoadRecord measure_load(bool balanced, double step_seconds = 0) {
     double v[3] = {double(store_.live()), -double(store_.live()), step_seconds}, r[3] = {0, 0, 0};
     MPI_Allreduce(v, r, 3, MPI_DOUBLE, MPI_MAX, comm_);
-    slowest_step_ = r[2];
     const double mean = double(total_) / size_;
-    return {step_, time(), std::int64_t(r[0]), std::int64_t(-r[1]), mean > 0 ? r[0] / mean : 1.0, balanced};
+    return {step_,      time(), std::int64_t(r[0]), std::int64_t(-r[1]), mean > 0 ? r[0] / mean : 1.0,
+            balanced,   r[2]};
   }
   void record_load(bool balanced) { load_.push_back(measure_load(balanced)); }
 
@@ -293,7 +291,7 @@ class Simulation final : public Engine {
     const BalanceOptions& b = scene_.balance;
     switch (b.mode) {
       case BalanceMode::auto_:
-        return auto_rule_.record(slowest_step_, l.max_over_mean);
+        return auto_rule_.record(l.step_seconds, l.max_over_mean);
       case BalanceMode::every:
         return step_ / b.every != (step_ - m) / b.every;  // a multiple of `every` was reached
       case BalanceMode::threshold: {
@@ -322,9 +320,7 @@ class Simulation final : public Engine {
           table.step[k] = make_stages<Real>(field, scene_.t0 + double(step_ + k) * scene_.dt, scene_.dt);
         const K kernel{raw(store_.x), raw(store_.y), raw(store_.dest), table, domain_,
                        grid_view_,    Real(scene_.dt), rank_};
-        leavers = std::size_t(thrust::transform_reduce(
-            Backend::policy(), thrust::counting_iterator<std::size_t>(0),
-            thrust::counting_iterator<std::size_t>(n), kernel, std::int64_t(0), thrust::plus<std::int64_t>()));
+        leavers = Backend::transform_count(n, kernel);
       });
     });
     if (!ok) throw Error("unknown field '" + scene_.field_type + "'");
@@ -352,10 +348,13 @@ class Simulation final : public Engine {
     LoadRecord load =
         measure_load(false, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     if (balance_due(load, m)) {
+      const double step_seconds = load.step_seconds;
       const auto b0 = std::chrono::steady_clock::now();
       rebalance();
       load = measure_load(true, std::chrono::duration<double>(std::chrono::steady_clock::now() - b0).count());
-      auto_rule_.balanced(slowest_step_);
+      load.balance_seconds = load.step_seconds;
+      load.step_seconds = step_seconds;
+      auto_rule_.balanced(load.balance_seconds);
     }
     load_.push_back(load);
   }
@@ -376,7 +375,6 @@ class Simulation final : public Engine {
   std::uint64_t total_ = 0;
   std::vector<LoadRecord> load_;
   AutoBalanceRule auto_rule_;
-  double slowest_step_ = 0;
 };
 
 }  // namespace drift
