@@ -2,7 +2,8 @@
 # Everything measured on the GPU machine in one call (docs/BENCHMARKS.md):
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
-#   parts: tests baseline omp vortex uniform histogram balance rotation step (default: tests baseline vortex uniform)
+#   parts: tests baseline omp vortex uniform histogram balance rotation step profile
+#   (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
 OUT=${2:-/tmp/drift-bench}
@@ -143,6 +144,17 @@ if want step; then
   --json "$OUT/step-cuda-fused10.json"
 OMP_NUM_THREADS=$(nproc) "$B/drift" bench step --backend omp --particles 1e6,1e7 --precision float64,float32 \
   --steps 10 --json "$OUT/step-omp.json"
+fi
+if want profile; then
+# What limits the advance: FP64 pipe and DRAM utilisation of drift's advance and of the plain kernel.
+M=sm__pipe_fp64_cycles_active.avg.pct_of_peak_sustained_active,sm__inst_executed_pipe_fp64.avg.pct_of_peak_sustained_active,dram__throughput.avg.pct_of_peak_sustained_elapsed,sm__throughput.avg.pct_of_peak_sustained_elapsed,sm__warps_active.avg.pct_of_peak_sustained_active,launch__registers_per_thread,gpu__time_duration.sum
+for prec in float64 float32; do
+  timeout 120 ncu --kernel-name regex:transform_count --launch-skip 3 --launch-count 1 --metrics $M \
+    "$B/drift" bench step --backend cuda --particles 1e7 --precision $prec --steps 4 > "$OUT/ncu-advance-$prec.txt" 2>&1
+done
+timeout 120 ncu --kernel-name regex:plain_rk4 --launch-skip 2 --launch-count 2 --metrics $M \
+  "$B/drift-baseline" 10000000 4 > "$OUT/ncu-plain.txt" 2>&1
+grep -hE "transform_count|plain_rk4|fp64|dram__|sm__throughput|warps_active|registers|duration" "$OUT"/ncu-*.txt | head -60
 fi
 # Everything in one archive (the runner brings back a few files only).
 tar -czf /tmp/drift-gpu-results.tgz -C "$OUT" . && rm -rf "${OUT:?}"/* && mv /tmp/drift-gpu-results.tgz "$OUT/"
