@@ -80,7 +80,8 @@ TEST(Backends, CudaFusedStepsAreBitwiseSingleSteps) {
     for (const char* k : {"migration.exchange_every=5", "migration.exchange_every=16"}) {
       const ParticleData fused = run_and_gather(scene(kVortex, {prec, k}), MPI_COMM_WORLD, BackendKind::cuda);
       if (world_rank() == 0)
-        std::printf("cuda fused (%s, %s) vs single steps: max distance %.3e\n", k, prec, max_distance(fused, one));
+        std::printf("cuda fused (%s, %s) vs single steps: max distance %.3e\n", k, prec,
+                    max_distance(fused, one));
       expect_bitwise_equal(fused, one);
     }
   }
@@ -96,7 +97,8 @@ TEST(Backends, CudaBalanceCutsEqualOpenMpCuts) {
                                          "particles.sigma=0.08", "time.steps=0"};
   auto ref = make_engine(scene(kVortex, blob), BackendKind::omp, MPI_COMM_WORLD);
   ref->rebalance();
-  for (const char* m : {"balance.histogram=privatized", "balance.histogram=atomic", "balance.histogram=reduction"}) {
+  for (const char* m :
+       {"balance.histogram=privatized", "balance.histogram=atomic", "balance.histogram=reduction"}) {
     std::vector<std::string> sets = blob;
     sets.push_back(m);
     auto gpu = make_engine(scene(kVortex, sets), BackendKind::cuda, MPI_COMM_WORLD);

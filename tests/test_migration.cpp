@@ -158,7 +158,7 @@ TEST(Migration, DefragModesAndExchangeIntervalGiveIdenticalStates) {
   for (const std::vector<std::string>& sets :
        {std::vector<std::string>{"memory.defrag=interval", "memory.sort_interval=6"},
         std::vector<std::string>{"memory.defrag=auto", "memory.sort_interval=3"},
-        std::vector<std::string>{"migration.exchange_every=4"},     // fused launches of 4 steps
+        std::vector<std::string>{"migration.exchange_every=4"},      // fused launches of 4 steps
         std::vector<std::string>{"migration.exchange_every=20"}}) {  // of 16 and 4 (kMaxFusedSteps)
     std::vector<std::string> all = sets;
     all.push_back("time.steps=37");

@@ -68,8 +68,8 @@ TEST(Histogram, EveryMethodMatchesAPlainCount) {
   const std::vector<double> groups = {0.0, 0.5, 1.0}, lo = {0.0, 0.2, 0.25, 0.3}, hi = {0.5, 0.25, 1.0, 0.3};
   const std::vector<int> first = {0, 2, 4};
   const int cells = 16, nbins = 4 * cells;
-  const IntervalBins<double> bins{x.data(),      y.data(), dest.data(), 1,        groups.data(), 2,
-                                  first.data(),  lo.data(), hi.data(),  1.0,      cells};
+  const IntervalBins<double> bins{x.data(),     y.data(),  dest.data(), 1,   groups.data(), 2,
+                                  first.data(), lo.data(), hi.data(),   1.0, cells};
   const auto want = host_count(bins, n, nbins);
   EXPECT_GT(want[std::size_t(2 * cells + cells - 1)], 0u);  // the top edge landed in the last cell
   for (auto m : {HistogramMethod::privatized, HistogramMethod::atomic, HistogramMethod::reduction}) {

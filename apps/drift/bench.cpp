@@ -18,7 +18,9 @@ namespace drift::app {
 
 namespace {
 drift::BackendKind parse_backend(const std::string& b) {
-  return b == "cuda" ? drift::BackendKind::cuda : b == "omp" ? drift::BackendKind::omp : drift::BackendKind::automatic;
+  return b == "cuda"  ? drift::BackendKind::cuda
+         : b == "omp" ? drift::BackendKind::omp
+                      : drift::BackendKind::automatic;
 }
 /// The benchmark scene: the RK4 vortex, particles spread over the middle of the box.
 const char* kStepScene = R"(
@@ -46,8 +48,7 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
     double largest = 0;
     for (double n : a.particles) largest = std::max(largest, n);
     // The roof: copies of 8 B x min(N, 1e8) so that caches do not help.
-    const double bandwidth = benchmark_copy_bandwidth(
-        backend, std::size_t(std::min(largest, 1e8) * 8), 10);
+    const double bandwidth = benchmark_copy_bandwidth(backend, std::size_t(std::min(largest, 1e8) * 8), 10);
     nlohmann::json j;
     j["benchmark"] = "step";
     j["backend"] = to_string(backend);
@@ -55,15 +56,17 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
     j["copy_bandwidth_bytes_per_second"] = bandwidth;
     j["steps"] = a.steps;
     j["steps_per_launch"] = a.fused;
-    std::printf("drift bench step: RK4 vortex, %s backend (%s), %d steps, %d per launch; copy roof %.4g GB/s\n",
-                to_string(backend), j["device"].get<std::string>().c_str(), a.steps, a.fused, bandwidth * 1e-9);
-    std::printf("%12s  %-8s  %12s  %12s  %12s  %10s  %9s\n", "particles", "prec", "step p-s/s", "advance p-s/s",
-                "other ms/step", "B/p-step", "of roof");
+    std::printf(
+        "drift bench step: RK4 vortex, %s backend (%s), %d steps, %d per launch; copy roof %.4g GB/s\n",
+        to_string(backend), j["device"].get<std::string>().c_str(), a.steps, a.fused, bandwidth * 1e-9);
+    std::printf("%12s  %-8s  %12s  %12s  %12s  %10s  %9s\n", "particles", "prec", "step p-s/s",
+                "advance p-s/s", "other ms/step", "B/p-step", "of roof");
     for (const std::string& prec : a.precisions) {
       for (double n : a.particles) {
-        const Scene s = parse_scene(kStepScene, "drift bench step",
-                                    {"particles.count=" + std::to_string(std::uint64_t(n)), "precision=" + prec,
-                                     "migration.exchange_every=" + std::to_string(a.fused)});
+        const Scene s =
+            parse_scene(kStepScene, "drift bench step",
+                        {"particles.count=" + std::to_string(std::uint64_t(n)), "precision=" + prec,
+                         "migration.exchange_every=" + std::to_string(a.fused)});
         auto e = make_engine(s, backend, MPI_COMM_SELF);
         e->advance(2 * a.fused);  // warm-up: first launches, scratch allocations
         const auto before = e->timers().totals();
@@ -125,8 +128,8 @@ int bench_histogram(MPI_Comm comm, const HistogramBenchArgs& a) {
         const double rate = m.seconds > 0 ? double(a.particles) / m.seconds : 0.0;
         const double speedup = m.seconds > 0 ? atomic / m.seconds : 0.0;
         const bool ok = m.agrees && m.counted == a.particles;
-        std::printf("%8d  %-10s  %10.4f  %14.4g  %8.2fx  %s\n", cells, m.method.c_str(), m.seconds * 1e3, rate,
-                    speedup, ok ? "ok" : "MISMATCH");
+        std::printf("%8d  %-10s  %10.4f  %14.4g  %8.2fx  %s\n", cells, m.method.c_str(), m.seconds * 1e3,
+                    rate, speedup, ok ? "ok" : "MISMATCH");
         j["results"].push_back({{"cells", cells},
                                 {"method", m.method},
                                 {"seconds", m.seconds},

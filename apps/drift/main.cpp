@@ -11,11 +11,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include "bench.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
 #include "drift/output.hpp"
 #include "drift/scene.hpp"
-#include "bench.hpp"
 #include "progress.hpp"
 
 namespace {

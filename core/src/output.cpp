@@ -136,8 +136,8 @@ std::string summary_json(const Engine& e, double wall, double setup) {
       sum += l.max_over_mean;
     }
     double spent = 0;  // the slowest rank's time in each balance phase, summed
-    for (Phase p : {Phase::balance_histogram, Phase::balance_reduce, Phase::balance_search,
-                    Phase::balance_migrate})
+    for (Phase p :
+         {Phase::balance_histogram, Phase::balance_reduce, Phase::balance_search, Phase::balance_migrate})
       spent += maxv[int(p)];
     j["balance"] = {{"mode", to_string(s.balance.mode)},
                     {"histogram", to_string(s.balance.histogram)},

@@ -44,7 +44,9 @@ const char* to_string(BalanceMode m) {
 }
 
 const char* to_string(HistogramMethod m) {
-  return m == HistogramMethod::atomic ? "atomic" : m == HistogramMethod::reduction ? "reduction" : "privatized";
+  return m == HistogramMethod::atomic      ? "atomic"
+         : m == HistogramMethod::reduction ? "reduction"
+                                           : "privatized";
 }
 
 namespace {

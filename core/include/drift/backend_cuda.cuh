@@ -6,14 +6,14 @@
 #include <cstddef>
 #include <string>
 
-#include <cub/block/block_reduce.cuh>
-#include <cub/device/device_histogram.cuh>
-#include <cub/util_allocator.cuh>
 #include <thrust/fill.h>
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 #include <thrust/system/cuda/execution_policy.h>
 #include <thrust/system/cuda/vector.h>
+#include <cub/block/block_reduce.cuh>
+#include <cub/device/device_histogram.cuh>
+#include <cub/util_allocator.cuh>
 
 #include "drift/error.hpp"
 #include "drift/histogram.hpp"
@@ -94,8 +94,8 @@ __global__ inline void sum_block_rows(const unsigned long long* partial, int blo
 inline int grid_blocks(std::size_t n, int threads, int per_sm) {
   static int sms = [] {
     int dev = 0, v = 0;
-    if (cudaGetDevice(&dev) != cudaSuccess || cudaDeviceGetAttribute(&v, cudaDevAttrMultiProcessorCount, dev) !=
-                                                  cudaSuccess)
+    if (cudaGetDevice(&dev) != cudaSuccess ||
+        cudaDeviceGetAttribute(&v, cudaDevAttrMultiProcessorCount, dev) != cudaSuccess)
       return 80;
     return v;
   }();
@@ -109,8 +109,8 @@ constexpr int kCountThreads = 256;
 /// One thread per index: f(i) returns 0 or 1 (with its side effects); each block sums
 /// its results and adds them to *total with one atomic.
 template <class F>
-__global__ void __launch_bounds__(kCountThreads) transform_count_kernel(std::size_t n, F f,
-                                                                         unsigned long long* total) {
+__global__ void __launch_bounds__(kCountThreads)
+    transform_count_kernel(std::size_t n, F f, unsigned long long* total) {
   using Reduce = cub::BlockReduce<int, kCountThreads>;
   __shared__ typename Reduce::TempStorage tmp;
   const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;
@@ -139,7 +139,6 @@ struct ScratchAllocator {
 };
 
 }  // namespace cuda_detail
-
 
 struct CudaBackend {
   static constexpr const char* name = "cuda";

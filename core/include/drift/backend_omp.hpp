@@ -89,7 +89,9 @@ struct OmpBackend {
 
   static std::string device_name();
   /// Bytes the backend could still allocate (0 = unknown).
-  static std::size_t free_memory() { return 0; }
+  static std::size_t free_memory() {
+    return 0;
+  }
 };
 
 }  // namespace drift

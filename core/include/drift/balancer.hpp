@@ -104,9 +104,9 @@ class SliceGridBalancer {
     d_first_.assign(first.begin(), first.end());
     const int nbins = int(lo.size()) * cells;
     d_counts_.resize(std::size_t(nbins));
-    const IntervalBins<Real> bins{raw(s.x),      raw(s.y),        raw(s.dest),          axis,
-                                  raw(d_groups_), int(group_cuts.size()) - 1, raw(d_first_), raw(d_lo_),
-                                  raw(d_hi_),     top,            cells};
+    const IntervalBins<Real> bins{
+        raw(s.x),      raw(s.y),   raw(s.dest), axis, raw(d_groups_), int(group_cuts.size()) - 1,
+        raw(d_first_), raw(d_lo_), raw(d_hi_),  top,  cells};
     Backend::histogram(s.slots(), bins, nbins, method, raw(d_counts_));
     std::vector<std::uint64_t> out(static_cast<std::size_t>(nbins));
     Backend::copy_to_host(out.data(), raw(d_counts_), out.size() * sizeof(std::uint64_t));
@@ -116,9 +116,10 @@ class SliceGridBalancer {
   /// The recursive cut search along one axis for every group: `parts` equal parts of
   /// each group total, refined level by level; `sum` makes each level's counts global.
   template <class Sum>
-  std::vector<double> search(const ParticleStore<Real, Backend>& s, int axis, const std::vector<double>& groups,
-                             const std::vector<std::uint64_t>& totals, int parts, double lo, double hi,
-                             const BalanceOptions& o, double tol_count, const Sum& sum, PhaseTimers& timers) {
+  std::vector<double> search(const ParticleStore<Real, Backend>& s, int axis,
+                             const std::vector<double>& groups, const std::vector<std::uint64_t>& totals,
+                             int parts, double lo, double hi, const BalanceOptions& o, double tol_count,
+                             const Sum& sum, PhaseTimers& timers) {
     const int ngroups = int(groups.size()) - 1;
     CutSearch cs = start_cut_search(totals, std::vector<int>(ngroups, parts), lo, hi, o.cells);
     const double min_w = o.min_width * (hi - lo);

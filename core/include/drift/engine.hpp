@@ -40,7 +40,7 @@ struct LoadRecord {
   double t;
   std::int64_t max, min;  ///< particles on the fullest and the emptiest rank
   double max_over_mean;
-  bool balanced;  ///< the balancer ran in this step (the counts are after it)
+  bool balanced;               ///< the balancer ran in this step (the counts are after it)
   double step_seconds = 0;     ///< the slowest rank's wall time for the step(s) of this record
   double balance_seconds = 0;  ///< the slowest rank's wall time for the balance, when one ran
 };

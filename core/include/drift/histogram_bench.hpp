@@ -41,7 +41,9 @@ std::vector<HistogramTiming> histogram_bench(std::size_t n, int cells, int reps)
       {"reduction", [&] { Backend::histogram(n, bins, cells, HistogramMethod::reduction, c); }},
   };
   if constexpr (Backend::has_library_histogram)
-    methods.push_back({"cub", [&] { Backend::library_histogram(thrust::raw_pointer_cast(v.data()), n, 0.0, 1.0, cells, c); }});
+    methods.push_back(
+        {"cub",
+         [&] { Backend::library_histogram(thrust::raw_pointer_cast(v.data()), n, 0.0, 1.0, cells, c); }});
 
   std::vector<HistogramTiming> out;
   std::vector<unsigned long long> first, now(static_cast<std::size_t>(cells));

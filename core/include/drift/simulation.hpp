@@ -281,8 +281,8 @@ class Simulation final : public Engine {
     double v[3] = {double(store_.live()), -double(store_.live()), step_seconds}, r[3] = {0, 0, 0};
     MPI_Allreduce(v, r, 3, MPI_DOUBLE, MPI_MAX, comm_);
     const double mean = double(total_) / size_;
-    return {step_,      time(), std::int64_t(r[0]), std::int64_t(-r[1]), mean > 0 ? r[0] / mean : 1.0,
-            balanced,   r[2]};
+    return {step_,    time(), std::int64_t(r[0]), std::int64_t(-r[1]), mean > 0 ? r[0] / mean : 1.0,
+            balanced, r[2]};
   }
   void record_load(bool balanced) { load_.push_back(measure_load(balanced)); }
 
@@ -318,8 +318,8 @@ class Simulation final : public Engine {
         table.count = m;
         for (int k = 0; k < m; ++k)
           table.step[k] = make_stages<Real>(field, scene_.t0 + double(step_ + k) * scene_.dt, scene_.dt);
-        const K kernel{raw(store_.x), raw(store_.y), raw(store_.dest), table, domain_,
-                       grid_view_,    Real(scene_.dt), rank_};
+        const K kernel{raw(store_.x), raw(store_.y), raw(store_.dest), table,
+                       domain_,       grid_view_,    Real(scene_.dt),  rank_};
         leavers = Backend::transform_count(n, kernel);
       });
     });
