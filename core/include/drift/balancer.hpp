@@ -154,14 +154,6 @@ class SliceGridBalancer {
     return out;
   }
 
-  template <class V>
-  static auto raw(V& v) {
-    return thrust::raw_pointer_cast(v.data());
-  }
-  template <class V>
-  static auto raw(const V& v) {
-    return thrust::raw_pointer_cast(v.data());
-  }
 
   int column_ = 0;
   MPI_Comm column_comm_ = MPI_COMM_NULL, row_comm_ = MPI_COMM_NULL;

@@ -192,10 +192,6 @@ class Migrator {
 
  private:
   static constexpr int kTag = 7101;
-  template <class V>
-  static auto raw(V& v) {
-    return thrust::raw_pointer_cast(v.data());
-  }
 
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1;

@@ -8,6 +8,7 @@
 #include <string>
 
 #include <thrust/iterator/zip_iterator.h>
+#include <thrust/memory.h>
 #include <thrust/remove.h>
 #include <thrust/tuple.h>
 
@@ -15,6 +16,12 @@
 #include "drift/macros.hpp"
 
 namespace drift {
+
+/// The raw (device or host) pointer behind a backend vector, for kernels.
+template <class V>
+auto raw(V& v) {
+  return thrust::raw_pointer_cast(v.data());
+}
 
 /// Destination flag of an empty slot: larger than any rank (paper §2).
 constexpr int kHole = INT_MAX;

@@ -226,14 +226,6 @@ class Simulation final : public Engine {
     const Layout l = choose_layout(size, (s.hi_x - s.lo_x) / (s.hi_y - s.lo_y), s.px, s.py);
     return SliceGrid(l.px, l.py, s.domain());
   }
-  template <class V>
-  static auto raw(V& v) {
-    return thrust::raw_pointer_cast(v.data());
-  }
-  template <class V>
-  static auto raw(const V& v) {
-    return thrust::raw_pointer_cast(v.data());
-  }
 
   void upload_grid() {
     grid_x_.assign(grid_.xcuts().begin(), grid_.xcuts().end());
