@@ -45,7 +45,7 @@ struct Case {
   const char* integrator;
   double order;
 };
-const Case kCases[] = {{"euler", 1}, {"heun", 2}, {"rk4", 4}};
+const Case kCases[] = {{"euler", 1}, {"heun", 2}, {"rk4", 4}, {"dp5", 5}};
 
 /// Error against `reference` at t_end for each step count, printed, and its slope in log-log.
 double measured_order(const char* label, const char* toml, const char* integrator, double t_end,
@@ -83,7 +83,7 @@ TEST(Convergence, RotationFieldAgainstExactSolution) {
 
 TEST(Convergence, VortexAtHalfPeriodAgainstFineReference) {
   const double t_end = 4.0;  // T/2: maximum deformation, no help from the reversal
-  const ParticleData ref = run(kVortex, "rk4", t_end, 12800);
+  const ParticleData ref = run(kVortex, "dp5", t_end, 12800);
   for (const Case& c : kCases) {
     const double k = measured_order("vortex t=T/2", kVortex, c.integrator, t_end, steps_for(c.order), ref);
     EXPECT_NEAR(k, c.order, 0.3) << c.integrator;
@@ -107,6 +107,32 @@ TEST(Convergence, VortexReturnToStartAtFullPeriod) {
   for (const Case& c : measured) {
     const double k = measured_order("vortex return t=T", kVortex, c.integrator, T, steps_for(c.order), start);
     EXPECT_NEAR(k, c.order, 0.3) << c.integrator;
+  }
+}
+
+// Adaptive Dormand-Prince 5(4) with large global steps (dt = 0.2, 20 steps to T/2):
+// each particle refines its own sub-steps, so the error follows the tolerance, not dt.
+// The tolerance bounds each sub-step's local error; the global error at T/2 is their
+// sum over the sub-steps: measured 30x, 36x and 45x the tolerance for 1e-6, 1e-8 and
+// 1e-10, against 4.7e-3 for the fixed-step method at the same dt.
+TEST(Accuracy, Rk45ErrorFollowsItsToleranceOnTheVortex) {
+  const double t_end = 4.0;
+  const ParticleData ref = run(kVortex, "dp5", t_end, 12800);
+  const ParticleData fixed = run(kVortex, "dp5", t_end, 20);
+  const double err_fixed = max_distance(fixed, ref);
+  double previous = 1.0;
+  for (double tol : {1e-6, 1e-8, 1e-10}) {
+    char t[32];
+    std::snprintf(t, sizeof t, "adaptive.tolerance=%g", tol);
+    Scene s = scene(kVortex, {"integrator=rk45", "time.steps=20", t});
+    s.dt = t_end / 20;
+    s.integrator_params.tolerance = tol;
+    const double err = max_distance(run_and_gather(s, MPI_COMM_WORLD), ref);
+    std::printf("rk45 tol %.0e, dt %.2f: max error at T/2 %.3e (dp5 with fixed dt: %.3e)\n", tol, s.dt, err,
+                err_fixed);
+    EXPECT_LT(err, 100 * tol) << "tolerance " << tol;
+    EXPECT_LT(err, previous) << "a tighter tolerance must not be less accurate";
+    previous = err;
   }
 }
 

@@ -140,12 +140,22 @@ TEST_F(Cli, UnknownField) {
 }
 TEST_F(Cli, UnknownIntegrator) {
   expect_bad("--set integrator=rk5",
-             "key 'integrator' must be one of \"euler\", \"heun\", \"rk4\" (got \"rk5\")");
+             "key 'integrator' must be one of \"euler\", \"heun\", \"rk4\", \"dp5\", \"rk45\" (got \"rk5\")");
 }
 TEST_F(Cli, UnknownPrecision) {
   expect_bad("--set precision=float16",
              "key 'precision' must be one of \"float64\", \"float32\" (got \"float16\")");
 }
+TEST_F(Cli, BadAdaptiveKeys) {
+  expect_bad("--set integrator=rk45 --set adaptive.tolerance=0",
+             "key 'adaptive.tolerance' must be a finite number > 0 (got 0)");
+  expect_bad("--set adaptive.max_substeps=0",
+             "key 'adaptive.max_substeps' must be an integer from 1 to 1000000 (got 0)");
+  expect_bad(
+      "--set balance.histogram=magic",
+      "key 'balance.histogram' must be one of \"privatized\", \"atomic\", \"reduction\" (got \"magic\")");
+}
+
 TEST_F(Cli, BadBalanceKeys) {
   expect_bad(
       "--set balance.mode=sometimes",

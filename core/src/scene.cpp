@@ -231,6 +231,12 @@ const std::vector<KeyRule>& rules() {
           "integrator", IntegratorTypes::names(), "time integrator",
           [](Scene& s, const std::string& v) { s.integrator = v; },
           [](const Scene& s) { return s.integrator; }),
+      number("adaptive.tolerance", "a finite number > 0",
+             "rk45: largest local error per particle and sub-step (absolute, in domain units)",
+             REF(integrator_params.tolerance), positive),
+      integer("adaptive.max_substeps", "an integer from 1 to 1000000",
+              "rk45: sub-steps per particle and step before the rest is taken unchecked",
+              REF(integrator_params.max_substeps), 1, 1000000),
       choice(
           "precision", {"float64", "float32"}, "floating-point precision of the particles",
           [](Scene& s, const std::string& v) {

@@ -121,10 +121,9 @@ __global__ void __launch_bounds__(kCountThreads)
 
 /// Scratch memory for Thrust's algorithms from CUB's caching allocator: a step calls a
 /// dozen algorithms, each of which would otherwise cudaMalloc and cudaFree its
-/// temporary storage. Blocks are binned by powers of two from 1 KiB to 2 GiB (CUB's bin sizes are 32-bit), larger ones
-/// are allocated as asked and freed at once; at most
-/// 4 GiB stay cached. Never destroyed: freeing after the CUDA runtime has shut down at
-/// exit would fail, and the process's memory goes with it anyway.
+/// temporary storage. Blocks are binned by powers of two from 1 KiB to 2 GiB (CUB's bin sizes are 32-bit),
+/// larger ones are allocated as asked and freed at once; at most 4 GiB stay cached. Never destroyed: freeing
+/// after the CUDA runtime has shut down at exit would fail, and the process's memory goes with it anyway.
 struct ScratchAllocator {
   using value_type = char;
   static cub::CachingDeviceAllocator& cache() {

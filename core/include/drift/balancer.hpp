@@ -154,7 +154,6 @@ class SliceGridBalancer {
     return out;
   }
 
-
   int column_ = 0;
   MPI_Comm column_comm_ = MPI_COMM_NULL, row_comm_ = MPI_COMM_NULL;
   vec<double> d_groups_, d_lo_, d_hi_;

@@ -1,11 +1,13 @@
-// Explicit one-step integrators for dx/dt = u(x, t). Each is a stateless
-// struct with a name (the scene's `integrator`), its formal order, and
-// `step(stages, p, dt)` returning the new position. `stages` holds the field
-// frozen at the step's stage times t, t + dt/2 and t + dt (fields.hpp: built
-// once per step on the host), so time-dependent fields are integrated at the
-// right order and their time factors cost nothing per particle.
+// Explicit one-step integrators for dx/dt = u(x, t). Each is a small struct
+// with a name (the scene's `integrator`), its formal order, a constructor from
+// IntegratorParams, and `step(field, stages, p, t, dt)` returning the new
+// position. `stages` holds the field frozen at the step's stage times t,
+// t + dt/2 and t + dt (fields.hpp: built once per step on the host), so the
+// classical methods pay nothing per particle for a time factor; methods with
+// other stage times (Dormand-Prince) evaluate `field` at (x, y, t) instead.
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -13,6 +15,12 @@
 #include "drift/macros.hpp"
 
 namespace drift {
+
+/// Numbers a scene can give an integrator.
+struct IntegratorParams {
+  double tolerance = 1e-8;   ///< rk45: largest local error per particle and sub-step (absolute)
+  int max_substeps = 10000;  ///< rk45: sub-steps per particle and step before it gives up refining
+};
 
 /// The field frozen at the stage times of one step of size dt from t.
 template <class Slice>
@@ -31,8 +39,9 @@ auto make_stages(const Field& f, double t, double dt) {
 struct Euler {
   static constexpr const char* name = "euler";
   static constexpr int order = 1;
-  template <class S, class Real>
-  DRIFT_INLINE static Vec2<Real> step(const Stages<S>& f, Vec2<Real> p, Real dt) {
+  explicit Euler(const IntegratorParams&) {}
+  template <class Field, class S, class Real>
+  DRIFT_INLINE Vec2<Real> step(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
     const Vec2<Real> k1 = f.start.velocity(p.x, p.y);
     return {p.x + dt * k1.x, p.y + dt * k1.y};
   }
@@ -42,8 +51,9 @@ struct Euler {
 struct Heun {
   static constexpr const char* name = "heun";
   static constexpr int order = 2;
-  template <class S, class Real>
-  DRIFT_INLINE static Vec2<Real> step(const Stages<S>& f, Vec2<Real> p, Real dt) {
+  explicit Heun(const IntegratorParams&) {}
+  template <class Field, class S, class Real>
+  DRIFT_INLINE Vec2<Real> step(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
     const Vec2<Real> k1 = f.start.velocity(p.x, p.y);
     const Vec2<Real> k2 = f.end.velocity(p.x + dt * k1.x, p.y + dt * k1.y);
     const Real h = dt * Real(0.5);
@@ -55,8 +65,9 @@ struct Heun {
 struct Rk4 {
   static constexpr const char* name = "rk4";
   static constexpr int order = 4;
-  template <class S, class Real>
-  DRIFT_INLINE static Vec2<Real> step(const Stages<S>& f, Vec2<Real> p, Real dt) {
+  explicit Rk4(const IntegratorParams&) {}
+  template <class Field, class S, class Real>
+  DRIFT_INLINE Vec2<Real> step(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
     const Real h = dt * Real(0.5);
     const Vec2<Real> k1 = f.start.velocity(p.x, p.y);
     const Vec2<Real> k2 = f.half.velocity(p.x + h * k1.x, p.y + h * k1.y);
@@ -68,18 +79,102 @@ struct Rk4 {
   }
 };
 
-/// The registry of integrators: `visit` calls `f(Integrator{})` for the one named.
+/// One Dormand-Prince 5(4) step of size h from (p, t): the fifth-order solution, and
+/// the difference to the embedded fourth-order one in `err` (Dormand & Prince 1980).
+template <class Field, class Real>
+DRIFT_INLINE Vec2<Real> dormand_prince(const Field& f, Vec2<Real> p, Real t, Real h, Vec2<Real>* err) {
+  const Vec2<Real> k1 = f.velocity(p.x, p.y, t);
+  const auto at = [&](Real a1, Real a2, Real a3, Real a4, Real a5, Real a6, const Vec2<Real>& q2,
+                      const Vec2<Real>& q3, const Vec2<Real>& q4, const Vec2<Real>& q5,
+                      const Vec2<Real>& q6) {
+    return Vec2<Real>{p.x + h * (a1 * k1.x + a2 * q2.x + a3 * q3.x + a4 * q4.x + a5 * q5.x + a6 * q6.x),
+                      p.y + h * (a1 * k1.y + a2 * q2.y + a3 * q3.y + a4 * q4.y + a5 * q5.y + a6 * q6.y)};
+  };
+  const Vec2<Real> z{0, 0};
+  Vec2<Real> q = at(Real(1.0 / 5), 0, 0, 0, 0, 0, z, z, z, z, z);
+  const Vec2<Real> k2 = f.velocity(q.x, q.y, t + h * Real(1.0 / 5));
+  q = at(Real(3.0 / 40), Real(9.0 / 40), 0, 0, 0, 0, k2, z, z, z, z);
+  const Vec2<Real> k3 = f.velocity(q.x, q.y, t + h * Real(3.0 / 10));
+  q = at(Real(44.0 / 45), Real(-56.0 / 15), Real(32.0 / 9), 0, 0, 0, k2, k3, z, z, z);
+  const Vec2<Real> k4 = f.velocity(q.x, q.y, t + h * Real(4.0 / 5));
+  q = at(Real(19372.0 / 6561), Real(-25360.0 / 2187), Real(64448.0 / 6561), Real(-212.0 / 729), 0, 0, k2, k3,
+         k4, z, z);
+  const Vec2<Real> k5 = f.velocity(q.x, q.y, t + h * Real(8.0 / 9));
+  q = at(Real(9017.0 / 3168), Real(-355.0 / 33), Real(46732.0 / 5247), Real(49.0 / 176),
+         Real(-5103.0 / 18656), 0, k2, k3, k4, k5, z);
+  const Vec2<Real> k6 = f.velocity(q.x, q.y, t + h);
+  const Vec2<Real> y5 = at(Real(35.0 / 384), 0, Real(500.0 / 1113), Real(125.0 / 192), Real(-2187.0 / 6784),
+                           Real(11.0 / 84), k2, k3, k4, k5, k6);
+  const Vec2<Real> k7 = f.velocity(y5.x, y5.y, t + h);
+  // b - b*: the fifth- minus the embedded fourth-order weights.
+  const Real e1 = Real(71.0 / 57600), e3 = Real(-71.0 / 16695), e4 = Real(71.0 / 1920),
+             e5 = Real(-17253.0 / 339200), e6 = Real(22.0 / 525), e7 = Real(-1.0 / 40);
+  err->x = h * (e1 * k1.x + e3 * k3.x + e4 * k4.x + e5 * k5.x + e6 * k6.x + e7 * k7.x);
+  err->y = h * (e1 * k1.y + e3 * k3.y + e4 * k4.y + e5 * k5.y + e6 * k6.y + e7 * k7.y);
+  return y5;
+}
+
+/// Dormand-Prince's fifth-order solution with a fixed step, order 5.
+struct Dp5 {
+  static constexpr const char* name = "dp5";
+  static constexpr int order = 5;
+  explicit Dp5(const IntegratorParams&) {}
+  template <class Field, class S, class Real>
+  DRIFT_INLINE Vec2<Real> step(const Field& f, const Stages<S>&, Vec2<Real> p, Real t, Real dt) const {
+    Vec2<Real> err;
+    return dormand_prince(f, p, t, dt, &err);
+  }
+};
+
+/// Adaptive Dormand-Prince 5(4): each particle crosses the global step [t, t + dt] in
+/// sub-steps of its own, each accepted when the embedded error estimate is at most
+/// `tolerance` (absolute, per coordinate); the sub-step grows or shrinks by
+/// 0.9 (tolerance / error)^(1/5), within [0.2, 5], and starts at dt in every global
+/// step, so the method keeps no state between steps (and migration carries none).
+/// After `max_substeps` sub-steps the rest of the step is taken in one, unchecked.
+struct Rk45 {
+  static constexpr const char* name = "rk45";
+  static constexpr int order = 5;
+  double tolerance;
+  int max_substeps;
+  explicit Rk45(const IntegratorParams& p) : tolerance(p.tolerance), max_substeps(p.max_substeps) {}
+  template <class Field, class S, class Real>
+  DRIFT_INLINE Vec2<Real> step(const Field& f, const Stages<S>&, Vec2<Real> p, Real t0, Real dt) const {
+    const Real tol = Real(tolerance);
+    Real t = t0, h = dt, left = dt;
+    for (int n = 0; left > Real(0); ++n) {
+      const bool last = n + 1 >= max_substeps;
+      if (h >= left || last) h = left;
+      Vec2<Real> err;
+      const Vec2<Real> q = dormand_prince(f, p, t, h, &err);
+      const Real e = (err.x < 0 ? -err.x : err.x) > (err.y < 0 ? -err.y : err.y)
+                         ? (err.x < 0 ? -err.x : err.x)
+                         : (err.y < 0 ? -err.y : err.y);
+      Real grow = e > Real(0) ? Real(0.9) * std::pow(tol / e, Real(0.2)) : Real(5);
+      grow = grow < Real(0.2) ? Real(0.2) : (grow > Real(5) ? Real(5) : grow);
+      if (e <= tol || last) {  // accept
+        p = q;
+        t += h;
+        left = (h >= left) ? Real(0) : left - h;
+      }
+      h *= grow;
+    }
+    return p;
+  }
+};
+
+/// The registry of integrators: `visit` calls `f(Integrator{params})` for the one named.
 template <class... Is>
 struct IntegratorList {
   static std::vector<std::string> names() { return {Is::name...}; }
   template <class F>
-  static bool visit(const std::string& name, F&& f) {
+  static bool visit(const std::string& name, const IntegratorParams& p, F&& f) {
     bool found = false;
-    ((!found && name == Is::name ? (f(Is{}), found = true) : false), ...);
+    ((!found && name == Is::name ? (f(Is(p)), found = true) : false), ...);
     return found;
   }
 };
 
-using IntegratorTypes = IntegratorList<Euler, Heun, Rk4>;
+using IntegratorTypes = IntegratorList<Euler, Heun, Rk4, Dp5, Rk45>;
 
 }  // namespace drift

@@ -11,6 +11,7 @@
 #include "drift/domain.hpp"
 #include "drift/fields.hpp"
 #include "drift/initial.hpp"
+#include "drift/integrators.hpp"
 
 namespace drift {
 
@@ -29,6 +30,7 @@ struct Scene {
   std::string field_type = "vortex";
   FieldParams field;
   std::string integrator = "rk4";
+  IntegratorParams integrator_params;  ///< adaptive.*
   Precision precision = Precision::float64;
 
   double dt = 0.01;

@@ -34,6 +34,7 @@ constexpr int kMaxFusedSteps = 16;
 template <class Slice>
 struct StepTable {
   Stages<Slice> step[kMaxFusedSteps];
+  double t[kMaxFusedSteps];  ///< each step's start time
   int count;
 };
 
@@ -41,10 +42,12 @@ struct StepTable {
 /// owner lookup. Returns 1 for a particle that now belongs to another rank, so the
 /// launch counts the leavers as it goes (Backend::transform_count) and the exchange
 /// needs no pass of its own to find out how many there are.
-template <class Real, class Slice, class Integrator>
+template <class Real, class Field, class Slice, class Integrator>
 struct AdvanceKernel {
   Real *x, *y;
   int* dest;
+  Field field;
+  Integrator integrator;
   StepTable<Slice> steps;
   Domain<Real> domain;
   SliceGridView grid;
@@ -53,7 +56,8 @@ struct AdvanceKernel {
   DRIFT_INLINE int operator()(std::size_t i) const {
     if (dest[i] == kHole) return 0;
     Vec2<Real> p{x[i], y[i]};
-    for (int k = 0; k < steps.count; ++k) p = domain.apply(Integrator::step(steps.step[k], p, dt));
+    for (int k = 0; k < steps.count; ++k)
+      p = domain.apply(integrator.step(field, steps.step[k], p, Real(steps.t[k]), dt));
     x[i] = p.x;
     y[i] = p.y;
     const int d = grid.owner(double(p.x), double(p.y));
@@ -303,15 +307,18 @@ class Simulation final : public Engine {
     const std::size_t n = store_.slots();
     std::size_t leavers = 0;
     bool ok = FieldTypes::visit<Real>(scene_.field_type, scene_.field, [&](auto field) {
-      IntegratorTypes::visit(scene_.integrator, [&](auto integrator) {
+      IntegratorTypes::visit(scene_.integrator, scene_.integrator_params, [&](auto integrator) {
+        using F = decltype(field);
         using S = decltype(slice_at<Real>(field, 0.0));
-        using K = AdvanceKernel<Real, S, decltype(integrator)>;
+        using K = AdvanceKernel<Real, F, S, decltype(integrator)>;
         StepTable<S> table{};
         table.count = m;
-        for (int k = 0; k < m; ++k)
-          table.step[k] = make_stages<Real>(field, scene_.t0 + double(step_ + k) * scene_.dt, scene_.dt);
-        const K kernel{raw(store_.x), raw(store_.y), raw(store_.dest), table,
-                       domain_,       grid_view_,    Real(scene_.dt),  rank_};
+        for (int k = 0; k < m; ++k) {
+          table.t[k] = scene_.t0 + double(step_ + k) * scene_.dt;
+          table.step[k] = make_stages<Real>(field, table.t[k], scene_.dt);
+        }
+        const K kernel{raw(store_.x), raw(store_.y), raw(store_.dest), field,           integrator,
+                       table,         domain_,       grid_view_,       Real(scene_.dt), rank_};
         leavers = Backend::transform_count(n, kernel);
       });
     });
