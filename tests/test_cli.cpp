@@ -66,6 +66,32 @@ TEST_F(Cli, HistogramBenchmarkPrintsEveryMethod) {
   EXPECT_EQ(text.find("\"counts_agree\": false"), std::string::npos) << text;
 }
 
+TEST_F(Cli, AccuracyBenchmarkWritesConvergingRows) {
+  const std::string csv = (dir_ / "acc.csv").string();
+  const Result r = drift(
+      "bench accuracy --scenes rotation --integrators rk4 --precision float64 --steps 10,20 --particles 50 "
+      "--backend omp --csv " +
+      csv);
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(csv);
+  std::string header, a, b, extra;
+  std::getline(in, header);
+  std::getline(in, a);
+  std::getline(in, b);
+  EXPECT_FALSE(std::getline(in, extra));
+  EXPECT_EQ(
+      header,
+      "scene,integrator,precision,backend,steps,dt,particles,seconds,seconds_per_particle_step,max_error");
+  const double ea = std::stod(a.substr(a.rfind(',') + 1)), eb = std::stod(b.substr(b.rfind(',') + 1));
+  EXPECT_GT(ea / eb, 12.0) << a << "\n" << b;  // RK4: halving dt divides the error by about 16
+}
+
+TEST_F(Cli, AccuracyBenchmarkNamesABadIntegrator) {
+  const Result r = drift("bench accuracy --scenes uniform --integrators rk5 --backend omp");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("key 'integrator' must be one of"), std::string::npos) << r.output;
+}
+
 TEST_F(Cli, HistogramBenchmarkRejectsZeroCells) {
   const Result r = drift("bench histogram --cells 0 --backend omp");
   EXPECT_EQ(r.code, 2) << r.output;

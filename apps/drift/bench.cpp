@@ -1,6 +1,7 @@
 #include "bench.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include <nlohmann/json.hpp>
@@ -11,6 +12,7 @@
 #include "drift/benchmarks.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
+#include "drift/macros.hpp"
 #include "drift/output.hpp"
 #include "drift/scene.hpp"
 
@@ -37,7 +39,131 @@ dt = 0.001
 [output]
 progress_seconds = 0
 )";
+/// The accuracy benchmark's scenes: their TOML, time span and exact answer.
+struct AccuracyScene {
+  const char* name;
+  const char* toml;
+  double t_end;
+  double period;  ///< for distances in a periodic box (0 = closed)
+};
+
+const AccuracyScene kAccuracyScenes[] = {
+    // The paper's vortex: the flow reverses, so at t = T every particle is back at its start.
+    {"vortex", R"(
+[particles]
+distribution = "gaussian"
+mean = [0.5, 0.75]
+sigma = 0.08
+[field]
+type = "vortex"
+period = 8.0
+[output]
+progress_seconds = 0
+)",
+     8.0, 0.0},
+    // Uniform in space, time-dependent: x = x0 - (T/pi) sin(pi t/T), y = y0 + (T/pi)(1 - cos(pi t/T)).
+    {"rotation", R"(
+[particles]
+distribution = "uniform"
+[domain]
+boundary = "periodic"
+[field]
+type = "rotation"
+period = 1.0
+[output]
+progress_seconds = 0
+)",
+     0.7, 1.0},
+    // Constant velocity: every method is exact up to rounding.
+    {"uniform", R"(
+[particles]
+distribution = "uniform"
+[domain]
+boundary = "periodic"
+[field]
+type = "uniform"
+u = 0.3
+v = -0.2
+[output]
+progress_seconds = 0
+)",
+     1.0, 1.0},
+};
+
+/// The exact position of particle `i` of `start` at t_end.
+Vec2<double> exact_position(const AccuracyScene& sc, const ParticleData& start, std::size_t i) {
+  const double x = start.x[i], y = start.y[i];
+  if (std::string(sc.name) == "rotation") {
+    const double T = 1.0, w = M_PI * sc.t_end / T;
+    return {x - (T / M_PI) * std::sin(w), y + (T / M_PI) * (1 - std::cos(w))};
+  }
+  if (std::string(sc.name) == "uniform") return {x + 0.3 * sc.t_end, y - 0.2 * sc.t_end};
+  return {x, y};  // the vortex returns
+}
+
+double max_error(const AccuracyScene& sc, const ParticleData& start, const ParticleData& end) {
+  double worst = 0;
+  for (std::size_t i = 0; i < end.size(); ++i) {
+    const Vec2<double> e = exact_position(sc, start, i);
+    double dx = end.x[i] - e.x, dy = end.y[i] - e.y;
+    if (sc.period > 0) {
+      dx -= sc.period * std::round(dx / sc.period);
+      dy -= sc.period * std::round(dy / sc.period);
+    }
+    worst = std::max(worst, std::hypot(dx, dy));
+  }
+  return worst;
+}
 }  // namespace
+
+int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  if (rank != 0) return 0;
+  try {
+    const BackendKind backend = resolve_backend(parse_backend(a.backend));
+    std::string csv =
+        "scene,integrator,precision,backend,steps,dt,particles,seconds,seconds_per_particle_step,max_error\n";
+    std::printf("drift bench accuracy: %llu particles, %s backend\n", (unsigned long long)a.particles,
+                to_string(backend));
+    std::printf("%-9s %-6s %-8s %6s %10s %14s %12s\n", "scene", "method", "prec", "steps", "dt",
+                "s/particle-step", "max error");
+    for (const std::string& name : a.scenes) {
+      const AccuracyScene* sc = nullptr;
+      for (const auto& c : kAccuracyScenes)
+        if (name == c.name) sc = &c;
+      if (!sc) throw Error("bench accuracy: unknown scene '" + name + "' (vortex, rotation, uniform)", 2);
+      for (const std::string& prec : a.precisions)
+        for (const std::string& integ : a.integrators)
+          for (int steps : a.steps) {
+            const std::vector<std::string> sets = {"particles.count=" + std::to_string(a.particles),
+                                                   "precision=" + prec, "integrator=" + integ,
+                                                   "time.steps=" + std::to_string(steps)};
+            Scene s = parse_scene(sc->toml, std::string("drift bench accuracy: ") + sc->name, sets);
+            s.dt = sc->t_end / steps;
+            auto e = make_engine(s, backend, MPI_COMM_SELF);
+            const ParticleData start = e->gather_particles(0);
+            const auto t0 = std::chrono::steady_clock::now();
+            e->advance(steps);
+            const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            const double err = max_error(*sc, start, e->gather_particles(0));
+            const double per = wall / (double(a.particles) * steps);
+            std::printf("%-9s %-6s %-8s %6d %10.4g %14.4g %12.4g\n", sc->name, integ.c_str(), prec.c_str(),
+                        steps, s.dt, per, err);
+            char line[256];
+            std::snprintf(line, sizeof line, "%s,%s,%s,%s,%d,%.10g,%llu,%.6g,%.6g,%.6g\n", sc->name,
+                          integ.c_str(), prec.c_str(), to_string(backend), steps, s.dt,
+                          (unsigned long long)a.particles, wall, per, err);
+            csv += line;
+          }
+    }
+    if (!a.csv.empty()) write_file_atomic(a.csv, csv);
+  } catch (const Error& e) {
+    std::fprintf(stderr, "drift: error: %s\n", e.what());
+    return e.exit_code();
+  }
+  return 0;
+}
 
 int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
   int rank = 0;

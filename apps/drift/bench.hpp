@@ -4,6 +4,7 @@
 #include <mpi.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,22 @@ struct StepBenchArgs {
 /// particle-steps/s overall and by phase, with the advance's memory traffic as a
 /// fraction of the copy bandwidth measured in the same run. Returns the exit code.
 int bench_step(MPI_Comm comm, const StepBenchArgs& a);
+
+struct AccuracyBenchArgs {
+  std::vector<std::string> scenes = {"vortex", "rotation", "uniform"};
+  std::vector<std::string> integrators = {"euler", "heun", "rk4", "dp5", "rk45"};
+  std::vector<std::string> precisions = {"float64", "float32"};
+  std::vector<int> steps = {25, 50, 100, 200, 400, 800, 1600};  ///< steps over the scene's time span
+  std::uint64_t particles = 10000;
+  std::string backend = "auto";
+  std::string csv;  ///< write the rows here too (empty = no file)
+};
+
+/// Work against precision (rank 0 alone): for each scene, integrator, precision and
+/// step count, the largest error against the exact answer (vortex: the start, at
+/// t = T; rotation and uniform: their exact paths) and the wall time per
+/// particle-step. Prints a table; returns the exit code.
+int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a);
 
 /// Times every histogram method for each cell count on rank 0 and prints a table
 /// (paper Fig. 16). Returns the exit code.

@@ -213,6 +213,23 @@ int main(int argc, char** argv) {
   hist_cmd->add_option("--backend", hb.backend, "auto (cuda when a GPU is visible), cuda or omp")
       ->check(CLI::IsMember({"auto", "cuda", "omp"}));
   hist_cmd->add_option("--json", hb.json, "also write the results as JSON to this file");
+  drift::app::AccuracyBenchArgs ab;
+  auto* acc_cmd = bench_cmd->add_subcommand(
+      "accuracy", "error against wall time per particle-step for every integrator, dt and precision");
+  acc_cmd->add_option("--scenes", ab.scenes, "vortex, rotation, uniform (comma separated)")
+      ->check(CLI::IsMember({"vortex", "rotation", "uniform"}))
+      ->delimiter(',');
+  acc_cmd->add_option("--integrators", ab.integrators, "integrators (comma separated)")->delimiter(',');
+  acc_cmd->add_option("--precision", ab.precisions, "float64 and/or float32 (comma separated)")
+      ->check(CLI::IsMember({"float64", "float32"}))
+      ->delimiter(',');
+  acc_cmd->add_option("--steps", ab.steps, "step counts over each scene's time span (comma separated)")
+      ->check(CLI::Range(1, 100000000))
+      ->delimiter(',');
+  acc_cmd->add_option("--particles", ab.particles, "particles per run")->check(CLI::Range(1, 1000000000));
+  acc_cmd->add_option("--backend", ab.backend, "auto (cuda when a GPU is visible), cuda or omp")
+      ->check(CLI::IsMember({"auto", "cuda", "omp"}));
+  acc_cmd->add_option("--csv", ab.csv, "also write the rows as CSV to this file");
   drift::app::StepBenchArgs sb;
   auto* step_cmd = bench_cmd->add_subcommand(
       "step", "the RK4 vortex step by phase for several sizes, against the measured copy bandwidth");
@@ -249,6 +266,8 @@ int main(int argc, char** argv) {
     code = run(MPI_COMM_WORLD, ra);
   else if (*info_cmd)
     code = info(MPI_COMM_WORLD, keys);
+  else if (*acc_cmd)
+    code = drift::app::bench_accuracy(MPI_COMM_WORLD, ab);
   else if (*step_cmd)
     code = drift::app::bench_step(MPI_COMM_WORLD, sb);
   else if (*hist_cmd)
