@@ -136,6 +136,25 @@ TEST(Accuracy, Rk45ErrorFollowsItsToleranceOnTheVortex) {
   }
 }
 
+// Error growth over ten vortex periods (RK4, dt = T/800): after every period the
+// particles should be back at their start; the return error grows with the number
+// of periods. Printed for docs/ACCURACY.md; the bounds pin the measured growth.
+TEST(Accuracy, VortexErrorGrowthOverTenPeriods) {
+  const double T = 8.0;
+  Scene s0 = scene(kVortex, {"time.steps=0"});
+  const ParticleData start = run_and_gather(s0, MPI_COMM_WORLD);
+  std::vector<double> errs;
+  for (int periods : {1, 2, 5, 10}) {
+    const ParticleData p = run(kVortex, "rk4", T * periods, 800 * periods);
+    errs.push_back(max_distance(p, start));
+    std::printf("rk4 vortex dt=T/800: return error after %2d period(s): %.3e\n", periods, errs.back());
+  }
+  const double growth = errs.back() / errs.front();
+  std::printf("growth over 10 periods: %.2fx\n", growth);
+  EXPECT_GT(growth, 5.0);   // it does grow ...
+  EXPECT_LT(growth, 20.0);  // ... about linearly (an unstable method would grow geometrically)
+}
+
 // The paper's vortex benchmark setting: RK4, dt = 0.01, 800 steps = one period.
 // Measured maximum return error for this 4,096-particle blob: 9.7e-9 (float64, OpenMP).
 TEST(Accuracy, Rk4VortexReturnsWithinTolerance) {
