@@ -84,10 +84,14 @@ dt = 0.01
 steps = 150
 )";
   for (const char* text : {vortex, kCrossing}) {
-    const Scene s = scene(text);
-    const ParticleData many = run_and_gather(s, MPI_COMM_WORLD);
-    const ParticleData one = run_and_gather(s, MPI_COMM_SELF);  // the 1-rank run, on every rank
-    expect_bitwise_equal(many, one);
+    // Plain, and float32 with compensated positions (the compensation travels with the particle).
+    for (const std::vector<std::string>& sets :
+         {std::vector<std::string>{}, std::vector<std::string>{"precision=float32", "compensation=kahan"}}) {
+      const Scene s = scene(text, sets);
+      const ParticleData many = run_and_gather(s, MPI_COMM_WORLD);
+      const ParticleData one = run_and_gather(s, MPI_COMM_SELF);  // the 1-rank run, on every rank
+      expect_bitwise_equal(many, one);
+    }
   }
 }
 
@@ -163,6 +167,20 @@ TEST(Migration, DefragModesAndExchangeIntervalGiveIdenticalStates) {
     std::vector<std::string> all = sets;
     all.push_back("time.steps=37");
     expect_bitwise_equal(run_and_gather(scene(kCrossing, all), MPI_COMM_WORLD), ref);
+  }
+}
+
+TEST(Migration, CompensatedPositionsSurviveHolesAndResorts) {
+  // The compensation arrays are packed, unpacked and defragmented with the positions.
+  const std::vector<std::string> k = {"precision=float32", "compensation=kahan", "time.steps=37"};
+  const ParticleData ref = run_and_gather(scene(kCrossing, k), MPI_COMM_WORLD);
+  std::vector<std::string> interval = k;
+  interval.insert(interval.end(), {"memory.defrag=interval", "memory.sort_interval=5"});
+  expect_bitwise_equal(run_and_gather(scene(kCrossing, interval), MPI_COMM_WORLD), ref);
+  const ParticleData plain =
+      run_and_gather(scene(kCrossing, {"precision=float32", "time.steps=37"}), MPI_COMM_WORLD);
+  if (world_rank() == 0) {
+    EXPECT_GT(max_distance(plain, ref), 0.0);  // the compensation is in the reported positions
   }
 }
 

@@ -43,6 +43,10 @@ const char* to_string(BalanceMode m) {
                                        : "auto";
 }
 
+const char* to_string(Compensation c) {
+  return c == Compensation::kahan ? "kahan" : "off";
+}
+
 const char* to_string(HistogramMethod m) {
   return m == HistogramMethod::atomic      ? "atomic"
          : m == HistogramMethod::reduction ? "reduction"
@@ -231,6 +235,14 @@ const std::vector<KeyRule>& rules() {
           "integrator", IntegratorTypes::names(), "time integrator",
           [](Scene& s, const std::string& v) { s.integrator = v; },
           [](const Scene& s) { return s.integrator; }),
+      choice(
+          "compensation", {"off", "kahan"},
+          "position updates: plain, or Kahan-compensated (an extra number per coordinate keeps "
+          "the rounding error; float32 with steps near the float spacing needs it)",
+          [](Scene& s, const std::string& v) {
+            s.compensation = v == "kahan" ? Compensation::kahan : Compensation::off;
+          },
+          [](const Scene& s) { return to_string(s.compensation); }),
       number("adaptive.tolerance", "a finite number > 0",
              "rk45: largest local error per particle and sub-step (absolute, in domain units)",
              REF(integrator_params.tolerance), positive),

@@ -1,10 +1,11 @@
 // Explicit one-step integrators for dx/dt = u(x, t). Each is a small struct
 // with a name (the scene's `integrator`), its formal order, a constructor from
-// IntegratorParams, and `step(field, stages, p, t, dt)` returning the new
-// position. `stages` holds the field frozen at the step's stage times t,
-// t + dt/2 and t + dt (fields.hpp: built once per step on the host), so the
-// classical methods pay nothing per particle for a time factor; methods with
-// other stage times (Dormand-Prince) evaluate `field` at (x, y, t) instead.
+// IntegratorParams, and `increment(field, stages, p, t, dt)` returning the
+// displacement of the step (the engine adds it to the position, with
+// compensated summation when the scene asks for it). `stages` holds the field frozen at the step's stage
+// times t, t + dt/2 and t + dt (fields.hpp: built once per step on the host), so the classical methods pay
+// nothing per particle for a time factor; methods with other stage times (Dormand-Prince) evaluate `field` at
+// (x, y, t) instead.
 #pragma once
 
 #include <cmath>
@@ -41,9 +42,9 @@ struct Euler {
   static constexpr int order = 1;
   explicit Euler(const IntegratorParams&) {}
   template <class Field, class S, class Real>
-  DRIFT_INLINE Vec2<Real> step(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
+  DRIFT_INLINE Vec2<Real> increment(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
     const Vec2<Real> k1 = f.start.velocity(p.x, p.y);
-    return {p.x + dt * k1.x, p.y + dt * k1.y};
+    return {dt * k1.x, dt * k1.y};
   }
 };
 
@@ -53,11 +54,11 @@ struct Heun {
   static constexpr int order = 2;
   explicit Heun(const IntegratorParams&) {}
   template <class Field, class S, class Real>
-  DRIFT_INLINE Vec2<Real> step(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
+  DRIFT_INLINE Vec2<Real> increment(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
     const Vec2<Real> k1 = f.start.velocity(p.x, p.y);
     const Vec2<Real> k2 = f.end.velocity(p.x + dt * k1.x, p.y + dt * k1.y);
     const Real h = dt * Real(0.5);
-    return {p.x + h * (k1.x + k2.x), p.y + h * (k1.y + k2.y)};
+    return {h * (k1.x + k2.x), h * (k1.y + k2.y)};
   }
 };
 
@@ -67,20 +68,19 @@ struct Rk4 {
   static constexpr int order = 4;
   explicit Rk4(const IntegratorParams&) {}
   template <class Field, class S, class Real>
-  DRIFT_INLINE Vec2<Real> step(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
+  DRIFT_INLINE Vec2<Real> increment(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
     const Real h = dt * Real(0.5);
     const Vec2<Real> k1 = f.start.velocity(p.x, p.y);
     const Vec2<Real> k2 = f.half.velocity(p.x + h * k1.x, p.y + h * k1.y);
     const Vec2<Real> k3 = f.half.velocity(p.x + h * k2.x, p.y + h * k2.y);
     const Vec2<Real> k4 = f.end.velocity(p.x + dt * k3.x, p.y + dt * k3.y);
     const Real s = dt / Real(6);
-    return {p.x + s * (k1.x + Real(2) * (k2.x + k3.x) + k4.x),
-            p.y + s * (k1.y + Real(2) * (k2.y + k3.y) + k4.y)};
+    return {s * (k1.x + Real(2) * (k2.x + k3.x) + k4.x), s * (k1.y + Real(2) * (k2.y + k3.y) + k4.y)};
   }
 };
 
-/// One Dormand-Prince 5(4) step of size h from (p, t): the fifth-order solution, and
-/// the difference to the embedded fourth-order one in `err` (Dormand & Prince 1980).
+/// One Dormand-Prince 5(4) step of size h from (p, t): the fifth-order displacement,
+/// and its difference to the embedded fourth-order one in `err` (Dormand & Prince 1980).
 template <class Field, class Real>
 DRIFT_INLINE Vec2<Real> dormand_prince(const Field& f, Vec2<Real> p, Real t, Real h, Vec2<Real>* err) {
   const Vec2<Real> k1 = f.velocity(p.x, p.y, t);
@@ -103,15 +103,17 @@ DRIFT_INLINE Vec2<Real> dormand_prince(const Field& f, Vec2<Real> p, Real t, Rea
   q = at(Real(9017.0 / 3168), Real(-355.0 / 33), Real(46732.0 / 5247), Real(49.0 / 176),
          Real(-5103.0 / 18656), 0, k2, k3, k4, k5, z);
   const Vec2<Real> k6 = f.velocity(q.x, q.y, t + h);
-  const Vec2<Real> y5 = at(Real(35.0 / 384), 0, Real(500.0 / 1113), Real(125.0 / 192), Real(-2187.0 / 6784),
-                           Real(11.0 / 84), k2, k3, k4, k5, k6);
-  const Vec2<Real> k7 = f.velocity(y5.x, y5.y, t + h);
+  const Real b1 = Real(35.0 / 384), b3 = Real(500.0 / 1113), b4 = Real(125.0 / 192),
+             b5 = Real(-2187.0 / 6784), b6 = Real(11.0 / 84);
+  const Vec2<Real> d{h * (b1 * k1.x + b3 * k3.x + b4 * k4.x + b5 * k5.x + b6 * k6.x),
+                     h * (b1 * k1.y + b3 * k3.y + b4 * k4.y + b5 * k5.y + b6 * k6.y)};
+  const Vec2<Real> k7 = f.velocity(p.x + d.x, p.y + d.y, t + h);
   // b - b*: the fifth- minus the embedded fourth-order weights.
   const Real e1 = Real(71.0 / 57600), e3 = Real(-71.0 / 16695), e4 = Real(71.0 / 1920),
              e5 = Real(-17253.0 / 339200), e6 = Real(22.0 / 525), e7 = Real(-1.0 / 40);
   err->x = h * (e1 * k1.x + e3 * k3.x + e4 * k4.x + e5 * k5.x + e6 * k6.x + e7 * k7.x);
   err->y = h * (e1 * k1.y + e3 * k3.y + e4 * k4.y + e5 * k5.y + e6 * k6.y + e7 * k7.y);
-  return y5;
+  return d;
 }
 
 /// Dormand-Prince's fifth-order solution with a fixed step, order 5.
@@ -120,7 +122,7 @@ struct Dp5 {
   static constexpr int order = 5;
   explicit Dp5(const IntegratorParams&) {}
   template <class Field, class S, class Real>
-  DRIFT_INLINE Vec2<Real> step(const Field& f, const Stages<S>&, Vec2<Real> p, Real t, Real dt) const {
+  DRIFT_INLINE Vec2<Real> increment(const Field& f, const Stages<S>&, Vec2<Real> p, Real t, Real dt) const {
     Vec2<Real> err;
     return dormand_prince(f, p, t, dt, &err);
   }
@@ -139,27 +141,29 @@ struct Rk45 {
   int max_substeps;
   explicit Rk45(const IntegratorParams& p) : tolerance(p.tolerance), max_substeps(p.max_substeps) {}
   template <class Field, class S, class Real>
-  DRIFT_INLINE Vec2<Real> step(const Field& f, const Stages<S>&, Vec2<Real> p, Real t0, Real dt) const {
+  DRIFT_INLINE Vec2<Real> increment(const Field& f, const Stages<S>&, Vec2<Real> p0, Real t0, Real dt) const {
     const Real tol = Real(tolerance);
     Real t = t0, h = dt, left = dt;
+    Vec2<Real> total{0, 0}, p = p0;  // the sub-steps' displacements summed apart from p0
     for (int n = 0; left > Real(0); ++n) {
       const bool last = n + 1 >= max_substeps;
       if (h >= left || last) h = left;
       Vec2<Real> err;
-      const Vec2<Real> q = dormand_prince(f, p, t, h, &err);
+      const Vec2<Real> d = dormand_prince(f, p, t, h, &err);
       const Real e = (err.x < 0 ? -err.x : err.x) > (err.y < 0 ? -err.y : err.y)
                          ? (err.x < 0 ? -err.x : err.x)
                          : (err.y < 0 ? -err.y : err.y);
       Real grow = e > Real(0) ? Real(0.9) * std::pow(tol / e, Real(0.2)) : Real(5);
       grow = grow < Real(0.2) ? Real(0.2) : (grow > Real(5) ? Real(5) : grow);
       if (e <= tol || last) {  // accept
-        p = q;
+        total = {total.x + d.x, total.y + d.y};
+        p = {p0.x + total.x, p0.y + total.y};
         t += h;
         left = (h >= left) ? Real(0) : left - h;
       }
       h *= grow;
     }
-    return p;
+    return total;
   }
 };
 

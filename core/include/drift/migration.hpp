@@ -37,15 +37,17 @@ struct IsLeaver {
 
 template <class Real>
 struct PackOne {
-  const Real *x, *y;
+  const Real *x, *y, *cx, *cy;  ///< cx, cy null without compensation
   const std::uint64_t* id;
-  DRIFT_INLINE PackedParticle<Real> operator()(std::uint32_t i) const { return {x[i], y[i], id[i]}; }
+  DRIFT_INLINE PackedParticle<Real> operator()(std::uint32_t i) const {
+    return {x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]};
+  }
 };
 
 template <class Real>
 struct UnpackOne {
   const PackedParticle<Real>* in;
-  Real *x, *y;
+  Real *x, *y, *cx, *cy;  ///< cx, cy null without compensation
   std::uint64_t* id;
   int* dest;
   std::size_t base;
@@ -54,6 +56,10 @@ struct UnpackOne {
     const PackedParticle<Real> p = in[i];
     x[base + i] = p.x;
     y[base + i] = p.y;
+    if (cx) {
+      cx[base + i] = p.cx;
+      cy[base + i] = p.cy;
+    }
     id[base + i] = p.id;
     dest[base + i] = rank;
   }
@@ -110,7 +116,7 @@ class Migrator {
         thrust::stable_sort_by_key(pol, leaver_dest_.begin(), leaver_dest_.end(), leaver_idx_.begin());
         send_.resize(nl);
         thrust::transform(pol, leaver_idx_.begin(), leaver_idx_.end(), send_.begin(),
-                          detail::PackOne<Real>{raw(s.x), raw(s.y), raw(s.id)});
+                          detail::PackOne<Real>{raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id)});
         thrust::fill(pol, thrust::make_permutation_iterator(d, leaver_idx_.begin()),
                      thrust::make_permutation_iterator(d, leaver_idx_.end()), kHole);
         s.holes += std::int64_t(nl);
@@ -178,9 +184,10 @@ class Migrator {
       if (nr) {
         const std::size_t base = s.slots();
         s.resize(base + nr, rank_);
-        thrust::for_each(
-            pol, thrust::counting_iterator<std::size_t>(0), thrust::counting_iterator<std::size_t>(nr),
-            detail::UnpackOne<Real>{raw(recv_), raw(s.x), raw(s.y), raw(s.id), raw(s.dest), base, rank_});
+        thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0),
+                         thrust::counting_iterator<std::size_t>(nr),
+                         detail::UnpackOne<Real>{raw(recv_), raw(s.x), raw(s.y), comp_x(s), comp_y(s),
+                                                 raw(s.id), raw(s.dest), base, rank_});
       }
     }
     ++stats_.exchanges;
@@ -192,6 +199,8 @@ class Migrator {
 
  private:
   static constexpr int kTag = 7101;
+  static Real* comp_x(ParticleStore<Real, Backend>& s) { return s.compensated ? raw(s.cx) : nullptr; }
+  static Real* comp_y(ParticleStore<Real, Backend>& s) { return s.compensated ? raw(s.cy) : nullptr; }
 
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1;

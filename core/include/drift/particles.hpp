@@ -26,10 +26,11 @@ auto raw(V& v) {
 /// Destination flag of an empty slot: larger than any rank (paper §2).
 constexpr int kHole = INT_MAX;
 
-/// One particle as it travels between ranks.
+/// One particle as it travels between ranks (cx, cy: its position's compensation, 0
+/// unless the run compensates).
 template <class Real>
 struct PackedParticle {
-  Real x, y;
+  Real x, y, cx, cy;
   std::uint64_t id;
 };
 
@@ -41,16 +42,24 @@ struct ParticleStore {
   vec<Real> x, y;
   vec<std::uint64_t> id;
   vec<int> dest;  ///< owner rank after the last advance; kHole for an empty slot
+  /// With compensation on: the rounding error of each position, carried along so that
+  /// x + cx is the position to about twice the working precision (Kahan summation of
+  /// the steps). Empty otherwise.
+  vec<Real> cx, cy;
+  bool compensated = false;
   std::int64_t holes = 0;
 
   std::size_t slots() const { return x.size(); }
+  std::size_t bytes_per_slot() const {
+    return (compensated ? 4 : 2) * sizeof(Real) + sizeof(std::uint64_t) + sizeof(int);
+  }
   std::int64_t live() const { return std::int64_t(slots()) - holes; }
 
   /// Grows or shrinks the slot count, keeping the first min(old, n) slots. Growth is
   /// geometric (Thrust's vectors); a failed allocation becomes a drift::Error naming
   /// the rank and the sizes instead of an abort.
   void resize(std::size_t n, int rank) {
-    constexpr std::size_t per = 2 * sizeof(Real) + sizeof(std::uint64_t) + sizeof(int);
+    const std::size_t per = bytes_per_slot();
     const std::size_t free = Backend::free_memory();
     if (n > x.capacity() && free != 0 && (n - x.capacity()) * per > free)
       fail(n, rank, "only " + std::to_string(free) + " bytes free");
@@ -59,6 +68,10 @@ struct ParticleStore {
       y.resize(n);
       id.resize(n);
       dest.resize(n);
+      if (compensated) {
+        cx.resize(n);
+        cy.resize(n);
+      }
     } catch (const std::exception& e) {
       fail(n, rank, e.what());
     }
@@ -67,10 +80,18 @@ struct ParticleStore {
   /// Removes every hole, keeping the order of the live particles (a stable partition).
   void remove_holes() {
     if (holes == 0) return;
-    auto first =
-        thrust::make_zip_iterator(thrust::make_tuple(x.begin(), y.begin(), id.begin(), dest.begin()));
-    auto last = thrust::remove_if(Backend::policy(), first, first + slots(), IsHole{});
-    const std::size_t n = std::size_t(last - first);
+    std::size_t n = 0;
+    if (compensated) {
+      auto first = thrust::make_zip_iterator(
+          thrust::make_tuple(x.begin(), y.begin(), id.begin(), dest.begin(), cx.begin(), cy.begin()));
+      n = std::size_t(thrust::remove_if(Backend::policy(), first, first + slots(), IsHole{}) - first);
+      cx.resize(n);
+      cy.resize(n);
+    } else {
+      auto first =
+          thrust::make_zip_iterator(thrust::make_tuple(x.begin(), y.begin(), id.begin(), dest.begin()));
+      n = std::size_t(thrust::remove_if(Backend::policy(), first, first + slots(), IsHole{}) - first);
+    }
     x.resize(n);
     y.resize(n);
     id.resize(n);
@@ -87,7 +108,7 @@ struct ParticleStore {
 
  private:
   [[noreturn]] void fail(std::size_t n, int rank, const std::string& why) const {
-    constexpr std::size_t per = 2 * sizeof(Real) + sizeof(std::uint64_t) + sizeof(int);
+    const std::size_t per = bytes_per_slot();
     throw Error("rank " + std::to_string(rank) + ": cannot hold " + std::to_string(n) + " particle slots (" +
                     std::to_string(n * per) + " bytes; now " + std::to_string(slots()) +
                     " slots) on backend " + Backend::name + ": " + why,

@@ -16,6 +16,9 @@
 namespace drift {
 
 enum class Precision { float64, float32 };
+/// Position updates: plain additions, or Kahan-compensated ones (a second number per
+/// coordinate carries the rounding error; for float32 with tiny steps).
+enum class Compensation { off, kahan };
 /// Whether MPI is handed device buffers directly (CUDA-aware MPI) or host staging buffers.
 enum class GpuAwareMpi { auto_, on, off };
 
@@ -32,6 +35,7 @@ struct Scene {
   std::string integrator = "rk4";
   IntegratorParams integrator_params;  ///< adaptive.*
   Precision precision = Precision::float64;
+  Compensation compensation = Compensation::off;
 
   double dt = 0.01;
   double t0 = 0.0;
@@ -71,6 +75,7 @@ std::string to_toml(const Scene& s);
 std::string describe_keys();
 
 const char* to_string(Precision p);
+const char* to_string(Compensation c);
 const char* to_string(Boundary b);
 const char* to_string(Distribution d);
 const char* to_string(DefragMode m);

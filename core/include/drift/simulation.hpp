@@ -45,6 +45,7 @@ struct StepTable {
 template <class Real, class Field, class Slice, class Integrator>
 struct AdvanceKernel {
   Real *x, *y;
+  Real *cx, *cy;  ///< compensation of x and y (Kahan); null when the run does not compensate
   int* dest;
   Field field;
   Integrator integrator;
@@ -56,8 +57,27 @@ struct AdvanceKernel {
   DRIFT_INLINE int operator()(std::size_t i) const {
     if (dest[i] == kHole) return 0;
     Vec2<Real> p{x[i], y[i]};
-    for (int k = 0; k < steps.count; ++k)
-      p = domain.apply(integrator.step(field, steps.step[k], p, Real(steps.t[k]), dt));
+    if (cx) {
+      // Kahan summation: c holds what the last additions lost, and is put back first.
+      Vec2<Real> c{cx[i], cy[i]};
+      for (int k = 0; k < steps.count; ++k) {
+        const Vec2<Real> d = integrator.increment(field, steps.step[k], Vec2<Real>{p.x + c.x, p.y + c.y},
+                                                  Real(steps.t[k]), dt);
+        const Vec2<Real> u{d.x + c.x, d.y + c.y}, q{p.x + u.x, p.y + u.y};
+        c = {u.x - (q.x - p.x), u.y - (q.y - p.y)};
+        const Vec2<Real> r = domain.apply(q);
+        if (r.x != q.x) c.x = Real(0);  // wrapped or clamped by the walls: start afresh
+        if (r.y != q.y) c.y = Real(0);
+        p = r;
+      }
+      cx[i] = c.x;
+      cy[i] = c.y;
+    } else {
+      for (int k = 0; k < steps.count; ++k) {
+        const Vec2<Real> d = integrator.increment(field, steps.step[k], p, Real(steps.t[k]), dt);
+        p = domain.apply(Vec2<Real>{p.x + d.x, p.y + d.y});
+      }
+    }
     x[i] = p.x;
     y[i] = p.y;
     const int d = grid.owner(double(p.x), double(p.y));
@@ -153,6 +173,11 @@ class Simulation final : public Engine {
     Backend::copy_to_host(y.data(), raw(store_.y), n * sizeof(Real));
     Backend::copy_to_host(id.data(), raw(store_.id), n * sizeof(std::uint64_t));
     Backend::copy_to_host(dest.data(), raw(store_.dest), n * sizeof(int));
+    std::vector<Real> cx(store_.compensated ? n : 0), cy(cx.size());
+    if (store_.compensated) {
+      Backend::copy_to_host(cx.data(), raw(store_.cx), n * sizeof(Real));
+      Backend::copy_to_host(cy.data(), raw(store_.cy), n * sizeof(Real));
+    }
     ParticleData out;
     out.id.reserve(n);
     out.x.reserve(n);
@@ -160,8 +185,8 @@ class Simulation final : public Engine {
     for (std::size_t i = 0; i < n; ++i)
       if (dest[i] != kHole) {
         out.id.push_back(id[i]);
-        out.x.push_back(double(x[i]));
-        out.y.push_back(double(y[i]));
+        out.x.push_back(double(x[i]) + (cx.empty() ? 0.0 : double(cx[i])));
+        out.y.push_back(double(y[i]) + (cy.empty() ? 0.0 : double(cy[i])));
       }
     return out;
   }
@@ -256,6 +281,7 @@ class Simulation final : public Engine {
   }
 
   void initialise() {
+    store_.compensated = scene_.compensation == Compensation::kahan;
     const std::uint64_t n = scene_.initial.count;
     const std::uint64_t first = n * std::uint64_t(rank_) / std::uint64_t(size_);
     const std::uint64_t last = n * std::uint64_t(rank_ + 1) / std::uint64_t(size_);
@@ -317,8 +343,10 @@ class Simulation final : public Engine {
           table.t[k] = scene_.t0 + double(step_ + k) * scene_.dt;
           table.step[k] = make_stages<Real>(field, table.t[k], scene_.dt);
         }
-        const K kernel{raw(store_.x), raw(store_.y), raw(store_.dest), field,           integrator,
-                       table,         domain_,       grid_view_,       Real(scene_.dt), rank_};
+        Real* cx = store_.compensated ? raw(store_.cx) : nullptr;
+        Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
+        const K kernel{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
+                       integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_};
         leavers = Backend::transform_count(n, kernel);
       });
     });
