@@ -178,6 +178,19 @@ int info(MPI_Comm comm, bool keys) {
   return 0;
 }
 
+/// --backend, as every subcommand that runs kernels takes it.
+void add_backend_option(CLI::App* cmd, std::string& backend) {
+  cmd->add_option("--backend", backend, "auto (cuda when a GPU is visible), cuda or omp")
+      ->check(CLI::IsMember({"auto", "cuda", "omp"}));
+}
+
+/// --precision for the benchmarks: a comma-separated list.
+void add_precisions_option(CLI::App* cmd, std::vector<std::string>& precisions) {
+  cmd->add_option("--precision", precisions, "float64 and/or float32 (comma separated)")
+      ->check(CLI::IsMember({"float64", "float32"}))
+      ->delimiter(',');
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -193,8 +206,7 @@ int main(int argc, char** argv) {
   run_cmd->add_option("scene", ra.scene_path, "scene file (TOML)")->required();
   run_cmd->add_option("--set", ra.sets, "override a scene key: --set key=value (repeatable)");
   run_cmd->add_option("--out", ra.out, "output directory (default: out/<scene name>)");
-  run_cmd->add_option("--backend", ra.backend, "auto (cuda when a GPU is visible), cuda or omp")
-      ->check(CLI::IsMember({"auto", "cuda", "omp"}));
+  add_backend_option(run_cmd, ra.backend);
   bool keys = false;
   auto* info_cmd = app.add_subcommand("info", "version, backends built, GPUs seen, MPI library");
   info_cmd->add_flag("--keys", keys, "list every scene key with its default");
@@ -210,8 +222,7 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   hist_cmd->add_option("--reps", hb.reps, "timed repetitions per method (the best is kept)")
       ->check(CLI::Range(1, 100000));
-  hist_cmd->add_option("--backend", hb.backend, "auto (cuda when a GPU is visible), cuda or omp")
-      ->check(CLI::IsMember({"auto", "cuda", "omp"}));
+  add_backend_option(hist_cmd, hb.backend);
   hist_cmd->add_option("--json", hb.json, "also write the results as JSON to this file");
   drift::app::AccuracyBenchArgs ab;
   auto* acc_cmd = bench_cmd->add_subcommand(
@@ -220,15 +231,12 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"vortex", "rotation", "uniform"}))
       ->delimiter(',');
   acc_cmd->add_option("--integrators", ab.integrators, "integrators (comma separated)")->delimiter(',');
-  acc_cmd->add_option("--precision", ab.precisions, "float64 and/or float32 (comma separated)")
-      ->check(CLI::IsMember({"float64", "float32"}))
-      ->delimiter(',');
+  add_precisions_option(acc_cmd, ab.precisions);
   acc_cmd->add_option("--steps", ab.steps, "step counts over each scene's time span (comma separated)")
       ->check(CLI::Range(1, 100000000))
       ->delimiter(',');
   acc_cmd->add_option("--particles", ab.particles, "particles per run")->check(CLI::Range(1, 1000000000));
-  acc_cmd->add_option("--backend", ab.backend, "auto (cuda when a GPU is visible), cuda or omp")
-      ->check(CLI::IsMember({"auto", "cuda", "omp"}));
+  add_backend_option(acc_cmd, ab.backend);
   acc_cmd->add_option("--csv", ab.csv, "also write the rows as CSV to this file");
   drift::app::StepBenchArgs sb;
   auto* step_cmd = bench_cmd->add_subcommand(
@@ -236,14 +244,11 @@ int main(int argc, char** argv) {
   step_cmd->add_option("--particles", sb.particles, "particle counts (comma separated)")
       ->check(CLI::Range(1.0, 1e10))
       ->delimiter(',');
-  step_cmd->add_option("--precision", sb.precisions, "float64 and/or float32 (comma separated)")
-      ->check(CLI::IsMember({"float64", "float32"}))
-      ->delimiter(',');
+  add_precisions_option(step_cmd, sb.precisions);
   step_cmd->add_option("--steps", sb.steps, "timed steps per case")->check(CLI::Range(1, 1000000));
   step_cmd->add_option("--fused", sb.fused, "steps per launch (migration.exchange_every)")
       ->check(CLI::Range(1, 1000000));
-  step_cmd->add_option("--backend", sb.backend, "auto (cuda when a GPU is visible), cuda or omp")
-      ->check(CLI::IsMember({"auto", "cuda", "omp"}));
+  add_backend_option(step_cmd, sb.backend);
   step_cmd->add_option("--json", sb.json, "also write the results as JSON to this file");
 
   int code = 0;
