@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -90,6 +91,57 @@ TEST_F(Cli, AccuracyBenchmarkNamesABadIntegrator) {
   const Result r = drift("bench accuracy --scenes uniform --integrators rk5 --backend omp");
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("key 'integrator' must be one of"), std::string::npos) << r.output;
+}
+
+/// The largest distance between the positions of two `id,x,y` files with the same ids.
+double max_csv_distance(const std::string& a, const std::string& b) {
+  std::ifstream fa(a), fb(b);
+  std::string la, lb;
+  std::getline(fa, la);
+  std::getline(fb, lb);
+  double worst = -1;
+  while (std::getline(fa, la) && std::getline(fb, lb)) {
+    double ia, xa, ya, ib, xb, yb;
+    std::sscanf(la.c_str(), "%lf,%lf,%lf", &ia, &xa, &ya);
+    std::sscanf(lb.c_str(), "%lf,%lf,%lf", &ib, &xb, &yb);
+    if (ia != ib) return 1e300;
+    worst = std::fmax(worst, std::hypot(xa - xb, ya - yb));
+  }
+  return worst;
+}
+
+TEST_F(Cli, PlanRecommendsARunThatMeetsTheTolerance) {
+  // The vortex returns to its start at t = T, so the run's error is the distance to the start.
+  write(scene_,
+        "[particles]\ncount = 512\nmean = [0.5, 0.75]\nsigma = 0.08\n[field]\ntype = \"vortex\"\n"
+        "period = 8.0\n[time]\ndt = 0.01\nsteps = 800\n[accuracy]\ntolerance = 1e-6\n");
+  const std::string planned = (dir_ / "planned.toml").string();
+  const Result p = drift("plan " + scene_ + " --backend omp --pilot-particles 64 --write " + planned);
+  ASSERT_EQ(p.code, 0) << p.output;
+  EXPECT_NE(p.output.find("<- recommended"), std::string::npos) << p.output;
+  const Result r = drift("run " + planned + " --backend omp --out " + out() +
+                         " --set output.initial_csv=i.csv --set output.final_csv=f.csv");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const double err = max_csv_distance(out() + "/i.csv", out() + "/f.csv");
+  EXPECT_GE(err, 0.0);
+  EXPECT_LE(err, 1e-6) << p.output;
+}
+
+TEST_F(Cli, PlanNeedsATolerance) {
+  const Result r = drift("plan " + scene_ + " --backend omp");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("drift plan needs accuracy.tolerance > 0 (in the scene or --set)"),
+            std::string::npos)
+      << r.output;
+}
+
+TEST_F(Cli, PlanSaysWhenNoCandidateMeetsTheTolerance) {
+  const Result r =
+      drift("plan " + scene_ + " --backend omp --pilot-particles 8 --set accuracy.tolerance=1e-30");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("no candidate meets accuracy.tolerance = 1e-30; the most accurate is"),
+            std::string::npos)
+      << r.output;
 }
 
 TEST_F(Cli, HistogramBenchmarkRejectsZeroCells) {

@@ -16,6 +16,7 @@
 #include "drift/error.hpp"
 #include "drift/output.hpp"
 #include "drift/scene.hpp"
+#include "plan.hpp"
 #include "progress.hpp"
 
 namespace {
@@ -211,6 +212,15 @@ int main(int argc, char** argv) {
   auto* info_cmd = app.add_subcommand("info", "version, backends built, GPUs seen, MPI library");
   info_cmd->add_flag("--keys", keys, "list every scene key with its default");
 
+  drift::app::PlanArgs pa;
+  auto* plan_cmd = app.add_subcommand(
+      "plan", "the cheapest integrator, dt and precision meeting the scene's accuracy.tolerance");
+  plan_cmd->add_option("scene", pa.scene_path, "scene file (TOML)")->required();
+  plan_cmd->add_option("--set", pa.sets, "override a scene key: --set key=value (repeatable)");
+  plan_cmd->add_option("--pilot-particles", pa.pilot_particles, "particles of each pilot run")
+      ->check(CLI::Range(1, 100000000));
+  add_backend_option(plan_cmd, pa.backend);
+  plan_cmd->add_option("--write", pa.write, "write the scene with the recommendation applied to this file");
   drift::app::HistogramBenchArgs hb;
   auto* bench_cmd = app.add_subcommand("bench", "micro-benchmarks of the library's kernels (rank 0)");
   bench_cmd->require_subcommand(1);
@@ -271,6 +281,8 @@ int main(int argc, char** argv) {
     code = run(MPI_COMM_WORLD, ra);
   else if (*info_cmd)
     code = info(MPI_COMM_WORLD, keys);
+  else if (*plan_cmd)
+    code = drift::app::plan(MPI_COMM_WORLD, pa);
   else if (*acc_cmd)
     code = drift::app::bench_accuracy(MPI_COMM_WORLD, ab);
   else if (*step_cmd)

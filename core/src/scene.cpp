@@ -316,6 +316,9 @@ const std::vector<KeyRule>& rules() {
                                                      : HistogramMethod::privatized;
           },
           [](const Scene& s) { return to_string(s.balance.histogram); }),
+      number("accuracy.tolerance", "a finite number >= 0",
+             "drift plan: the largest position error at the end of the run (0 = unset)",
+             REF(accuracy_tolerance), nonneg),
       text("output.initial_csv", "write id,x,y of the initial state to this file in OUT", REF(initial_csv)),
       text("output.final_csv", "write id,x,y of the final state to this file in OUT", REF(final_csv)),
       number("output.progress_seconds", "a finite number >= 0", "seconds between progress lines (0 = off)",

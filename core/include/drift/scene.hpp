@@ -50,6 +50,8 @@ struct Scene {
 
   BalanceOptions balance;
 
+  double accuracy_tolerance = 0;  ///< accuracy.tolerance: the error `drift plan` must meet (0 = unset)
+
   std::string initial_csv, final_csv;  ///< file names under the output directory; empty = off
   double progress_seconds = 2.0;       ///< progress line period on rank 0; 0 = off
 

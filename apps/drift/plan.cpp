@@ -1,0 +1,168 @@
+// How `drift plan` predicts. For each candidate (integrator of order p, precision,
+// dt = the scene's dt times a power of two) the pilot runs the scene's whole time
+// span with a few of its particles:
+//   float64: Richardson's estimate from dt and dt/2, |x(dt) - x(dt/2)| / (1 - 2^-p);
+//   float32: the distance to the float64 run at dt/2 (truncation and rounding
+//            together), plus that run's own estimate.
+// The cost is the scene's particles times the candidate's steps over the particle-
+// steps per second measured for that integrator and precision on this backend.
+#include "plan.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+
+#include "drift/engine.hpp"
+#include "drift/error.hpp"
+#include "drift/integrators.hpp"
+#include "drift/output.hpp"
+#include "drift/scene.hpp"
+
+namespace drift::app {
+
+namespace {
+
+struct Candidate {
+  std::string integrator, precision;
+  int order;
+  double dt;
+  std::int64_t steps;
+  double error = 0, seconds = 0;
+};
+
+double distance(const ParticleData& a, const ParticleData& b, const Scene& s) {
+  const bool periodic = s.boundary == Boundary::periodic;
+  const double wx = s.hi_x - s.lo_x, wy = s.hi_y - s.lo_y;
+  double worst = 0;
+  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i) {
+    double dx = a.x[i] - b.x[i], dy = a.y[i] - b.y[i];
+    if (periodic) {
+      dx -= wx * std::round(dx / wx);
+      dy -= wy * std::round(dy / wy);
+    }
+    worst = std::max(worst, std::hypot(dx, dy));
+  }
+  return worst;
+}
+
+/// The scene with another integrator, precision and dt over the same time span.
+Scene variant(const Scene& base, const std::string& integ, const std::string& prec, double dt,
+              std::int64_t steps, std::uint64_t particles) {
+  Scene s = base;
+  s.integrator = integ;
+  s.precision = prec == "float32" ? Precision::float32 : Precision::float64;
+  s.dt = dt;
+  s.steps = steps;
+  s.initial.count = particles;
+  s.initial_csv.clear();
+  s.final_csv.clear();
+  s.progress_seconds = 0;
+  return s;
+}
+
+ParticleData run_pilot(const Scene& s, BackendKind b) {
+  auto e = make_engine(s, b, MPI_COMM_SELF);
+  e->advance(s.steps);
+  return e->gather_particles(0);
+}
+
+/// Particle-steps per second of one integrator and precision on the backend.
+double measure_rate(const Scene& base, const std::string& integ, const std::string& prec, BackendKind b) {
+  const std::uint64_t n = std::clamp<std::uint64_t>(base.initial.count, 1000, 100000);
+  Scene s = variant(base, integ, prec, base.dt, 10, n);
+  auto e = make_engine(s, b, MPI_COMM_SELF);
+  e->advance(2);
+  const auto t0 = std::chrono::steady_clock::now();
+  e->advance(10);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return double(n) * 10 / std::max(wall, 1e-9);
+}
+
+}  // namespace
+
+int plan(MPI_Comm comm, const PlanArgs& a) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  if (rank != 0) return 0;
+  try {
+    const Scene scene = load_scene(a.scene_path, a.sets);
+    if (!(scene.accuracy_tolerance > 0))
+      throw Error(scene.source + ": drift plan needs accuracy.tolerance > 0 (in the scene or --set)", 2);
+    if (scene.steps < 1) throw Error(scene.source + ": drift plan needs time.steps >= 1", 2);
+    const BackendKind backend = resolve_backend(a.backend == "cuda"  ? BackendKind::cuda
+                                                : a.backend == "omp" ? BackendKind::omp
+                                                                     : BackendKind::automatic);
+    const double span = scene.dt * double(scene.steps);
+    const std::uint64_t pilot_n = std::min<std::uint64_t>(a.pilot_particles, scene.initial.count);
+    std::printf(
+        "drift plan: %s: %llu particles over t = %.6g (%lld steps of %.4g), tolerance %.3g; pilots of %llu "
+        "particles on the %s backend\n",
+        scene.source.c_str(), (unsigned long long)scene.initial.count, span, (long long)scene.steps, scene.dt,
+        scene.accuracy_tolerance, (unsigned long long)pilot_n, to_string(backend));
+
+    const std::vector<std::pair<std::string, int>> methods = {
+        {"euler", 1}, {"heun", 2}, {"rk4", 4}, {"dp5", 5}};
+    std::vector<Candidate> cands;
+    for (const auto& [integ, order] : methods) {
+      const double rate64 = measure_rate(scene, integ, "float64", backend);
+      const double rate32 = measure_rate(scene, integ, "float32", backend);
+      for (int k = 3; k >= -3; --k) {
+        const std::int64_t steps = std::int64_t(std::llround(double(scene.steps) / std::ldexp(1.0, k)));
+        if (steps < 1 || steps > 100000000) continue;
+        const double dt = span / double(steps);
+        const ParticleData coarse = run_pilot(variant(scene, integ, "float64", dt, steps, pilot_n), backend);
+        const ParticleData fine =
+            run_pilot(variant(scene, integ, "float64", dt / 2, 2 * steps, pilot_n), backend);
+        const ParticleData f32 = run_pilot(variant(scene, integ, "float32", dt, steps, pilot_n), backend);
+        const double rich = distance(coarse, fine, scene) / (1 - std::ldexp(1.0, -order));
+        const double fine_err = rich * std::ldexp(1.0, -order);
+        const double work = double(scene.initial.count) * double(steps);
+        cands.push_back({integ, "float64", order, dt, steps, rich, work / rate64});
+        cands.push_back(
+            {integ, "float32", order, dt, steps, distance(f32, fine, scene) + fine_err, work / rate32});
+      }
+    }
+    std::sort(cands.begin(), cands.end(),
+              [](const Candidate& x, const Candidate& y) { return x.seconds < y.seconds; });
+    const Candidate* best = nullptr;
+    const Candidate* most_accurate = &cands.front();
+    for (const auto& c : cands) {
+      if (!best && c.error <= scene.accuracy_tolerance) best = &c;
+      if (c.error < most_accurate->error) most_accurate = &c;
+    }
+    std::printf("%-6s %-8s %12s %10s %14s %12s\n", "method", "prec", "dt", "steps", "pred. error", "pred. s");
+    for (const auto& c : cands)
+      std::printf("%-6s %-8s %12.5g %10lld %14.3e %12.4g%s\n", c.integrator.c_str(), c.precision.c_str(),
+                  c.dt, (long long)c.steps, c.error, c.seconds, &c == best ? "  <- recommended" : "");
+    if (!best) {
+      std::fprintf(
+          stderr,
+          "drift: error: no candidate meets accuracy.tolerance = %.3g; the most accurate is %s %s with "
+          "dt = %.5g (predicted error %.3e)\n",
+          scene.accuracy_tolerance, most_accurate->integrator.c_str(), most_accurate->precision.c_str(),
+          most_accurate->dt, most_accurate->error);
+      return 3;
+    }
+    std::printf(
+        "recommended: --set integrator=%s --set precision=%s --set time.dt=%.17g --set time.steps=%lld\n",
+        best->integrator.c_str(), best->precision.c_str(), best->dt, (long long)best->steps);
+    if (!a.write.empty()) {
+      Scene out = scene;
+      out.integrator = best->integrator;
+      out.precision = best->precision == "float32" ? Precision::float32 : Precision::float64;
+      out.dt = best->dt;
+      out.steps = best->steps;
+      write_file_atomic(a.write, to_toml(out));
+      std::printf("wrote %s (run it with: drift run %s)\n", a.write.c_str(), a.write.c_str());
+    }
+  } catch (const Error& e) {
+    std::fprintf(stderr, "drift: error: %s\n", e.what());
+    return e.exit_code();
+  }
+  return 0;
+}
+
+}  // namespace drift::app

@@ -1,0 +1,26 @@
+// `drift plan`: the cheapest integrator, dt and precision that meet a scene's
+// accuracy.tolerance, from short pilot runs.
+#pragma once
+
+#include <mpi.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace drift::app {
+
+struct PlanArgs {
+  std::string scene_path;
+  std::vector<std::string> sets;
+  std::uint64_t pilot_particles = 256;  ///< particles of the pilot runs (the scene's first ids)
+  std::string backend = "auto";
+  std::string write;  ///< write the scene with the recommendation applied here (empty = no file)
+};
+
+/// Runs the pilots on rank 0 and prints every candidate with its predicted error and
+/// cost. Exit code 0 with a recommendation, 2 for bad input, 3 when no candidate meets
+/// the tolerance.
+int plan(MPI_Comm comm, const PlanArgs& a);
+
+}  // namespace drift::app
