@@ -2,7 +2,7 @@
 # Everything measured on the GPU machine in one call (docs/BENCHMARKS.md):
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
-#   parts: tests baseline omp vortex uniform histogram balance rotation step profile
+#   parts: tests baseline omp vortex uniform histogram balance rotation step profile accuracy
 #   (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
@@ -155,6 +155,16 @@ done
 timeout 120 ncu --kernel-name regex:plain_rk4 --launch-skip 2 --launch-count 2 --metrics $M \
   "$B/drift-baseline" 10000000 4 > "$OUT/ncu-plain.txt" 2>&1
 grep -hE "transform_count|plain_rk4|fp64|dram__|sm__throughput|warps_active|registers|duration" "$OUT"/ncu-*.txt | head -60
+fi
+if want accuracy; then
+# Work against precision on the GPU (docs/ACCURACY.md), and the float32 stall with and without compensation.
+"$B/drift" bench accuracy --backend cuda --particles 1000000 --steps 25,50,100,200,400,800,1600 \
+  --csv "$OUT/accuracy-cuda-1e6.csv" | tail -5
+for c in off kahan; do
+  case_ "rotation-float32-dt1e-6-$c" 1 data/scenes/rotation.toml --backend cuda --set precision=float32 \
+    --set compensation=$c --set particles.count=10000000 --set time.dt=1e-6 --set time.steps=10000 \
+    --set output.progress_seconds=0
+done
 fi
 # Everything in one archive (the runner brings back a few files only).
 tar -czf /tmp/drift-gpu-results.tgz -C "$OUT" . && rm -rf "${OUT:?}"/* && mv /tmp/drift-gpu-results.tgz "$OUT/"
