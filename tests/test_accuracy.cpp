@@ -155,6 +155,49 @@ TEST(Accuracy, VortexErrorGrowthOverTenPeriods) {
   EXPECT_LT(growth, 20.0);  // ... about linearly (an unstable method would grow geometrically)
 }
 
+// Stability where methods fail. Near its centre (0.5, 0.5) the vortex is a linear
+// centre, u = 2 pi (y - 0.5), v = -2 pi (x - 0.5) (steady here: T = 1e6), with
+// eigenvalues +-i w, w = 2 pi. An explicit method multiplies the distance from the
+// centre by |R(i w dt)| per step: Euler by sqrt(1 + (w dt)^2) > 1 for every dt, RK4
+// by less than 1 up to w dt = 2.83 (dt = 0.45) and by about 2 at w dt = pi (dt = 0.5).
+// The test starts 16 particles within 1e-3 of the centre and checks both sides.
+// Measured: RK4 dt 0.40 shrinks the radius to 1.7e-9 in 20 steps, dt 0.50 grows it to
+// 6.3e-2; with dt = 0.05 Euler reaches 0.41 in 200 steps where RK4 stays at 1.06e-3.
+double radius_after(const std::string& integ, double dt, int steps) {
+  const char* centre = R"(
+[particles]
+count = 16
+distribution = "lattice"
+region_lo = [0.499, 0.499]
+region_hi = [0.501, 0.501]
+[field]
+type = "vortex"
+period = 1e6
+)";
+  Scene s = scene(centre, {"integrator=" + integ, "time.steps=" + std::to_string(steps)});
+  s.dt = dt;
+  const ParticleData p = run_and_gather(s, MPI_COMM_WORLD);
+  double r = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) r = std::fmax(r, std::hypot(p.x[i] - 0.5, p.y[i] - 0.5));
+  return r;
+}
+
+TEST(Stability, ExplicitMethodsOnTheVortexCentre) {
+  const double r0 = radius_after("rk4", 0.01, 0);
+  const double rk4_stable = radius_after("rk4", 0.40, 20), rk4_unstable = radius_after("rk4", 0.50, 20);
+  const double euler = radius_after("euler", 0.05, 200), rk4_same_dt = radius_after("rk4", 0.05, 200);
+  std::printf(
+      "centre radius %.2e; rk4 dt 0.40: %.2e, dt 0.50: %.2e (20 steps); dt 0.05, 200 steps: euler %.2e, "
+      "rk4 %.2e\n",
+      r0, rk4_stable, rk4_unstable, euler, rk4_same_dt);
+  EXPECT_LT(rk4_stable, r0);  // |R| = 0.51: inside the stability region, damped
+  // |R| = 2.0 past the limit: the radius grows until the slower flow further out brings
+  // w dt back inside the stability region (measured 60x in 20 steps, from 1e-3 to 6e-2).
+  EXPECT_GT(rk4_unstable, 30 * r0);
+  EXPECT_GT(euler, 100 * r0);         // |R| = 1.048 per step: Euler spirals out at any dt
+  EXPECT_LT(rk4_same_dt, 1.01 * r0);  // while RK4 at the same dt keeps the radius
+}
+
 // The float32 stall (paper §6.2's dt = 1e-6): a displacement of 1e-6 per step is only
 // about 8 float spacings near 1, so every position update rounds away a sizeable part of
 // it. Kahan-compensated updates (compensation = "kahan") keep the lost part. Measured
