@@ -2,8 +2,9 @@
 // dt = the scene's dt times a power of two) the pilot runs the scene's whole time
 // span with a few of its particles:
 //   float64: Richardson's estimate from dt and dt/2, |x(dt) - x(dt/2)| / (1 - 2^-p);
-//   float32: the distance to the float64 run at dt/2 (truncation and rounding
-//            together), plus that run's own estimate.
+//   float32 (plain, and with compensated positions): the distance to the float64
+//            run at dt/2 (truncation and rounding together), plus that run's own
+//            estimate.
 // The cost is the scene's particles times the candidate's steps over the particle-
 // steps per second measured for that integrator and precision on this backend.
 #include "plan.hpp"
@@ -48,12 +49,18 @@ double distance(const ParticleData& a, const ParticleData& b, const Scene& s) {
   return worst;
 }
 
+/// "float64", "float32", or "float32+kahan" (float32 with compensated positions).
+void apply_precision(Scene& s, const std::string& prec) {
+  s.precision = prec == "float64" ? Precision::float64 : Precision::float32;
+  s.compensation = prec == "float32+kahan" ? Compensation::kahan : Compensation::off;
+}
+
 /// The scene with another integrator, precision and dt over the same time span.
 Scene variant(const Scene& base, const std::string& integ, const std::string& prec, double dt,
               std::int64_t steps, std::uint64_t particles) {
   Scene s = base;
   s.integrator = integ;
-  s.precision = prec == "float32" ? Precision::float32 : Precision::float64;
+  apply_precision(s, prec);
   s.dt = dt;
   s.steps = steps;
   s.initial.count = particles;
@@ -109,6 +116,7 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
     for (const auto& [integ, order] : methods) {
       const double rate64 = measure_rate(scene, integ, "float64", backend);
       const double rate32 = measure_rate(scene, integ, "float32", backend);
+      const double rate32k = measure_rate(scene, integ, "float32+kahan", backend);
       for (int k = 3; k >= -3; --k) {
         const std::int64_t steps = std::int64_t(std::llround(double(scene.steps) / std::ldexp(1.0, k)));
         if (steps < 1 || steps > 100000000) continue;
@@ -117,12 +125,16 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
         const ParticleData fine =
             run_pilot(variant(scene, integ, "float64", dt / 2, 2 * steps, pilot_n), backend);
         const ParticleData f32 = run_pilot(variant(scene, integ, "float32", dt, steps, pilot_n), backend);
+        const ParticleData f32k =
+            run_pilot(variant(scene, integ, "float32+kahan", dt, steps, pilot_n), backend);
         const double rich = distance(coarse, fine, scene) / (1 - std::ldexp(1.0, -order));
         const double fine_err = rich * std::ldexp(1.0, -order);
         const double work = double(scene.initial.count) * double(steps);
         cands.push_back({integ, "float64", order, dt, steps, rich, work / rate64});
         cands.push_back(
             {integ, "float32", order, dt, steps, distance(f32, fine, scene) + fine_err, work / rate32});
+        cands.push_back({integ, "float32+kahan", order, dt, steps, distance(f32k, fine, scene) + fine_err,
+                         work / rate32k});
       }
     }
     std::sort(cands.begin(), cands.end(),
@@ -133,9 +145,10 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
       if (!best && c.error <= scene.accuracy_tolerance) best = &c;
       if (c.error < most_accurate->error) most_accurate = &c;
     }
-    std::printf("%-6s %-8s %12s %10s %14s %12s\n", "method", "prec", "dt", "steps", "pred. error", "pred. s");
+    std::printf("%-6s %-13s %12s %10s %14s %12s\n", "method", "prec", "dt", "steps", "pred. error",
+                "pred. s");
     for (const auto& c : cands)
-      std::printf("%-6s %-8s %12.5g %10lld %14.3e %12.4g%s\n", c.integrator.c_str(), c.precision.c_str(),
+      std::printf("%-6s %-13s %12.5g %10lld %14.3e %12.4g%s\n", c.integrator.c_str(), c.precision.c_str(),
                   c.dt, (long long)c.steps, c.error, c.seconds, &c == best ? "  <- recommended" : "");
     if (!best) {
       std::fprintf(
@@ -146,13 +159,15 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
           most_accurate->dt, most_accurate->error);
       return 3;
     }
+    const bool kahan = best->precision == "float32+kahan";
     std::printf(
-        "recommended: --set integrator=%s --set precision=%s --set time.dt=%.17g --set time.steps=%lld\n",
-        best->integrator.c_str(), best->precision.c_str(), best->dt, (long long)best->steps);
+        "recommended: --set integrator=%s --set precision=%s%s --set time.dt=%.17g --set time.steps=%lld\n",
+        best->integrator.c_str(), kahan ? "float32" : best->precision.c_str(),
+        kahan ? " --set compensation=kahan" : "", best->dt, (long long)best->steps);
     if (!a.write.empty()) {
       Scene out = scene;
       out.integrator = best->integrator;
-      out.precision = best->precision == "float32" ? Precision::float32 : Precision::float64;
+      apply_precision(out, best->precision);
       out.dt = best->dt;
       out.steps = best->steps;
       write_file_atomic(a.write, to_toml(out));
