@@ -1,6 +1,6 @@
 // The CUDA instantiation of the engine (nvcc).
 #include "drift/backend_cuda.cuh"
-#include "drift/histogram_bench.hpp"
+#include "drift/microbenchmarks.hpp"
 #include "drift/simulation.hpp"
 
 namespace drift {

@@ -5,7 +5,7 @@
 #include <fstream>
 
 #include "drift/backend_omp.hpp"
-#include "drift/histogram_bench.hpp"
+#include "drift/microbenchmarks.hpp"
 #include "drift/simulation.hpp"
 
 namespace drift {

@@ -1,4 +1,5 @@
-// The micro-benchmarks of benchmarks.hpp, written once for both backends.
+// The micro-benchmarks declared in benchmarks.hpp (histogram methods, copy bandwidth),
+// written once for both backends and instantiated in omp_engine.cpp and cuda_engine.cu.
 #pragma once
 
 #include <algorithm>
