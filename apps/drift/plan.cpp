@@ -5,8 +5,9 @@
 //   float32 (plain, and with compensated positions): the distance to the float64
 //            run at dt/2 (truncation and rounding together), plus that run's own
 //            estimate.
-// The cost is the scene's particles times the candidate's steps over the particle-
-// steps per second measured for that integrator and precision on this backend.
+// rk45 is tried at a per-sub-step tolerance of 1/50 of the target, against a DP5 run
+// at dt/16. The cost is the scene's particles times the candidate's steps over the
+// particle-steps per second measured for that variant on this backend.
 #include "plan.hpp"
 
 #include <algorithm>
@@ -32,6 +33,7 @@ struct Candidate {
   double dt;
   std::int64_t steps;
   double error = 0, seconds = 0;
+  double adaptive_tolerance = 0;  ///< rk45 only
 };
 
 double distance(const ParticleData& a, const ParticleData& b, const Scene& s) {
@@ -76,10 +78,11 @@ ParticleData run_pilot(const Scene& s, BackendKind b) {
   return e->gather_particles(0);
 }
 
-/// Particle-steps per second of one integrator and precision on the backend.
-double measure_rate(const Scene& base, const std::string& integ, const std::string& prec, BackendKind b) {
-  const std::uint64_t n = std::clamp<std::uint64_t>(base.initial.count, 1000, 100000);
-  Scene s = variant(base, integ, prec, base.dt, 10, n);
+/// Particle-steps per second of a scene variant on the backend (12 steps of up to 1e5
+/// of its particles; the first two untimed).
+double measure_rate(Scene s, BackendKind b) {
+  const std::uint64_t n = std::clamp<std::uint64_t>(s.initial.count, 1000, 100000);
+  s.initial.count = n;
   auto e = make_engine(s, b, MPI_COMM_SELF);
   e->advance(2);
   const auto t0 = std::chrono::steady_clock::now();
@@ -114,9 +117,10 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
         {"euler", 1}, {"heun", 2}, {"rk4", 4}, {"dp5", 5}};
     std::vector<Candidate> cands;
     for (const auto& [integ, order] : methods) {
-      const double rate64 = measure_rate(scene, integ, "float64", backend);
-      const double rate32 = measure_rate(scene, integ, "float32", backend);
-      const double rate32k = measure_rate(scene, integ, "float32+kahan", backend);
+      const auto rate = [&](const char* prec) {
+        return measure_rate(variant(scene, integ, prec, scene.dt, 12, scene.initial.count), backend);
+      };
+      const double rate64 = rate("float64"), rate32 = rate("float32"), rate32k = rate("float32+kahan");
       for (int k = 3; k >= -3; --k) {
         const std::int64_t steps = std::int64_t(std::llround(double(scene.steps) / std::ldexp(1.0, k)));
         if (steps < 1 || steps > 100000000) continue;
@@ -135,6 +139,31 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
             {integ, "float32", order, dt, steps, distance(f32, fine, scene) + fine_err, work / rate32});
         cands.push_back({integ, "float32+kahan", order, dt, steps, distance(f32k, fine, scene) + fine_err,
                          work / rate32k});
+      }
+    }
+    // rk45: its error follows its tolerance, not dt (the global error measured 30-45x the
+    // per-sub-step tolerance), so it is tried at a per-sub-step tolerance of 1/50 of the
+    // target, at 8x and 2x the scene's dt, against a DP5 run at dt/16.
+    // Below about 1e-13 per sub-step float64 rounding decides, and rk45 would only
+    // spend its max_substeps: it is not tried there.
+    if (scene.accuracy_tolerance / 50 >= 1e-13) {
+      const double tol = scene.accuracy_tolerance / 50;
+      const ParticleData ref = run_pilot(
+          variant(scene, "dp5", "float64", span / double(16 * scene.steps), 16 * scene.steps, pilot_n),
+          backend);
+      for (int k : {3, 1}) {
+        const std::int64_t steps =
+            std::max<std::int64_t>(1, std::llround(double(scene.steps) / std::ldexp(1.0, k)));
+        const double dt = span / double(steps);
+        Scene v = variant(scene, "rk45", "float64", dt, steps, pilot_n);
+        v.integrator_params.tolerance = tol;
+        const double err = distance(run_pilot(v, backend), ref, scene);
+        v.initial.count = scene.initial.count;
+        v.steps = 12;
+        const double r = measure_rate(v, backend);
+        Candidate c{"rk45", "float64", 5, dt, steps, err, double(scene.initial.count) * double(steps) / r};
+        c.adaptive_tolerance = tol;
+        cands.push_back(c);
       }
     }
     std::sort(cands.begin(), cands.end(),
@@ -160,14 +189,18 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
       return 3;
     }
     const bool kahan = best->precision == "float32+kahan";
+    char adaptive[64] = "";
+    if (best->adaptive_tolerance > 0)
+      std::snprintf(adaptive, sizeof adaptive, " --set adaptive.tolerance=%.3g", best->adaptive_tolerance);
     std::printf(
-        "recommended: --set integrator=%s --set precision=%s%s --set time.dt=%.17g --set time.steps=%lld\n",
+        "recommended: --set integrator=%s --set precision=%s%s%s --set time.dt=%.17g --set time.steps=%lld\n",
         best->integrator.c_str(), kahan ? "float32" : best->precision.c_str(),
-        kahan ? " --set compensation=kahan" : "", best->dt, (long long)best->steps);
+        kahan ? " --set compensation=kahan" : "", adaptive, best->dt, (long long)best->steps);
     if (!a.write.empty()) {
       Scene out = scene;
       out.integrator = best->integrator;
       apply_precision(out, best->precision);
+      if (best->adaptive_tolerance > 0) out.integrator_params.tolerance = best->adaptive_tolerance;
       out.dt = best->dt;
       out.steps = best->steps;
       write_file_atomic(a.write, to_toml(out));
