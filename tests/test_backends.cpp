@@ -9,6 +9,11 @@
 namespace drift::test {
 namespace {
 
+/// The CUDA comparisons run where the build has the CUDA backend and a GPU is visible.
+bool gpu_visible() {
+  return cuda_backend_built() && cuda_device_count() > 0;
+}
+
 const char* kVortex = R"(
 [particles]
 count = 5000
@@ -50,7 +55,7 @@ TEST(Reproducibility, Float32TracksFloat64) {
 // the device's sin/cos differ from glibc's in the last bit. Measured on an H100:
 // see docs/BENCHMARKS.md; the bound here is 1e-11 after 200 steps in float64.
 TEST(Backends, CudaAgreesWithOpenMp) {
-  if (!cuda_backend_built() || cuda_device_count() == 0) {
+  if (!gpu_visible()) {
     GTEST_SKIP() << "no CUDA device visible: the CUDA backend is compared on the GPU machine";
   }
   const Scene s = scene(kVortex);
@@ -72,7 +77,7 @@ TEST(Backends, CudaAgreesWithOpenMp) {
 
 // Fused sub-stepping on the device: k steps per launch give the bits of k launches.
 TEST(Backends, CudaFusedStepsAreBitwiseSingleSteps) {
-  if (!cuda_backend_built() || cuda_device_count() == 0) {
+  if (!gpu_visible()) {
     GTEST_SKIP() << "no CUDA device visible: fused steps on the device are checked on the GPU machine";
   }
   for (const char* prec : {"precision=float64", "precision=float32"}) {
@@ -90,7 +95,7 @@ TEST(Backends, CudaFusedStepsAreBitwiseSingleSteps) {
 // The balancer's counts on the device: every histogram method on CUDA gives the cuts the
 // OpenMP backend gives (the initial positions are the same bits: computed in float64).
 TEST(Backends, CudaBalanceCutsEqualOpenMpCuts) {
-  if (!cuda_backend_built() || cuda_device_count() == 0) {
+  if (!gpu_visible()) {
     GTEST_SKIP() << "no CUDA device visible: the CUDA balancer is compared on the GPU machine";
   }
   const std::vector<std::string> blob = {"particles.count=200000", "particles.mean=[0.3, 0.7]",

@@ -1,5 +1,8 @@
 #include "bench.hpp"
 
+#include "distance.hpp"
+#include "rank0.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -19,10 +22,12 @@
 namespace drift::app {
 
 namespace {
-drift::BackendKind parse_backend(const std::string& b) {
-  return b == "cuda"  ? drift::BackendKind::cuda
-         : b == "omp" ? drift::BackendKind::omp
-                      : drift::BackendKind::automatic;
+/// The backend a benchmark runs on, and the device's name for its report.
+BackendKind chosen_backend(const std::string& name) {
+  return resolve_backend(parse_backend_kind(name));
+}
+std::string device_label(BackendKind b) {
+  return b == BackendKind::cuda ? cuda_device_name(0) : "host";
 }
 /// The benchmark scene: the RK4 vortex, particles spread over the middle of the box.
 const char* kStepScene = R"(
@@ -44,7 +49,6 @@ struct AccuracyScene {
   const char* name;
   const char* toml;
   double t_end;
-  double period;  ///< for distances in a periodic box (0 = closed)
 };
 
 const AccuracyScene kAccuracyScenes[] = {
@@ -60,7 +64,7 @@ period = 8.0
 [output]
 progress_seconds = 0
 )",
-     8.0, 0.0},
+     8.0},
     // Uniform in space, time-dependent: x = x0 - (T/pi) sin(pi t/T), y = y0 + (T/pi)(1 - cos(pi t/T)).
     {"rotation", R"(
 [particles]
@@ -73,7 +77,7 @@ period = 1.0
 [output]
 progress_seconds = 0
 )",
-     0.7, 1.0},
+     0.7},
     // Constant velocity: every method is exact up to rounding.
     {"uniform", R"(
 [particles]
@@ -87,41 +91,30 @@ v = -0.2
 [output]
 progress_seconds = 0
 )",
-     1.0, 1.0},
+     1.0},
 };
 
-/// The exact position of particle `i` of `start` at t_end.
-Vec2<double> exact_position(const AccuracyScene& sc, const ParticleData& start, std::size_t i) {
-  const double x = start.x[i], y = start.y[i];
-  if (std::string(sc.name) == "rotation") {
-    const double T = 1.0, w = M_PI * sc.t_end / T;
-    return {x - (T / M_PI) * std::sin(w), y + (T / M_PI) * (1 - std::cos(w))};
+/// Where the particles of `start` are exactly at t_end.
+ParticleData exact_positions(const AccuracyScene& sc, const ParticleData& start) {
+  ParticleData e = start;
+  const std::string name = sc.name;
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    if (name == "rotation") {
+      const double T = 1.0, w = M_PI * sc.t_end / T;
+      e.x[i] -= (T / M_PI) * std::sin(w);
+      e.y[i] += (T / M_PI) * (1 - std::cos(w));
+    } else if (name == "uniform") {
+      e.x[i] += 0.3 * sc.t_end;
+      e.y[i] -= 0.2 * sc.t_end;
+    }  // the vortex returns to its start
   }
-  if (std::string(sc.name) == "uniform") return {x + 0.3 * sc.t_end, y - 0.2 * sc.t_end};
-  return {x, y};  // the vortex returns
-}
-
-double max_error(const AccuracyScene& sc, const ParticleData& start, const ParticleData& end) {
-  double worst = 0;
-  for (std::size_t i = 0; i < end.size(); ++i) {
-    const Vec2<double> e = exact_position(sc, start, i);
-    double dx = end.x[i] - e.x, dy = end.y[i] - e.y;
-    if (sc.period > 0) {
-      dx -= sc.period * std::round(dx / sc.period);
-      dy -= sc.period * std::round(dy / sc.period);
-    }
-    worst = std::max(worst, std::hypot(dx, dy));
-  }
-  return worst;
+  return e;
 }
 }  // namespace
 
 int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a) {
-  int rank = 0;
-  MPI_Comm_rank(comm, &rank);
-  if (rank != 0) return 0;
-  try {
-    const BackendKind backend = resolve_backend(parse_backend(a.backend));
+  return on_rank0(comm, [&] {
+    const BackendKind backend = chosen_backend(a.backend);
     std::string csv =
         "scene,integrator,precision,backend,steps,dt,particles,seconds,seconds_per_particle_step,max_error\n";
     std::printf("drift bench accuracy: %llu particles, %s backend\n", (unsigned long long)a.particles,
@@ -146,7 +139,7 @@ int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a) {
             const auto t0 = std::chrono::steady_clock::now();
             e->advance(steps);
             const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            const double err = max_error(*sc, start, e->gather_particles(0));
+            const double err = max_distance(e->gather_particles(0), exact_positions(*sc, start), s);
             const double per = wall / (double(a.particles) * steps);
             std::printf("%-9s %-6s %-8s %6d %10.4g %14.4g %12.4g\n", sc->name, integ.c_str(), prec.c_str(),
                         steps, s.dt, per, err);
@@ -158,19 +151,13 @@ int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a) {
           }
     }
     if (!a.csv.empty()) write_file_atomic(a.csv, csv);
-  } catch (const Error& e) {
-    std::fprintf(stderr, "drift: error: %s\n", e.what());
-    return e.exit_code();
-  }
-  return 0;
+    return 0;
+  });
 }
 
 int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
-  int rank = 0;
-  MPI_Comm_rank(comm, &rank);
-  if (rank != 0) return 0;
-  try {
-    const BackendKind backend = resolve_backend(parse_backend(a.backend));
+  return on_rank0(comm, [&] {
+    const BackendKind backend = chosen_backend(a.backend);
     double largest = 0;
     for (double n : a.particles) largest = std::max(largest, n);
     // The roof: copies of 8 B x min(N, 1e8) so that caches do not help.
@@ -178,7 +165,7 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
     nlohmann::json j;
     j["benchmark"] = "step";
     j["backend"] = to_string(backend);
-    j["device"] = backend == BackendKind::cuda ? cuda_device_name(0) : std::string("host");
+    j["device"] = device_label(backend);
     j["copy_bandwidth_bytes_per_second"] = bandwidth;
     j["steps"] = a.steps;
     j["steps_per_launch"] = a.fused;
@@ -222,23 +209,17 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
       }
     }
     if (!a.json.empty()) write_file_atomic(a.json, j.dump(2) + "\n");
-  } catch (const Error& e) {
-    std::fprintf(stderr, "drift: error: %s\n", e.what());
-    return e.exit_code();
-  }
-  return 0;
+    return 0;
+  });
 }
 
 int bench_histogram(MPI_Comm comm, const HistogramBenchArgs& a) {
-  int rank = 0;
-  MPI_Comm_rank(comm, &rank);
-  if (rank != 0) return 0;
-  try {
-    const BackendKind backend = resolve_backend(parse_backend(a.backend));
+  return on_rank0(comm, [&] {
+    const BackendKind backend = chosen_backend(a.backend);
     nlohmann::json j;
     j["benchmark"] = "histogram";
     j["backend"] = to_string(backend);
-    j["device"] = backend == BackendKind::cuda ? cuda_device_name(0) : std::string("host");
+    j["device"] = device_label(backend);
     j["particles"] = a.particles;
     j["repetitions"] = a.reps;
     std::printf("drift bench histogram: %zu particles, %s backend (%s), best of %d\n", a.particles,
@@ -266,11 +247,8 @@ int bench_histogram(MPI_Comm comm, const HistogramBenchArgs& a) {
       }
     }
     if (!a.json.empty()) write_file_atomic(a.json, j.dump(2) + "\n");
-  } catch (const Error& e) {
-    std::fprintf(stderr, "drift: error: %s\n", e.what());
-    return e.exit_code();
-  }
-  return 0;
+    return 0;
+  });
 }
 
 }  // namespace drift::app

@@ -95,9 +95,7 @@ int run(MPI_Comm comm, const RunArgs& a) {
   });
   if (code) return code;
   // Everything that can reject the input runs before the output directory is made.
-  const drift::BackendKind want = a.backend == "cuda"  ? drift::BackendKind::cuda
-                                  : a.backend == "omp" ? drift::BackendKind::omp
-                                                       : drift::BackendKind::automatic;
+  const drift::BackendKind want = drift::parse_backend_kind(a.backend);
   code = collective(comm, [&] { engine = drift::make_engine(scene, want, comm); });
   if (code) return code;
   code = collective(comm, [&] {

@@ -10,6 +10,9 @@
 // particle-steps per second measured for that variant on this backend.
 #include "plan.hpp"
 
+#include "distance.hpp"
+#include "rank0.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -35,21 +38,6 @@ struct Candidate {
   double error = 0, seconds = 0;
   double adaptive_tolerance = 0;  ///< rk45 only
 };
-
-double distance(const ParticleData& a, const ParticleData& b, const Scene& s) {
-  const bool periodic = s.boundary == Boundary::periodic;
-  const double wx = s.hi_x - s.lo_x, wy = s.hi_y - s.lo_y;
-  double worst = 0;
-  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i) {
-    double dx = a.x[i] - b.x[i], dy = a.y[i] - b.y[i];
-    if (periodic) {
-      dx -= wx * std::round(dx / wx);
-      dy -= wy * std::round(dy / wy);
-    }
-    worst = std::max(worst, std::hypot(dx, dy));
-  }
-  return worst;
-}
 
 /// "float64", "float32", or "float32+kahan" (float32 with compensated positions).
 void apply_precision(Scene& s, const std::string& prec) {
@@ -94,17 +82,12 @@ double measure_rate(Scene s, BackendKind b) {
 }  // namespace
 
 int plan(MPI_Comm comm, const PlanArgs& a) {
-  int rank = 0;
-  MPI_Comm_rank(comm, &rank);
-  if (rank != 0) return 0;
-  try {
+  return on_rank0(comm, [&] {
     const Scene scene = load_scene(a.scene_path, a.sets);
     if (!(scene.accuracy_tolerance > 0))
       throw Error(scene.source + ": drift plan needs accuracy.tolerance > 0 (in the scene or --set)", 2);
     if (scene.steps < 1) throw Error(scene.source + ": drift plan needs time.steps >= 1", 2);
-    const BackendKind backend = resolve_backend(a.backend == "cuda"  ? BackendKind::cuda
-                                                : a.backend == "omp" ? BackendKind::omp
-                                                                     : BackendKind::automatic);
+    const BackendKind backend = resolve_backend(parse_backend_kind(a.backend));
     const double span = scene.dt * double(scene.steps);
     const std::uint64_t pilot_n = std::min<std::uint64_t>(a.pilot_particles, scene.initial.count);
     std::printf(
@@ -131,13 +114,13 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
         const ParticleData f32 = run_pilot(variant(scene, integ, "float32", dt, steps, pilot_n), backend);
         const ParticleData f32k =
             run_pilot(variant(scene, integ, "float32+kahan", dt, steps, pilot_n), backend);
-        const double rich = distance(coarse, fine, scene) / (1 - std::ldexp(1.0, -order));
+        const double rich = max_distance(coarse, fine, scene) / (1 - std::ldexp(1.0, -order));
         const double fine_err = rich * std::ldexp(1.0, -order);
         const double work = double(scene.initial.count) * double(steps);
         cands.push_back({integ, "float64", order, dt, steps, rich, work / rate64});
         cands.push_back(
-            {integ, "float32", order, dt, steps, distance(f32, fine, scene) + fine_err, work / rate32});
-        cands.push_back({integ, "float32+kahan", order, dt, steps, distance(f32k, fine, scene) + fine_err,
+            {integ, "float32", order, dt, steps, max_distance(f32, fine, scene) + fine_err, work / rate32});
+        cands.push_back({integ, "float32+kahan", order, dt, steps, max_distance(f32k, fine, scene) + fine_err,
                          work / rate32k});
       }
     }
@@ -157,7 +140,7 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
         const double dt = span / double(steps);
         Scene v = variant(scene, "rk45", "float64", dt, steps, pilot_n);
         v.integrator_params.tolerance = tol;
-        const double err = distance(run_pilot(v, backend), ref, scene);
+        const double err = max_distance(run_pilot(v, backend), ref, scene);
         v.initial.count = scene.initial.count;
         v.steps = 12;
         const double r = measure_rate(v, backend);
@@ -206,11 +189,8 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
       write_file_atomic(a.write, to_toml(out));
       std::printf("wrote %s (run it with: drift run %s)\n", a.write.c_str(), a.write.c_str());
     }
-  } catch (const Error& e) {
-    std::fprintf(stderr, "drift: error: %s\n", e.what());
-    return e.exit_code();
-  }
-  return 0;
+    return 0;
+  });
 }
 
 }  // namespace drift::app

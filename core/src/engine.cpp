@@ -53,6 +53,10 @@ const char* to_string(BackendKind b) {
   return b == BackendKind::cuda ? "cuda" : b == BackendKind::omp ? "omp" : "auto";
 }
 
+BackendKind parse_backend_kind(const std::string& name) {
+  return name == "cuda" ? BackendKind::cuda : name == "omp" ? BackendKind::omp : BackendKind::automatic;
+}
+
 BackendKind resolve_backend(BackendKind requested) {
   if (requested != BackendKind::automatic) return requested;
   return cuda_backend_built() && cuda_device_count() > 0 ? BackendKind::cuda : BackendKind::omp;

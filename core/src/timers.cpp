@@ -3,32 +3,13 @@
 namespace drift {
 
 const char* phase_name(Phase p) {
-  switch (p) {
-    case Phase::integrate:
-      return "integrate";
-    case Phase::pack:
-      return "pack";
-    case Phase::transfer:
-      return "transfer";
-    case Phase::mpi:
-      return "mpi";
-    case Phase::unpack:
-      return "unpack";
-    case Phase::resort:
-      return "resort";
-    case Phase::balance_histogram:
-      return "balance_histogram";
-    case Phase::balance_reduce:
-      return "balance_reduce";
-    case Phase::balance_search:
-      return "balance_search";
-    case Phase::balance_migrate:
-      return "balance_migrate";
-    case Phase::output:
-      return "output";
-    default:
-      return "?";
-  }
+  // In the order of the enum.
+  static constexpr const char* names[] = {
+      "integrate",      "pack",           "transfer",        "mpi",   "unpack", "resort", "balance_histogram",
+      "balance_reduce", "balance_search", "balance_migrate", "output"};
+  static_assert(sizeof(names) / sizeof(names[0]) == kPhaseCount, "a name for every phase");
+  const int i = int(p);
+  return i >= 0 && i < kPhaseCount ? names[i] : "?";
 }
 
 }  // namespace drift

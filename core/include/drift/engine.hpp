@@ -101,5 +101,7 @@ std::string cuda_device_name(int i);
 /// The backend `automatic` resolves to here: cuda when built and a GPU is visible.
 BackendKind resolve_backend(BackendKind requested);
 const char* to_string(BackendKind b);
+/// "cuda" or "omp"; anything else (the CLI checks the spelling) is automatic.
+BackendKind parse_backend_kind(const std::string& name);
 
 }  // namespace drift

@@ -86,14 +86,18 @@ struct AdvanceKernel {
   }
 };
 
-/// Looks up every particle's owner in a new grid.
+/// Looks up every particle's owner in a new grid; returns 1 for one that now belongs
+/// to another rank (Backend::transform_count sums them for the exchange).
 template <class Real>
 struct RelabelKernel {
   const Real *x, *y;
   int* dest;
   SliceGridView grid;
-  DRIFT_INLINE void operator()(std::size_t i) const {
-    if (dest[i] != kHole) dest[i] = grid.owner(double(x[i]), double(y[i]));
+  int rank;
+  DRIFT_INLINE int operator()(std::size_t i) const {
+    if (dest[i] == kHole) return 0;
+    dest[i] = grid.owner(double(x[i]), double(y[i]));
+    return dest[i] != rank ? 1 : 0;
   }
 };
 
@@ -265,19 +269,18 @@ class Simulation final : public Engine {
   /// Makes `g` the grid: relabels every particle's owner and moves the particles.
   void adopt(const SliceGrid& g) {
     if (g == grid_) return;
+    std::size_t leavers = 0;
     {
       ScopedPhase t(timers_, Phase::balance_search);
       grid_ = g;
       upload_grid();
-      thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
-                       thrust::counting_iterator<std::size_t>(store_.slots()),
-                       RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_});
+      leavers = Backend::transform_count(
+          store_.slots(),
+          RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_, rank_});
     }
-    PhaseTimers moved;
-    const auto t0 = std::chrono::steady_clock::now();
-    migrator_->exchange(store_, scene_.defrag == DefragMode::compact, moved);
-    timers_.add(Phase::balance_migrate,
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    ScopedPhase t(timers_, Phase::balance_migrate);
+    PhaseTimers inside;  // the exchange's own phases are not the step's
+    migrator_->exchange(store_, scene_.defrag == DefragMode::compact, inside, std::int64_t(leavers));
   }
 
   void initialise() {
