@@ -7,7 +7,8 @@
 //            estimate.
 // rk45 is tried at a per-sub-step tolerance of 1/50 of the target, against a DP5 run
 // at dt/16. The cost is the scene's particles times the candidate's steps over the
-// particle-steps per second measured for that variant on this backend.
+// particle-steps per second measured for that variant on this backend. The cheapest
+// candidate predicted within half the tolerance (kMargin) is recommended.
 #include "plan.hpp"
 
 #include "distance.hpp"
@@ -29,6 +30,12 @@
 namespace drift::app {
 
 namespace {
+
+/// A candidate qualifies when its predicted error is at most this fraction of the
+/// tolerance: the pilots see only a sample of the particles (the first ids), and the
+/// largest error over all of them is larger (measured up to 1.15x on the vortex with
+/// 64 of 512 particles).
+constexpr double kMargin = 0.5;
 
 struct Candidate {
   std::string integrator, precision;
@@ -154,7 +161,7 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
     const Candidate* best = nullptr;
     const Candidate* most_accurate = &cands.front();
     for (const auto& c : cands) {
-      if (!best && c.error <= scene.accuracy_tolerance) best = &c;
+      if (!best && c.error <= kMargin * scene.accuracy_tolerance) best = &c;
       if (c.error < most_accurate->error) most_accurate = &c;
     }
     std::printf("%-6s %-13s %12s %10s %14s %12s\n", "method", "prec", "dt", "steps", "pred. error",
