@@ -2,6 +2,7 @@ cmake_minimum_required(VERSION 3.25)
 project(drift VERSION 0.1.0 DESCRIPTION "Passive tracer particles on GPU clusters" LANGUAGES C CXX)
 
 option(DRIFT_ENABLE_CUDA "Build the CUDA backend when nvcc is found" ON)
+option(DRIFT_ENABLE_HDF5 "Checkpoints and snapshots with parallel HDF5 when it is found" ON)
 option(DRIFT_BUILD_TESTS "Build the test suite" ON)
 option(DRIFT_WERROR "Treat compiler warnings as errors" OFF)
 
@@ -46,6 +47,18 @@ if(DRIFT_ENABLE_CUDA)
   endif()
 endif()
 message(STATUS "drift: CUDA backend ${DRIFT_HAVE_CUDA} (architectures: ${CMAKE_CUDA_ARCHITECTURES})")
+
+set(DRIFT_HAVE_HDF5 OFF)
+if(DRIFT_ENABLE_HDF5)
+  set(HDF5_PREFER_PARALLEL TRUE)
+  find_package(HDF5 COMPONENTS C)
+  if(HDF5_FOUND AND HDF5_IS_PARALLEL)
+    set(DRIFT_HAVE_HDF5 ON)
+  elseif(HDF5_FOUND)
+    message(WARNING "drift: the HDF5 found (${HDF5_C_LIBRARIES}) is serial; checkpoints need parallel HDF5 (libhdf5-openmpi-dev)")
+  endif()
+endif()
+message(STATUS "drift: HDF5 checkpoints and snapshots ${DRIFT_HAVE_HDF5}")
 
 add_library(drift_warnings INTERFACE)
 target_compile_options(drift_warnings INTERFACE

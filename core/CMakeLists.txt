@@ -25,6 +25,16 @@ target_link_libraries(drift_core
 get_target_property(_toml_inc tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
 target_include_directories(drift_core SYSTEM PRIVATE ${_toml_inc})
 
+# Checkpoints and H5Part snapshots: parallel HDF5 (Debian: libhdf5-openmpi-dev).
+if(DRIFT_HAVE_HDF5)
+  target_sources(drift_core PRIVATE src/checkpoint.cpp src/snapshot.cpp src/hdf5_file.cpp)
+  target_compile_definitions(drift_core PUBLIC DRIFT_HAVE_HDF5)
+  target_include_directories(drift_core SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+  target_link_libraries(drift_core PRIVATE ${HDF5_C_LIBRARIES})
+else()
+  target_sources(drift_core PRIVATE src/no_hdf5.cpp)
+endif()
+
 if(DRIFT_HAVE_CUDA)
   target_sources(drift_core PRIVATE src/cuda_engine.cu)
   target_compile_definitions(drift_core PUBLIC DRIFT_HAVE_CUDA)

@@ -45,3 +45,10 @@ add_mpi_test(backends test_backends NP 1 2)
 
 drift_test(test_balance)
 add_mpi_test(balance test_balance NP 1 4 6 16)
+
+if(DRIFT_HAVE_HDF5)
+  drift_test(test_checkpoint)
+  target_include_directories(test_checkpoint SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+  target_link_libraries(test_checkpoint PRIVATE ${HDF5_C_LIBRARIES})
+  add_mpi_test(checkpoint test_checkpoint NP 1 2 3)
+endif()

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -12,10 +13,12 @@
 #include <CLI/CLI.hpp>
 
 #include "bench.hpp"
+#include "drift/checkpoint.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
 #include "drift/output.hpp"
 #include "drift/scene.hpp"
+#include "drift/snapshot.hpp"
 #include "plan.hpp"
 #include "progress.hpp"
 
@@ -79,7 +82,13 @@ struct RunArgs {
   std::vector<std::string> sets;
   std::string out;
   std::string backend = "auto";
+  std::string restart;  ///< a checkpoint file, or a directory of them
 };
+
+/// The first step after `step` that is a multiple of `every` (every > 0).
+std::int64_t next_multiple(std::int64_t step, std::int64_t every) {
+  return (step / every + 1) * every;
+}
 
 int run(MPI_Comm comm, const RunArgs& a) {
   int rank = 0;
@@ -92,21 +101,49 @@ int run(MPI_Comm comm, const RunArgs& a) {
   int code = collective(comm, [&] {
     scene = drift::parse_scene(read_scene_text(comm, a.scene_path), a.scene_path, a.sets);
     if (out.empty()) out = "out/" + scene.name;
+    if (!drift::hdf5_built() && (scene.h5_every > 0 || scene.checkpoint_every > 0 || !a.restart.empty()))
+      throw drift::Error(std::string(!a.restart.empty()   ? "--restart"
+                                     : scene.h5_every > 0 ? "output.h5_every"
+                                                          : "checkpoint.every") +
+                         " needs HDF5, but this build of drift has none (configure where parallel HDF5 "
+                         "is found: Debian's libhdf5-openmpi-dev)");
   });
   if (code) return code;
+  const std::string checkpoints = std::filesystem::path(scene.checkpoint_dir).is_absolute()
+                                      ? scene.checkpoint_dir
+                                      : out + "/" + scene.checkpoint_dir;
   // Everything that can reject the input runs before the output directory is made.
   const drift::BackendKind want = drift::parse_backend_kind(a.backend);
-  code = collective(comm, [&] { engine = drift::make_engine(scene, want, comm); });
-  if (code) return code;
   code = collective(comm, [&] {
-    if (rank == 0) drift::prepare_output_dir(out);
+    if (a.restart.empty()) {
+      engine = drift::make_engine(scene, want, comm);
+      return;
+    }
+    drift::Restart r = drift::read_checkpoint(a.restart, scene, comm);
+    if (rank == 0)
+      std::fprintf(stderr, "drift: restarting from %s: step %lld, %llu particles (written by %d rank(s))\n",
+                   r.path.c_str(), (long long)r.state.step, (unsigned long long)r.count, r.saved_ranks);
+    engine = drift::make_engine(scene, want, comm, &r.state);
   });
   if (code) return code;
   code = collective(comm, [&] {
+    if (rank == 0) {
+      drift::prepare_output_dir(out);
+      if (scene.checkpoint_every > 0) drift::prepare_output_dir(checkpoints);
+    }
+  });
+  if (code) return code;
+  const std::int64_t first_step = engine->step();
+  std::unique_ptr<drift::SnapshotSeries> snapshots;
+  code = collective(comm, [&] {
     if (rank == 0) drift::write_file_atomic(out + "/config.toml", drift::to_toml(scene));
-    if (!scene.initial_csv.empty()) {
+    if (!scene.initial_csv.empty() && a.restart.empty()) {
       auto p = engine->gather_particles(0);
       if (rank == 0) drift::write_particles_csv(out + "/" + scene.initial_csv, p);
+    }
+    if (scene.h5_every > 0) {
+      snapshots = std::make_unique<drift::SnapshotSeries>(comm, out, a.restart.empty() ? -1 : first_step);
+      if (a.restart.empty()) snapshots->write(*engine);
     }
   });
   if (code) return code;
@@ -117,14 +154,35 @@ int run(MPI_Comm comm, const RunArgs& a) {
     std::fprintf(stderr, "drift: %s: %.0f particles, %lld steps, %s backend on %s, %d rank(s) as %d x %d\n",
                  scene.source.c_str(), n, (long long)scene.steps, engine->backend_name().c_str(),
                  engine->device_name().c_str(), engine->nranks(), engine->grid().px(), engine->grid().py());
-  drift::app::Progress progress(scene.steps, n, rank == 0 ? scene.progress_seconds : 0.0, stderr);
+  drift::app::Progress progress(scene.steps, n, rank == 0 ? scene.progress_seconds : 0.0, stderr, first_step);
+  // Outputs that fail stop the run on every rank (collectively, with the writer's
+  // message); the last complete checkpoint is kept.
+  std::int64_t last_checkpoint = -1, last_snapshot = a.restart.empty() ? 0 : first_step;
+  const auto write_outputs = [&](bool final) {
+    const std::int64_t s = engine->step();
+    if (snapshots && s != last_snapshot && (s % scene.h5_every == 0 || final)) {
+      snapshots->write(*engine);
+      last_snapshot = s;
+    }
+    if (scene.checkpoint_every > 0 && s != last_checkpoint && s != first_step &&
+        (s % scene.checkpoint_every == 0 || final)) {
+      drift::write_checkpoint(*engine, checkpoints, scene.checkpoint_keep);
+      last_checkpoint = s;
+    }
+  };
   const auto start = Clock::now();
   try {
-    // One exchange interval per call, so that its steps run fused in one launch.
-    const std::int64_t chunk = scene.exchange_every;
-    for (std::int64_t s = 0; s < scene.steps; s += chunk) {
-      engine->advance(std::min(chunk, scene.steps - s));
+    while (engine->step() < scene.steps && code == 0) {
+      // Up to the next exchange (its steps run fused in one launch) or the next output.
+      const std::int64_t s = engine->step();
+      std::int64_t next = std::min(scene.steps, next_multiple(s, scene.exchange_every));
+      if (scene.h5_every > 0) next = std::min(next, next_multiple(s, scene.h5_every));
+      if (scene.checkpoint_every > 0) next = std::min(next, next_multiple(s, scene.checkpoint_every));
+      engine->advance(next - s);
       progress.update(engine->step(), engine->time());
+      const bool final = engine->step() == scene.steps;
+      if (scene.h5_every > 0 || scene.checkpoint_every > 0)
+        code = collective(comm, [&] { write_outputs(final); });
     }
   } catch (const std::exception& e) {
     // One rank failing mid-run cannot be recovered collectively: stop the whole job.
@@ -136,18 +194,20 @@ int run(MPI_Comm comm, const RunArgs& a) {
   MPI_Barrier(comm);
   const double wall = seconds_since(start);
   progress.finish();
+  if (code) return code;
 
   return collective(comm, [&] {
     if (!scene.final_csv.empty()) {
       auto p = engine->gather_particles(0);
       if (rank == 0) drift::write_particles_csv(out + "/" + scene.final_csv, p);
     }
-    const std::string summary = drift::summary_json(*engine, wall, setup);
+    const std::string summary = drift::summary_json(*engine, wall, setup, first_step);
     if (rank == 0) {
       drift::write_load_csv(out + "/balance.csv", engine->load_history());
       drift::write_file_atomic(out + "/summary.json", summary);
+      const double steps = double(engine->step() - first_step);
       std::fprintf(stderr, "drift: done: %lld steps in %.3f s (%.3g particle-steps/s), t = %.6g; wrote %s/\n",
-                   (long long)engine->step(), wall, wall > 0 ? n * double(engine->step()) / wall : 0.0,
+                   (long long)(engine->step() - first_step), wall, wall > 0 ? n * steps / wall : 0.0,
                    engine->time(), out.c_str());
     }
   });
@@ -169,6 +229,8 @@ int info(MPI_Comm comm, bool keys) {
   const int ndev = drift::cuda_device_count();
   std::printf("drift %s\n", DRIFT_VERSION);
   std::printf("backends built: omp%s\n", drift::cuda_backend_built() ? ", cuda" : "");
+  std::printf("HDF5 checkpoints and snapshots: %s\n",
+              drift::hdf5_built() ? ("yes (parallel HDF5 " + drift::hdf5_version() + ")").c_str() : "no");
   std::printf("CUDA devices visible: %d\n", ndev);
   for (int i = 0; i < ndev; ++i) std::printf("  [%d] %s\n", i, drift::cuda_device_name(i).c_str());
   std::printf("default backend here: %s\n",
@@ -206,6 +268,8 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--set", ra.sets, "override a scene key: --set key=value (repeatable)");
   run_cmd->add_option("--out", ra.out, "output directory (default: out/<scene name>)");
   add_backend_option(run_cmd, ra.backend);
+  run_cmd->add_option("--restart", ra.restart,
+                      "continue from a checkpoint file, or from the newest complete one in a directory");
   bool keys = false;
   auto* info_cmd = app.add_subcommand("info", "version, backends built, GPUs seen, MPI library");
   info_cmd->add_flag("--keys", keys, "list every scene key with its default");

@@ -6,8 +6,10 @@
 
 namespace drift::app {
 
-Progress::Progress(std::int64_t total, double particles, double period, std::FILE* out)
+Progress::Progress(std::int64_t total, double particles, double period, std::FILE* out,
+                   std::int64_t first_step)
     : total_(total),
+      first_(first_step),
       particles_(particles),
       period_(period),
       out_(out),
@@ -24,8 +26,9 @@ void Progress::update(std::int64_t step, double t) {
 }
 
 void Progress::print(std::int64_t step, double t, double elapsed) {
-  const double rate = elapsed > 0 ? particles_ * double(step) / elapsed : 0;
-  const double eta = step > 0 ? elapsed * double(total_ - step) / double(step) : 0;
+  const double done = double(step - first_);
+  const double rate = elapsed > 0 ? particles_ * done / elapsed : 0;
+  const double eta = done > 0 ? elapsed * double(total_ - step) / done : 0;
   const long e = std::lround(eta);
   std::fprintf(out_, "%sstep %lld/%lld  t = %.6g  %.3g particle-steps/s  ETA %ld:%02ld:%02ld%s",
                tty_ ? "\r" : "", static_cast<long long>(step), static_cast<long long>(total_), t, rate,

@@ -11,7 +11,9 @@ namespace drift::app {
 class Progress {
  public:
   /// `period` seconds between updates (0 = never); on a non-terminal lines come 5x less often.
-  Progress(std::int64_t total_steps, double particles, double period, std::FILE* out);
+  /// `first_step`: where the run starts (a restart), for the rate and the ETA.
+  Progress(std::int64_t total_steps, double particles, double period, std::FILE* out,
+           std::int64_t first_step = 0);
   /// Called after every step; prints when the period has passed.
   void update(std::int64_t step, double t);
   /// Ends the updating line, if one was started.
@@ -20,7 +22,7 @@ class Progress {
  private:
   void print(std::int64_t step, double t, double elapsed);
 
-  std::int64_t total_;
+  std::int64_t total_, first_;
   double particles_, period_;
   std::FILE* out_;
   bool tty_, printed_ = false;

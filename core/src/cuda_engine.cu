@@ -29,7 +29,8 @@ void require_device() {
 }
 }  // namespace
 
-std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool gpu_aware) {
+std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool gpu_aware,
+                                         const EngineState* restart) {
   require_device();
   const int ndev = cuda_device_count();
   // One device per rank on a node, round robin: ranks sharing a node share the GPUs.
@@ -40,8 +41,8 @@ std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool
   MPI_Comm_free(&node);
   cuda_check(cudaSetDevice(local % ndev), "cudaSetDevice");
   if (scene.precision == Precision::float32)
-    return std::make_unique<Simulation<float, CudaBackend>>(scene, comm, gpu_aware);
-  return std::make_unique<Simulation<double, CudaBackend>>(scene, comm, gpu_aware);
+    return std::make_unique<Simulation<float, CudaBackend>>(scene, comm, gpu_aware, restart);
+  return std::make_unique<Simulation<double, CudaBackend>>(scene, comm, gpu_aware, restart);
 }
 
 std::vector<HistogramTiming> cuda_histogram_bench(std::size_t n, int cells, int reps) {

@@ -17,9 +17,10 @@ std::vector<HistogramTiming> cuda_histogram_bench(std::size_t n, int cells, int 
 double cuda_copy_bandwidth(std::size_t bytes, int reps);
 #endif
 
-std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm);
+std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm, const EngineState* restart);
 #ifdef DRIFT_HAVE_CUDA
-std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool gpu_aware);
+std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool gpu_aware,
+                                         const EngineState* restart);
 #endif
 
 bool cuda_backend_built() {
@@ -75,19 +76,20 @@ bool mpi_reports_cuda_support() {
 }  // namespace
 #endif
 
-std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI_Comm comm) {
+std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI_Comm comm,
+                                    const EngineState* restart) {
   switch (resolve_backend(backend)) {
     case BackendKind::cuda: {
 #ifdef DRIFT_HAVE_CUDA
       const bool aware = scene.gpu_aware == GpuAwareMpi::on ||
                          (scene.gpu_aware == GpuAwareMpi::auto_ && mpi_reports_cuda_support());
-      return make_cuda_engine(scene, comm, aware);
+      return make_cuda_engine(scene, comm, aware, restart);
 #else
       no_cuda_backend();
 #endif
     }
     default:
-      return make_omp_engine(scene, comm);
+      return make_omp_engine(scene, comm, restart);
   }
 }
 

@@ -36,11 +36,11 @@ void share_cores_between_ranks(MPI_Comm comm) {
 }
 }  // namespace
 
-std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm) {
+std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm, const EngineState* restart) {
   share_cores_between_ranks(comm);
   if (scene.precision == Precision::float32)
-    return std::make_unique<Simulation<float, OmpBackend>>(scene, comm, false);
-  return std::make_unique<Simulation<double, OmpBackend>>(scene, comm, false);
+    return std::make_unique<Simulation<float, OmpBackend>>(scene, comm, false, restart);
+  return std::make_unique<Simulation<double, OmpBackend>>(scene, comm, false, restart);
 }
 
 std::vector<HistogramTiming> omp_histogram_bench(std::size_t n, int cells, int reps) {

@@ -71,7 +71,7 @@ void write_load_csv(const std::string& path, const std::vector<LoadRecord>& h) {
   write_file_atomic(path, out);
 }
 
-std::string summary_json(const Engine& e, double wall, double setup) {
+std::string summary_json(const Engine& e, double wall, double setup, std::int64_t first_step) {
   MPI_Comm comm = e.comm();
   const int P = e.nranks();
   const auto& local = e.timers().totals();
@@ -90,7 +90,7 @@ std::string summary_json(const Engine& e, double wall, double setup) {
   if (e.rank() != 0) return "";
 
   const Scene& s = e.scene();
-  const double steps = double(e.step());
+  const double steps = double(e.step() - first_step);
   nlohmann::json j;
   j["drift_version"] = DRIFT_VERSION;
   j["scene"] = s.source;
@@ -99,7 +99,9 @@ std::string summary_json(const Engine& e, double wall, double setup) {
   j["ranks"] = P;
   j["decomposition"] = {{"px", e.grid().px()}, {"py", e.grid().py()}};
   j["particles"] = lsum;
-  j["steps"] = e.step();
+  j["steps"] = e.step() - first_step;
+  j["first_step"] = first_step;
+  j["last_step"] = e.step();
   j["dt"] = s.dt;
   j["final_time"] = e.time();
   j["precision"] = to_string(s.precision);

@@ -154,8 +154,8 @@ KeyRule choice(std::string path, std::vector<std::string> names, std::string doc
 }
 
 template <class Ref>
-KeyRule text(std::string path, std::string doc, Ref ref) {
-  const std::string accepted = "a file name (a string; \"\" = off)";
+KeyRule text(std::string path, std::string doc, Ref ref,
+             const std::string accepted = "a file name (a string; \"\" = off)") {
   return {path, accepted, doc,
           [=](const toml::node& n, Scene& s) {
             auto str = n.as_string();
@@ -321,6 +321,15 @@ const std::vector<KeyRule>& rules() {
              REF(accuracy_tolerance), nonneg),
       text("output.initial_csv", "write id,x,y of the initial state to this file in OUT", REF(initial_csv)),
       text("output.final_csv", "write id,x,y of the final state to this file in OUT", REF(final_csv)),
+      integer("output.h5_every", "an integer >= 0",
+              "steps between H5Part snapshots of all particles in OUT/particles.h5part (0 = off)",
+              REF(h5_every), 0, std::numeric_limits<std::int64_t>::max()),
+      integer("checkpoint.every", "an integer >= 0", "steps between checkpoints (0 = off)",
+              REF(checkpoint_every), 0, std::numeric_limits<std::int64_t>::max()),
+      integer("checkpoint.keep", "an integer from 1 to 1000000", "complete checkpoints kept (the newest)",
+              REF(checkpoint_keep), 1, 1000000),
+      text("checkpoint.dir", "directory of the checkpoints (relative to OUT unless absolute)",
+           REF(checkpoint_dir), "a non-empty directory name (a string)"),
       number("output.progress_seconds", "a finite number >= 0", "seconds between progress lines (0 = off)",
              REF(progress_seconds), nonneg),
   };
@@ -437,6 +446,8 @@ Scene parse_scene(const std::string& text, const std::string& source,
     throw Error(source +
                 ": keys 'particles.region_lo' and 'particles.region_hi' must span a "
                 "non-empty rectangle inside the domain");
+  if (s.checkpoint_dir.empty())
+    throw Error(source + ": key 'checkpoint.dir' must be a non-empty directory name (a string)");
   s.initial.box_lo_x = s.lo_x;
   s.initial.box_lo_y = s.lo_y;
   s.initial.box_hi_x = s.hi_x;
@@ -466,6 +477,29 @@ std::string to_toml(const Scene& s) {
   std::ostringstream os;
   os << "# drift resolved scene (from " << s.source << ")\n" << t << "\n";
   return os.str();
+}
+
+std::vector<std::string> restart_mismatches(const Scene& saved, const Scene& now) {
+  // Keys that shape the trajectories: the rest (steps, decomposition, balance, memory,
+  // migration, output, checkpoint, accuracy) may change between a run and its restart.
+  static const std::vector<std::string> fixed = {"particles.", "domain.",      "field.",
+                                                 "integrator", "compensation", "adaptive.",
+                                                 "precision",  "time.dt",      "time.t0"};
+  std::vector<std::string> out;
+  for (const auto& r : rules()) {
+    bool must_match = false;
+    for (const auto& f : fixed) must_match = must_match || r.path.rfind(f, 0) == 0;
+    if (!must_match) continue;
+    toml::table a, b;
+    r.emit(a, saved);
+    r.emit(b, now);
+    if (a == b) continue;
+    const toml::node* na = a.at_path(r.path).node();
+    const toml::node* nb = b.at_path(r.path).node();
+    out.push_back(r.path + ": " + (na ? show(*na) : "?") + " in the checkpoint, " + (nb ? show(*nb) : "?") +
+                  " now");
+  }
+  return out;
 }
 
 std::string describe_keys() {

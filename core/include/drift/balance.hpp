@@ -37,6 +37,11 @@ class AutoBalanceRule {
     cost_ = seconds;
     lost_ = 0;
   }
+  /// Continues the account of a saved run (a restart).
+  void restore(double lost, double cost) {
+    lost_ = lost;
+    cost_ = cost;
+  }
   double lost() const { return lost_; }
   double cost() const { return cost_; }
 

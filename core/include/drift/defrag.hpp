@@ -44,6 +44,8 @@ class ResortScheduler {
   void record_sort(double seconds);
 
   int interval() const { return interval_; }
+  /// Continues with the interval a saved run had reached (a restart).
+  void restore(int interval) { interval_ = interval; }
   const ResortFit& last_fit() const { return fit_; }
   double last_tsort() const { return tsort_; }
   double last_optimum() const { return s_opt_; }

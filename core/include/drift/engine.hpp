@@ -25,6 +25,15 @@ struct ParticleData {
   std::size_t size() const { return id.size(); }
 };
 
+/// Particles exactly as stored, in float64 (a float32 value converts exactly): x and y
+/// without their compensation folded in, and cx, cy (empty unless the run compensates).
+/// Converting back to the run's precision gives the stored bits.
+struct ParticleState {
+  std::vector<std::uint64_t> id;
+  std::vector<double> x, y, cx, cy;
+  std::size_t size() const { return id.size(); }
+};
+
 /// Counters of the particle exchanges since the start.
 struct MigrationStats {
   std::int64_t exchanges = 0;
@@ -43,6 +52,21 @@ struct LoadRecord {
   bool balanced;               ///< the balancer ran in this step (the counts are after it)
   double step_seconds = 0;     ///< the slowest rank's wall time for the step(s) of this record
   double balance_seconds = 0;  ///< the slowest rank's wall time for the balance, when one ran
+};
+
+/// What a restart needs to continue a run (a checkpoint holds it). The trajectories
+/// depend only on the particles, the step and the scene; the grid and the schedulers'
+/// state let the run go on balancing and re-sorting as it was.
+struct EngineState {
+  std::int64_t step = 0;
+  ParticleState particles;  ///< this rank's share: any split of the run's particles
+  /// The slice grid; used when it has the layout the ranks of the restart choose, else the
+  /// restart balances afresh.
+  int px = 0, py = 0;
+  std::vector<double> xcuts, ycuts;
+  int resort_interval = 0;                    ///< 0 = the scene's
+  double balance_lost = 0, balance_cost = 0;  ///< balance.mode = auto: the rule's account
+  std::vector<LoadRecord> load;               ///< the load history so far
 };
 
 class Engine {
@@ -64,6 +88,11 @@ class Engine {
 
   /// This rank's live particles, in storage order.
   virtual ParticleData local_particles() const = 0;
+  /// This rank's live particles exactly as stored, in storage order.
+  virtual ParticleState local_state() const = 0;
+  /// What a checkpoint saves: the step, this rank's particles, the grid and the
+  /// schedulers' state.
+  virtual EngineState state() const = 0;
   /// All particles on `root`, sorted by id (collective; the other ranks get an empty set).
   virtual ParticleData gather_particles(int root) const = 0;
 
@@ -88,9 +117,11 @@ class Engine {
 };
 
 /// Creates the engine (collective over `comm`, which is duplicated) and sets up the
-/// initial state: particles generated from (seed, id) and moved to their owners.
+/// initial state: particles generated from (seed, id) and moved to their owners, or,
+/// with `restart`, the saved particles moved to their owners and the saved step.
 /// Throws drift::Error for a backend that is not available or a scene/rank mismatch.
-std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI_Comm comm);
+std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI_Comm comm,
+                                    const EngineState* restart = nullptr);
 
 /// Whether this build contains the CUDA backend.
 bool cuda_backend_built();

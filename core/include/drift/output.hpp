@@ -23,7 +23,9 @@ void write_particles_csv(const std::string& path, const ParticleData& p);
 void write_load_csv(const std::string& path, const std::vector<LoadRecord>& history);
 
 /// The run summary as JSON (collective: phase times are reduced over the ranks;
-/// the result is meaningful on rank 0). `wall_seconds` is the stepping time.
-std::string summary_json(const Engine& engine, double wall_seconds, double setup_seconds);
+/// the result is meaningful on rank 0). `wall_seconds` is the stepping time of the steps
+/// from `first_step` (a restart's step, else 0) to the engine's step.
+std::string summary_json(const Engine& engine, double wall_seconds, double setup_seconds,
+                         std::int64_t first_step = 0);
 
 }  // namespace drift

@@ -52,8 +52,12 @@ struct Scene {
 
   double accuracy_tolerance = 0;  ///< accuracy.tolerance: the error `drift plan` must meet (0 = unset)
 
-  std::string initial_csv, final_csv;  ///< file names under the output directory; empty = off
-  double progress_seconds = 2.0;       ///< progress line period on rank 0; 0 = off
+  std::string initial_csv, final_csv;          ///< file names under the output directory; empty = off
+  std::int64_t h5_every = 0;                   ///< output.h5_every: H5Part snapshot period in steps (0 = off)
+  std::int64_t checkpoint_every = 0;           ///< checkpoint.every: steps between checkpoints (0 = off)
+  int checkpoint_keep = 2;                     ///< checkpoint.keep: complete checkpoints kept
+  std::string checkpoint_dir = "checkpoints";  ///< checkpoint.dir: relative to the output directory
+  double progress_seconds = 2.0;               ///< progress line period on rank 0; 0 = off
 
   Box domain() const { return {lo_x, lo_y, hi_x, hi_y}; }
 };
@@ -72,6 +76,12 @@ Scene load_scene(const std::string& path, const std::vector<std::string>& overri
 
 /// The fully resolved scene (every key, defaults included) as TOML.
 std::string to_toml(const Scene& s);
+
+/// The keys whose values differ between a checkpoint's scene and the scene of a restart
+/// and would change the trajectories (particles, domain, field, integrator, precision,
+/// time step), each as "key: SAVED in the checkpoint, NOW now". The step count, the
+/// decomposition, balancing, memory, migration and output keys may change.
+std::vector<std::string> restart_mismatches(const Scene& saved, const Scene& now);
 
 /// Every accepted key with its default and a one-line description, for `drift info --keys`.
 std::string describe_keys();

@@ -11,6 +11,7 @@
 #include <memory>
 #include <numeric>
 
+#include <thrust/fill.h>
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 
@@ -128,7 +129,7 @@ class Simulation final : public Engine {
   template <class T>
   using vec = typename Backend::template vector<T>;
 
-  Simulation(const Scene& scene, MPI_Comm comm, bool gpu_aware)
+  Simulation(const Scene& scene, MPI_Comm comm, bool gpu_aware, const EngineState* restart = nullptr)
       : scene_(scene),
         comm_(dup(comm)),
         grid_(make_grid(scene, comm_)),
@@ -140,7 +141,10 @@ class Simulation final : public Engine {
     balancer_ = std::make_unique<SliceGridBalancer<Real, Backend>>(comm_, grid_);
     domain_ =
         Domain<Real>{Real(scene.lo_x), Real(scene.lo_y), Real(scene.hi_x), Real(scene.hi_y), scene.boundary};
-    initialise();
+    if (restart)
+      restore(*restart);
+    else
+      initialise();
   }
   ~Simulation() override {
     migrator_.reset();
@@ -168,7 +172,7 @@ class Simulation final : public Engine {
     return all;
   }
 
-  ParticleData local_particles() const override {
+  ParticleState local_state() const override {
     const std::size_t n = store_.slots();
     std::vector<Real> x(n), y(n);
     std::vector<std::uint64_t> id(n);
@@ -182,17 +186,52 @@ class Simulation final : public Engine {
       Backend::copy_to_host(cx.data(), raw(store_.cx), n * sizeof(Real));
       Backend::copy_to_host(cy.data(), raw(store_.cy), n * sizeof(Real));
     }
-    ParticleData out;
-    out.id.reserve(n);
-    out.x.reserve(n);
-    out.y.reserve(n);
+    ParticleState out;
+    const std::size_t live = std::size_t(store_.live());
+    out.id.reserve(live);
+    out.x.reserve(live);
+    out.y.reserve(live);
+    out.cx.reserve(cx.empty() ? 0 : live);
+    out.cy.reserve(cx.empty() ? 0 : live);
     for (std::size_t i = 0; i < n; ++i)
       if (dest[i] != kHole) {
         out.id.push_back(id[i]);
-        out.x.push_back(double(x[i]) + (cx.empty() ? 0.0 : double(cx[i])));
-        out.y.push_back(double(y[i]) + (cy.empty() ? 0.0 : double(cy[i])));
+        out.x.push_back(double(x[i]));
+        out.y.push_back(double(y[i]));
+        if (!cx.empty()) {
+          out.cx.push_back(double(cx[i]));
+          out.cy.push_back(double(cy[i]));
+        }
       }
     return out;
+  }
+
+  ParticleData local_particles() const override {
+    ParticleState s = local_state();
+    ParticleData out;
+    out.id = std::move(s.id);
+    out.x = std::move(s.x);
+    out.y = std::move(s.y);
+    for (std::size_t i = 0; i < s.cx.size(); ++i) {
+      out.x[i] += s.cx[i];
+      out.y[i] += s.cy[i];
+    }
+    return out;
+  }
+
+  EngineState state() const override {
+    EngineState e;
+    e.step = step_;
+    e.particles = local_state();
+    e.px = grid_.px();
+    e.py = grid_.py();
+    e.xcuts = grid_.xcuts();
+    e.ycuts = grid_.ycuts();
+    e.resort_interval = resort_.interval();
+    e.balance_lost = auto_rule_.lost();
+    e.balance_cost = auto_rule_.cost();
+    e.load = load_;
+    return e;
   }
 
   ParticleData gather_particles(int root) const override {
@@ -298,6 +337,50 @@ class Simulation final : public Engine {
     migrator_->exchange(store_, true, setup);
     total_ = std::uint64_t(global_count());
     record_load(false);
+  }
+
+  /// Continues a saved run: this rank's share of the saved particles (bit for bit) goes
+  /// to its owner under the saved grid when the layout is the same, else under the even
+  /// grid followed by one balance when the scene balances.
+  void restore(const EngineState& r) {
+    store_.compensated = scene_.compensation == Compensation::kahan;
+    const ParticleState& p = r.particles;
+    const std::size_t n = p.size();
+    if (store_.compensated && p.cx.size() != n)
+      throw Error("restart: the saved particles carry no compensation, but the scene asks for it");
+    const bool same_layout = r.px == grid_.px() && r.py == grid_.py();
+    if (same_layout) {
+      grid_ = SliceGrid(r.px, r.py, r.xcuts, r.ycuts);
+      upload_grid();
+    }
+    store_.resize(n, rank_);
+    const auto upload = [&](auto& dst, const std::vector<double>& src) {
+      std::vector<Real> v(src.begin(), src.end());
+      Backend::copy_to_device(raw(dst), v.data(), n * sizeof(Real));
+    };
+    upload(store_.x, p.x);
+    upload(store_.y, p.y);
+    if (store_.compensated) {
+      upload(store_.cx, p.cx);
+      upload(store_.cy, p.cy);
+    }
+    Backend::copy_to_device(raw(store_.id), p.id.data(), n * sizeof(std::uint64_t));
+    thrust::fill(Backend::policy(), store_.dest.begin(), store_.dest.end(), rank_);
+    const std::size_t leavers = Backend::transform_count(
+        n, RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_, rank_});
+    PhaseTimers setup;
+    migrator_->exchange(store_, true, setup, std::int64_t(leavers));
+    step_ = r.step;
+    total_ = std::uint64_t(global_count());
+    if (r.resort_interval > 0) resort_.restore(r.resort_interval);
+    auto_rule_.restore(r.balance_lost, r.balance_cost);
+    load_ = r.load;
+    if (!same_layout && scene_.balance.mode != BalanceMode::off) {
+      rebalance();
+      record_load(true);
+    } else if (!same_layout || load_.empty()) {
+      record_load(false);
+    }
   }
 
   /// One allreduce: the fullest and the emptiest rank (the total is conserved) and the

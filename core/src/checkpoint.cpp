@@ -1,0 +1,446 @@
+// Checkpoint writing and reading (parallel HDF5); layout in docs/OUTPUT.md.
+#include "drift/checkpoint.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include "drift/error.hpp"
+#include "hdf5_file.hpp"
+
+namespace drift {
+
+namespace fs = std::filesystem;
+
+bool hdf5_built() {
+  return true;
+}
+
+std::string hdf5_version() {
+  unsigned major = 0, minor = 0, release = 0;
+  H5get_libversion(&major, &minor, &release);
+  return std::to_string(major) + "." + std::to_string(minor) + "." + std::to_string(release);
+}
+
+namespace {
+
+constexpr const char* kFormat = "drift-checkpoint";
+
+std::string checkpoint_name(std::int64_t step) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "checkpoint_%012lld.h5", static_cast<long long>(step));
+  return buf;
+}
+
+/// The step in a checkpoint file name, or -1 when the name is not one.
+std::int64_t step_of(const std::string& name) {
+  const std::string pre = "checkpoint_", post = ".h5";
+  if (name.size() <= pre.size() + post.size() || name.rfind(pre, 0) != 0 ||
+      name.compare(name.size() - post.size(), post.size(), post) != 0)
+    return -1;
+  const std::string digits = name.substr(pre.size(), name.size() - pre.size() - post.size());
+  if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) return -1;
+  return std::stoll(digits);
+}
+
+/// fsync of a file or directory by path; false (errno set) on failure.
+bool sync_path(const std::string& path, bool directory) {
+  const int fd = ::open(path.c_str(), directory ? O_RDONLY | O_DIRECTORY : O_RDONLY);
+  if (fd < 0) return false;
+  const bool ok = ::fsync(fd) == 0;
+  const int err = errno;
+  ::close(fd);
+  errno = err;
+  return ok;
+}
+
+/// The particle datasets, in file order.
+struct Field {
+  const char* name;
+  hid_t type;
+  std::size_t size;
+};
+
+template <class T>
+std::uint64_t global_checksum(const std::vector<T>& v, std::uint64_t offset, MPI_Comm comm) {
+  std::uint64_t mine = h5::checksum(v.data(), sizeof(T), offset, v.size()), all = 0;
+  MPI_Allreduce(&mine, &all, 1, MPI_UINT64_T, MPI_SUM, comm);
+  return all;
+}
+
+/// Writes a small array from rank 0 (the others take part with nothing).
+template <class T>
+bool write_small(hid_t loc, const char* name, hid_t type, const std::vector<T>& v, int rank, hid_t dxpl) {
+  return h5::write_slab(loc, name, type, v.size(), 0, rank == 0 ? v.size() : 0, v.data(), dxpl);
+}
+
+}  // namespace
+
+std::vector<std::string> list_checkpoints(const std::string& dir) {
+  std::vector<std::pair<std::int64_t, std::string>> found;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::int64_t s = step_of(e.path().filename().string());
+    if (s >= 0 && e.is_regular_file(ec)) found.emplace_back(s, e.path().string());
+  }
+  std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<std::string> out;
+  for (auto& f : found) out.push_back(std::move(f.second));
+  return out;
+}
+
+std::string write_checkpoint(const Engine& engine, const std::string& dir, int keep) {
+  h5::quiet();
+  MPI_Comm comm = engine.comm();
+  const int rank = engine.rank();
+  const EngineState st = engine.state();
+  const ParticleState& p = st.particles;
+  const bool compensated = !p.cx.empty() || engine.scene().compensation == Compensation::kahan;
+  const std::string path = dir + "/" + checkpoint_name(st.step), tmp = path + ".tmp";
+
+  h5::Status status;
+  if (rank == 0) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    status.check(!ec && fs::is_directory(dir), "cannot create checkpoint directory '" + dir + "'" +
+                                                   (ec ? ": " + ec.message() : std::string()));
+  }
+  if (const std::string err = status.agree(comm); !err.empty()) throw Error(err, 3);
+
+  std::uint64_t n = p.size(), offset = 0, total = 0;
+  MPI_Exscan(&n, &offset, 1, MPI_UINT64_T, MPI_SUM, comm);
+  if (rank == 0) offset = 0;  // MPI_Exscan leaves rank 0's result undefined
+  MPI_Allreduce(&n, &total, 1, MPI_UINT64_T, MPI_SUM, comm);
+  std::vector<std::uint64_t> sums = {global_checksum(p.id, offset, comm), global_checksum(p.x, offset, comm),
+                                     global_checksum(p.y, offset, comm)};
+  if (compensated) {
+    sums.push_back(global_checksum(p.cx, offset, comm));
+    sums.push_back(global_checksum(p.cy, offset, comm));
+  }
+
+  {
+    // Every rank makes every call below whatever failed before, so that the collective
+    // calls stay matched; the outcome is agreed at the end.
+    h5::Id fapl = h5::mpio_access(comm);
+    h5::Id file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl));
+    status.check(file.valid(), "cannot create checkpoint '" + tmp + "'");
+    h5::Id dxpl = h5::collective_transfer();
+    const auto attr = [&](const char* name, auto v) {
+      status.check(h5::write_attr(file, name, v), "cannot write attribute '" + std::string(name) + "'");
+    };
+    attr("format", std::string(kFormat));
+    attr("format_version", kCheckpointFormatVersion);
+    attr("drift_version", std::string(DRIFT_VERSION));
+    attr("step", std::int64_t(st.step));
+    attr("time", engine.time());
+    attr("count", total);
+    attr("ranks", std::int64_t(engine.nranks()));
+    attr("precision", std::string(to_string(engine.scene().precision)));
+    attr("compensated", std::int64_t(compensated ? 1 : 0));
+    attr("scene", to_toml(engine.scene()));
+    attr("resort_interval", std::int64_t(st.resort_interval));
+    attr("balance_lost", st.balance_lost);
+    attr("balance_cost", st.balance_cost);
+
+    h5::Id particles(H5Gcreate2(file, "particles", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    status.check(particles.valid(), "cannot create group /particles");
+    std::vector<Field> fields = {
+        {"id", H5T_NATIVE_UINT64, 8}, {"x", H5T_NATIVE_DOUBLE, 8}, {"y", H5T_NATIVE_DOUBLE, 8}};
+    std::vector<const void*> data = {p.id.data(), p.x.data(), p.y.data()};
+    if (compensated) {
+      fields.push_back({"cx", H5T_NATIVE_DOUBLE, 8});
+      fields.push_back({"cy", H5T_NATIVE_DOUBLE, 8});
+      data.push_back(p.cx.data());
+      data.push_back(p.cy.data());
+    }
+    for (std::size_t f = 0; f < fields.size(); ++f) {
+      const std::string what = "cannot write /particles/" + std::string(fields[f].name);
+      status.check(h5::write_slab(particles, fields[f].name, fields[f].type, total, offset, n, data[f], dxpl),
+                   what);
+      h5::Id ds(H5Dopen2(particles, fields[f].name, H5P_DEFAULT));
+      status.check(h5::write_attr(ds, "checksum", sums[f]), what);
+    }
+
+    h5::Id grid(H5Gcreate2(file, "grid", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    status.check(grid.valid() && h5::write_attr(grid, "px", std::int64_t(st.px)) &&
+                     h5::write_attr(grid, "py", std::int64_t(st.py)) &&
+                     write_small(grid, "xcuts", H5T_NATIVE_DOUBLE, st.xcuts, rank, dxpl) &&
+                     write_small(grid, "ycuts", H5T_NATIVE_DOUBLE, st.ycuts, rank, dxpl),
+                 "cannot write /grid");
+
+    // The load history, one array per column of balance.csv.
+    const std::size_t L = st.load.size();
+    std::vector<std::int64_t> lstep(L), lmax(L), lmin(L), lbal(L);
+    std::vector<double> lt(L), lmean(L), lsec(L), lbsec(L);
+    for (std::size_t i = 0; i < L; ++i) {
+      const LoadRecord& r = st.load[i];
+      lstep[i] = r.step;
+      lmax[i] = r.max;
+      lmin[i] = r.min;
+      lbal[i] = r.balanced ? 1 : 0;
+      lt[i] = r.t;
+      lmean[i] = r.max_over_mean;
+      lsec[i] = r.step_seconds;
+      lbsec[i] = r.balance_seconds;
+    }
+    h5::Id load(H5Gcreate2(file, "load", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    status.check(load.valid() && write_small(load, "step", H5T_NATIVE_INT64, lstep, rank, dxpl) &&
+                     write_small(load, "t", H5T_NATIVE_DOUBLE, lt, rank, dxpl) &&
+                     write_small(load, "max", H5T_NATIVE_INT64, lmax, rank, dxpl) &&
+                     write_small(load, "min", H5T_NATIVE_INT64, lmin, rank, dxpl) &&
+                     write_small(load, "max_over_mean", H5T_NATIVE_DOUBLE, lmean, rank, dxpl) &&
+                     write_small(load, "balanced", H5T_NATIVE_INT64, lbal, rank, dxpl) &&
+                     write_small(load, "step_seconds", H5T_NATIVE_DOUBLE, lsec, rank, dxpl) &&
+                     write_small(load, "balance_seconds", H5T_NATIVE_DOUBLE, lbsec, rank, dxpl),
+                 "cannot write /load");
+    load.reset();
+    grid.reset();
+    particles.reset();
+
+    // Everything else is on disk before the flag that says the file is complete.
+    status.check(H5Fflush(file, H5F_SCOPE_GLOBAL) >= 0, "cannot flush checkpoint '" + tmp + "'");
+    attr("complete", std::int64_t(1));
+    status.check(file.reset(), "cannot close checkpoint '" + tmp + "'");
+  }
+
+  if (rank == 0 && status.ok()) {
+    if (!sync_path(tmp, false))
+      status.check(false, "cannot sync checkpoint '" + tmp + "': " + std::strerror(errno));
+    else if (std::rename(tmp.c_str(), path.c_str()) != 0)
+      status.check(false, "cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(errno));
+    else
+      sync_path(dir, true);
+  }
+  if (const std::string err = status.agree(comm); !err.empty()) {
+    if (rank == 0) std::remove(tmp.c_str());
+    throw Error(err, 3);
+  }
+
+  // The new checkpoint is complete: now the old ones beyond `keep` may go, and any
+  // temporary file an interrupted write left behind.
+  if (rank == 0) {
+    const std::vector<std::string> all = list_checkpoints(dir);
+    for (std::size_t i = std::size_t(keep); i < all.size(); ++i) std::remove(all[i].c_str());
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir, ec)) {
+      const std::string name = e.path().filename().string();
+      if (name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0 &&
+          step_of(name.substr(0, name.size() - 4)) >= 0)
+        std::remove(e.path().c_str());
+    }
+  }
+  MPI_Barrier(comm);
+  return path;
+}
+
+namespace {
+
+/// Why `path` cannot be a checkpoint for `scene`, or "" (one process, serial access).
+std::string check_header(const std::string& path, const Scene& scene) {
+  const std::string head = "checkpoint '" + path + "'";
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return head + " does not exist";
+  if (fs::is_directory(path, ec)) return head + " is a directory";
+  if (H5Fis_hdf5(path.c_str()) <= 0) {
+    h5::last_error();
+    return head + " is not an HDF5 file";
+  }
+  h5::Id fapl = h5::serial_access();
+  h5::Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl));
+  if (!file.valid()) {
+    const std::string why = h5::last_error();
+    return head + " cannot be opened (truncated or damaged)" + (why.empty() ? "" : ": " + why);
+  }
+  std::string format, scene_text;
+  std::int64_t version = 0, complete = 0;
+  if (!h5::read_attr(file, "format", format) || format != kFormat)
+    return head + " is not a drift checkpoint (no format attribute \"" + kFormat + "\")";
+  if (!h5::read_attr(file, "format_version", version) || version != kCheckpointFormatVersion)
+    return head + " has format version " + std::to_string(version) + "; this drift reads version " +
+           std::to_string(kCheckpointFormatVersion);
+  if (!h5::read_attr(file, "complete", complete) || complete != 1)
+    return head + " is incomplete (its write did not finish)";
+  if (!h5::read_attr(file, "scene", scene_text)) return head + " has no scene";
+  // Both sides through the same TOML printing, so that only real differences count.
+  Scene saved, now;
+  try {
+    saved = parse_scene(scene_text, path);
+    now = parse_scene(to_toml(scene), scene.source);
+  } catch (const Error& e) {
+    return head + " holds a scene this drift cannot read: " + e.what();
+  }
+  const std::vector<std::string> diff = restart_mismatches(saved, now);
+  if (!diff.empty()) {
+    std::string m = head + " was written for another scene (";
+    for (std::size_t i = 0; i < diff.size(); ++i) m += (i ? "; " : "") + diff[i];
+    return m + ")";
+  }
+  return "";
+}
+
+/// Whether the file at `path` opens and says it is complete (one process).
+bool is_complete(const std::string& path) {
+  h5::Id fapl = h5::serial_access();
+  h5::Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl));
+  std::int64_t complete = 0;
+  const bool ok = file.valid() && h5::read_attr(file, "complete", complete) && complete == 1;
+  h5::last_error();
+  return ok;
+}
+
+/// Broadcasts a string from rank 0.
+std::string bcast(std::string s, MPI_Comm comm) {
+  long long n = (long long)s.size();
+  MPI_Bcast(&n, 1, MPI_LONG_LONG, 0, comm);
+  s.resize(std::size_t(n));
+  MPI_Bcast(s.data(), int(n), MPI_CHAR, 0, comm);
+  return s;
+}
+
+template <class T>
+bool read_small(hid_t loc, const char* name, hid_t type, std::vector<T>& v, hid_t dxpl) {
+  const std::int64_t n = h5::length(loc, name);
+  if (n < 0) return false;
+  v.resize(std::size_t(n));
+  return h5::read_slab(loc, name, type, 0, std::uint64_t(n), v.data(), dxpl);
+}
+
+}  // namespace
+
+Restart read_checkpoint(const std::string& where, const Scene& scene, MPI_Comm comm) {
+  h5::quiet();
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+
+  // Rank 0 picks the file and checks its header; the others wait for the verdict.
+  std::string path = where, err;
+  if (rank == 0) {
+    std::error_code ec;
+    if (fs::is_directory(where, ec)) {
+      path.clear();
+      for (const auto& f : list_checkpoints(where)) {
+        if (is_complete(f)) {
+          path = f;
+          break;
+        }
+        std::fprintf(stderr, "drift: warning: skipping incomplete checkpoint '%s'\n", f.c_str());
+      }
+      if (path.empty())
+        err = "no complete checkpoint in directory '" + where + "' (looked for checkpoint_<step>.h5)";
+    }
+    if (err.empty()) err = check_header(path, scene);
+  }
+  err = bcast(err, comm);
+  if (!err.empty()) throw Error(err, 2);
+  path = bcast(path, comm);
+
+  const std::string head = "checkpoint '" + path + "'";
+  Restart out;
+  out.path = path;
+  EngineState& st = out.state;
+  h5::Status status;
+  std::vector<std::uint64_t> stored(5, 0);
+  bool compensated = false;
+  std::uint64_t total = 0, first = 0, n = 0;
+  {
+    h5::Id fapl = h5::mpio_access(comm);
+    h5::Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl));
+    status.check(file.valid(), head + " cannot be opened");
+    h5::Id dxpl = h5::collective_transfer();
+    std::int64_t step = 0, ranks = 0, comp = 0, interval = 0, px = 0, py = 0;
+    status.check(h5::read_attr(file, "step", step) && h5::read_attr(file, "count", total) &&
+                     h5::read_attr(file, "ranks", ranks) && h5::read_attr(file, "compensated", comp) &&
+                     h5::read_attr(file, "resort_interval", interval) &&
+                     h5::read_attr(file, "balance_lost", st.balance_lost) &&
+                     h5::read_attr(file, "balance_cost", st.balance_cost),
+                 head + " lacks a root attribute");
+    st.step = step;
+    st.resort_interval = int(interval);
+    out.count = total;
+    out.saved_ranks = int(ranks);
+    compensated = comp != 0;
+
+    first = total * std::uint64_t(rank) / std::uint64_t(size);
+    n = total * std::uint64_t(rank + 1) / std::uint64_t(size) - first;
+    ParticleState& p = st.particles;
+    p.id.resize(n);
+    p.x.resize(n);
+    p.y.resize(n);
+    p.cx.resize(compensated ? n : 0);
+    p.cy.resize(compensated ? n : 0);
+    h5::Id particles(H5Gopen2(file, "particles", H5P_DEFAULT));
+    std::vector<std::pair<const char*, void*>> fields = {
+        {"id", p.id.data()}, {"x", p.x.data()}, {"y", p.y.data()}};
+    if (compensated) {
+      fields.emplace_back("cx", p.cx.data());
+      fields.emplace_back("cy", p.cy.data());
+    }
+    for (std::size_t f = 0; f < fields.size(); ++f) {
+      const std::string what = head + ": cannot read /particles/" + fields[f].first;
+      const std::int64_t len = h5::length(particles, fields[f].first);
+      status.check(len == std::int64_t(total),
+                   what + " (missing, or not " + std::to_string(total) + " elements)");
+      status.check(h5::read_slab(particles, fields[f].first, f == 0 ? H5T_NATIVE_UINT64 : H5T_NATIVE_DOUBLE,
+                                 first, n, fields[f].second, dxpl),
+                   what);
+      h5::Id ds(H5Dopen2(particles, fields[f].first, H5P_DEFAULT));
+      status.check(h5::read_attr(ds, "checksum", stored[f]), what + " (no checksum)");
+    }
+
+    h5::Id grid(H5Gopen2(file, "grid", H5P_DEFAULT));
+    status.check(grid.valid() && h5::read_attr(grid, "px", px) && h5::read_attr(grid, "py", py) &&
+                     read_small(grid, "xcuts", H5T_NATIVE_DOUBLE, st.xcuts, dxpl) &&
+                     read_small(grid, "ycuts", H5T_NATIVE_DOUBLE, st.ycuts, dxpl),
+                 head + ": cannot read /grid");
+    st.px = int(px);
+    st.py = int(py);
+
+    h5::Id load(H5Gopen2(file, "load", H5P_DEFAULT));
+    std::vector<std::int64_t> lstep, lmax, lmin, lbal;
+    std::vector<double> lt, lmean, lsec, lbsec;
+    status.check(load.valid() && read_small(load, "step", H5T_NATIVE_INT64, lstep, dxpl) &&
+                     read_small(load, "t", H5T_NATIVE_DOUBLE, lt, dxpl) &&
+                     read_small(load, "max", H5T_NATIVE_INT64, lmax, dxpl) &&
+                     read_small(load, "min", H5T_NATIVE_INT64, lmin, dxpl) &&
+                     read_small(load, "max_over_mean", H5T_NATIVE_DOUBLE, lmean, dxpl) &&
+                     read_small(load, "balanced", H5T_NATIVE_INT64, lbal, dxpl) &&
+                     read_small(load, "step_seconds", H5T_NATIVE_DOUBLE, lsec, dxpl) &&
+                     read_small(load, "balance_seconds", H5T_NATIVE_DOUBLE, lbsec, dxpl),
+                 head + ": cannot read /load");
+    const std::size_t L = lstep.size();
+    if (status.ok() && lt.size() == L && lmax.size() == L && lmin.size() == L && lmean.size() == L &&
+        lbal.size() == L && lsec.size() == L && lbsec.size() == L)
+      for (std::size_t i = 0; i < L; ++i)
+        st.load.push_back({lstep[i], lt[i], lmax[i], lmin[i], lmean[i], lbal[i] != 0, lsec[i], lbsec[i]});
+  }
+  if (const std::string e = status.agree(comm); !e.empty()) throw Error(e, 2);
+
+  // The checksums, each rank over its slab, summed over the ranks.
+  const ParticleState& p = st.particles;
+  const std::vector<std::pair<const char*, std::uint64_t>> sums = [&] {
+    std::vector<std::pair<const char*, std::uint64_t>> s = {{"id", global_checksum(p.id, first, comm)},
+                                                            {"x", global_checksum(p.x, first, comm)},
+                                                            {"y", global_checksum(p.y, first, comm)}};
+    if (compensated) {
+      s.emplace_back("cx", global_checksum(p.cx, first, comm));
+      s.emplace_back("cy", global_checksum(p.cy, first, comm));
+    }
+    return s;
+  }();
+  for (std::size_t f = 0; f < sums.size(); ++f)
+    if (sums[f].second != stored[f])
+      throw Error(head + ": checksum mismatch in /particles/" + sums[f].first + " (the file is damaged)", 2);
+  if (total != scene.initial.count)
+    throw Error(head + " holds " + std::to_string(total) + " particles; the scene has " +
+                    std::to_string(scene.initial.count),
+                2);
+  return out;
+}
+
+}  // namespace drift

@@ -1,0 +1,194 @@
+#include "hdf5_file.hpp"
+
+#include <cstring>
+
+namespace drift::h5 {
+
+void quiet() {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+}
+
+std::string last_error() {
+  std::string innermost, with_errno;
+  auto walk = [](unsigned, const H5E_error2_t* e, void* data) -> herr_t {
+    auto* out = static_cast<std::pair<std::string, std::string>*>(data);
+    if (e->desc && *e->desc) {
+      if (out->first.empty()) out->first = e->desc;  // walked from the innermost outwards
+      if (out->second.empty() && std::strstr(e->desc, "errno")) out->second = e->desc;
+    }
+    return 0;
+  };
+  std::pair<std::string, std::string> found;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, walk, &found);
+  H5Eclear2(H5E_DEFAULT);
+  innermost = found.first;
+  with_errno = found.second;
+  // HDF5 writes system errors as "... errno = 28, error message = 'No space left on device' ...".
+  if (const auto at = with_errno.find("error message = '"); at != std::string::npos) {
+    const auto from = at + 17, to = with_errno.find('\'', from);
+    if (to != std::string::npos) return with_errno.substr(from, to - from);
+  }
+  return innermost;
+}
+
+bool Status::check(bool ok, const std::string& what) {
+  if (!ok && msg_.empty()) {
+    const std::string why = last_error();
+    msg_ = why.empty() ? what : what + ": " + why;
+  }
+  return ok;
+}
+
+std::string Status::agree(MPI_Comm comm) const {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  int mine = ok() ? size : rank, first = size;
+  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm);
+  if (first == size) return "";
+  int len = rank == first ? int(msg_.size()) : 0;
+  MPI_Bcast(&len, 1, MPI_INT, first, comm);
+  std::string m = rank == first ? msg_ : std::string(std::size_t(len), ' ');
+  MPI_Bcast(m.data(), len, MPI_CHAR, first, comm);
+  return m;
+}
+
+Id mpio_access(MPI_Comm comm) {
+  Id p(H5Pcreate(H5P_FILE_ACCESS));
+  H5Pset_fapl_mpio(p, comm, MPI_INFO_NULL);
+  H5Pset_all_coll_metadata_ops(p, true);
+  H5Pset_coll_metadata_write(p, true);
+  return p;
+}
+
+Id serial_access() {
+  Id p(H5Pcreate(H5P_FILE_ACCESS));
+  H5Pset_fapl_sec2(p);
+#if H5_VERSION_GE(1, 10, 7)
+  H5Pset_file_locking(p, false, true);
+#endif
+  return p;
+}
+
+Id collective_transfer() {
+  Id p(H5Pcreate(H5P_DATASET_XFER));
+  H5Pset_dxpl_mpio(p, H5FD_MPIO_COLLECTIVE);
+  return p;
+}
+
+namespace {
+/// The file and memory selections of `n` elements at `offset` (none when n = 0).
+bool select(hid_t file_space, hid_t mem_space, std::uint64_t offset, std::uint64_t n) {
+  if (n == 0) return H5Sselect_none(file_space) >= 0 && H5Sselect_none(mem_space) >= 0;
+  const hsize_t start = offset, count = n;
+  return H5Sselect_hyperslab(file_space, H5S_SELECT_SET, &start, nullptr, &count, nullptr) >= 0;
+}
+}  // namespace
+
+bool write_slab(hid_t loc, const char* name, hid_t type, std::uint64_t total, std::uint64_t offset,
+                std::uint64_t n, const void* data, hid_t dxpl) {
+  const hsize_t dims = total, mdims = n;
+  Id file_space(H5Screate_simple(1, &dims, nullptr));
+  Id mem_space(H5Screate_simple(1, &mdims, nullptr));
+  Id ds(H5Dcreate2(loc, name, type, file_space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  if (!ds.valid() || !select(file_space, mem_space, offset, n)) return false;
+  static const std::uint64_t dummy = 0;  // some MPI-IO layers reject a null buffer
+  return H5Dwrite(ds, type, mem_space, file_space, dxpl, n ? data : &dummy) >= 0;
+}
+
+bool read_slab(hid_t loc, const char* name, hid_t type, std::uint64_t offset, std::uint64_t n, void* data,
+               hid_t dxpl) {
+  Id ds(H5Dopen2(loc, name, H5P_DEFAULT));
+  if (!ds.valid()) return false;
+  Id file_space(H5Dget_space(ds));
+  const hsize_t mdims = n;
+  Id mem_space(H5Screate_simple(1, &mdims, nullptr));
+  if (!select(file_space, mem_space, offset, n)) return false;
+  std::uint64_t dummy = 0;
+  return H5Dread(ds, type, mem_space, file_space, dxpl, n ? data : &dummy) >= 0;
+}
+
+std::int64_t length(hid_t loc, const char* name) {
+  if (H5Lexists(loc, name, H5P_DEFAULT) <= 0) return -1;
+  Id ds(H5Dopen2(loc, name, H5P_DEFAULT));
+  if (!ds.valid()) return -1;
+  Id space(H5Dget_space(ds));
+  if (H5Sget_simple_extent_ndims(space) != 1) return -1;
+  hsize_t dims = 0;
+  H5Sget_simple_extent_dims(space, &dims, nullptr);
+  return std::int64_t(dims);
+}
+
+namespace {
+bool write_attr_raw(hid_t obj, const char* name, hid_t type, const void* v) {
+  Id space(H5Screate(H5S_SCALAR));
+  if (H5Aexists(obj, name) > 0) H5Adelete(obj, name);
+  Id a(H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT));
+  return a.valid() && H5Awrite(a, type, v) >= 0;
+}
+bool read_attr_raw(hid_t obj, const char* name, hid_t type, void* v) {
+  if (H5Aexists(obj, name) <= 0) return false;
+  Id a(H5Aopen(obj, name, H5P_DEFAULT));
+  return a.valid() && H5Aread(a, type, v) >= 0;
+}
+}  // namespace
+
+bool write_attr(hid_t obj, const char* name, std::int64_t v) {
+  return write_attr_raw(obj, name, H5T_NATIVE_INT64, &v);
+}
+bool write_attr(hid_t obj, const char* name, std::uint64_t v) {
+  return write_attr_raw(obj, name, H5T_NATIVE_UINT64, &v);
+}
+bool write_attr(hid_t obj, const char* name, double v) {
+  return write_attr_raw(obj, name, H5T_NATIVE_DOUBLE, &v);
+}
+bool write_attr(hid_t obj, const char* name, const std::string& v) {
+  Id type(H5Tcopy(H5T_C_S1));
+  H5Tset_size(type, v.empty() ? 1 : v.size());
+  H5Tset_strpad(type, H5T_STR_NULLPAD);
+  const char zero = 0;
+  return write_attr_raw(obj, name, type, v.empty() ? &zero : v.data());
+}
+bool read_attr(hid_t obj, const char* name, std::int64_t& v) {
+  return read_attr_raw(obj, name, H5T_NATIVE_INT64, &v);
+}
+bool read_attr(hid_t obj, const char* name, std::uint64_t& v) {
+  return read_attr_raw(obj, name, H5T_NATIVE_UINT64, &v);
+}
+bool read_attr(hid_t obj, const char* name, double& v) {
+  return read_attr_raw(obj, name, H5T_NATIVE_DOUBLE, &v);
+}
+bool read_attr(hid_t obj, const char* name, std::string& v) {
+  if (H5Aexists(obj, name) <= 0) return false;
+  Id a(H5Aopen(obj, name, H5P_DEFAULT));
+  Id stored(H5Aget_type(a));
+  if (!a.valid() || H5Tget_class(stored) != H5T_STRING || H5Tis_variable_str(stored) > 0) return false;
+  const std::size_t size = H5Tget_size(stored);
+  Id type(H5Tcopy(H5T_C_S1));
+  H5Tset_size(type, size);
+  H5Tset_strpad(type, H5T_STR_NULLPAD);
+  std::string s(size, '\0');
+  if (H5Aread(a, type, s.data()) < 0) return false;
+  s.resize(std::strlen(s.c_str()));
+  v = s;
+  return true;
+}
+
+std::uint64_t checksum(const void* data, std::size_t elem_size, std::uint64_t offset, std::uint64_t n) {
+  // splitmix64's finaliser: a bijective mix of each (bits, index) pair.
+  const auto mix = [](std::uint64_t z) {
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+  };
+  const auto* bytes = static_cast<const unsigned char*>(data);
+  std::uint64_t sum = 0;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, bytes + i * elem_size, elem_size < 8 ? elem_size : 8);
+    sum += mix(bits ^ mix(offset + i + 0x9e3779b97f4a7c15ULL));
+  }
+  return sum;
+}
+
+}  // namespace drift::h5
