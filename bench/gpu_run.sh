@@ -14,6 +14,8 @@ mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/device.txt"
 nproc >> "$OUT/device.txt"
+# Libraries this machine lacks travel in BUILD_DIR/lib (parallel HDF5 and its codecs).
+export LD_LIBRARY_PATH="$B/../lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 ldd "$B/drift" | grep 'not found' && exit 1
 # The tests were built with absolute paths into the source tree.
 src=$(cd "$(dirname "$0")/.." && pwd)
