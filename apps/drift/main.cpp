@@ -182,7 +182,20 @@ int run(MPI_Comm comm, const RunArgs& a) {
       progress.update(engine->step(), engine->time());
       const bool final = engine->step() == scene.steps;
       if (scene.h5_every > 0 || scene.checkpoint_every > 0)
-        code = collective(comm, [&] { write_outputs(final); });
+        code = collective(comm, [&] {
+          try {
+            write_outputs(final);
+          } catch (const drift::FatalError& e) {
+            // Every rank has it; parallel HDF5 cannot shut down after it: stop the job.
+            progress.finish();
+            if (rank == 0) {
+              std::fprintf(stderr, "drift: error: %s\n", e.what());
+              std::fflush(stderr);
+              MPI_Abort(comm, e.exit_code());
+            }
+            MPI_Barrier(comm);
+          }
+        });
     }
   } catch (const std::exception& e) {
     // One rank failing mid-run cannot be recovered collectively: stop the whole job.

@@ -59,13 +59,6 @@ bool sync_path(const std::string& path, bool directory) {
   return ok;
 }
 
-/// The particle datasets, in file order.
-struct Field {
-  const char* name;
-  hid_t type;
-  std::size_t size;
-};
-
 template <class T>
 std::uint64_t global_checksum(const std::vector<T>& v, std::uint64_t offset, MPI_Comm comm) {
   std::uint64_t mine = h5::checksum(v.data(), sizeof(T), offset, v.size()), all = 0;
@@ -73,10 +66,37 @@ std::uint64_t global_checksum(const std::vector<T>& v, std::uint64_t offset, MPI
   return all;
 }
 
-/// Writes a small array from rank 0 (the others take part with nothing).
+/// One global 1-D dataset, this rank's `n` elements at `offset`, in two agreed steps
+/// (create, write), with an optional checksum attribute.
+void write_array(h5::Steps& step, hid_t loc, const std::string& where, const char* name, hid_t type,
+                 std::uint64_t total, std::uint64_t offset, std::uint64_t n, const void* data, hid_t dxpl,
+                 const std::uint64_t* checksum = nullptr) {
+  const std::string what = "cannot write " + where + name;
+  h5::Id ds;
+  step(what, [&] {
+    ds = h5::create_1d(loc, name, type, total);
+    return ds.valid();
+  });
+  step(what, [&] { return h5::write_part(ds, type, offset, n, data, dxpl); });
+  if (checksum) step(what, [&] { return h5::write_attr(ds, "checksum", *checksum); });
+  step(what, [&] { return ds.reset(); });
+}
+
+/// A small array written whole by rank 0 (the others take part with nothing).
 template <class T>
-bool write_small(hid_t loc, const char* name, hid_t type, const std::vector<T>& v, int rank, hid_t dxpl) {
-  return h5::write_slab(loc, name, type, v.size(), 0, rank == 0 ? v.size() : 0, v.data(), dxpl);
+void write_small(h5::Steps& step, hid_t loc, const std::string& where, const char* name, hid_t type,
+                 const std::vector<T>& v, int rank, hid_t dxpl) {
+  write_array(step, loc, where, name, type, v.size(), 0, rank == 0 ? v.size() : 0, v.data(), dxpl);
+}
+
+/// Creates a group in one agreed step.
+h5::Id make_group(h5::Steps& step, hid_t loc, const char* name) {
+  h5::Id g;
+  step("cannot create group /" + std::string(name), [&] {
+    g = h5::Id(H5Gcreate2(loc, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    return g.valid();
+  });
+  return g;
 }
 
 }  // namespace
@@ -100,17 +120,18 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
   const int rank = engine.rank();
   const EngineState st = engine.state();
   const ParticleState& p = st.particles;
-  const bool compensated = !p.cx.empty() || engine.scene().compensation == Compensation::kahan;
+  const bool compensated = engine.scene().compensation == Compensation::kahan;
   const std::string path = dir + "/" + checkpoint_name(st.step), tmp = path + ".tmp";
 
-  h5::Status status;
-  if (rank == 0) {
+  // Checks before HDF5 starts fail cleanly; so does the rename after it closed the file.
+  h5::Steps pre(comm, h5::Steps::reading);
+  {
     std::error_code ec;
-    fs::create_directories(dir, ec);
-    status.check(!ec && fs::is_directory(dir), "cannot create checkpoint directory '" + dir + "'" +
-                                                   (ec ? ": " + ec.message() : std::string()));
+    if (rank == 0) fs::create_directories(dir, ec);
+    pre.agree(
+        rank != 0 || (!ec && fs::is_directory(dir)),
+        "cannot create checkpoint directory '" + dir + "'" + (ec ? ": " + ec.message() : std::string()));
   }
-  if (const std::string err = status.agree(comm); !err.empty()) throw Error(err, 3);
 
   std::uint64_t n = p.size(), offset = 0, total = 0;
   MPI_Exscan(&n, &offset, 1, MPI_UINT64_T, MPI_SUM, comm);
@@ -124,14 +145,29 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
   }
 
   {
-    // Every rank makes every call below whatever failed before, so that the collective
-    // calls stay matched; the outcome is agreed at the end.
+    // The common failure, a full disk, is found before HDF5 starts (after a failure
+    // inside a parallel HDF5 write the job cannot go on: FatalError below).
+    std::string why;
+    if (rank == 0) {
+      const std::uint64_t bytes = total * (compensated ? 40 : 24) + st.load.size() * 64 + (1u << 20);
+      why = h5::room_for(dir, bytes, bytes);
+    }
+    pre.agree(why.empty(), "cannot write checkpoint '" + path + "': " + why);
+    if (!pre.ok()) throw Error(pre.message() + "; the last complete checkpoint is kept", 3);
+  }
+
+  h5::Steps step(comm, h5::Steps::writing);
+  {
     h5::Id fapl = h5::mpio_access(comm);
-    h5::Id file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl));
-    status.check(file.valid(), "cannot create checkpoint '" + tmp + "'");
     h5::Id dxpl = h5::collective_transfer();
+    h5::Id file;
+    step("cannot create checkpoint '" + tmp + "'", [&] {
+      file = h5::Id(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl));
+      return file.valid();
+    });
     const auto attr = [&](const char* name, auto v) {
-      status.check(h5::write_attr(file, name, v), "cannot write attribute '" + std::string(name) + "'");
+      step("cannot write attribute '" + std::string(name) + "' to '" + tmp + "'",
+           [&] { return h5::write_attr(file, name, v); });
     };
     attr("format", std::string(kFormat));
     attr("format_version", kCheckpointFormatVersion);
@@ -147,78 +183,81 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
     attr("balance_lost", st.balance_lost);
     attr("balance_cost", st.balance_cost);
 
-    h5::Id particles(H5Gcreate2(file, "particles", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-    status.check(particles.valid(), "cannot create group /particles");
-    std::vector<Field> fields = {
-        {"id", H5T_NATIVE_UINT64, 8}, {"x", H5T_NATIVE_DOUBLE, 8}, {"y", H5T_NATIVE_DOUBLE, 8}};
-    std::vector<const void*> data = {p.id.data(), p.x.data(), p.y.data()};
-    if (compensated) {
-      fields.push_back({"cx", H5T_NATIVE_DOUBLE, 8});
-      fields.push_back({"cy", H5T_NATIVE_DOUBLE, 8});
-      data.push_back(p.cx.data());
-      data.push_back(p.cy.data());
+    {
+      h5::Id g = make_group(step, file, "particles");
+      const std::string at = "/particles/";
+      write_array(step, g, at, "id", H5T_NATIVE_UINT64, total, offset, n, p.id.data(), dxpl, &sums[0]);
+      write_array(step, g, at, "x", H5T_NATIVE_DOUBLE, total, offset, n, p.x.data(), dxpl, &sums[1]);
+      write_array(step, g, at, "y", H5T_NATIVE_DOUBLE, total, offset, n, p.y.data(), dxpl, &sums[2]);
+      if (compensated) {
+        write_array(step, g, at, "cx", H5T_NATIVE_DOUBLE, total, offset, n, p.cx.data(), dxpl, &sums[3]);
+        write_array(step, g, at, "cy", H5T_NATIVE_DOUBLE, total, offset, n, p.cy.data(), dxpl, &sums[4]);
+      }
+      step("cannot close /particles", [&] { return g.reset(); });
     }
-    for (std::size_t f = 0; f < fields.size(); ++f) {
-      const std::string what = "cannot write /particles/" + std::string(fields[f].name);
-      status.check(h5::write_slab(particles, fields[f].name, fields[f].type, total, offset, n, data[f], dxpl),
-                   what);
-      h5::Id ds(H5Dopen2(particles, fields[f].name, H5P_DEFAULT));
-      status.check(h5::write_attr(ds, "checksum", sums[f]), what);
+    {
+      h5::Id g = make_group(step, file, "grid");
+      step("cannot write /grid", [&] {
+        return h5::write_attr(g, "px", std::int64_t(st.px)) && h5::write_attr(g, "py", std::int64_t(st.py));
+      });
+      write_small(step, g, "/grid/", "xcuts", H5T_NATIVE_DOUBLE, st.xcuts, rank, dxpl);
+      write_small(step, g, "/grid/", "ycuts", H5T_NATIVE_DOUBLE, st.ycuts, rank, dxpl);
+      step("cannot close /grid", [&] { return g.reset(); });
     }
-
-    h5::Id grid(H5Gcreate2(file, "grid", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-    status.check(grid.valid() && h5::write_attr(grid, "px", std::int64_t(st.px)) &&
-                     h5::write_attr(grid, "py", std::int64_t(st.py)) &&
-                     write_small(grid, "xcuts", H5T_NATIVE_DOUBLE, st.xcuts, rank, dxpl) &&
-                     write_small(grid, "ycuts", H5T_NATIVE_DOUBLE, st.ycuts, rank, dxpl),
-                 "cannot write /grid");
-
-    // The load history, one array per column of balance.csv.
-    const std::size_t L = st.load.size();
-    std::vector<std::int64_t> lstep(L), lmax(L), lmin(L), lbal(L);
-    std::vector<double> lt(L), lmean(L), lsec(L), lbsec(L);
-    for (std::size_t i = 0; i < L; ++i) {
-      const LoadRecord& r = st.load[i];
-      lstep[i] = r.step;
-      lmax[i] = r.max;
-      lmin[i] = r.min;
-      lbal[i] = r.balanced ? 1 : 0;
-      lt[i] = r.t;
-      lmean[i] = r.max_over_mean;
-      lsec[i] = r.step_seconds;
-      lbsec[i] = r.balance_seconds;
+    {
+      // The load history, one array per column of balance.csv.
+      const std::size_t L = st.load.size();
+      std::vector<std::int64_t> lstep(L), lmax(L), lmin(L), lbal(L);
+      std::vector<double> lt(L), lmean(L), lsec(L), lbsec(L);
+      for (std::size_t i = 0; i < L; ++i) {
+        const LoadRecord& r = st.load[i];
+        lstep[i] = r.step;
+        lmax[i] = r.max;
+        lmin[i] = r.min;
+        lbal[i] = r.balanced ? 1 : 0;
+        lt[i] = r.t;
+        lmean[i] = r.max_over_mean;
+        lsec[i] = r.step_seconds;
+        lbsec[i] = r.balance_seconds;
+      }
+      h5::Id g = make_group(step, file, "load");
+      const std::string at = "/load/";
+      write_small(step, g, at, "step", H5T_NATIVE_INT64, lstep, rank, dxpl);
+      write_small(step, g, at, "t", H5T_NATIVE_DOUBLE, lt, rank, dxpl);
+      write_small(step, g, at, "max", H5T_NATIVE_INT64, lmax, rank, dxpl);
+      write_small(step, g, at, "min", H5T_NATIVE_INT64, lmin, rank, dxpl);
+      write_small(step, g, at, "max_over_mean", H5T_NATIVE_DOUBLE, lmean, rank, dxpl);
+      write_small(step, g, at, "balanced", H5T_NATIVE_INT64, lbal, rank, dxpl);
+      write_small(step, g, at, "step_seconds", H5T_NATIVE_DOUBLE, lsec, rank, dxpl);
+      write_small(step, g, at, "balance_seconds", H5T_NATIVE_DOUBLE, lbsec, rank, dxpl);
+      step("cannot close /load", [&] { return g.reset(); });
     }
-    h5::Id load(H5Gcreate2(file, "load", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-    status.check(load.valid() && write_small(load, "step", H5T_NATIVE_INT64, lstep, rank, dxpl) &&
-                     write_small(load, "t", H5T_NATIVE_DOUBLE, lt, rank, dxpl) &&
-                     write_small(load, "max", H5T_NATIVE_INT64, lmax, rank, dxpl) &&
-                     write_small(load, "min", H5T_NATIVE_INT64, lmin, rank, dxpl) &&
-                     write_small(load, "max_over_mean", H5T_NATIVE_DOUBLE, lmean, rank, dxpl) &&
-                     write_small(load, "balanced", H5T_NATIVE_INT64, lbal, rank, dxpl) &&
-                     write_small(load, "step_seconds", H5T_NATIVE_DOUBLE, lsec, rank, dxpl) &&
-                     write_small(load, "balance_seconds", H5T_NATIVE_DOUBLE, lbsec, rank, dxpl),
-                 "cannot write /load");
-    load.reset();
-    grid.reset();
-    particles.reset();
 
     // Everything else is on disk before the flag that says the file is complete.
-    status.check(H5Fflush(file, H5F_SCOPE_GLOBAL) >= 0, "cannot flush checkpoint '" + tmp + "'");
+    step("cannot flush checkpoint '" + tmp + "'", [&] { return H5Fflush(file, H5F_SCOPE_GLOBAL) >= 0; });
     attr("complete", std::int64_t(1));
-    status.check(file.reset(), "cannot close checkpoint '" + tmp + "'");
+    step("cannot close checkpoint '" + tmp + "'", [&] { return file.reset(); });
   }
 
-  if (rank == 0 && status.ok()) {
-    if (!sync_path(tmp, false))
-      status.check(false, "cannot sync checkpoint '" + tmp + "': " + std::strerror(errno));
-    else if (std::rename(tmp.c_str(), path.c_str()) != 0)
-      status.check(false, "cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(errno));
-    else
-      sync_path(dir, true);
-  }
-  if (const std::string err = status.agree(comm); !err.empty()) {
+  if (!step.ok()) {
     if (rank == 0) std::remove(tmp.c_str());
-    throw Error(err, 3);
+    throw FatalError(step.message() + "; the last complete checkpoint is kept", 3);
+  }
+  {
+    std::string why;
+    if (rank == 0) {
+      if (!sync_path(tmp, false))
+        why = "cannot sync checkpoint '" + tmp + "': " + std::strerror(errno);
+      else if (std::rename(tmp.c_str(), path.c_str()) != 0)
+        why = "cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(errno);
+      else
+        sync_path(dir, true);
+    }
+    pre.agree(why.empty(), why);
+    if (!pre.ok()) {
+      if (rank == 0) std::remove(tmp.c_str());
+      throw Error(pre.message() + "; the last complete checkpoint is kept", 3);
+    }
   }
 
   // The new checkpoint is complete: now the old ones beyond `keep` may go, and any
@@ -302,12 +341,46 @@ std::string bcast(std::string s, MPI_Comm comm) {
   return s;
 }
 
+/// Reads `n` elements at `offset` of the 1-D dataset `name`, which must hold `total`,
+/// in agreed steps; with `checksum`, also its checksum attribute.
+void read_array(h5::Steps& step, hid_t loc, const std::string& where, const char* name, hid_t type,
+                std::int64_t total, std::uint64_t offset, std::uint64_t n, void* data, hid_t dxpl,
+                std::uint64_t* checksum = nullptr) {
+  const std::string what = where + name;
+  h5::Id ds;
+  step("cannot read " + what, [&] {
+    ds = h5::Id(H5Lexists(loc, name, H5P_DEFAULT) > 0 ? H5Dopen2(loc, name, H5P_DEFAULT) : H5I_INVALID_HID);
+    return ds.valid();
+  });
+  step(what + " does not hold " + std::to_string(total) + " elements",
+       [&] { return h5::length(ds) == total; });
+  step("cannot read " + what, [&] { return h5::read_part(ds, type, offset, n, data, dxpl); });
+  if (checksum) step(what + " has no checksum", [&] { return h5::read_attr(ds, "checksum", *checksum); });
+  step("cannot close " + what, [&] { return ds.reset(); });
+}
+
+/// A small array read whole on every rank.
 template <class T>
-bool read_small(hid_t loc, const char* name, hid_t type, std::vector<T>& v, hid_t dxpl) {
-  const std::int64_t n = h5::length(loc, name);
-  if (n < 0) return false;
-  v.resize(std::size_t(n));
-  return h5::read_slab(loc, name, type, 0, std::uint64_t(n), v.data(), dxpl);
+void read_small(h5::Steps& step, hid_t loc, const std::string& where, const char* name, hid_t type,
+                std::vector<T>& v, hid_t dxpl) {
+  std::int64_t len = -1;
+  step("cannot read " + where + name, [&] {
+    h5::Id ds(H5Lexists(loc, name, H5P_DEFAULT) > 0 ? H5Dopen2(loc, name, H5P_DEFAULT) : H5I_INVALID_HID);
+    len = ds.valid() ? h5::length(ds) : -1;
+    return len >= 0;
+  });
+  if (!step.ok()) return;
+  v.resize(std::size_t(len));
+  read_array(step, loc, where, name, type, len, 0, std::uint64_t(len), v.data(), dxpl);
+}
+
+h5::Id open_group(h5::Steps& step, hid_t loc, const std::string& head, const char* name) {
+  h5::Id g;
+  step(head + " has no group /" + name, [&] {
+    g = h5::Id(H5Lexists(loc, name, H5P_DEFAULT) > 0 ? H5Gopen2(loc, name, H5P_DEFAULT) : H5I_INVALID_HID);
+    return g.valid();
+  });
+  return g;
 }
 
 }  // namespace
@@ -344,23 +417,27 @@ Restart read_checkpoint(const std::string& where, const Scene& scene, MPI_Comm c
   Restart out;
   out.path = path;
   EngineState& st = out.state;
-  h5::Status status;
+  h5::Steps step(comm, h5::Steps::reading);
   std::vector<std::uint64_t> stored(5, 0);
   bool compensated = false;
   std::uint64_t total = 0, first = 0, n = 0;
   {
     h5::Id fapl = h5::mpio_access(comm);
-    h5::Id file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl));
-    status.check(file.valid(), head + " cannot be opened");
     h5::Id dxpl = h5::collective_transfer();
-    std::int64_t step = 0, ranks = 0, comp = 0, interval = 0, px = 0, py = 0;
-    status.check(h5::read_attr(file, "step", step) && h5::read_attr(file, "count", total) &&
-                     h5::read_attr(file, "ranks", ranks) && h5::read_attr(file, "compensated", comp) &&
-                     h5::read_attr(file, "resort_interval", interval) &&
-                     h5::read_attr(file, "balance_lost", st.balance_lost) &&
-                     h5::read_attr(file, "balance_cost", st.balance_cost),
-                 head + " lacks a root attribute");
-    st.step = step;
+    h5::Id file;
+    step(head + " cannot be opened", [&] {
+      file = h5::Id(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl));
+      return file.valid();
+    });
+    std::int64_t saved_step = 0, ranks = 0, comp = 0, interval = 0, px = 0, py = 0;
+    step(head + " lacks a root attribute", [&] {
+      return h5::read_attr(file, "step", saved_step) && h5::read_attr(file, "count", total) &&
+             h5::read_attr(file, "ranks", ranks) && h5::read_attr(file, "compensated", comp) &&
+             h5::read_attr(file, "resort_interval", interval) &&
+             h5::read_attr(file, "balance_lost", st.balance_lost) &&
+             h5::read_attr(file, "balance_cost", st.balance_cost);
+    });
+    st.step = saved_step;
     st.resort_interval = int(interval);
     out.count = total;
     out.saved_ranks = int(ranks);
@@ -374,52 +451,51 @@ Restart read_checkpoint(const std::string& where, const Scene& scene, MPI_Comm c
     p.y.resize(n);
     p.cx.resize(compensated ? n : 0);
     p.cy.resize(compensated ? n : 0);
-    h5::Id particles(H5Gopen2(file, "particles", H5P_DEFAULT));
-    std::vector<std::pair<const char*, void*>> fields = {
-        {"id", p.id.data()}, {"x", p.x.data()}, {"y", p.y.data()}};
-    if (compensated) {
-      fields.emplace_back("cx", p.cx.data());
-      fields.emplace_back("cy", p.cy.data());
+    const std::int64_t N = std::int64_t(total);
+    {
+      h5::Id g = open_group(step, file, head, "particles");
+      const std::string at = head + ": /particles/";
+      read_array(step, g, at, "id", H5T_NATIVE_UINT64, N, first, n, p.id.data(), dxpl, &stored[0]);
+      read_array(step, g, at, "x", H5T_NATIVE_DOUBLE, N, first, n, p.x.data(), dxpl, &stored[1]);
+      read_array(step, g, at, "y", H5T_NATIVE_DOUBLE, N, first, n, p.y.data(), dxpl, &stored[2]);
+      if (compensated) {
+        read_array(step, g, at, "cx", H5T_NATIVE_DOUBLE, N, first, n, p.cx.data(), dxpl, &stored[3]);
+        read_array(step, g, at, "cy", H5T_NATIVE_DOUBLE, N, first, n, p.cy.data(), dxpl, &stored[4]);
+      }
     }
-    for (std::size_t f = 0; f < fields.size(); ++f) {
-      const std::string what = head + ": cannot read /particles/" + fields[f].first;
-      const std::int64_t len = h5::length(particles, fields[f].first);
-      status.check(len == std::int64_t(total),
-                   what + " (missing, or not " + std::to_string(total) + " elements)");
-      status.check(h5::read_slab(particles, fields[f].first, f == 0 ? H5T_NATIVE_UINT64 : H5T_NATIVE_DOUBLE,
-                                 first, n, fields[f].second, dxpl),
-                   what);
-      h5::Id ds(H5Dopen2(particles, fields[f].first, H5P_DEFAULT));
-      status.check(h5::read_attr(ds, "checksum", stored[f]), what + " (no checksum)");
+    {
+      h5::Id g = open_group(step, file, head, "grid");
+      step(head + ": /grid lacks px or py",
+           [&] { return h5::read_attr(g, "px", px) && h5::read_attr(g, "py", py); });
+      read_small(step, g, head + ": /grid/", "xcuts", H5T_NATIVE_DOUBLE, st.xcuts, dxpl);
+      read_small(step, g, head + ": /grid/", "ycuts", H5T_NATIVE_DOUBLE, st.ycuts, dxpl);
+      st.px = int(px);
+      st.py = int(py);
     }
-
-    h5::Id grid(H5Gopen2(file, "grid", H5P_DEFAULT));
-    status.check(grid.valid() && h5::read_attr(grid, "px", px) && h5::read_attr(grid, "py", py) &&
-                     read_small(grid, "xcuts", H5T_NATIVE_DOUBLE, st.xcuts, dxpl) &&
-                     read_small(grid, "ycuts", H5T_NATIVE_DOUBLE, st.ycuts, dxpl),
-                 head + ": cannot read /grid");
-    st.px = int(px);
-    st.py = int(py);
-
-    h5::Id load(H5Gopen2(file, "load", H5P_DEFAULT));
-    std::vector<std::int64_t> lstep, lmax, lmin, lbal;
-    std::vector<double> lt, lmean, lsec, lbsec;
-    status.check(load.valid() && read_small(load, "step", H5T_NATIVE_INT64, lstep, dxpl) &&
-                     read_small(load, "t", H5T_NATIVE_DOUBLE, lt, dxpl) &&
-                     read_small(load, "max", H5T_NATIVE_INT64, lmax, dxpl) &&
-                     read_small(load, "min", H5T_NATIVE_INT64, lmin, dxpl) &&
-                     read_small(load, "max_over_mean", H5T_NATIVE_DOUBLE, lmean, dxpl) &&
-                     read_small(load, "balanced", H5T_NATIVE_INT64, lbal, dxpl) &&
-                     read_small(load, "step_seconds", H5T_NATIVE_DOUBLE, lsec, dxpl) &&
-                     read_small(load, "balance_seconds", H5T_NATIVE_DOUBLE, lbsec, dxpl),
-                 head + ": cannot read /load");
-    const std::size_t L = lstep.size();
-    if (status.ok() && lt.size() == L && lmax.size() == L && lmin.size() == L && lmean.size() == L &&
-        lbal.size() == L && lsec.size() == L && lbsec.size() == L)
-      for (std::size_t i = 0; i < L; ++i)
-        st.load.push_back({lstep[i], lt[i], lmax[i], lmin[i], lmean[i], lbal[i] != 0, lsec[i], lbsec[i]});
+    {
+      h5::Id g = open_group(step, file, head, "load");
+      const std::string at = head + ": /load/";
+      std::vector<std::int64_t> lstep, lmax, lmin, lbal;
+      std::vector<double> lt, lmean, lsec, lbsec;
+      read_small(step, g, at, "step", H5T_NATIVE_INT64, lstep, dxpl);
+      read_small(step, g, at, "t", H5T_NATIVE_DOUBLE, lt, dxpl);
+      read_small(step, g, at, "max", H5T_NATIVE_INT64, lmax, dxpl);
+      read_small(step, g, at, "min", H5T_NATIVE_INT64, lmin, dxpl);
+      read_small(step, g, at, "max_over_mean", H5T_NATIVE_DOUBLE, lmean, dxpl);
+      read_small(step, g, at, "balanced", H5T_NATIVE_INT64, lbal, dxpl);
+      read_small(step, g, at, "step_seconds", H5T_NATIVE_DOUBLE, lsec, dxpl);
+      read_small(step, g, at, "balance_seconds", H5T_NATIVE_DOUBLE, lbsec, dxpl);
+      const std::size_t L = lstep.size();
+      step(head + ": the arrays of /load differ in length", [&] {
+        return lt.size() == L && lmax.size() == L && lmin.size() == L && lmean.size() == L &&
+               lbal.size() == L && lsec.size() == L && lbsec.size() == L;
+      });
+      if (step.ok())
+        for (std::size_t i = 0; i < L; ++i)
+          st.load.push_back({lstep[i], lt[i], lmax[i], lmin[i], lmean[i], lbal[i] != 0, lsec[i], lbsec[i]});
+    }
   }
-  if (const std::string e = status.agree(comm); !e.empty()) throw Error(e, 2);
+  if (!step.ok()) throw Error(step.message(), 2);
 
   // The checksums, each rank over its slab, summed over the ranks.
   const ParticleState& p = st.particles;

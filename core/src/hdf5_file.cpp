@@ -1,5 +1,9 @@
 #include "hdf5_file.hpp"
 
+#include <sys/resource.h>
+#include <sys/statvfs.h>
+
+#include <cerrno>
 #include <cstring>
 
 namespace drift::h5 {
@@ -31,26 +35,48 @@ std::string last_error() {
   return innermost;
 }
 
-bool Status::check(bool ok, const std::string& what) {
-  if (!ok && msg_.empty()) {
-    const std::string why = last_error();
-    msg_ = why.empty() ? what : what + ": " + why;
+bool Steps::agree(bool mine, const std::string& what) {
+  if (!ok_) return false;
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm_, &rank);
+  MPI_Comm_size(comm_, &size);
+  int me = mine ? size : rank, first = size;
+  MPI_Allreduce(&me, &first, 1, MPI_INT, MPI_MIN, comm_);
+  if (first == size) return true;
+  ok_ = false;
+  if (mode_ == writing) Id::abandon_all();
+  std::string m;
+  if (rank == first) {
+    std::string why = last_error();
+    if (why.empty() && errno_ != 0) why = std::strerror(errno_);
+    m = why.empty() ? what : what + ": " + why;
   }
-  return ok;
+  int len = int(m.size());
+  MPI_Bcast(&len, 1, MPI_INT, first, comm_);
+  m.resize(std::size_t(len));
+  MPI_Bcast(m.data(), len, MPI_CHAR, first, comm_);
+  msg_ = m;
+  return false;
 }
 
-std::string Status::agree(MPI_Comm comm) const {
-  int rank = 0, size = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &size);
-  int mine = ok() ? size : rank, first = size;
-  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm);
-  if (first == size) return "";
-  int len = rank == first ? int(msg_.size()) : 0;
-  MPI_Bcast(&len, 1, MPI_INT, first, comm);
-  std::string m = rank == first ? msg_ : std::string(std::size_t(len), ' ');
-  MPI_Bcast(m.data(), len, MPI_CHAR, first, comm);
-  return m;
+std::string room_for(const std::string& dir, std::uint64_t bytes, std::uint64_t file_size) {
+  const auto mib = [](std::uint64_t b) {
+    return b < (1u << 20) ? std::to_string((b + 1023) >> 10) + " KiB"
+                          : std::to_string((b + (1u << 20) - 1) >> 20) + " MiB";
+  };
+  struct statvfs fs {};
+  if (::statvfs(dir.c_str(), &fs) == 0) {
+    const std::uint64_t avail = std::uint64_t(fs.f_bavail) * std::uint64_t(fs.f_frsize);
+    if (avail < bytes)
+      return "No space left on device ('" + dir + "' has " + mib(avail) + " free, the write needs about " +
+             mib(bytes) + ")";
+  }
+  struct rlimit lim {};
+  if (::getrlimit(RLIMIT_FSIZE, &lim) == 0 && lim.rlim_cur != RLIM_INFINITY &&
+      std::uint64_t(lim.rlim_cur) < file_size)
+    return "File too large (the file would reach about " + mib(file_size) +
+           "; this process may write files up to " + mib(std::uint64_t(lim.rlim_cur)) + ": ulimit -f)";
+  return "";
 }
 
 Id mpio_access(MPI_Comm comm) {
@@ -85,35 +111,33 @@ bool select(hid_t file_space, hid_t mem_space, std::uint64_t offset, std::uint64
 }
 }  // namespace
 
-bool write_slab(hid_t loc, const char* name, hid_t type, std::uint64_t total, std::uint64_t offset,
-                std::uint64_t n, const void* data, hid_t dxpl) {
-  const hsize_t dims = total, mdims = n;
-  Id file_space(H5Screate_simple(1, &dims, nullptr));
+Id create_1d(hid_t loc, const char* name, hid_t type, std::uint64_t total) {
+  const hsize_t dims = total;
+  Id space(H5Screate_simple(1, &dims, nullptr));
+  return Id(H5Dcreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+}
+
+bool write_part(hid_t ds, hid_t type, std::uint64_t offset, std::uint64_t n, const void* data, hid_t dxpl) {
+  Id file_space(H5Dget_space(ds));
+  const hsize_t mdims = n;
   Id mem_space(H5Screate_simple(1, &mdims, nullptr));
-  Id ds(H5Dcreate2(loc, name, type, file_space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-  if (!ds.valid() || !select(file_space, mem_space, offset, n)) return false;
+  if (!file_space.valid() || !select(file_space, mem_space, offset, n)) return false;
   static const std::uint64_t dummy = 0;  // some MPI-IO layers reject a null buffer
   return H5Dwrite(ds, type, mem_space, file_space, dxpl, n ? data : &dummy) >= 0;
 }
 
-bool read_slab(hid_t loc, const char* name, hid_t type, std::uint64_t offset, std::uint64_t n, void* data,
-               hid_t dxpl) {
-  Id ds(H5Dopen2(loc, name, H5P_DEFAULT));
-  if (!ds.valid()) return false;
+bool read_part(hid_t ds, hid_t type, std::uint64_t offset, std::uint64_t n, void* data, hid_t dxpl) {
   Id file_space(H5Dget_space(ds));
   const hsize_t mdims = n;
   Id mem_space(H5Screate_simple(1, &mdims, nullptr));
-  if (!select(file_space, mem_space, offset, n)) return false;
+  if (!file_space.valid() || !select(file_space, mem_space, offset, n)) return false;
   std::uint64_t dummy = 0;
   return H5Dread(ds, type, mem_space, file_space, dxpl, n ? data : &dummy) >= 0;
 }
 
-std::int64_t length(hid_t loc, const char* name) {
-  if (H5Lexists(loc, name, H5P_DEFAULT) <= 0) return -1;
-  Id ds(H5Dopen2(loc, name, H5P_DEFAULT));
-  if (!ds.valid()) return -1;
+std::int64_t length(hid_t ds) {
   Id space(H5Dget_space(ds));
-  if (H5Sget_simple_extent_ndims(space) != 1) return -1;
+  if (!space.valid() || H5Sget_simple_extent_ndims(space) != 1) return -1;
   hsize_t dims = 0;
   H5Sget_simple_extent_dims(space, &dims, nullptr);
   return std::int64_t(dims);

@@ -1,12 +1,12 @@
 // Small RAII layer over the HDF5 C API for the checkpoint and snapshot writers
-// (private to drift::core). Every call's failure is recorded, not thrown, so that
-// all ranks go through the same sequence of collective HDF5 calls whatever fails;
-// the caller agrees on the outcome with one allreduce at the end (H5Ok::agree).
+// (private to drift::core). HDF5 reports failures per rank, while most calls of
+// parallel HDF5 are collective: Steps makes every rank take the same path.
 #pragma once
 
 #include <hdf5.h>
 #include <mpi.h>
 
+#include <cerrno>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -30,12 +30,18 @@ class Id {
     return *this;
   }
   ~Id() { reset(); }
+  /// From now on no Id closes its object (see abandon_files).
+  static void abandon_all() { abandoned() = true; }
   hid_t get() const { return id_; }
   operator hid_t() const { return id_; }
   bool valid() const { return id_ >= 0; }
   /// Closes now; returns false if the close failed (a file's close flushes it).
   bool reset() {
     if (id_ < 0) return true;
+    if (abandoned()) {
+      id_ = H5I_INVALID_HID;
+      return false;
+    }
     herr_t r = 0;
     switch (H5Iget_type(id_)) {
       case H5I_FILE:
@@ -68,6 +74,10 @@ class Id {
   }
 
  private:
+  static bool& abandoned() {
+    static bool a = false;
+    return a;
+  }
   hid_t id_ = H5I_INVALID_HID;
 };
 
@@ -78,19 +88,47 @@ void quiet();
 /// one, e.g. "No space left on device"); "" when the stack is empty.
 std::string last_error();
 
-/// The first failure on this rank, and the agreement of all ranks on the outcome.
-class Status {
+/// A sequence of HDF5 calls made in step on every rank. Each step runs only while all
+/// steps so far succeeded on every rank, and its outcome is agreed at once (one
+/// allreduce), so the collective calls stay matched whatever fails where: no rank
+/// goes on to a collective call that another rank skips.
+///
+/// Once a step of a writing sequence failed, parallel HDF5 cannot close the file
+/// collectively (its ranks would wait in different internal collectives): the files
+/// are abandoned (Id::abandon_all) and the caller throws FatalError so that the job
+/// is stopped. A reading sequence closes normally.
+class Steps {
  public:
-  /// Records `what` (with HDF5's reason) if `ok` is false and nothing failed before.
-  bool check(bool ok, const std::string& what);
-  bool ok() const { return msg_.empty(); }
+  enum Mode { reading, writing };
+  Steps(MPI_Comm comm, Mode mode) : comm_(comm), mode_(mode) {}
+  /// Runs `f` (returning true on success) if every step so far succeeded everywhere;
+  /// on failure anywhere, records `what` with HDF5's reason from the lowest failing rank.
+  template <class F>
+  bool operator()(const std::string& what, F&& f) {
+    if (!ok_) return false;
+    errno = 0;
+    const bool mine = f();
+    errno_ = errno;
+    return agree(mine, what);
+  }
+  /// Agrees on an outcome computed elsewhere (e.g. on rank 0 only).
+  bool agree(bool mine, const std::string& what);
+  bool ok() const { return ok_; }
+  /// The failure, the same text on every rank ("" while all is well).
   const std::string& message() const { return msg_; }
-  /// Collective: "" when every rank succeeded, else the message of the lowest failing rank.
-  std::string agree(MPI_Comm comm) const;
 
  private:
+  MPI_Comm comm_;
+  Mode mode_;
+  int errno_ = 0;  ///< errno after the last step (MPI-IO failures often leave HDF5's stack bare)
+  bool ok_ = true;
   std::string msg_;
 };
+
+/// Why a file of `bytes` more cannot be written in `dir` ("" when it fits): the free
+/// space of the file system and this process's file-size limit (RLIMIT_FSIZE), checked
+/// before a write so that the common case of a full disk fails cleanly.
+std::string room_for(const std::string& dir, std::uint64_t bytes, std::uint64_t file_size);
 
 /// File access through MPI-IO on `comm` (collective opens, creates and closes).
 Id mpio_access(MPI_Comm comm);
@@ -99,15 +137,15 @@ Id serial_access();
 /// Collective data transfers.
 Id collective_transfer();
 
-/// Writes a 1-D dataset `name` of `total` elements of `type`, this rank's `n` at `offset`
-/// (collective; a rank with n = 0 takes part with an empty selection).
-bool write_slab(hid_t loc, const char* name, hid_t type, std::uint64_t total, std::uint64_t offset,
-                std::uint64_t n, const void* data, hid_t dxpl);
-/// Reads `n` elements at `offset` of the 1-D dataset `name` (collective with dxpl).
-bool read_slab(hid_t loc, const char* name, hid_t type, std::uint64_t offset, std::uint64_t n, void* data,
-               hid_t dxpl);
-/// The length of the 1-D dataset `name`; -1 if it is missing or not 1-D.
-std::int64_t length(hid_t loc, const char* name);
+/// Creates a 1-D dataset of `total` elements (collective).
+Id create_1d(hid_t loc, const char* name, hid_t type, std::uint64_t total);
+/// Writes this rank's `n` elements at `offset` (collective with dxpl; a rank with n = 0
+/// takes part with an empty selection).
+bool write_part(hid_t ds, hid_t type, std::uint64_t offset, std::uint64_t n, const void* data, hid_t dxpl);
+/// Reads `n` elements at `offset` (collective with dxpl).
+bool read_part(hid_t ds, hid_t type, std::uint64_t offset, std::uint64_t n, void* data, hid_t dxpl);
+/// The length of a 1-D dataset; -1 if it is not 1-D.
+std::int64_t length(hid_t ds);
 
 bool write_attr(hid_t obj, const char* name, std::int64_t v);
 bool write_attr(hid_t obj, const char* name, std::uint64_t v);

@@ -21,39 +21,42 @@ std::string group_name(std::size_t k) {
 SnapshotSeries::SnapshotSeries(MPI_Comm comm, const std::string& out_dir, std::int64_t restart_step)
     : comm_(comm), h5_(out_dir + "/particles.h5part"), xmf_(out_dir + "/particles.xmf") {
   h5::quiet();
-  h5::Status status;
+  h5::Steps step(comm_, h5::Steps::writing);
+  h5::Id fapl = h5::mpio_access(comm_);
+  h5::Id file;
   std::error_code ec;
   if (restart_step >= 0 && fs::exists(h5_, ec)) {
     // Keep Step#0.. up to the restart step; later groups are unlinked.
-    h5::Id fapl = h5::mpio_access(comm_);
-    h5::Id file(H5Fopen(h5_.c_str(), H5F_ACC_RDWR, fapl));
-    status.check(file.valid(), "cannot open snapshot file '" + h5_ + "' to continue it");
-    for (std::size_t k = 0; file.valid(); ++k) {
+    step("cannot open snapshot file '" + h5_ + "' to continue it", [&] {
+      file = h5::Id(H5Fopen(h5_.c_str(), H5F_ACC_RDWR, fapl));
+      return file.valid();
+    });
+    for (std::size_t k = 0; step.ok(); ++k) {
       const std::string g = group_name(k);
       if (H5Lexists(file, g.c_str(), H5P_DEFAULT) <= 0) break;
-      h5::Id grp(H5Gopen2(file, g.c_str(), H5P_DEFAULT));
       Entry e{0, 0, 0};
-      status.check(h5::read_attr(grp, "Step", e.step) && h5::read_attr(grp, "TimeValue", e.t),
-                   "snapshot file '" + h5_ + "': " + g + " lacks its Step or TimeValue");
-      const std::int64_t n = h5::length(grp, "x");
-      e.count = n > 0 ? std::uint64_t(n) : 0;
-      grp.reset();
-      if (!status.ok()) break;
-      if (e.step > restart_step) {
-        status.check(H5Ldelete(file, g.c_str(), H5P_DEFAULT) >= 0,
-                     "cannot drop " + g + " from '" + h5_ + "'");
-        continue;
-      }
-      steps_.push_back(e);
+      step("snapshot file '" + h5_ + "': " + g + " lacks its Step, TimeValue or x", [&] {
+        h5::Id grp(H5Gopen2(file, g.c_str(), H5P_DEFAULT));
+        h5::Id x(grp.valid() ? H5Dopen2(grp, "x", H5P_DEFAULT) : H5I_INVALID_HID);
+        const std::int64_t n = x.valid() ? h5::length(x) : -1;
+        e.count = n > 0 ? std::uint64_t(n) : 0;
+        return n >= 0 && h5::read_attr(grp, "Step", e.step) && h5::read_attr(grp, "TimeValue", e.t);
+      });
+      if (!step.ok()) break;
+      if (e.step > restart_step)
+        step("cannot drop " + g + " from '" + h5_ + "'",
+             [&] { return H5Ldelete(file, g.c_str(), H5P_DEFAULT) >= 0; });
+      else
+        steps_.push_back(e);
     }
-    status.check(file.reset(), "cannot close '" + h5_ + "'");
   } else {
-    h5::Id fapl = h5::mpio_access(comm_);
-    h5::Id file(H5Fcreate(h5_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl));
-    status.check(file.valid(), "cannot create snapshot file '" + h5_ + "'");
-    status.check(file.reset(), "cannot close '" + h5_ + "'");
+    step("cannot create snapshot file '" + h5_ + "'", [&] {
+      file = h5::Id(H5Fcreate(h5_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl));
+      return file.valid();
+    });
   }
-  if (const std::string err = status.agree(comm_); !err.empty()) throw Error(err, 3);
+  step("cannot close '" + h5_ + "'", [&] { return file.reset(); });
+  if (!step.ok()) throw FatalError(step.message(), 3);
 }
 
 void SnapshotSeries::write(const Engine& engine) {
@@ -66,25 +69,49 @@ void SnapshotSeries::write(const Engine& engine) {
   MPI_Allreduce(&n, &total, 1, MPI_UINT64_T, MPI_SUM, comm_);
 
   const std::string g = group_name(steps_.size());
-  h5::Status status;
+  const std::string what = "cannot write snapshot " + g + " to '" + h5_ + "'";
+  {
+    h5::Steps pre(comm_, h5::Steps::reading);
+    std::string why;
+    if (rank == 0) {
+      const std::uint64_t bytes = total * 24 + (64u << 10);
+      std::error_code ec;
+      const std::uint64_t now = fs::exists(h5_, ec) ? std::uint64_t(fs::file_size(h5_, ec)) : 0;
+      why = h5::room_for(fs::path(h5_).parent_path().string(), bytes, now + bytes);
+    }
+    pre.agree(why.empty(), what + ": " + why);
+    if (!pre.ok()) throw Error(pre.message(), 3);
+  }
+  h5::Steps step(comm_, h5::Steps::writing);
   {
     h5::Id fapl = h5::mpio_access(comm_);
-    h5::Id file(H5Fopen(h5_.c_str(), H5F_ACC_RDWR, fapl));
-    status.check(file.valid(), "cannot open snapshot file '" + h5_ + "'");
-    h5::Id grp(H5Gcreate2(file, g.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-    status.check(grp.valid(), "cannot create " + g + " in '" + h5_ + "'");
     h5::Id dxpl = h5::collective_transfer();
-    const std::string what = "cannot write snapshot " + g + " to '" + h5_ + "'";
-    status.check(h5::write_attr(grp, "TimeValue", engine.time()) &&
-                     h5::write_attr(grp, "Step", std::int64_t(engine.step())),
-                 what);
-    status.check(h5::write_slab(grp, "x", H5T_NATIVE_DOUBLE, total, offset, n, p.x.data(), dxpl), what);
-    status.check(h5::write_slab(grp, "y", H5T_NATIVE_DOUBLE, total, offset, n, p.y.data(), dxpl), what);
-    status.check(h5::write_slab(grp, "id", H5T_NATIVE_UINT64, total, offset, n, p.id.data(), dxpl), what);
-    grp.reset();
-    status.check(file.reset(), "cannot close '" + h5_ + "'");
+    h5::Id file, grp;
+    step("cannot open snapshot file '" + h5_ + "'", [&] {
+      file = h5::Id(H5Fopen(h5_.c_str(), H5F_ACC_RDWR, fapl));
+      return file.valid();
+    });
+    step(what, [&] {
+      grp = h5::Id(H5Gcreate2(file, g.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+      return grp.valid() && h5::write_attr(grp, "TimeValue", engine.time()) &&
+             h5::write_attr(grp, "Step", std::int64_t(engine.step()));
+    });
+    const auto array = [&](const char* name, hid_t type, const void* data) {
+      h5::Id ds;
+      step(what, [&] {
+        ds = h5::create_1d(grp, name, type, total);
+        return ds.valid();
+      });
+      step(what, [&] { return h5::write_part(ds, type, offset, n, data, dxpl); });
+      step(what, [&] { return ds.reset(); });
+    };
+    array("x", H5T_NATIVE_DOUBLE, p.x.data());
+    array("y", H5T_NATIVE_DOUBLE, p.y.data());
+    array("id", H5T_NATIVE_UINT64, p.id.data());
+    step(what, [&] { return grp.reset(); });
+    step("cannot close '" + h5_ + "'", [&] { return file.reset(); });
   }
-  if (const std::string err = status.agree(comm_); !err.empty()) throw Error(err, 3);
+  if (!step.ok()) throw FatalError(step.message(), 3);
   steps_.push_back({engine.step(), engine.time(), total});
   std::string err;
   if (rank == 0) try {
@@ -92,9 +119,9 @@ void SnapshotSeries::write(const Engine& engine) {
     } catch (const Error& e) {
       err = e.what();
     }
-  h5::Status x;
-  x.check(err.empty(), err);
-  if (const std::string e = x.agree(comm_); !e.empty()) throw Error(e, 3);
+  h5::Steps sidecar(comm_, h5::Steps::reading);
+  sidecar.agree(err.empty(), err);
+  if (!sidecar.ok()) throw Error(sidecar.message(), 3);
 }
 
 void SnapshotSeries::write_xdmf() const {

@@ -18,4 +18,12 @@ class Error : public std::runtime_error {
   int exit_code_;
 };
 
+/// A failure halfway through a collective library operation (a parallel HDF5 write that
+/// failed on some rank): the library cannot finish or shut down cleanly, so the caller
+/// reports the message and stops the job (MPI_Abort with exit_code()).
+class FatalError : public Error {
+ public:
+  using Error::Error;
+};
+
 }  // namespace drift
