@@ -28,7 +28,8 @@ add_mpi_test(accuracy test_accuracy NP 1)
 
 add_executable(test_cli test_cli.cpp)
 target_link_libraries(test_cli PRIVATE GTest::gtest_main drift_warnings)
-target_compile_definitions(test_cli PRIVATE DRIFT_BIN="$<TARGET_FILE:drift>")
+target_compile_definitions(test_cli PRIVATE DRIFT_BIN="$<TARGET_FILE:drift>" MPIEXEC="${MPIEXEC_EXECUTABLE}"
+  $<$<BOOL:${DRIFT_HAVE_HDF5}>:DRIFT_HAVE_HDF5>)
 add_dependencies(test_cli drift)
 add_test(NAME cli COMMAND test_cli)
 set_tests_properties(cli PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600)
@@ -51,4 +52,10 @@ if(DRIFT_HAVE_HDF5)
   target_include_directories(test_checkpoint SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
   target_link_libraries(test_checkpoint PRIVATE ${HDF5_C_LIBRARIES})
   add_mpi_test(checkpoint test_checkpoint NP 1 2 3)
+endif()
+if(DRIFT_HAVE_HDF5)
+  add_test(NAME checkpoint_sigkill
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_during_checkpoint.sh $<TARGET_FILE:drift>
+            ${MPIEXEC_EXECUTABLE} ${PROJECT_SOURCE_DIR}/data/scenes/vortex.toml)
+  set_tests_properties(checkpoint_sigkill PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600)
 endif()

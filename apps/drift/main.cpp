@@ -128,8 +128,8 @@ int run(MPI_Comm comm, const RunArgs& a) {
   if (code) return code;
   code = collective(comm, [&] {
     if (rank == 0) {
-      drift::prepare_output_dir(out);
       if (scene.checkpoint_every > 0) drift::prepare_output_dir(checkpoints);
+      drift::prepare_output_dir(out);
     }
   });
   if (code) return code;
