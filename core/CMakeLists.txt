@@ -2,6 +2,7 @@ add_library(drift_core STATIC
   src/balance.cpp
   src/defrag.cpp
   src/engine.cpp
+  src/frame.cpp
   src/omp_engine.cpp
   src/output.cpp
   src/scene.cpp

@@ -1,7 +1,27 @@
-# drift::viz — the in-situ viewer (VTK off-screen rendering on rank 0). It reads
-# the core through the Engine interface and is optional: a build without VTK
-# builds and runs everything else. Until the viewer lands this target carries
-# no sources.
-add_library(drift_viz INTERFACE)
+# drift::viz — the in-situ viewer (VTK off-screen rendering on rank 0). It reads the
+# core through the Engine interface and gather_frame, and is optional: a build
+# without VTK builds and runs everything else, and `drift run` says frames are off.
+option(DRIFT_ENABLE_VIZ "Build the VTK viewer when VTK is found" ON)
+set(DRIFT_HAVE_VIZ OFF PARENT_SCOPE)
+if(NOT DRIFT_ENABLE_VIZ)
+  return()
+endif()
+find_package(VTK 9 QUIET COMPONENTS
+  CommonCore CommonDataModel RenderingCore RenderingOpenGL2 RenderingAnnotation
+  RenderingFreeType InteractionStyle IOImage)
+find_package(X11 QUIET)
+if(NOT VTK_FOUND OR NOT X11_FOUND)
+  message(STATUS "drift: viewer OFF (VTK 9 with rendering, or X11, not found: install libvtk9-dev)")
+  return()
+endif()
+message(STATUS "drift: viewer ON (VTK ${VTK_VERSION})")
+set(DRIFT_HAVE_VIZ ON PARENT_SCOPE)
+
+add_library(drift_viz STATIC src/display.cpp src/frame_renderer.cpp src/viewer.cpp)
 add_library(drift::viz ALIAS drift_viz)
-target_link_libraries(drift_viz INTERFACE drift::core)
+target_include_directories(drift_viz PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(drift_viz
+  PUBLIC drift::core
+  PRIVATE ${VTK_LIBRARIES} X11::X11 drift_warnings)
+target_compile_definitions(drift_viz PUBLIC DRIFT_HAVE_VIZ)
+vtk_module_autoinit(TARGETS drift_viz MODULES ${VTK_LIBRARIES})

@@ -21,6 +21,9 @@
 #include "drift/snapshot.hpp"
 #include "plan.hpp"
 #include "progress.hpp"
+#ifdef DRIFT_HAVE_VIZ
+#include "drift/viz/viewer.hpp"
+#endif
 
 namespace {
 
@@ -147,6 +150,26 @@ int run(MPI_Comm comm, const RunArgs& a) {
     }
   });
   if (code) return code;
+#ifdef DRIFT_HAVE_VIZ
+  std::unique_ptr<drift::viz::Viewer> viewer;
+  if (scene.viz_every > 0) {
+    code = collective(comm, [&] {
+      viewer = std::make_unique<drift::viz::Viewer>(scene, out, comm);
+      if (viewer->on()) viewer->frame(*engine);
+    });
+    if (code) return code;
+  }
+#else
+  if (scene.viz_every > 0 && rank == 0) {
+    const char* why = "this build of drift has no viewer (configure where VTK 9 is found: libvtk9-dev)";
+    if (scene.viz_required) {
+      std::fprintf(stderr, "drift: error: %s (viz.required = true)\n", why);
+      return 2;
+    }
+    std::fprintf(stderr, "drift: warning: %s; frames are off\n", why);
+  }
+  if (scene.viz_every > 0 && scene.viz_required) return 2;
+#endif
   const double setup = seconds_since(setup_start);
 
   const double n = double(engine->global_count());
@@ -164,6 +187,9 @@ int run(MPI_Comm comm, const RunArgs& a) {
       snapshots->write(*engine);
       last_snapshot = s;
     }
+#ifdef DRIFT_HAVE_VIZ
+    if (viewer && viewer->on() && (s % scene.viz_every == 0 || final)) viewer->frame(*engine);
+#endif
     if (scene.checkpoint_every > 0 && s != last_checkpoint && s != first_step &&
         (s % scene.checkpoint_every == 0 || final)) {
       drift::write_checkpoint(*engine, checkpoints, scene.checkpoint_keep);
@@ -177,11 +203,12 @@ int run(MPI_Comm comm, const RunArgs& a) {
       const std::int64_t s = engine->step();
       std::int64_t next = std::min(scene.steps, next_multiple(s, scene.exchange_every));
       if (scene.h5_every > 0) next = std::min(next, next_multiple(s, scene.h5_every));
+      if (scene.viz_every > 0) next = std::min(next, next_multiple(s, scene.viz_every));
       if (scene.checkpoint_every > 0) next = std::min(next, next_multiple(s, scene.checkpoint_every));
       engine->advance(next - s);
       progress.update(engine->step(), engine->time());
       const bool final = engine->step() == scene.steps;
-      if (scene.h5_every > 0 || scene.checkpoint_every > 0)
+      if (scene.h5_every > 0 || scene.checkpoint_every > 0 || scene.viz_every > 0)
         code = collective(comm, [&] {
           try {
             write_outputs(final);

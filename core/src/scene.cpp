@@ -168,6 +168,21 @@ KeyRule text(std::string path, std::string doc, Ref ref,
           }};
 }
 
+template <class Ref>
+KeyRule boolean(std::string path, std::string doc, Ref ref) {
+  const std::string accepted = "true or false";
+  return {path, accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            auto b = n.as_boolean();
+            if (!b) throw BadValue{accepted};
+            ref(s) = b->get();
+          },
+          [=](toml::table& t, const Scene& s) {
+            Scene c = s;
+            insert_path(t, path, toml::value<bool>(ref(c)));
+          }};
+}
+
 template <class RefX, class RefY>
 KeyRule pair(std::string path, std::string doc, RefX rx, RefY ry) {
   const std::string accepted = "an array of two finite numbers [x, y]";
@@ -330,6 +345,16 @@ const std::vector<KeyRule>& rules() {
               REF(checkpoint_keep), 1, 1000000),
       text("checkpoint.dir", "directory of the checkpoints (relative to OUT unless absolute)",
            REF(checkpoint_dir), "a non-empty directory name (a string)"),
+      integer(
+          "viz.every", "an integer >= 0",
+          "steps between PNG frames of the field, the particles and the slice grid in OUT/frames (0 = off)",
+          REF(viz_every), 0, std::numeric_limits<std::int64_t>::max()),
+      integer("viz.width", "an integer from 64 to 8192", "frame width in pixels", REF(viz_width), 64, 8192),
+      integer("viz.height", "an integer from 64 to 8192", "frame height in pixels", REF(viz_height), 64,
+              8192),
+      boolean("viz.required",
+              "with no way to render (no display, no Xvfb): stop the run (true) or turn frames off (false)",
+              REF(viz_required)),
       number("output.progress_seconds", "a finite number >= 0", "seconds between progress lines (0 = off)",
              REF(progress_seconds), nonneg),
   };

@@ -93,6 +93,9 @@ class Engine {
   /// What a checkpoint saves: the step, this rank's particles, the grid and the
   /// schedulers' state.
   virtual EngineState state() const = 0;
+  /// This rank's particles binned into nx x ny pixels over `box` (row-major, row 0 at
+  /// the bottom), counted on the backend's device; only the counts come to the host.
+  virtual std::vector<std::uint64_t> pixel_counts(int nx, int ny, const Box& box) const = 0;
   /// All particles on `root`, sorted by id (collective; the other ranks get an empty set).
   virtual ParticleData gather_particles(int root) const = 0;
 

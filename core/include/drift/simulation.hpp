@@ -19,6 +19,7 @@
 #include "drift/domain.hpp"
 #include "drift/engine.hpp"
 #include "drift/fields.hpp"
+#include "drift/frame.hpp"
 #include "drift/initial.hpp"
 #include "drift/integrators.hpp"
 #include "drift/migration.hpp"
@@ -216,6 +217,18 @@ class Simulation final : public Engine {
       out.x[i] += s.cx[i];
       out.y[i] += s.cy[i];
     }
+    return out;
+  }
+
+  std::vector<std::uint64_t> pixel_counts(int nx, int ny, const Box& box) const override {
+    const std::size_t bins = std::size_t(nx) * std::size_t(ny);
+    vec<unsigned long long> counts(bins);
+    Backend::histogram(store_.slots(),
+                       PixelBins<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), box.lo_x, box.lo_y,
+                                       box.hi_x, box.hi_y, nx, ny},
+                       int(bins), HistogramMethod::atomic, raw(counts));
+    std::vector<std::uint64_t> out(bins);
+    Backend::copy_to_host(out.data(), raw(counts), bins * sizeof(std::uint64_t));
     return out;
   }
 

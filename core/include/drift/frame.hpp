@@ -1,0 +1,54 @@
+// What the in-situ viewer needs of a step, gathered on one rank: particle counts
+// binned into the frame's pixels on each rank's own device and summed with
+// MPI_Reduce (bounded by the image, not by N), the slice grid and each rank's
+// count. No VTK here: drift::viz renders a FrameData.
+#pragma once
+
+#include <mpi.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "drift/domain.hpp"
+#include "drift/engine.hpp"
+#include "drift/histogram.hpp"
+#include "drift/particles.hpp"
+
+namespace drift {
+
+/// The bin map of a frame: particle i counts in the pixel holding it (row-major, row 0
+/// at the bottom, nx x ny pixels over the box); particles outside the box do not count.
+template <class Real>
+struct PixelBins {
+  const Real *x, *y;
+  const int* dest;
+  double lo_x, lo_y, hi_x, hi_y;
+  int nx, ny;
+  template <class Emit>
+  DRIFT_INLINE void operator()(std::size_t i, Emit&& emit) const {
+    if (dest[i] == kHole) return;
+    const int cx = cell_of(double(x[i]), lo_x, hi_x, hi_x, nx);
+    const int cy = cell_of(double(y[i]), lo_y, hi_y, hi_y, ny);
+    if (cx >= 0 && cy >= 0) emit(cy * nx + cx);
+  }
+};
+
+struct FrameData {
+  int width = 0, height = 0;           ///< pixels
+  Box box{};                           ///< the domain the pixels cover
+  std::vector<std::uint64_t> density;  ///< particles per pixel, row-major, row 0 at the bottom
+  std::vector<double> xcuts, ycuts;    ///< the slice grid (SliceGrid's layout)
+  int px = 1, py = 1;
+  std::vector<std::int64_t> rank_counts;  ///< particles per rank
+  std::int64_t step = 0;
+  double t = 0;
+  std::uint64_t total = 0;
+  double max_over_mean = 1;
+};
+
+/// Bins every rank's particles into width x height pixels over the domain and sums the
+/// counts on `root`, with the grid, the per-rank counts, step and t (collective; the
+/// other ranks get an empty FrameData). Moves O(width x height) numbers, not O(N).
+FrameData gather_frame(const Engine& engine, int width, int height, int root = 0);
+
+}  // namespace drift

@@ -1,0 +1,37 @@
+#include "drift/frame.hpp"
+
+#include <algorithm>
+
+namespace drift {
+
+FrameData gather_frame(const Engine& e, int width, int height, int root) {
+  MPI_Comm comm = e.comm();
+  const Box box = e.scene().domain();
+  const std::vector<std::uint64_t> mine = e.pixel_counts(width, height, box);
+  FrameData f;
+  const bool here = e.rank() == root;
+  if (here) f.density.resize(mine.size());
+  MPI_Reduce(mine.data(), here ? f.density.data() : nullptr, int(mine.size()), MPI_UINT64_T, MPI_SUM, root,
+             comm);
+  long long n = e.local_count();
+  std::vector<long long> counts(here ? std::size_t(e.nranks()) : 0);
+  MPI_Gather(&n, 1, MPI_LONG_LONG, here ? counts.data() : nullptr, 1, MPI_LONG_LONG, root, comm);
+  if (!here) return {};
+  f.width = width;
+  f.height = height;
+  f.box = box;
+  f.xcuts = e.grid().xcuts();
+  f.ycuts = e.grid().ycuts();
+  f.px = e.grid().px();
+  f.py = e.grid().py();
+  f.rank_counts.assign(counts.begin(), counts.end());
+  f.step = e.step();
+  f.t = e.time();
+  for (auto c : counts) f.total += std::uint64_t(c);
+  const double mean = double(f.total) / double(e.nranks());
+  const long long most = counts.empty() ? 0 : *std::max_element(counts.begin(), counts.end());
+  f.max_over_mean = mean > 0 ? double(most) / mean : 1.0;
+  return f;
+}
+
+}  // namespace drift

@@ -1,0 +1,88 @@
+#include "drift/viz/viewer.hpp"
+
+#include <chrono>
+#include <cstdio>
+
+#include "drift/error.hpp"
+#include "drift/frame.hpp"
+#include "drift/output.hpp"
+#include "drift/viz/display.hpp"
+#include "drift/viz/frame_renderer.hpp"
+
+namespace drift::viz {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// Rank 0's message to all ranks ("" = fine).
+std::string share(std::string msg, MPI_Comm comm) {
+  int n = int(msg.size());
+  MPI_Bcast(&n, 1, MPI_INT, 0, comm);
+  msg.resize(std::size_t(n));
+  MPI_Bcast(msg.data(), n, MPI_CHAR, 0, comm);
+  return msg;
+}
+}  // namespace
+
+Viewer::Viewer(const Scene& scene, const std::string& out_dir, MPI_Comm comm)
+    : comm_(comm), dir_(out_dir + "/frames") {
+  MPI_Comm_rank(comm_, &rank_);
+  std::string err;
+  if (rank_ == 0) {
+    try {
+      display_ = Display::ensure(scene.viz_width, scene.viz_height);
+      prepare_output_dir(dir_);
+      renderer_ = std::make_unique<FrameRenderer>(scene, scene.viz_width, scene.viz_height);
+      status_ = "frames every " + std::to_string(scene.viz_every) + " steps into " + dir_ + "/ (" +
+                display_->description() + ")";
+    } catch (const Error& e) {
+      err = e.what();
+    }
+  }
+  err = share(err, comm_);
+  if (!err.empty()) {
+    renderer_.reset();
+    display_.reset();
+    if (scene.viz_required) throw Error(err + " (viz.required = true)", 2);
+    if (rank_ == 0)
+      std::fprintf(stderr, "drift: warning: %s; frames are off (viz.required = false)\n", err.c_str());
+    status_ = "off: " + err;
+    return;
+  }
+  on_ = true;
+  const FrameLayout l = layout_for(scene.viz_width, scene.viz_height, scene.domain());
+  width_ = l.nx;
+  height_ = l.ny;
+}
+
+Viewer::~Viewer() {
+  renderer_.reset();  // the render window goes before the display it uses
+  display_.reset();
+}
+
+void Viewer::frame(const Engine& engine) {
+  if (!on_) return;
+  const auto t0 = Clock::now();
+  const FrameData f = gather_frame(engine, width_, height_, 0);
+  gather_s_ += since(t0);
+  std::string err;
+  if (rank_ == 0) {
+    const auto t1 = Clock::now();
+    char name[64];
+    std::snprintf(name, sizeof name, "/frame_%06lld.png", static_cast<long long>(engine.step()));
+    try {
+      renderer_->render(f, dir_ + name);
+    } catch (const Error& e) {
+      err = e.what();
+    }
+    render_s_ += since(t1);
+  }
+  err = share(err, comm_);
+  if (!err.empty()) throw Error(err, 3);
+  ++frames_;
+}
+
+}  // namespace drift::viz
