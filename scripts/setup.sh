@@ -13,7 +13,8 @@ build=${1:-build}
 packages=(build-essential cmake ninja-build pkg-config
           libopenmpi-dev openmpi-bin
           libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libgtest-dev
-          libhdf5-openmpi-dev hdf5-tools)
+          libhdf5-openmpi-dev hdf5-tools
+          libvtk9-dev xvfb xauth ffmpeg)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -326,7 +326,6 @@ TEST_F(Cli, InfoNamesBackendsAndMpi) {
   EXPECT_NE(r.output.find("MPI library: "), std::string::npos) << r.output;
 }
 
-#ifdef DRIFT_HAVE_HDF5
 /// Runs a shell command line; its exit code and output.
 Result shell(const std::string& cmd) {
   std::FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
@@ -337,6 +336,7 @@ Result shell(const std::string& cmd) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
+#ifdef DRIFT_HAVE_HDF5
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -464,6 +464,46 @@ TEST_F(Restart, SnapshotsHaveTheDocumentedLayout) {
 #else
 TEST_F(Cli, CheckpointsWithoutHdf5AreAClearError) {
   expect_bad("--set checkpoint.every=2", "checkpoint.every needs HDF5, but this build of drift has none");
+}
+#endif
+
+#ifdef DRIFT_HAVE_VIZ
+/// A PATH directory with every program of /usr/bin but Xvfb (MPI still finds its helpers).
+std::string path_without_xvfb(const fs::path& dir) {
+  const fs::path bin = dir / "bin";
+  fs::create_directories(bin);
+  for (const auto& e : fs::directory_iterator("/usr/bin"))
+    if (e.path().filename() != "Xvfb") fs::create_symlink(e.path(), bin / e.path().filename());
+  return bin.string();
+}
+
+TEST_F(Cli, FramesAreWrittenEveryVizEverySteps) {
+  const Result r = drift("run " + scene_ + " --out " + out() +
+                         " --set viz.every=1 --set viz.width=256 --set viz.height=200");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"frame_000000.png", "frame_000001.png", "frame_000002.png"})
+    EXPECT_TRUE(fs::exists(out() + "/frames/" + f)) << f << "\n" << r.output;
+}
+
+TEST_F(Cli, NoDisplayAndNoXvfbIsOneClearErrorWhenFramesAreRequired) {
+  const std::string path = path_without_xvfb(dir_);
+  const std::string env = "env -u DISPLAY PATH=" + path + " ";
+  const std::string message =
+      "cannot render frames: DISPLAY is unset and Xvfb is not on PATH (install xvfb, or set DISPLAY; this "
+      "VTK "
+      "renders through X only)";
+  const std::string cmd = env + DRIFT_BIN + " run " + scene_ + " --out " + out() + " --set viz.every=1";
+  const Result required = shell(cmd + " --set viz.required=true");
+  EXPECT_EQ(required.code, 2) << required.output;
+  EXPECT_NE(required.output.find("drift: error: " + message + " (viz.required = true)"), std::string::npos)
+      << required.output;
+  const Result optional = shell(cmd);
+  EXPECT_EQ(optional.code, 0) << optional.output;
+  EXPECT_NE(optional.output.find("drift: warning: " + message + "; frames are off (viz.required = false)"),
+            std::string::npos)
+      << optional.output;
+  EXPECT_TRUE(fs::exists(out() + "/summary.json"));
+  EXPECT_FALSE(fs::exists(out() + "/frames/frame_000000.png"));
 }
 #endif
 

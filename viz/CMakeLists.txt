@@ -20,8 +20,9 @@ set(DRIFT_HAVE_VIZ ON PARENT_SCOPE)
 add_library(drift_viz STATIC src/display.cpp src/frame_renderer.cpp src/viewer.cpp)
 add_library(drift::viz ALIAS drift_viz)
 target_include_directories(drift_viz PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+# VTK is public so that the tests can read frames back with its readers.
 target_link_libraries(drift_viz
-  PUBLIC drift::core
-  PRIVATE ${VTK_LIBRARIES} X11::X11 drift_warnings)
+  PUBLIC drift::core ${VTK_LIBRARIES}
+  PRIVATE X11::X11 drift_warnings)
 target_compile_definitions(drift_viz PUBLIC DRIFT_HAVE_VIZ)
 vtk_module_autoinit(TARGETS drift_viz MODULES ${VTK_LIBRARIES})

@@ -164,7 +164,7 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
     quads->InsertNextCell(4, q);
     const double load = mean > 0 ? double(f.rank_counts[std::size_t(r)]) / mean : 1.0;
     const double d = std::min(1.0, std::fabs(load - 1.0));
-    unsigned char c[4] = {255, 255, 255, (unsigned char)std::lround(90 * d)};
+    unsigned char c[4] = {255, 255, 255, (unsigned char)std::lround(70 * d)};
     if (load > 1) c[1] = c[2] = (unsigned char)std::lround(255 * (1 - d));
     if (load < 1) c[0] = c[1] = (unsigned char)std::lround(255 * (1 - d));
     tint->InsertNextTypedTuple(c);
