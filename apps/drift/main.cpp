@@ -22,6 +22,7 @@
 #include "plan.hpp"
 #include "progress.hpp"
 #ifdef DRIFT_HAVE_VIZ
+#include "drift/viz/pvtu_writer.hpp"
 #include "drift/viz/viewer.hpp"
 #endif
 
@@ -110,6 +111,13 @@ int run(MPI_Comm comm, const RunArgs& a) {
                                                           : "checkpoint.every") +
                          " needs HDF5, but this build of drift has none (configure where parallel HDF5 "
                          "is found: Debian's libhdf5-openmpi-dev)");
+#ifndef DRIFT_HAVE_VIZ
+    if (scene.pvtu_every > 0)
+      throw drift::Error(
+          "output.pvtu_every needs VTK, but this build of drift has no viewer (configure where VTK 9 is "
+          "found: "
+          "libvtk9-dev)");
+#endif
   });
   if (code) return code;
   const std::string checkpoints = std::filesystem::path(scene.checkpoint_dir).is_absolute()
@@ -151,6 +159,14 @@ int run(MPI_Comm comm, const RunArgs& a) {
   });
   if (code) return code;
 #ifdef DRIFT_HAVE_VIZ
+  std::unique_ptr<drift::viz::PvtuSeries> pvtu;
+  if (scene.pvtu_every > 0) {
+    code = collective(comm, [&] {
+      pvtu = std::make_unique<drift::viz::PvtuSeries>(comm, out);
+      pvtu->write(*engine);
+    });
+    if (code) return code;
+  }
   std::unique_ptr<drift::viz::Viewer> viewer;
   if (scene.viz_every > 0) {
     code = collective(comm, [&] {
@@ -189,6 +205,7 @@ int run(MPI_Comm comm, const RunArgs& a) {
     }
 #ifdef DRIFT_HAVE_VIZ
     if (viewer && viewer->on() && (s % scene.viz_every == 0 || final)) viewer->frame(*engine);
+    if (pvtu && (s % scene.pvtu_every == 0 || final)) pvtu->write(*engine);
 #endif
     if (scene.checkpoint_every > 0 && s != last_checkpoint && s != first_step &&
         (s % scene.checkpoint_every == 0 || final)) {
@@ -204,11 +221,12 @@ int run(MPI_Comm comm, const RunArgs& a) {
       std::int64_t next = std::min(scene.steps, next_multiple(s, scene.exchange_every));
       if (scene.h5_every > 0) next = std::min(next, next_multiple(s, scene.h5_every));
       if (scene.viz_every > 0) next = std::min(next, next_multiple(s, scene.viz_every));
+      if (scene.pvtu_every > 0) next = std::min(next, next_multiple(s, scene.pvtu_every));
       if (scene.checkpoint_every > 0) next = std::min(next, next_multiple(s, scene.checkpoint_every));
       engine->advance(next - s);
       progress.update(engine->step(), engine->time());
       const bool final = engine->step() == scene.steps;
-      if (scene.h5_every > 0 || scene.checkpoint_every > 0 || scene.viz_every > 0)
+      if (scene.h5_every > 0 || scene.checkpoint_every > 0 || scene.viz_every > 0 || scene.pvtu_every > 0)
         code = collective(comm, [&] {
           try {
             write_outputs(final);

@@ -345,6 +345,9 @@ const std::vector<KeyRule>& rules() {
               REF(checkpoint_keep), 1, 1000000),
       text("checkpoint.dir", "directory of the checkpoints (relative to OUT unless absolute)",
            REF(checkpoint_dir), "a non-empty directory name (a string)"),
+      integer("output.pvtu_every", "an integer >= 0",
+              "steps between ParaView outputs: OUT/pvtu/ pieces per rank and OUT/particles.pvd (0 = off)",
+              REF(pvtu_every), 0, std::numeric_limits<std::int64_t>::max()),
       integer(
           "viz.every", "an integer >= 0",
           "steps between PNG frames of the field, the particles and the slice grid in OUT/frames (0 = off)",

@@ -1,0 +1,209 @@
+#include "drift/viz/pvtu_writer.hpp"
+
+#include <cstdio>
+#include <filesystem>
+
+#include <vtkCellArray.h>
+#include <vtkCellData.h>
+#include <vtkCellType.h>
+#include <vtkDoubleArray.h>
+#include <vtkIntArray.h>
+#include <vtkMPI.h>
+#include <vtkMPICommunicator.h>
+#include <vtkMPIController.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkTypeUInt64Array.h>
+#include <vtkUnstructuredGrid.h>
+#include <vtkXMLPUnstructuredGridWriter.h>
+#include <vtkXMLUnstructuredGridWriter.h>
+
+#include "drift/error.hpp"
+#include "drift/fields.hpp"
+#include "drift/output.hpp"
+
+namespace drift::viz {
+
+namespace {
+
+/// Agreement of all ranks on a failure ("" = none): the lowest failing rank's message.
+std::string agree(const std::string& mine, MPI_Comm comm) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  int me = mine.empty() ? size : rank, first = size;
+  MPI_Allreduce(&me, &first, 1, MPI_INT, MPI_MIN, comm);
+  if (first == size) return "";
+  std::string m = rank == first ? mine : "";
+  int n = int(m.size());
+  MPI_Bcast(&n, 1, MPI_INT, first, comm);
+  m.resize(std::size_t(n));
+  MPI_Bcast(m.data(), n, MPI_CHAR, first, comm);
+  return m;
+}
+
+template <class W>
+void appended_compressed(W* w) {
+  w->SetDataModeToAppended();
+  w->EncodeAppendedDataOff();  // raw binary
+  w->SetCompressorTypeToZLib();
+  w->SetHeaderTypeToUInt64();
+}
+
+std::string step_name(const char* stem, std::int64_t step, const char* ext) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%s_%06lld.%s", stem, static_cast<long long>(step), ext);
+  return buf;
+}
+
+}  // namespace
+
+PvtuSeries::PvtuSeries(MPI_Comm comm, const std::string& out_dir)
+    : comm_(comm), out_(out_dir), dir_(out_dir + "/pvtu") {
+  int rank = 0;
+  MPI_Comm_rank(comm_, &rank);
+  std::string err;
+  if (rank == 0) try {
+      prepare_output_dir(dir_);
+    } catch (const Error& e) {
+      err = e.what();
+    }
+  err = agree(err, comm_);
+  if (!err.empty()) throw Error(err, 3);
+}
+
+void PvtuSeries::write(const Engine& e) {
+  int rank = 0;
+  MPI_Comm_rank(comm_, &rank);
+  const ParticleData p = e.local_particles();
+  const Scene& s = e.scene();
+  const std::string particles = step_name("particles", e.step(), "pvtu");
+  const std::string decomposition = step_name("decomposition", e.step(), "vtu");
+
+  // The ranks with particles write one piece each (all of rank 0's when nobody has any).
+  const long long n = (long long)p.size();
+  long long total = 0;
+  MPI_Allreduce(&n, &total, 1, MPI_LONG_LONG, MPI_SUM, comm_);
+  const bool writes = n > 0 || (total == 0 && rank == 0);
+  MPI_Comm pieces;
+  MPI_Comm_split(comm_, writes ? 0 : MPI_UNDEFINED, rank, &pieces);
+  std::string err;
+  if (writes) {
+    int k = 0, K = 1;
+    MPI_Comm_rank(pieces, &k);
+    MPI_Comm_size(pieces, &K);
+    vtkNew<vtkPoints> pts;
+    pts->SetDataTypeToDouble();
+    pts->SetNumberOfPoints(n);
+    vtkNew<vtkTypeUInt64Array> ids;
+    ids->SetName("id");
+    ids->SetNumberOfTuples(n);
+    vtkNew<vtkIntArray> ranks;
+    ranks->SetName("rank");
+    ranks->SetNumberOfTuples(n);
+    vtkNew<vtkDoubleArray> vel;
+    vel->SetName("velocity");
+    vel->SetNumberOfComponents(3);
+    vel->SetNumberOfTuples(n);
+    FieldTypes::visit<double>(s.field_type, s.field, [&](auto field) {
+      for (vtkIdType i = 0; i < n; ++i) {
+        pts->SetPoint(i, p.x[std::size_t(i)], p.y[std::size_t(i)], 0);
+        ids->SetValue(i, p.id[std::size_t(i)]);
+        ranks->SetValue(i, rank);
+        const auto v = field.velocity(p.x[std::size_t(i)], p.y[std::size_t(i)], e.time());
+        vel->SetTuple3(i, double(v.x), double(v.y), 0);
+      }
+    });
+    vtkNew<vtkCellArray> cells;
+    for (vtkIdType i = 0; i < n; ++i) cells->InsertNextCell(1, &i);
+    vtkNew<vtkUnstructuredGrid> ug;
+    ug->SetPoints(pts);
+    ug->SetCells(VTK_VERTEX, cells);
+    ug->GetPointData()->AddArray(ids);
+    ug->GetPointData()->AddArray(ranks);
+    ug->GetPointData()->AddArray(vel);
+
+    MPI_Comm world = pieces;  // the controller's communicator: the piece writers only
+    vtkMPICommunicatorOpaqueComm opaque(&world);
+    vtkNew<vtkMPICommunicator> communicator;
+    communicator->InitializeExternal(&opaque);
+    vtkNew<vtkMPIController> controller;
+    controller->SetCommunicator(communicator);
+    vtkNew<vtkXMLPUnstructuredGridWriter> w;
+    w->SetController(controller);
+    w->SetInputData(ug);
+    w->SetFileName((dir_ + "/" + particles).c_str());
+    w->SetNumberOfPieces(K);
+    w->SetStartPiece(k);
+    w->SetEndPiece(k);
+    w->SetGhostLevel(0);
+    appended_compressed(w.Get());
+    if (w->Write() != 1 || w->GetErrorCode() != 0) err = "cannot write '" + dir_ + "/" + particles + "'";
+    MPI_Comm_free(&pieces);
+  }
+
+  // The decomposition, from rank 0.
+  std::vector<long long> counts(rank == 0 ? std::size_t(e.nranks()) : 0);
+  MPI_Gather(&n, 1, MPI_LONG_LONG, rank == 0 ? counts.data() : nullptr, 1, MPI_LONG_LONG, 0, comm_);
+  if (rank == 0 && err.empty()) {
+    const SliceGrid& g = e.grid();
+    vtkNew<vtkPoints> pts;
+    vtkNew<vtkCellArray> quads;
+    vtkNew<vtkIntArray> r_arr;
+    r_arr->SetName("rank");
+    vtkNew<vtkTypeUInt64Array> c_arr;
+    c_arr->SetName("count");
+    vtkNew<vtkDoubleArray> l_arr;
+    l_arr->SetName("load");
+    const double mean = double(total) / e.nranks();
+    for (int r = 0; r < g.size(); ++r) {
+      const Box b = g.subdomain(r);
+      const vtkIdType q[4] = {
+          pts->InsertNextPoint(b.lo_x, b.lo_y, 0), pts->InsertNextPoint(b.hi_x, b.lo_y, 0),
+          pts->InsertNextPoint(b.hi_x, b.hi_y, 0), pts->InsertNextPoint(b.lo_x, b.hi_y, 0)};
+      quads->InsertNextCell(4, q);
+      r_arr->InsertNextValue(r);
+      c_arr->InsertNextValue(std::uint64_t(counts[std::size_t(r)]));
+      l_arr->InsertNextValue(mean > 0 ? double(counts[std::size_t(r)]) / mean : 1.0);
+    }
+    vtkNew<vtkUnstructuredGrid> ug;
+    ug->SetPoints(pts);
+    ug->SetCells(VTK_QUAD, quads);
+    ug->GetCellData()->AddArray(r_arr);
+    ug->GetCellData()->AddArray(c_arr);
+    ug->GetCellData()->AddArray(l_arr);
+    vtkNew<vtkXMLUnstructuredGridWriter> w;
+    w->SetInputData(ug);
+    w->SetFileName((dir_ + "/" + decomposition).c_str());
+    appended_compressed(w.Get());
+    if (w->Write() != 1 || w->GetErrorCode() != 0) err = "cannot write '" + dir_ + "/" + decomposition + "'";
+  }
+  err = agree(err, comm_);
+  if (!err.empty()) throw Error(err, 3);
+
+  // The time series, rewritten whole through a rename.
+  entries_.push_back({e.time(), "pvtu/" + particles, "pvtu/" + decomposition});
+  if (rank == 0) try {
+      std::string x =
+          "<?xml version=\"1.0\"?>\n"
+          "<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
+          "  <Collection>\n";
+      char line[512];
+      for (const auto& en : entries_) {
+        std::snprintf(line, sizeof line,
+                      "    <DataSet timestep=\"%.17g\" group=\"\" part=\"0\" file=\"%s\"/>\n"
+                      "    <DataSet timestep=\"%.17g\" group=\"\" part=\"1\" file=\"%s\"/>\n",
+                      en.t, en.particles.c_str(), en.t, en.decomposition.c_str());
+        x += line;
+      }
+      x += "  </Collection>\n</VTKFile>\n";
+      write_file_atomic(out_ + "/particles.pvd", x);
+    } catch (const Error& ex) {
+      err = ex.what();
+    }
+  err = agree(err, comm_);
+  if (!err.empty()) throw Error(err, 3);
+}
+
+}  // namespace drift::viz
