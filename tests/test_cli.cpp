@@ -468,13 +468,66 @@ TEST_F(Cli, CheckpointsWithoutHdf5AreAClearError) {
 #endif
 
 #ifdef DRIFT_HAVE_VIZ
-/// A PATH directory with every program of /usr/bin but Xvfb (MPI still finds its helpers).
-std::string path_without_xvfb(const fs::path& dir) {
-  const fs::path bin = dir / "bin";
+/// A PATH directory with every program of /usr/bin but `missing` (MPI still finds its helpers).
+std::string path_without(const fs::path& dir, const std::string& missing) {
+  const fs::path bin = dir / ("bin-without-" + missing);
   fs::create_directories(bin);
   for (const auto& e : fs::directory_iterator("/usr/bin"))
-    if (e.path().filename() != "Xvfb") fs::create_symlink(e.path(), bin / e.path().filename());
+    if (e.path().filename() != missing) fs::create_symlink(e.path(), bin / e.path().filename());
   return bin.string();
+}
+
+/// The width and height in a PNG's header.
+std::pair<int, int> png_size(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char h[24] = {};
+  in.read(reinterpret_cast<char*>(h), 24);
+  const auto be = [&](int at) {
+    return int(h[at]) << 24 | int(h[at + 1]) << 16 | int(h[at + 2]) << 8 | h[at + 3];
+  };
+  return {be(16), be(20)};
+}
+
+TEST_F(Cli, MovieOfFramesWithAnOddSize) {
+  const Result r = drift("run " + scene_ + " --out " + out() +
+                         " --set viz.every=1 --set viz.width=257 --set viz.height=199");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(png_size(out() + "/frames/frame_000000.png"), std::make_pair(257, 199));
+  const Result m = drift("movie " + out() + " --fps 4");
+  ASSERT_EQ(m.code, 0) << m.output;
+  EXPECT_NE(m.output.find("wrote " + out() + "/movie.mp4 (3 frames at 4 fps)"), std::string::npos)
+      << m.output;
+  EXPECT_GT(fs::file_size(out() + "/movie.mp4"), 1000u);
+}
+
+TEST_F(Cli, MovieSaysWhatIsMissing) {
+  const Result none = drift("movie " + out());
+  EXPECT_EQ(none.code, 2);
+  EXPECT_NE(none.output.find("drift: error: no frames in '" + out() +
+                             "/frames' (run the scene with viz.every > 0)"),
+            std::string::npos)
+      << none.output;
+  ASSERT_EQ(drift("run " + scene_ + " --out " + out() +
+                  " --set viz.every=2 --set viz.width=128 --set viz.height=128")
+                .code,
+            0);
+  const Result r = shell("env PATH=" + path_without(dir_, "ffmpeg") + " " + DRIFT_BIN + " movie " + out());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("drift: error: drift movie needs ffmpeg on PATH (Debian: apt-get install ffmpeg)"),
+            std::string::npos)
+      << r.output;
+}
+
+TEST_F(Cli, BalanceChartIsAPng) {
+  ASSERT_EQ(drift("run " + scene_ + " --out " + out() + " --set balance.mode=\"every\"").code, 0);
+  const Result r = drift("chart balance " + out());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(png_size(out() + "/balance.png"), std::make_pair(1024, 640));
+  EXPECT_GT(fs::file_size(out() + "/balance.png"), 5000u);
+  const Result bad = drift("chart balance " + (dir_ / "nothing.csv").string());
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("cannot read '" + (dir_ / "nothing.csv").string() + "'"), std::string::npos)
+      << bad.output;
 }
 
 TEST_F(Cli, FramesAreWrittenEveryVizEverySteps) {
@@ -486,7 +539,7 @@ TEST_F(Cli, FramesAreWrittenEveryVizEverySteps) {
 }
 
 TEST_F(Cli, NoDisplayAndNoXvfbIsOneClearErrorWhenFramesAreRequired) {
-  const std::string path = path_without_xvfb(dir_);
+  const std::string path = path_without(dir_, "Xvfb");
   const std::string env = "env -u DISPLAY PATH=" + path + " ";
   const std::string message =
       "cannot render frames: DISPLAY is unset and Xvfb is not on PATH (install xvfb, or set DISPLAY; this "

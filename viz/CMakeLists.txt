@@ -8,7 +8,8 @@ if(NOT DRIFT_ENABLE_VIZ)
 endif()
 find_package(VTK 9 QUIET COMPONENTS
   CommonCore CommonDataModel RenderingCore RenderingOpenGL2 RenderingAnnotation
-  RenderingFreeType InteractionStyle IOImage IOXML IOParallelXML ParallelMPI)
+  RenderingFreeType InteractionStyle IOImage IOXML IOParallelXML ParallelMPI
+  ChartsCore ViewsContext2D RenderingContextOpenGL2)
 find_package(X11 QUIET)
 if(NOT VTK_FOUND OR NOT X11_FOUND)
   message(STATUS "drift: viewer OFF (VTK 9 with rendering, or X11, not found: install libvtk9-dev)")
@@ -17,7 +18,7 @@ endif()
 message(STATUS "drift: viewer ON (VTK ${VTK_VERSION})")
 set(DRIFT_HAVE_VIZ ON PARENT_SCOPE)
 
-add_library(drift_viz STATIC src/display.cpp src/frame_renderer.cpp src/pvtu_writer.cpp src/viewer.cpp)
+add_library(drift_viz STATIC src/charts.cpp src/display.cpp src/frame_renderer.cpp src/pvtu_writer.cpp src/viewer.cpp)
 add_library(drift::viz ALIAS drift_viz)
 target_include_directories(drift_viz PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # VTK is public so that the tests can read frames back with its readers.

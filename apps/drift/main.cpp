@@ -19,9 +19,12 @@
 #include "drift/output.hpp"
 #include "drift/scene.hpp"
 #include "drift/snapshot.hpp"
+#include "movie.hpp"
 #include "plan.hpp"
 #include "progress.hpp"
 #ifdef DRIFT_HAVE_VIZ
+#include "drift/viz/charts.hpp"
+#include "drift/viz/display.hpp"
 #include "drift/viz/pvtu_writer.hpp"
 #include "drift/viz/viewer.hpp"
 #endif
@@ -310,6 +313,49 @@ void add_precisions_option(CLI::App* cmd, std::vector<std::string>& precisions) 
       ->delimiter(',');
 }
 
+struct ChartArgs {
+  std::string kind;   ///< balance or accuracy
+  std::string input;  ///< a run's directory or a CSV
+  std::string scene = "vortex";
+  std::string against = "cost";
+  std::string png;
+};
+
+/// `drift chart`: on rank 0, a PNG drawn with VTK's charts.
+int chart(MPI_Comm comm, const ChartArgs& a) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  if (rank != 0) return 0;
+#ifdef DRIFT_HAVE_VIZ
+  try {
+    std::string csv = a.input;
+    if (std::filesystem::is_directory(csv)) csv += a.kind == "balance" ? "/balance.csv" : "/accuracy.csv";
+    std::string png = a.png;
+    if (png.empty()) {
+      std::filesystem::path p(csv);
+      png = (p.parent_path() /
+             (p.stem().string() + (a.kind == "accuracy" ? "-" + a.scene + "-" + a.against : "") + ".png"))
+                .string();
+    }
+    auto display = drift::viz::Display::ensure(1024, 768);
+    if (a.kind == "balance")
+      drift::viz::chart_balance(csv, png);
+    else
+      drift::viz::chart_accuracy(csv, a.scene, png, a.against == "dt");
+    std::fprintf(stderr, "drift: wrote %s\n", png.c_str());
+    return 0;
+  } catch (const drift::Error& e) {
+    std::fprintf(stderr, "drift: error: %s\n", e.what());
+    return e.exit_code();
+  }
+#else
+  (void)a;
+  std::fprintf(stderr,
+               "drift: error: drift chart needs VTK, but this build of drift has none (libvtk9-dev)\n");
+  return 2;
+#endif
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -381,6 +427,27 @@ int main(int argc, char** argv) {
   add_backend_option(step_cmd, sb.backend);
   step_cmd->add_option("--json", sb.json, "also write the results as JSON to this file");
 
+  drift::app::MovieArgs ma;
+  auto* movie_cmd = app.add_subcommand("movie", "the frames of a run (OUT/frames) as an MP4 (ffmpeg)");
+  movie_cmd->add_option("out", ma.out, "the run's output directory")->required();
+  movie_cmd->add_option("--fps", ma.fps, "frames per second")->check(CLI::Range(1, 240));
+  movie_cmd->add_option("--output", ma.file, "the MP4 to write (default OUT/movie.mp4)");
+  ChartArgs ca;
+  auto* chart_cmd = app.add_subcommand("chart", "charts (PNG) drawn with VTK from the CSVs drift writes");
+  chart_cmd->require_subcommand(1);
+  auto* chart_balance =
+      chart_cmd->add_subcommand("balance", "max/min and max/mean load over the steps of a run");
+  chart_balance->add_option("input", ca.input, "a run's output directory or its balance.csv")->required();
+  chart_balance->add_option("--png", ca.png, "the PNG to write (default: beside the CSV)");
+  auto* chart_acc =
+      chart_cmd->add_subcommand("accuracy", "error against cost (or dt) from drift bench accuracy --csv");
+  chart_acc->add_option("input", ca.input, "the CSV")->required();
+  chart_acc->add_option("--scene", ca.scene, "vortex, rotation or uniform")
+      ->check(CLI::IsMember({"vortex", "rotation", "uniform"}));
+  chart_acc->add_option("--against", ca.against, "cost (wall time per particle-step) or dt")
+      ->check(CLI::IsMember({"cost", "dt"}));
+  chart_acc->add_option("--png", ca.png, "the PNG to write (default: beside the CSV)");
+
   int code = 0;
   try {
     app.parse(argc, argv);
@@ -401,7 +468,12 @@ int main(int argc, char** argv) {
     code = run(MPI_COMM_WORLD, ra);
   else if (*info_cmd)
     code = info(MPI_COMM_WORLD, keys);
-  else if (*plan_cmd)
+  else if (*movie_cmd)
+    code = rank == 0 ? drift::app::movie(ma) : 0;
+  else if (*chart_balance || *chart_acc) {
+    ca.kind = *chart_balance ? "balance" : "accuracy";
+    code = chart(MPI_COMM_WORLD, ca);
+  } else if (*plan_cmd)
     code = drift::app::plan(MPI_COMM_WORLD, pa);
   else if (*acc_cmd)
     code = drift::app::bench_accuracy(MPI_COMM_WORLD, ab);

@@ -1,0 +1,21 @@
+// Charts as PNG, drawn with VTK's chart classes off screen (a display must be usable:
+// viz::Display::ensure). Each reads a CSV the project writes.
+#pragma once
+
+#include <string>
+
+namespace drift::viz {
+
+/// Max/min and max/mean of the particles per rank against the step, from a run's
+/// balance.csv (log scale; steps where a rank is empty have no max/min and are left
+/// out of that line; balance steps are marked). Throws drift::Error (2: unreadable
+/// CSV, 3: the PNG cannot be written).
+void chart_balance(const std::string& csv, const std::string& png, int width = 1024, int height = 640);
+
+/// From `drift bench accuracy --csv`: for `scene`, the largest error (log) against the
+/// wall time per particle-step (log; `against_dt`: against dt instead, where methods
+/// fail as dt grows), one line per integrator and precision (float32 dashed).
+void chart_accuracy(const std::string& csv, const std::string& scene, const std::string& png,
+                    bool against_dt = false, int width = 1024, int height = 720);
+
+}  // namespace drift::viz

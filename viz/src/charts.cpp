@@ -1,0 +1,211 @@
+#include "drift/viz/charts.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <vector>
+
+#include <vtkAxis.h>
+#include <vtkChartLegend.h>
+#include <vtkChartXY.h>
+#include <vtkContextScene.h>
+#include <vtkContextView.h>
+#include <vtkDoubleArray.h>
+#include <vtkNew.h>
+#include <vtkPNGWriter.h>
+#include <vtkPen.h>
+#include <vtkPlot.h>
+#include <vtkPlotPoints.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
+#include <vtkTable.h>
+#include <vtkTextProperty.h>
+#include <vtkWindowToImageFilter.h>
+
+#include "drift/error.hpp"
+
+namespace drift::viz {
+
+namespace {
+
+/// A CSV with a header line: the column names and the rows as strings.
+struct Csv {
+  std::vector<std::string> names;
+  std::vector<std::vector<std::string>> rows;
+  int column(const std::string& path, const std::string& name) const {
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (names[i] == name) return int(i);
+    throw Error("'" + path + "' has no column '" + name + "'", 2);
+  }
+};
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  for (std::string cell; std::getline(ss, cell, ',');) out.push_back(cell);
+  return out;
+}
+
+Csv read_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error("cannot read '" + path + "'", 2);
+  Csv c;
+  std::string line;
+  if (!std::getline(in, line)) throw Error("'" + path + "' is empty", 2);
+  c.names = split(line);
+  while (std::getline(in, line))
+    if (!line.empty()) c.rows.push_back(split(line));
+  return c;
+}
+
+double number(const std::string& s) {
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  return end && *end == '\0' ? v : NAN;
+}
+
+vtkSmartPointer<vtkTable> table(const char* xname, const char* yname, const std::vector<double>& x,
+                                const std::vector<double>& y) {
+  auto t = vtkSmartPointer<vtkTable>::New();
+  vtkNew<vtkDoubleArray> xa, ya;
+  xa->SetName(xname);
+  ya->SetName(yname);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    xa->InsertNextValue(x[i]);
+    ya->InsertNextValue(y[i]);
+  }
+  t->AddColumn(xa);
+  t->AddColumn(ya);
+  return t;
+}
+
+struct Canvas {
+  vtkNew<vtkContextView> view;
+  vtkNew<vtkChartXY> chart;
+  Canvas(int w, int h, const std::string& title) {
+    view->GetRenderWindow()->SetOffScreenRendering(1);
+    view->GetRenderWindow()->SetSize(w, h);
+    view->GetRenderer()->SetBackground(1, 1, 1);
+    view->GetScene()->AddItem(chart);
+    chart->SetTitle(title);
+    chart->GetTitleProperties()->SetFontSize(18);
+    chart->SetShowLegend(true);
+  }
+  void write(const std::string& png) {
+    view->GetRenderWindow()->Render();
+    vtkNew<vtkWindowToImageFilter> grab;
+    grab->SetInput(view->GetRenderWindow());
+    grab->SetInputBufferTypeToRGB();
+    grab->ReadFrontBufferOff();
+    grab->Update();
+    vtkNew<vtkPNGWriter> w;
+    w->SetFileName(png.c_str());
+    w->SetInputConnection(grab->GetOutputPort());
+    w->Write();
+    std::error_code ec;
+    if (w->GetErrorCode() != 0 || !std::filesystem::exists(png, ec))
+      throw Error("cannot write '" + png + "'", 3);
+  }
+};
+
+const unsigned char kPalette[][3] = {{31, 119, 180},  {255, 127, 14}, {44, 160, 44},   {214, 39, 40},
+                                     {148, 103, 189}, {140, 86, 75},  {227, 119, 194}, {127, 127, 127}};
+
+}  // namespace
+
+void chart_balance(const std::string& csv, const std::string& png, int width, int height) {
+  const Csv c = read_csv(csv);
+  const int step = c.column(csv, "step"), mm = c.column(csv, "max_over_min"),
+            mean = c.column(csv, "max_over_mean"), bal = c.column(csv, "balanced");
+  std::vector<double> s1, v1, s2, v2, sb, vb;
+  for (const auto& r : c.rows) {
+    if (int(r.size()) <= std::max({step, mm, mean, bal})) continue;
+    const double s = number(r[std::size_t(step)]);
+    const double a = number(r[std::size_t(mm)]), b = number(r[std::size_t(mean)]);
+    if (std::isfinite(a)) {
+      s1.push_back(s);
+      v1.push_back(a);
+    }
+    if (std::isfinite(b)) {
+      s2.push_back(s);
+      v2.push_back(b);
+      if (r[std::size_t(bal)] == "1") {
+        sb.push_back(s);
+        vb.push_back(b);
+      }
+    }
+  }
+  if (s2.empty()) throw Error("'" + csv + "' has no rows", 2);
+  Canvas cv(width, height, "load over the ranks (" + std::filesystem::path(csv).filename().string() + ")");
+  const auto add = [&](const std::vector<double>& x, const std::vector<double>& y, const char* name,
+                       int colour, int type) {
+    if (x.empty()) return;
+    vtkPlot* p = cv.chart->AddPlot(type);
+    p->SetInputData(table("step", name, x, y), 0, 1);
+    p->SetColor(kPalette[colour][0], kPalette[colour][1], kPalette[colour][2], 255);
+    p->SetWidth(2.0);
+  };
+  add(s1, v1, "max/min", 0, vtkChart::LINE);
+  add(s2, v2, "max/mean", 1, vtkChart::LINE);
+  add(sb, vb, "balanced", 3, vtkChart::POINTS);
+  cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle("step");
+  cv.chart->GetAxis(vtkAxis::LEFT)->SetTitle("particles per rank: ratio");
+  cv.chart->GetAxis(vtkAxis::LEFT)->SetLogScale(true);
+  cv.write(png);
+}
+
+void chart_accuracy(const std::string& csv, const std::string& scene, const std::string& png, bool against_dt,
+                    int width, int height) {
+  const Csv c = read_csv(csv);
+  const int sc = c.column(csv, "scene"), in = c.column(csv, "integrator"), pr = c.column(csv, "precision"),
+            cost = c.column(csv, "seconds_per_particle_step"), dt = c.column(csv, "dt"),
+            err = c.column(csv, "max_error"), be = c.column(csv, "backend");
+  std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> series;
+  std::vector<std::string> order;
+  std::string backend;
+  for (const auto& r : c.rows) {
+    if (int(r.size()) < int(c.names.size()) || r[std::size_t(sc)] != scene) continue;
+    const double x = number(r[std::size_t(against_dt ? dt : cost)]), y = number(r[std::size_t(err)]);
+    if (!(x > 0) || !(y > 0) || !std::isfinite(y)) continue;  // log axes
+    const std::string key = r[std::size_t(in)] + " " + r[std::size_t(pr)];
+    if (!series.count(key)) order.push_back(key);
+    series[key].first.push_back(x);
+    series[key].second.push_back(y);
+    backend = r[std::size_t(be)];
+  }
+  if (order.empty()) throw Error("'" + csv + "' has no rows for scene '" + scene + "'", 2);
+  Canvas cv(width, height,
+            (against_dt ? "error against dt: " : "work against precision: ") + scene + " (" + backend + ")");
+  std::map<std::string, int> colours;
+  for (const auto& key : order) {
+    const std::string integrator = key.substr(0, key.find(' '));
+    if (!colours.count(integrator)) colours[integrator] = int(colours.size()) % 8;
+    const int k = colours[integrator];
+    auto& [x, y] = series[key];
+    // Sorted by x, so that the line joins neighbours.
+    std::vector<std::size_t> idx(x.size());
+    for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+    std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return x[a] < x[b]; });
+    std::vector<double> xs, ys;
+    for (auto i : idx) {
+      xs.push_back(x[i]);
+      ys.push_back(y[i]);
+    }
+    vtkPlot* p = cv.chart->AddPlot(vtkChart::LINE);
+    p->SetInputData(table(against_dt ? "dt" : "s per particle-step", key.c_str(), xs, ys), 0, 1);
+    p->SetColor(kPalette[k][0], kPalette[k][1], kPalette[k][2], 255);
+    p->SetWidth(2.0);
+    if (key.find("float32") != std::string::npos) p->GetPen()->SetLineType(vtkPen::DASH_LINE);
+    if (auto* pts = vtkPlotPoints::SafeDownCast(p)) pts->SetMarkerStyle(vtkPlotPoints::CIRCLE);
+  }
+  cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle(against_dt ? "dt" : "wall time per particle-step (s)");
+  cv.chart->GetAxis(vtkAxis::BOTTOM)->SetLogScale(true);
+  cv.chart->GetAxis(vtkAxis::LEFT)->SetTitle("largest position error");
+  cv.chart->GetAxis(vtkAxis::LEFT)->SetLogScale(true);
+  cv.write(png);
+}
+
+}  // namespace drift::viz
