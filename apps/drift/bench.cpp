@@ -15,6 +15,7 @@
 #include "drift/benchmarks.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
+#include "drift/frame.hpp"
 #include "drift/macros.hpp"
 #include "drift/output.hpp"
 #include "drift/scene.hpp"
@@ -207,6 +208,42 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
                                 {"advance_fraction_of_copy_roof", roof_fraction},
                                 {"phase_seconds_per_step", phases}});
       }
+    }
+    if (!a.json.empty()) write_file_atomic(a.json, j.dump(2) + "\n");
+    return 0;
+  });
+}
+
+int bench_frame(MPI_Comm comm, const FrameBenchArgs& a) {
+  return on_rank0(comm, [&] {
+    const BackendKind backend = chosen_backend(a.backend);
+    nlohmann::json j;
+    j["benchmark"] = "frame";
+    j["backend"] = to_string(backend);
+    j["device"] = device_label(backend);
+    j["width"] = a.width;
+    j["height"] = a.height;
+    // The bins of the default layout: the domain's pixels in the frame (about 78 % of the width).
+    const int nx = int(std::lround(0.76 * a.width)), ny = nx;
+    std::printf("drift bench frame: %d x %d bins, %s backend (%s), best of %d\n", nx, ny, to_string(backend),
+                j["device"].get<std::string>().c_str(), a.reps);
+    std::printf("%12s  %12s  %12s\n", "particles", "gather ms", "x smallest N");
+    double first = 0;
+    for (double n : a.particles) {
+      const Scene s = parse_scene(kStepScene, "drift bench frame",
+                                  {"particles.count=" + std::to_string(std::uint64_t(n))});
+      auto e = make_engine(s, backend, MPI_COMM_SELF);
+      gather_frame(*e, nx, ny, 0);  // warm-up
+      double best = 1e300;
+      for (int r = 0; r < a.reps; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const FrameData f = gather_frame(*e, nx, ny, 0);
+        best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        if (f.total != std::uint64_t(n)) throw Error("bench frame: the frame lost particles", 3);
+      }
+      if (first == 0) first = best;
+      std::printf("%12.4g  %12.4f  %12.2f\n", n, best * 1e3, best / first);
+      j["results"].push_back({{"particles", n}, {"gather_seconds", best}, {"vs_smallest", best / first}});
     }
     if (!a.json.empty()) write_file_atomic(a.json, j.dump(2) + "\n");
     return 0;

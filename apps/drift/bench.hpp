@@ -48,6 +48,20 @@ struct AccuracyBenchArgs {
 /// particle-step. Prints a table; returns the exit code.
 int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a);
 
+struct FrameBenchArgs {
+  std::vector<double> particles = {1e4, 1e6, 1e8};
+  int width = 1024, height = 1024;  ///< the frame (the bins are the domain's pixels in it)
+  int reps = 10;
+  std::string backend = "auto";
+  std::string json;
+};
+
+/// What a frame costs the ranks before rendering (rank 0 alone): binning the particles
+/// into the frame's pixels on the device, copying the bins to the host and the reduce,
+/// for each N (drift::gather_frame). Rendering depends on the image only. Returns the
+/// exit code.
+int bench_frame(MPI_Comm comm, const FrameBenchArgs& a);
+
 /// Times every histogram method for each cell count on rank 0 and prints a table
 /// (paper Fig. 16). Returns the exit code.
 int bench_histogram(MPI_Comm comm, const HistogramBenchArgs& a);

@@ -448,6 +448,19 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"cost", "dt"}));
   chart_acc->add_option("--png", ca.png, "the PNG to write (default: beside the CSV)");
 
+  drift::app::FrameBenchArgs fb;
+  auto* frame_cmd = bench_cmd->add_subcommand(
+      "frame", "what a frame costs before rendering: binning into its pixels on the device and the reduce");
+  frame_cmd->add_option("--particles", fb.particles, "particle counts (comma separated)")
+      ->check(CLI::Range(1.0, 1e10))
+      ->delimiter(',');
+  frame_cmd->add_option("--width", fb.width, "frame width")->check(CLI::Range(64, 8192));
+  frame_cmd->add_option("--height", fb.height, "frame height")->check(CLI::Range(64, 8192));
+  frame_cmd->add_option("--reps", fb.reps, "timed repetitions (the best is kept)")
+      ->check(CLI::Range(1, 10000));
+  add_backend_option(frame_cmd, fb.backend);
+  frame_cmd->add_option("--json", fb.json, "also write the results as JSON to this file");
+
   int code = 0;
   try {
     app.parse(argc, argv);
@@ -479,6 +492,8 @@ int main(int argc, char** argv) {
     code = drift::app::bench_accuracy(MPI_COMM_WORLD, ab);
   else if (*step_cmd)
     code = drift::app::bench_step(MPI_COMM_WORLD, sb);
+  else if (*frame_cmd)
+    code = drift::app::bench_frame(MPI_COMM_WORLD, fb);
   else if (*hist_cmd)
     code = drift::app::bench_histogram(MPI_COMM_WORLD, hb);
   MPI_Finalize();
