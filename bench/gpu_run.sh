@@ -2,7 +2,7 @@
 # Everything measured on the GPU machine in one call (docs/BENCHMARKS.md):
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
-#   parts: tests baseline omp vortex uniform histogram balance rotation step profile accuracy
+#   parts: tests baseline omp vortex uniform histogram balance rotation step profile accuracy io crossing
 #   (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
@@ -166,6 +166,41 @@ for c in off kahan; do
   case_ "rotation-float32-dt1e-6-$c" 1 data/scenes/rotation.toml --backend cuda --set precision=float32 \
     --set compensation=$c --set particles.count=10000000 --set time.dt=1e-6 --set time.steps=10000 \
     --set output.progress_seconds=0
+done
+fi
+if want io; then
+# What a frame costs before rendering (binning on the device + reduce), and checkpoints of 1e8.
+"$B/drift" bench frame --backend cuda --particles 1e4,1e6,1e8 --reps 10 --json "$OUT/frame-cuda.json"
+for ck in 0 1; do
+  rm -rf /tmp/drift-ck
+  t0=$(date +%s.%N)
+  "$B/drift" run $V --backend cuda --out /tmp/drift-ck --set particles.count=100000000 --set time.steps=2 \
+    --set checkpoint.every=$ck --set output.progress_seconds=0 > /tmp/drift-ck.log 2>&1 || tail -3 /tmp/drift-ck.log
+  t1=$(date +%s.%N)
+  echo "checkpoint.every=$ck: 1e8 particles, 2 steps: $(awk -v a=$t0 -v b=$t1 'BEGIN{print b-a}') s wall" | tee -a "$OUT/checkpoint.txt"
+done
+ls -la /tmp/drift-ck/checkpoints | tee -a "$OUT/checkpoint.txt"
+t0=$(date +%s.%N)
+"$B/drift" run $V --backend cuda --out /tmp/drift-ck --restart /tmp/drift-ck/checkpoints \
+  --set particles.count=100000000 --set time.steps=2 --set output.progress_seconds=0 > /tmp/drift-ck.log 2>&1 || tail -3 /tmp/drift-ck.log
+t1=$(date +%s.%N)
+echo "restart of 1e8 (read + exchange, 0 steps): $(awk -v a=$t0 -v b=$t1 'BEGIN{print b-a}') s wall" | tee -a "$OUT/checkpoint.txt"
+# CUDA restart on another rank count, bitwise against the uninterrupted run.
+rm -rf /tmp/drift-a /tmp/drift-b
+mpirun -np 2 "$B/drift" run $V --backend cuda --out /tmp/drift-a --set particles.count=1000000 --set time.steps=40 \
+  --set output.final_csv=f.csv --set output.progress_seconds=0 > /dev/null 2>&1
+mpirun -np 2 "$B/drift" run $V --backend cuda --out /tmp/drift-b --set particles.count=1000000 --set time.steps=20 \
+  --set checkpoint.every=20 --set output.progress_seconds=0 > /dev/null 2>&1
+mpirun -np 3 "$B/drift" run $V --backend cuda --out /tmp/drift-b --restart /tmp/drift-b/checkpoints \
+  --set particles.count=1000000 --set time.steps=40 --set output.final_csv=f.csv --set output.progress_seconds=0 > /dev/null 2>&1
+cmp /tmp/drift-a/f.csv /tmp/drift-b/f.csv && echo "cuda restart 2 -> 3 ranks: final state identical" | tee -a "$OUT/checkpoint.txt" \
+  || echo "cuda restart 2 -> 3 ranks: DIFFERENT" | tee -a "$OUT/checkpoint.txt"
+fi
+if want crossing; then
+# About 1 % of the particles cross a subdomain edge per step (uniform field, dt 0.0025, 2 x 2).
+for np in 1 4; do
+  case_ "crossing-1pct-np$np" $np $U --backend cuda --set particles.count=$((4194304 * np)) --set time.dt=0.0025 \
+    --set time.steps=400 --set memory.defrag=auto --set output.progress_seconds=0
 done
 fi
 # Everything in one archive (the runner brings back a few files only).

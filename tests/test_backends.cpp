@@ -75,6 +75,24 @@ TEST(Backends, CudaAgreesWithOpenMp) {
   EXPECT_LT(err32, 1e-4);
 }
 
+// field.math = "fast": on the host it is the exact path (bitwise); on the GPU the fast
+// float32 intrinsics change the bits but stay within float32's own error of the exact path.
+TEST(Backends, FastMathIsExactOnTheHostAndCloseOnTheGpu) {
+  const Scene exact = scene(kVortex, {"precision=float32"});
+  const Scene fast = scene(kVortex, {"precision=float32", "field.math=fast"});
+  expect_bitwise_equal(run_and_gather(exact, MPI_COMM_WORLD, BackendKind::omp),
+                       run_and_gather(fast, MPI_COMM_WORLD, BackendKind::omp));
+  if (!gpu_visible()) {
+    GTEST_SKIP() << "no CUDA device visible: the fast intrinsics are compared on the GPU machine";
+  }
+  const ParticleData e = run_and_gather(exact, MPI_COMM_WORLD, BackendKind::cuda);
+  const ParticleData f = run_and_gather(fast, MPI_COMM_WORLD, BackendKind::cuda);
+  const double err = max_distance(e, f);
+  if (world_rank() == 0) std::printf("cuda float32 fast vs exact math after 200 vortex steps: %.3e\n", err);
+  EXPECT_GT(err, 0.0) << "the fast path was not taken";
+  EXPECT_LT(err, 1e-4);
+}
+
 // Fused sub-stepping on the device: k steps per launch give the bits of k launches.
 TEST(Backends, CudaFusedStepsAreBitwiseSingleSteps) {
   if (!gpu_visible()) {

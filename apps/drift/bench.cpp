@@ -130,9 +130,13 @@ int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a) {
       for (const std::string& prec : a.precisions)
         for (const std::string& integ : a.integrators)
           for (int steps : a.steps) {
-            const std::vector<std::string> sets = {"particles.count=" + std::to_string(a.particles),
-                                                   "precision=" + prec, "integrator=" + integ,
-                                                   "time.steps=" + std::to_string(steps)};
+            // float32+fast: the GPU's fast trigonometry; float32+kahan: compensated positions.
+            const std::string base = prec.substr(0, prec.find('+'));
+            std::vector<std::string> sets = {"particles.count=" + std::to_string(a.particles),
+                                             "precision=" + base, "integrator=" + integ,
+                                             "time.steps=" + std::to_string(steps)};
+            if (prec == "float32+fast") sets.push_back("field.math=fast");
+            if (prec == "float32+kahan") sets.push_back("compensation=kahan");
             Scene s = parse_scene(sc->toml, std::string("drift bench accuracy: ") + sc->name, sets);
             s.dt = sc->t_end / steps;
             auto e = make_engine(s, backend, MPI_COMM_SELF);
@@ -177,10 +181,12 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
                 "advance p-s/s", "other ms/step", "B/p-step", "of roof");
     for (const std::string& prec : a.precisions) {
       for (double n : a.particles) {
-        const Scene s =
-            parse_scene(kStepScene, "drift bench step",
-                        {"particles.count=" + std::to_string(std::uint64_t(n)), "precision=" + prec,
-                         "migration.exchange_every=" + std::to_string(a.fused)});
+        const std::string base = prec.substr(0, prec.find('+'));
+        std::vector<std::string> sets = {"particles.count=" + std::to_string(std::uint64_t(n)),
+                                         "precision=" + base,
+                                         "migration.exchange_every=" + std::to_string(a.fused)};
+        if (prec == "float32+fast") sets.push_back("field.math=fast");
+        const Scene s = parse_scene(kStepScene, "drift bench step", sets);
         auto e = make_engine(s, backend, MPI_COMM_SELF);
         e->advance(2 * a.fused);  // warm-up: first launches, scratch allocations
         const auto before = e->timers().totals();
@@ -191,7 +197,7 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
         const double ps = n * a.steps;
         const double adv = after[int(Phase::integrate)] - before[int(Phase::integrate)];
         // The advance reads and writes x, y and dest once per launch.
-        const double real = prec == "float32" ? 4 : 8;
+        const double real = base == "float32" ? 4 : 8;
         const double bytes = 2 * (2 * real + 4) / a.fused;
         const double roof_fraction = adv > 0 ? ps / adv * bytes / bandwidth : 0.0;
         std::printf("%12.4g  %-8s  %12.4g  %12.4g  %12.4f  %10.1f  %8.1f%%\n", n, prec.c_str(), ps / wall,

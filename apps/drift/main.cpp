@@ -308,8 +308,9 @@ void add_backend_option(CLI::App* cmd, std::string& backend) {
 
 /// --precision for the benchmarks: a comma-separated list.
 void add_precisions_option(CLI::App* cmd, std::vector<std::string>& precisions) {
-  cmd->add_option("--precision", precisions, "float64 and/or float32 (comma separated)")
-      ->check(CLI::IsMember({"float64", "float32"}))
+  cmd->add_option("--precision", precisions,
+                  "float64, float32 and/or float32+fast (the GPU's fast trigonometry; comma separated)")
+      ->check(CLI::IsMember({"float64", "float32", "float32+fast"}))
       ->delimiter(',');
 }
 
@@ -407,7 +408,12 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"vortex", "rotation", "uniform"}))
       ->delimiter(',');
   acc_cmd->add_option("--integrators", ab.integrators, "integrators (comma separated)")->delimiter(',');
-  add_precisions_option(acc_cmd, ab.precisions);
+  acc_cmd
+      ->add_option(
+          "--precision", ab.precisions,
+          "float64, float32, float32+fast (the GPU's fast trigonometry), float32+kahan (comma separated)")
+      ->check(CLI::IsMember({"float64", "float32", "float32+fast", "float32+kahan"}))
+      ->delimiter(',');
   acc_cmd->add_option("--steps", ab.steps, "step counts over each scene's time span (comma separated)")
       ->check(CLI::Range(1, 100000000))
       ->delimiter(',');

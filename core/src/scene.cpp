@@ -245,6 +245,12 @@ const std::vector<KeyRule>& rules() {
       number("field.u", "a finite number", "uniform: x velocity", REF(field.u), any),
       number("field.v", "a finite number", "uniform: y velocity", REF(field.v), any),
       number("field.period", "a finite number > 0", "vortex/rotation: period T", REF(field.period), positive),
+      choice(
+          "field.math", {"exact", "fast"},
+          "vortex trigonometry: exact, or the GPU's fast float32 intrinsics (float32 on CUDA only; "
+          "elsewhere exact)",
+          [](Scene& s, const std::string& v) { s.field.fast_math = v == "fast"; },
+          [](const Scene& s) { return std::string(s.field.fast_math ? "fast" : "exact"); }),
       number("field.amplitude", "a finite number", "rotation: speed", REF(field.amplitude), any),
       choice(
           "integrator", IntegratorTypes::names(), "time integrator",

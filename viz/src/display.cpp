@@ -52,6 +52,18 @@ std::string find_on_path(const std::string& exe) {
   return "";
 }
 
+/// Stops our Xvfb: SIGTERM, then SIGKILL if it has not gone after 2 s (an Xvfb busy
+/// shutting down must not hang the run at its end).
+void stop_and_reap(pid_t pid) {
+  ::kill(pid, SIGTERM);
+  for (int i = 0; i < 200; ++i) {
+    if (::waitpid(pid, nullptr, WNOHANG) != 0) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+}
+
 /// Starts Xvfb on a free display; returns its pid and sets `name` (":N").
 pid_t start_xvfb(const std::string& exe, int width, int height, std::string& name) {
   int fds[2];
@@ -92,8 +104,7 @@ pid_t start_xvfb(const std::string& exe, int width, int height, std::string& nam
   ::close(fds[0]);
   while (!number.empty() && (number.back() == '\n' || number.back() == ' ')) number.pop_back();
   if (number.empty() || number.find_first_not_of("0123456789") != std::string::npos) {
-    ::kill(pid, SIGTERM);
-    ::waitpid(pid, nullptr, 0);
+    stop_and_reap(pid);
     throw Error("cannot start Xvfb (" + exe + "): it did not report a display", 2);
   }
   name = ":" + number;
@@ -144,8 +155,8 @@ std::unique_ptr<Display> Display::ensure(int width, int height) {
     if (!up) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   if (!up) {
-    stop_xvfb_now();
-    ::waitpid(pid, nullptr, 0);
+    g_xvfb = -1;
+    stop_and_reap(pid);
     throw Error("cannot render frames: the Xvfb started on " + name + " does not answer", 2);
   }
   ::setenv("DISPLAY", name.c_str(), 1);
@@ -155,8 +166,7 @@ std::unique_ptr<Display> Display::ensure(int width, int height) {
 Display::~Display() {
   if (xvfb_ > 0) {
     if (pid_t(g_xvfb) == xvfb_) g_xvfb = -1;
-    ::kill(xvfb_, SIGTERM);
-    ::waitpid(xvfb_, nullptr, 0);
+    stop_and_reap(xvfb_);
     ::unsetenv("DISPLAY");
   }
 }

@@ -28,6 +28,7 @@ struct FieldParams {
   double v = 1.0;          ///< uniform: y velocity
   double period = 8.0;     ///< vortex / rotation: T in the time factor cos(pi t / T)
   double amplitude = 1.0;  ///< rotation: speed |u|
+  bool fast_math = false;  ///< field.math = "fast": the GPU's fast float32 trigonometry (vortex)
 };
 
 /// Constant velocity (paper §3): u(x, y, t) = (u, v).
@@ -53,23 +54,30 @@ template <class Real>
 struct VortexField {
   static constexpr const char* name = "vortex";
   double inv_period;
-  explicit VortexField(const FieldParams& p) : inv_period(1.0 / p.period) {}
+  bool fast;
+  explicit VortexField(const FieldParams& p) : inv_period(1.0 / p.period), fast(p.fast_math) {}
   DRIFT_INLINE Vec2<Real> velocity(Real x, Real y, Real t) const {
     Real st, ct;
     sincospi(t * Real(inv_period), &st, &ct);
-    return Slice{Real(2) * ct}.velocity(x, y);
+    return Slice{Real(2) * ct, fast}.velocity(x, y);
   }
   /// The field at one time: a = 2 cos(pi t / T) times the steady pattern.
   struct Slice {
     Real a;
+    bool fast;  ///< the same for every particle: a branch without divergence
     DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const {
       Real sx, cx, sy, cy;
-      sincospi(x, &sx, &cx);
-      sincospi(y, &sy, &cy);
+      if (fast) {
+        fast_sincospi(x, &sx, &cx);
+        fast_sincospi(y, &sy, &cy);
+      } else {
+        sincospi(x, &sx, &cx);
+        sincospi(y, &sy, &cy);
+      }
       return {-a * sx * sx * sy * cy, a * sx * cx * sy * sy};
     }
   };
-  Slice at(double t) const { return {Real(2 * std::cos(pi<double>() * t * inv_period))}; }
+  Slice at(double t) const { return {Real(2 * std::cos(pi<double>() * t * inv_period)), fast}; }
 };
 
 /// Uniform rotation of the velocity vector (paper eqs. 25-26):

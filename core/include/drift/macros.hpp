@@ -37,6 +37,20 @@ DRIFT_INLINE void sincospi(float x, float* s, float* c) {
 #endif
 }
 
+/// sin(pi*x) and cos(pi*x) with the GPU's fast float32 intrinsic (__sincosf: a few
+/// ulp near 0, absolute error about 1e-6 over [-1, 1]; docs/ACCURACY.md); exact
+/// elsewhere: float64 and the host have no faster path.
+DRIFT_INLINE void fast_sincospi(float x, float* s, float* c) {
+#if defined(__CUDA_ARCH__)
+  __sincosf(pi<float>() * x, s, c);
+#else
+  sincospi(x, s, c);
+#endif
+}
+DRIFT_INLINE void fast_sincospi(double x, double* s, double* c) {
+  sincospi(x, s, c);
+}
+
 /// A 2D vector in the working precision.
 template <class Real>
 struct Vec2 {

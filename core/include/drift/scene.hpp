@@ -60,7 +60,7 @@ struct Scene {
   double progress_seconds = 2.0;               ///< progress line period on rank 0; 0 = off
 
   std::int64_t pvtu_every = 0;  ///< output.pvtu_every: steps between ParaView outputs (0 = off)
-  std::int64_t viz_every = 0;  ///< viz.every: steps between PNG frames (0 = off)
+  std::int64_t viz_every = 0;   ///< viz.every: steps between PNG frames (0 = off)
   int viz_width = 1024, viz_height = 1024;
   bool viz_required = false;  ///< viz.required: no way to render stops the run (else frames go off)
 
