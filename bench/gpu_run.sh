@@ -140,9 +140,9 @@ done
 fi
 if want step; then
 # drift bench step: one rank, 1e6 to 1e9, both precisions, single and fused launches.
-"$B/drift" bench step --backend cuda --particles 1e6,1e7,1e8,1e9 --precision float64,float32 --steps 50 \
-  --json "$OUT/step-cuda.json"
-"$B/drift" bench step --backend cuda --particles 1e8 --precision float64,float32 --steps 100 --fused 10 \
+"$B/drift" bench step --backend cuda --particles 1e6,1e7,1e8,1e9 --precision float64,float32,float32+fast \
+  --steps 50 --json "$OUT/step-cuda.json"
+"$B/drift" bench step --backend cuda --particles 1e8 --precision float64,float32,float32+fast --steps 100 --fused 10 \
   --json "$OUT/step-cuda-fused10.json"
 OMP_NUM_THREADS=$(nproc) "$B/drift" bench step --backend omp --particles 1e6,1e7 --precision float64,float32 \
   --steps 10 --json "$OUT/step-omp.json"
@@ -161,7 +161,7 @@ fi
 if want accuracy; then
 # Work against precision on the GPU (docs/ACCURACY.md), and the float32 stall with and without compensation.
 "$B/drift" bench accuracy --backend cuda --particles 1000000 --steps 25,50,100,200,400,800,1600 \
-  --csv "$OUT/accuracy-cuda-1e6.csv" | tail -5
+  --precision float64,float32,float32+fast,float32+kahan --csv "$OUT/accuracy-cuda-1e6.csv" | tail -5
 for c in off kahan; do
   case_ "rotation-float32-dt1e-6-$c" 1 data/scenes/rotation.toml --backend cuda --set precision=float32 \
     --set compensation=$c --set particles.count=10000000 --set time.dt=1e-6 --set time.steps=10000 \
