@@ -162,6 +162,10 @@ if want accuracy; then
 # Work against precision on the GPU (docs/ACCURACY.md), and the float32 stall with and without compensation.
 "$B/drift" bench accuracy --backend cuda --particles 1000000 --steps 25,50,100,200,400,800,1600 \
   --precision float64,float32,float32+fast,float32+kahan --csv "$OUT/accuracy-cuda-1e6.csv" | tail -5
+# The float32 stall (rotation, t = 0.7): dt down to 1e-6 for float64, float32, float32 + Kahan.
+"$B/drift" bench accuracy --backend cuda --scenes rotation --integrators rk4 --particles 100000 \
+  --precision float64,float32,float32+kahan --steps 70,700,7000,70000,700000 \
+  --csv "$OUT/accuracy-cuda-stall.csv" | tail -4
 for c in off kahan; do
   case_ "rotation-float32-dt1e-6-$c" 1 data/scenes/rotation.toml --backend cuda --set precision=float32 \
     --set compensation=$c --set particles.count=10000000 --set time.dt=1e-6 --set time.steps=10000 \
