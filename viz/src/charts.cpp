@@ -201,6 +201,10 @@ void chart_accuracy(const std::string& csv, const std::string& scene, const std:
     if (key.find("float32") != std::string::npos) p->GetPen()->SetLineType(vtkPen::DASH_LINE);
     if (auto* pts = vtkPlotPoints::SafeDownCast(p)) pts->SetMarkerStyle(vtkPlotPoints::CIRCLE);
   }
+  if (against_dt) {  // the errors grow to the upper right: the legend goes below them
+    cv.chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::BOTTOM);
+    cv.chart->GetLegend()->SetHorizontalAlignment(vtkChartLegend::RIGHT);
+  }
   cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle(against_dt ? "dt" : "wall time per particle-step (s)");
   cv.chart->GetAxis(vtkAxis::BOTTOM)->SetLogScale(true);
   cv.chart->GetAxis(vtkAxis::LEFT)->SetTitle("largest position error");
