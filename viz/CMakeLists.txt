@@ -24,6 +24,6 @@ target_include_directories(drift_viz PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # VTK is public so that the tests can read frames back with its readers.
 target_link_libraries(drift_viz
   PUBLIC drift::core ${VTK_LIBRARIES}
-  PRIVATE X11::X11 drift_warnings)
+  PRIVATE X11::X11 nlohmann_json::nlohmann_json drift_warnings)
 target_compile_definitions(drift_viz PUBLIC DRIFT_HAVE_VIZ)
 vtk_module_autoinit(TARGETS drift_viz MODULES ${VTK_LIBRARIES})

@@ -320,6 +320,7 @@ struct ChartArgs {
   std::string scene = "vortex";
   std::string against = "cost";
   std::string png;
+  double baseline = 0;
 };
 
 /// `drift chart`: on rank 0, a PNG drawn with VTK's charts.
@@ -330,7 +331,7 @@ int chart(MPI_Comm comm, const ChartArgs& a) {
 #ifdef DRIFT_HAVE_VIZ
   try {
     std::string csv = a.input;
-    if (std::filesystem::is_directory(csv)) csv += a.kind == "balance" ? "/balance.csv" : "/accuracy.csv";
+    if (std::filesystem::is_directory(csv) && a.kind == "balance") csv += "/balance.csv";
     std::string png = a.png;
     if (png.empty()) {
       std::filesystem::path p(csv);
@@ -341,6 +342,10 @@ int chart(MPI_Comm comm, const ChartArgs& a) {
     auto display = drift::viz::Display::ensure(1024, 768);
     if (a.kind == "balance")
       drift::viz::chart_balance(csv, png);
+    else if (a.kind == "histogram")
+      drift::viz::chart_histogram(csv, png);
+    else if (a.kind == "step")
+      drift::viz::chart_step(csv, png, a.baseline);
     else
       drift::viz::chart_accuracy(csv, a.scene, png, a.against == "dt");
     std::fprintf(stderr, "drift: wrote %s\n", png.c_str());
@@ -453,6 +458,15 @@ int main(int argc, char** argv) {
   chart_acc->add_option("--against", ca.against, "cost (wall time per particle-step) or dt")
       ->check(CLI::IsMember({"cost", "dt"}));
   chart_acc->add_option("--png", ca.png, "the PNG to write (default: beside the CSV)");
+  auto* chart_hist = chart_cmd->add_subcommand(
+      "histogram", "time of each counting method against cells (bench histogram --json)");
+  chart_hist->add_option("input", ca.input, "the JSON")->required();
+  chart_hist->add_option("--png", ca.png, "the PNG to write (default: beside the JSON)");
+  auto* chart_step =
+      chart_cmd->add_subcommand("step", "advance particle-steps/s against N (bench step --json)");
+  chart_step->add_option("input", ca.input, "the JSON")->required();
+  chart_step->add_option("--baseline", ca.baseline, "a reference kernel's particle-steps/s, drawn flat");
+  chart_step->add_option("--png", ca.png, "the PNG to write (default: beside the JSON)");
 
   drift::app::FrameBenchArgs fb;
   auto* frame_cmd = bench_cmd->add_subcommand(
@@ -489,8 +503,8 @@ int main(int argc, char** argv) {
     code = info(MPI_COMM_WORLD, keys);
   else if (*movie_cmd)
     code = rank == 0 ? drift::app::movie(ma) : 0;
-  else if (*chart_balance || *chart_acc) {
-    ca.kind = *chart_balance ? "balance" : "accuracy";
+  else if (*chart_balance || *chart_acc || *chart_hist || *chart_step) {
+    ca.kind = *chart_balance ? "balance" : *chart_hist ? "histogram" : *chart_step ? "step" : "accuracy";
     code = chart(MPI_COMM_WORLD, ca);
   } else if (*plan_cmd)
     code = drift::app::plan(MPI_COMM_WORLD, pa);

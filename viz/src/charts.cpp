@@ -11,8 +11,8 @@
 #include <vtkAxis.h>
 #include <vtkChartLegend.h>
 #include <vtkChartXY.h>
+#include <vtkContextActor.h>
 #include <vtkContextScene.h>
-#include <vtkContextView.h>
 #include <vtkDoubleArray.h>
 #include <vtkNew.h>
 #include <vtkPNGWriter.h>
@@ -24,6 +24,8 @@
 #include <vtkTable.h>
 #include <vtkTextProperty.h>
 #include <vtkWindowToImageFilter.h>
+
+#include <nlohmann/json.hpp>
 
 #include "drift/error.hpp"
 
@@ -82,22 +84,32 @@ vtkSmartPointer<vtkTable> table(const char* xname, const char* yname, const std:
   return t;
 }
 
+/// A chart in a plain off-screen render window: a context actor holding the chart's
+/// scene, and no interactor (vtkContextView would make one, and an X interactor is
+/// of no use off screen).
 struct Canvas {
-  vtkNew<vtkContextView> view;
+  vtkNew<vtkRenderWindow> window;
+  vtkNew<vtkRenderer> renderer;
+  vtkNew<vtkContextActor> actor;
+  vtkNew<vtkContextScene> scene;
   vtkNew<vtkChartXY> chart;
   Canvas(int w, int h, const std::string& title) {
-    view->GetRenderWindow()->SetOffScreenRendering(1);
-    view->GetRenderWindow()->SetSize(w, h);
-    view->GetRenderer()->SetBackground(1, 1, 1);
-    view->GetScene()->AddItem(chart);
+    window->SetOffScreenRendering(1);
+    window->SetSize(w, h);
+    window->AddRenderer(renderer);
+    renderer->SetBackground(1, 1, 1);
+    actor->SetScene(scene);
+    renderer->AddActor(actor);
+    scene->SetRenderer(renderer);
+    scene->AddItem(chart);
     chart->SetTitle(title);
     chart->GetTitleProperties()->SetFontSize(18);
     chart->SetShowLegend(true);
   }
   void write(const std::string& png) {
-    view->GetRenderWindow()->Render();
+    window->Render();
     vtkNew<vtkWindowToImageFilter> grab;
-    grab->SetInput(view->GetRenderWindow());
+    grab->SetInput(window);
     grab->SetInputBufferTypeToRGB();
     grab->ReadFrontBufferOff();
     grab->Update();
@@ -209,6 +221,92 @@ void chart_accuracy(const std::string& csv, const std::string& scene, const std:
   cv.chart->GetAxis(vtkAxis::BOTTOM)->SetLogScale(true);
   cv.chart->GetAxis(vtkAxis::LEFT)->SetTitle("largest position error");
   cv.chart->GetAxis(vtkAxis::LEFT)->SetLogScale(true);
+  cv.write(png);
+}
+
+namespace {
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error("cannot read '" + path + "'", 2);
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw Error("'" + path + "' is not JSON: " + e.what(), 2);
+  }
+}
+
+/// One line per key, x and y collected in the order met, sorted by x.
+void add_lines(Canvas& cv, std::map<std::string, std::pair<std::vector<double>, std::vector<double>>>& lines,
+               const std::vector<std::string>& order, const char* xname) {
+  int k = 0;
+  for (const auto& key : order) {
+    auto& [x, y] = lines[key];
+    std::vector<std::size_t> idx(x.size());
+    for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+    std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return x[a] < x[b]; });
+    std::vector<double> xs, ys;
+    for (auto i : idx) {
+      xs.push_back(x[i]);
+      ys.push_back(y[i]);
+    }
+    vtkPlot* p = cv.chart->AddPlot(vtkChart::LINE);
+    p->SetInputData(table(xname, key.c_str(), xs, ys), 0, 1);
+    p->SetColor(kPalette[k % 8][0], kPalette[k % 8][1], kPalette[k % 8][2], 255);
+    p->SetWidth(2.0);
+    if (auto* pts = vtkPlotPoints::SafeDownCast(p)) pts->SetMarkerStyle(vtkPlotPoints::CIRCLE);
+    ++k;
+  }
+}
+}  // namespace
+
+void chart_histogram(const std::string& json, const std::string& png, int width, int height) {
+  const nlohmann::json j = read_json(json);
+  std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> lines;
+  std::vector<std::string> order;
+  for (const auto& r : j.value("results", nlohmann::json::array())) {
+    const std::string m = r.value("method", "");
+    if (!lines.count(m)) order.push_back(m);
+    lines[m].first.push_back(r.value("cells", 0.0));
+    lines[m].second.push_back(r.value("seconds", 0.0) * 1e3);
+  }
+  if (order.empty()) throw Error("'" + json + "' has no histogram results", 2);
+  Canvas cv(width, height,
+            "counting " + std::to_string(j.value("particles", 0ULL)) + " particles into cells (" +
+                j.value("device", std::string("?")) + ")");
+  add_lines(cv, lines, order, "cells");
+  cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle("cells");
+  cv.chart->GetAxis(vtkAxis::BOTTOM)->SetLogScale(true);
+  cv.chart->GetAxis(vtkAxis::LEFT)->SetTitle("ms");
+  cv.chart->GetAxis(vtkAxis::LEFT)->SetLogScale(true);
+  cv.write(png);
+}
+
+void chart_step(const std::string& json, const std::string& png, double baseline, int width, int height) {
+  const nlohmann::json j = read_json(json);
+  std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> lines;
+  std::vector<std::string> order;
+  double lo = 1e300, hi = 0;
+  for (const auto& r : j.value("results", nlohmann::json::array())) {
+    const std::string p = r.value("precision", "");
+    if (!lines.count(p)) order.push_back(p);
+    const double n = r.value("particles", 0.0);
+    lines[p].first.push_back(n);
+    lines[p].second.push_back(r.value("advance_particle_steps_per_second", 0.0));
+    lo = std::min(lo, n);
+    hi = std::max(hi, n);
+  }
+  if (order.empty()) throw Error("'" + json + "' has no step results", 2);
+  if (baseline > 0) {
+    order.push_back("reference kernel");
+    lines["reference kernel"] = {{lo, hi}, {baseline, baseline}};
+  }
+  Canvas cv(width, height,
+            "RK4 vortex advance, " + std::to_string(j.value("steps_per_launch", 1)) +
+                " step(s) per launch (" + j.value("device", std::string("?")) + ")");
+  add_lines(cv, lines, order, "particles");
+  cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle("particles");
+  cv.chart->GetAxis(vtkAxis::BOTTOM)->SetLogScale(true);
+  cv.chart->GetAxis(vtkAxis::LEFT)->SetTitle("particle-steps per second");
   cv.write(png);
 }
 

@@ -80,9 +80,11 @@ pid_t start_xvfb(const std::string& exe, int width, int height, std::string& nam
       ::dup2(null, 2);
     }
     ::setpgid(0, 0);  // a terminal's ^C goes to drift, which stops Xvfb itself
+    // -noreset: an X server resets when its last client leaves, and the probe below is
+    // a client; a reset between the probe and VTK's own connection would fail VTK's.
     const std::string fd = std::to_string(fds[1]);
-    ::execl(exe.c_str(), "Xvfb", "-displayfd", fd.c_str(), "-nolisten", "tcp", "-screen", "0", screen.c_str(),
-            static_cast<char*>(nullptr));
+    ::execl(exe.c_str(), "Xvfb", "-displayfd", fd.c_str(), "-nolisten", "tcp", "-noreset", "-screen", "0",
+            screen.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
   ::close(fds[1]);

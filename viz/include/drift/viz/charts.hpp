@@ -18,4 +18,14 @@ void chart_balance(const std::string& csv, const std::string& png, int width = 1
 void chart_accuracy(const std::string& csv, const std::string& scene, const std::string& png,
                     bool against_dt = false, int width = 1024, int height = 720);
 
+/// From `drift bench histogram --json` (paper Fig. 16): the time of each counting
+/// method against the number of cells (log-log).
+void chart_histogram(const std::string& json, const std::string& png, int width = 1024, int height = 640);
+
+/// From `drift bench step --json`: the advance's particle-steps/s against N, one line
+/// per precision, with `baseline` (particle-steps/s of a reference kernel, 0 = none)
+/// as a flat line.
+void chart_step(const std::string& json, const std::string& png, double baseline = 0, int width = 1024,
+                int height = 640);
+
 }  // namespace drift::viz

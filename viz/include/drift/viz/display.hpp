@@ -1,7 +1,7 @@
 // A display VTK can render into, on a machine without one. Debian's VTK renders
 // only through X and aborts the process when it cannot open a display, so this is
 // checked first: $DISPLAY when it answers, else an Xvfb of our own
-// (`Xvfb -displayfd N -nolisten tcp`), stopped at exit, on error and on
+// (`Xvfb -displayfd N -nolisten tcp -noreset`), stopped at exit, on error and on
 // SIGINT/SIGTERM. A VTK built with OSMesa or EGL needs none of this.
 #pragma once
 
