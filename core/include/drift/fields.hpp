@@ -67,7 +67,9 @@ struct VortexField {
     bool fast;  ///< the same for every particle: a branch without divergence
     DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const {
       Real sx, cx, sy, cy;
-      if (fast) {
+      // Only float32 has a fast path; float64 keeps one code path (a second copy of
+      // its trigonometry behind the branch cost it a third of its speed on the H100).
+      if (std::is_same<Real, float>::value && fast) {
         fast_sincospi(x, &sx, &cx);
         fast_sincospi(y, &sy, &cy);
       } else {
