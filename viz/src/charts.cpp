@@ -191,11 +191,16 @@ void chart_accuracy(const std::string& csv, const std::string& scene, const std:
   if (order.empty()) throw Error("'" + csv + "' has no rows for scene '" + scene + "'", 2);
   Canvas cv(width, height,
             (against_dt ? "error against dt: " : "work against precision: ") + scene + " (" + backend + ")");
+  // Colour by integrator (by precision when there is one integrator); the line says
+  // the precision: solid float64, dashed float32, dash-dot +fast, dotted +kahan.
+  std::map<std::string, int> integrators;
+  for (const auto& key : order) integrators.emplace(key.substr(0, key.find(' ')), 0);
   std::map<std::string, int> colours;
   for (const auto& key : order) {
     const std::string integrator = key.substr(0, key.find(' '));
-    if (!colours.count(integrator)) colours[integrator] = int(colours.size()) % 8;
-    const int k = colours[integrator];
+    const std::string by = integrators.size() > 1 ? integrator : key;
+    if (!colours.count(by)) colours[by] = int(colours.size()) % 8;
+    const int k = colours[by];
     auto& [x, y] = series[key];
     // Sorted by x, so that the line joins neighbours.
     std::vector<std::size_t> idx(x.size());
@@ -210,7 +215,12 @@ void chart_accuracy(const std::string& csv, const std::string& scene, const std:
     p->SetInputData(table(against_dt ? "dt" : "s per particle-step", key.c_str(), xs, ys), 0, 1);
     p->SetColor(kPalette[k][0], kPalette[k][1], kPalette[k][2], 255);
     p->SetWidth(2.0);
-    if (key.find("float32") != std::string::npos) p->GetPen()->SetLineType(vtkPen::DASH_LINE);
+    if (key.find("+kahan") != std::string::npos)
+      p->GetPen()->SetLineType(vtkPen::DOT_LINE);
+    else if (key.find("+fast") != std::string::npos)
+      p->GetPen()->SetLineType(vtkPen::DASH_DOT_LINE);
+    else if (key.find("float32") != std::string::npos)
+      p->GetPen()->SetLineType(vtkPen::DASH_LINE);
     if (auto* pts = vtkPlotPoints::SafeDownCast(p)) pts->SetMarkerStyle(vtkPlotPoints::CIRCLE);
   }
   if (against_dt) {  // the errors grow to the upper right: the legend goes below them
