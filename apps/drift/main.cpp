@@ -290,6 +290,11 @@ int info(MPI_Comm comm, bool keys) {
   const int ndev = drift::cuda_device_count();
   std::printf("drift %s\n", DRIFT_VERSION);
   std::printf("backends built: omp%s\n", drift::cuda_backend_built() ? ", cuda" : "");
+#ifdef DRIFT_HAVE_VIZ
+  std::printf("viewer (VTK frames, ParaView output, charts): yes\n");
+#else
+  std::printf("viewer (VTK frames, ParaView output, charts): no (configure where VTK 9 is found)\n");
+#endif
   std::printf("HDF5 checkpoints and snapshots: %s\n",
               drift::hdf5_built() ? ("yes (parallel HDF5 " + drift::hdf5_version() + ")").c_str() : "no");
   std::printf("CUDA devices visible: %d\n", ndev);
