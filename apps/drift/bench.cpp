@@ -256,6 +256,65 @@ int bench_frame(MPI_Comm comm, const FrameBenchArgs& a) {
   });
 }
 
+int bench_comm(MPI_Comm comm, const CommBenchArgs& a) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &size);
+  if (size < 2) {
+    if (rank == 0)
+      std::fprintf(stderr, "drift: error: drift bench comm needs 2 or more ranks (mpirun -np 2)\n");
+    return 2;
+  }
+  nlohmann::json j;
+  j["benchmark"] = "comm";
+  std::vector<double> xs, ys;
+  if (rank == 0)
+    std::printf("drift bench comm: ping-pong between ranks 0 and 1, best of %d\n%14s  %12s  %12s\n", a.reps,
+                "bytes", "one-way us", "GB/s");
+  for (double b : a.bytes) {
+    const std::size_t n = std::size_t(b);
+    std::vector<char> buf(std::max<std::size_t>(n, 1));
+    double best = 1e300;
+    for (int r = 0; r < a.reps + 2; ++r) {
+      MPI_Barrier(comm);
+      const double t0 = MPI_Wtime();
+      if (rank == 0) {
+        MPI_Send(buf.data(), int(n), MPI_CHAR, 1, 0, comm);
+        MPI_Recv(buf.data(), int(n), MPI_CHAR, 1, 0, comm, MPI_STATUS_IGNORE);
+      } else if (rank == 1) {
+        MPI_Recv(buf.data(), int(n), MPI_CHAR, 0, 0, comm, MPI_STATUS_IGNORE);
+        MPI_Send(buf.data(), int(n), MPI_CHAR, 0, 0, comm);
+      }
+      const double one_way = (MPI_Wtime() - t0) / 2;
+      if (r >= 2) best = std::min(best, one_way);  // two warm-up rounds
+    }
+    if (rank == 0) {
+      std::printf("%14.0f  %12.3f  %12.3f\n", b, best * 1e6, best > 0 ? b / best * 1e-9 : 0.0);
+      j["results"].push_back({{"bytes", b}, {"one_way_seconds", best}});
+      xs.push_back(b);
+      ys.push_back(best);
+    }
+  }
+  if (rank != 0) return 0;
+  // Least squares of t = alpha + bytes / beta in relative terms (weights 1/t^2), so that
+  // the small messages set the latency and the large ones the bandwidth.
+  double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (std::size_t i = 0; i < xs.size(); ++i) {
+    const double w = 1 / (ys[i] * ys[i]);
+    sw += w;
+    sx += w * xs[i];
+    sy += w * ys[i];
+    sxx += w * xs[i] * xs[i];
+    sxy += w * xs[i] * ys[i];
+  }
+  const double slope = (sw * sxy - sx * sy) / (sw * sxx - sx * sx), alpha = (sy - slope * sx) / sw;
+  j["alpha_seconds"] = alpha;
+  j["beta_bytes_per_second"] = slope > 0 ? 1 / slope : 0.0;
+  std::printf("fit: latency %.3g us, bandwidth %.3g GB/s\n", alpha * 1e6, slope > 0 ? 1e-9 / slope : 0.0);
+  if (!a.json.empty()) write_file_atomic(a.json, j.dump(2) + "\n");
+  return 0;
+}
+
 int bench_histogram(MPI_Comm comm, const HistogramBenchArgs& a) {
   return on_rank0(comm, [&] {
     const BackendKind backend = chosen_backend(a.backend);

@@ -62,6 +62,17 @@ struct FrameBenchArgs {
 /// exit code.
 int bench_frame(MPI_Comm comm, const FrameBenchArgs& a);
 
+struct CommBenchArgs {
+  std::vector<double> bytes = {8, 1e3, 1e4, 1e5, 1e6, 1e7, 6.4e7};
+  int reps = 20;
+  std::string json;
+};
+
+/// MPI ping-pong between ranks 0 and 1 (host buffers) for each message size, and the
+/// fit t(bytes) = alpha + bytes / beta of the one-way times (least squares): the
+/// latency and bandwidth a model of the exchange's cost needs. Needs 2 or more ranks.
+int bench_comm(MPI_Comm comm, const CommBenchArgs& a);
+
 /// Times every histogram method for each cell count on rank 0 and prints a table
 /// (paper Fig. 16). Returns the exit code.
 int bench_histogram(MPI_Comm comm, const HistogramBenchArgs& a);

@@ -486,6 +486,16 @@ int main(int argc, char** argv) {
   add_backend_option(frame_cmd, fb.backend);
   frame_cmd->add_option("--json", fb.json, "also write the results as JSON to this file");
 
+  drift::app::CommBenchArgs cb;
+  auto* comm_cmd = bench_cmd->add_subcommand(
+      "comm", "MPI ping-pong latency and bandwidth between ranks 0 and 1 (np >= 2)");
+  comm_cmd->add_option("--bytes", cb.bytes, "message sizes (comma separated)")
+      ->check(CLI::Range(0.0, 2e9))
+      ->delimiter(',');
+  comm_cmd->add_option("--reps", cb.reps, "timed round trips per size (the best is kept)")
+      ->check(CLI::Range(1, 100000));
+  comm_cmd->add_option("--json", cb.json, "also write the results as JSON to this file");
+
   int code = 0;
   try {
     app.parse(argc, argv);
@@ -517,6 +527,8 @@ int main(int argc, char** argv) {
     code = drift::app::bench_accuracy(MPI_COMM_WORLD, ab);
   else if (*step_cmd)
     code = drift::app::bench_step(MPI_COMM_WORLD, sb);
+  else if (*comm_cmd)
+    code = drift::app::bench_comm(MPI_COMM_WORLD, cb);
   else if (*frame_cmd)
     code = drift::app::bench_frame(MPI_COMM_WORLD, fb);
   else if (*hist_cmd)
