@@ -3,6 +3,7 @@
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
 #   parts: tests baseline omp vortex uniform histogram balance rotation step profile accuracy io crossing
+#          stall comm
 #   (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
@@ -206,6 +207,17 @@ for np in 1 4; do
   case_ "crossing-1pct-np$np" $np $U --backend cuda --set particles.count=$((4194304 * np)) --set time.dt=0.0025 \
     --set time.steps=400 --set memory.defrag=auto --set output.progress_seconds=0
 done
+fi
+if want stall; then
+# Compensated float32 at dt = 1e-6 over 700,000 steps: the CUDA and the OpenMP backend, same particles.
+for b in cuda omp; do
+  OMP_NUM_THREADS=$(nproc) timeout 150 "$B/drift" bench accuracy --backend $b --scenes rotation --integrators rk4 \
+    --particles 2000 --precision float32+kahan --steps 700000 --csv "$OUT/stall-$b-2000.csv" | tail -1
+done
+fi
+if want comm; then
+# MPI latency and bandwidth between two ranks (host buffers), and the staging copies' cost per exchange.
+mpirun -np 2 "$B/drift" bench comm --reps 20 --json "$OUT/comm-np2.json"
 fi
 # Everything in one archive (the runner brings back a few files only).
 tar -czf /tmp/drift-gpu-results.tgz -C "$OUT" . && rm -rf "${OUT:?}"/* && mv /tmp/drift-gpu-results.tgz "$OUT/"
