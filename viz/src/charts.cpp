@@ -126,6 +126,27 @@ struct Canvas {
 const unsigned char kPalette[][3] = {{31, 119, 180},  {255, 127, 14}, {44, 160, 44},   {214, 39, 40},
                                      {148, 103, 189}, {140, 86, 75},  {227, 119, 194}, {127, 127, 127}};
 
+/// Adds one line through (x, y) sorted by x, so that it joins neighbours, with a marker
+/// at each point; returns it for styling.
+vtkPlot* add_sorted_line(Canvas& cv, const std::string& name, const char* xname, const std::vector<double>& x,
+                         const std::vector<double>& y, int colour) {
+  std::vector<std::size_t> idx(x.size());
+  for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+  std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return x[a] < x[b]; });
+  std::vector<double> xs, ys;
+  for (auto i : idx) {
+    xs.push_back(x[i]);
+    ys.push_back(y[i]);
+  }
+  vtkPlot* p = cv.chart->AddPlot(vtkChart::LINE);
+  p->SetInputData(table(xname, name.c_str(), xs, ys), 0, 1);
+  const unsigned char* c = kPalette[colour % 8];
+  p->SetColor(c[0], c[1], c[2], 255);
+  p->SetWidth(2.0);
+  if (auto* pts = vtkPlotPoints::SafeDownCast(p)) pts->SetMarkerStyle(vtkPlotPoints::CIRCLE);
+  return p;
+}
+
 }  // namespace
 
 void chart_balance(const std::string& csv, const std::string& png, int width, int height) {
@@ -202,26 +223,13 @@ void chart_accuracy(const std::string& csv, const std::string& scene, const std:
     if (!colours.count(by)) colours[by] = int(colours.size()) % 8;
     const int k = colours[by];
     auto& [x, y] = series[key];
-    // Sorted by x, so that the line joins neighbours.
-    std::vector<std::size_t> idx(x.size());
-    for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
-    std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return x[a] < x[b]; });
-    std::vector<double> xs, ys;
-    for (auto i : idx) {
-      xs.push_back(x[i]);
-      ys.push_back(y[i]);
-    }
-    vtkPlot* p = cv.chart->AddPlot(vtkChart::LINE);
-    p->SetInputData(table(against_dt ? "dt" : "s per particle-step", key.c_str(), xs, ys), 0, 1);
-    p->SetColor(kPalette[k][0], kPalette[k][1], kPalette[k][2], 255);
-    p->SetWidth(2.0);
+    vtkPlot* p = add_sorted_line(cv, key, against_dt ? "dt" : "s per particle-step", x, y, k);
     if (key.find("+kahan") != std::string::npos)
       p->GetPen()->SetLineType(vtkPen::DOT_LINE);
     else if (key.find("+fast") != std::string::npos)
       p->GetPen()->SetLineType(vtkPen::DASH_DOT_LINE);
     else if (key.find("float32") != std::string::npos)
       p->GetPen()->SetLineType(vtkPen::DASH_LINE);
-    if (auto* pts = vtkPlotPoints::SafeDownCast(p)) pts->SetMarkerStyle(vtkPlotPoints::CIRCLE);
   }
   if (against_dt) {  // the errors grow to the upper right: the legend goes below them
     cv.chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::BOTTOM);
@@ -245,27 +253,11 @@ nlohmann::json read_json(const std::string& path) {
   }
 }
 
-/// One line per key, x and y collected in the order met, sorted by x.
+/// One line per key, in the order met.
 void add_lines(Canvas& cv, std::map<std::string, std::pair<std::vector<double>, std::vector<double>>>& lines,
                const std::vector<std::string>& order, const char* xname) {
   int k = 0;
-  for (const auto& key : order) {
-    auto& [x, y] = lines[key];
-    std::vector<std::size_t> idx(x.size());
-    for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
-    std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return x[a] < x[b]; });
-    std::vector<double> xs, ys;
-    for (auto i : idx) {
-      xs.push_back(x[i]);
-      ys.push_back(y[i]);
-    }
-    vtkPlot* p = cv.chart->AddPlot(vtkChart::LINE);
-    p->SetInputData(table(xname, key.c_str(), xs, ys), 0, 1);
-    p->SetColor(kPalette[k % 8][0], kPalette[k % 8][1], kPalette[k % 8][2], 255);
-    p->SetWidth(2.0);
-    if (auto* pts = vtkPlotPoints::SafeDownCast(p)) pts->SetMarkerStyle(vtkPlotPoints::CIRCLE);
-    ++k;
-  }
+  for (const auto& key : order) add_sorted_line(cv, key, xname, lines[key].first, lines[key].second, k++);
 }
 }  // namespace
 
