@@ -326,6 +326,7 @@ TEST_F(Cli, InfoNamesBackendsAndMpi) {
   EXPECT_NE(r.output.find("MPI library: "), std::string::npos) << r.output;
 }
 
+#if defined(DRIFT_HAVE_HDF5) || defined(DRIFT_HAVE_VIZ)
 /// Runs a shell command line; its exit code and output.
 Result shell(const std::string& cmd) {
   std::FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
@@ -335,6 +336,7 @@ Result shell(const std::string& cmd) {
   const int status = ::pclose(p);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
+#endif
 
 #ifdef DRIFT_HAVE_HDF5
 std::string slurp(const std::string& path) {

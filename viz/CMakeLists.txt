@@ -4,6 +4,7 @@
 option(DRIFT_ENABLE_VIZ "Build the VTK viewer when VTK is found" ON)
 set(DRIFT_HAVE_VIZ OFF PARENT_SCOPE)
 if(NOT DRIFT_ENABLE_VIZ)
+  message(STATUS "drift: viewer OFF (DRIFT_ENABLE_VIZ=OFF)")
   return()
 endif()
 find_package(VTK 9 QUIET COMPONENTS
