@@ -223,6 +223,37 @@ TEST(Accuracy, Float32StallIsFixedByCompensatedUpdates) {
   EXPECT_LT(fixed * 100, plain);
 }
 
+// A compensated particle whose path turns around just at the periodic edge x = 0: its
+// steps there are below half the float spacing of the image near x = 1, so a wrap
+// rounds the image to x = 0 itself, again and again, until the velocity turns. Unless
+// the wrap's remainder joins the compensation, the particle sticks at x = 0 for that
+// while. Measured: 2.5e-5 off after t = 0.7 at dt = 2e-6 without that, 4.5e-9 with it
+// (found as 1.3e-4 at dt = 1e-6 in a 1e5-particle run).
+TEST(Accuracy, CompensatedParticlesDoNotStickAtAPeriodicEdge) {
+  const double T = 1.0, t_end = 0.7, x_turn = T / M_PI;  // x(t) = x0 - (T/pi) sin(pi t/T)
+  char region[160];
+  std::snprintf(region, sizeof region, "particles.region_lo=[%.17g, 0.4]", x_turn - 5e-5);
+  char region_hi[160];
+  std::snprintf(region_hi, sizeof region_hi, "particles.region_hi=[%.17g, 0.6]", x_turn);
+  const std::vector<std::string> sets = {"precision=float32",
+                                         "compensation=kahan",
+                                         "time.dt=2e-6",
+                                         "time.steps=350000",
+                                         "particles.count=16",
+                                         region,
+                                         region_hi};
+  Scene s0 = scene(kRotation, {"precision=float32", "time.steps=0", "particles.count=16", region, region_hi});
+  const ParticleData p0 = run_and_gather(s0, MPI_COMM_WORLD);
+  ParticleData exact = p0;
+  for (std::size_t i = 0; i < exact.size(); ++i) {
+    exact.x[i] = p0.x[i] - (T / M_PI) * std::sin(M_PI * t_end / T);
+    exact.y[i] = p0.y[i] + (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
+  }
+  const double err = max_distance(run_and_gather(scene(kRotation, sets), MPI_COMM_WORLD), exact, 1.0);
+  std::printf("compensated float32 turning at the periodic edge: error %.3e\n", err);
+  EXPECT_LT(err, 1e-6);
+}
+
 // The paper's vortex benchmark setting: RK4, dt = 0.01, 800 steps = one period.
 // Measured maximum return error for this 4,096-particle blob: 9.7e-9 (float64, OpenMP).
 TEST(Accuracy, Rk4VortexReturnsWithinTolerance) {

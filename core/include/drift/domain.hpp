@@ -38,6 +38,19 @@ struct Domain {
     return p;
   }
 
+  /// What the boundary rule did to the position q, as a change of a compensated
+  /// position's compensation c (Kahan summation, simulation.hpp). Periodic: the wrap
+  /// moved q by whole periods plus whatever it rounded away, and that remainder goes
+  /// into c (for a particle a hair below lo the image rounds to lo itself, and without
+  /// this a particle creeping across lo in steps below float spacing would stick there
+  /// until its velocity turns). Closed: the particle was stopped at the wall; its
+  /// compensation goes.
+  DRIFT_INLINE Real compensation_after(Real q, Real r, Real c, Real lo, Real hi) const {
+    if (boundary != Boundary::periodic) return Real(0);
+    const Real len = hi - lo, d = q - r;
+    return c + (d - len * std::round(d / len));
+  }
+
   /// Periodic image of v in [lo, hi); exact (untouched) for values already inside.
   DRIFT_INLINE static Real wrap(Real v, Real lo, Real hi) {
     if (v >= lo && v < hi) return v;

@@ -68,8 +68,9 @@ struct AdvanceKernel {
         const Vec2<Real> u{d.x + c.x, d.y + c.y}, q{p.x + u.x, p.y + u.y};
         c = {u.x - (q.x - p.x), u.y - (q.y - p.y)};
         const Vec2<Real> r = domain.apply(q);
-        if (r.x != q.x) c.x = Real(0);  // wrapped or clamped by the walls: start afresh
-        if (r.y != q.y) c.y = Real(0);
+        // Wrapped (the remainder of the wrap joins c) or clamped by a wall (c goes).
+        if (r.x != q.x) c.x = domain.compensation_after(q.x, r.x, c.x, domain.lo_x, domain.hi_x);
+        if (r.y != q.y) c.y = domain.compensation_after(q.y, r.y, c.y, domain.lo_y, domain.hi_y);
         p = r;
       }
       cx[i] = c.x;
