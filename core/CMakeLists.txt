@@ -1,10 +1,12 @@
 add_library(drift_core STATIC
+  src/agree.cpp
   src/balance.cpp
   src/defrag.cpp
   src/engine.cpp
   src/frame.cpp
   src/omp_engine.cpp
   src/output.cpp
+  src/program.cpp
   src/scene.cpp
   src/slice_grid.cpp
   src/timers.cpp)

@@ -463,6 +463,15 @@ TEST_F(Restart, SnapshotsHaveTheDocumentedLayout) {
   EXPECT_NE(xmf.find("particles.h5part:/Step#3/x"), std::string::npos) << xmf;
   EXPECT_NE(xmf.find("<Time Value=\"0.12\"/>"), std::string::npos) << xmf;
 }
+#ifndef DRIFT_HAVE_VIZ
+TEST_F(Cli, RequiredFramesWithoutAViewerAreBadInput) {
+  expect_bad("--set viz.every=1 --set viz.required=true",
+             "this build of drift has no viewer (configure where VTK 9 is found: libvtk9-dev) (viz.required "
+             "= true)");
+  expect_bad("--set output.pvtu_every=1",
+             "output.pvtu_every needs VTK, but this build of drift has no viewer");
+}
+#endif
 #else
 TEST_F(Cli, CheckpointsWithoutHdf5AreAClearError) {
   expect_bad("--set checkpoint.every=2", "checkpoint.every needs HDF5, but this build of drift has none");

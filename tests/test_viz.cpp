@@ -98,7 +98,7 @@ steps = 100
 TEST_F(Viz, FrameHasItsSizeIsNotBlankAndShowsEveryCut) {
   const Scene s = scene(kScene);
   viz::FrameRenderer r(s, 640, 512);
-  const viz::FrameLayout& l = r.layout();
+  const FrameLayout& l = r.layout();
   const FrameData f = sample_frame(s, l.nx, l.ny);
   const std::string png = (dir_ / "f.png").string();
   r.render(f, png);

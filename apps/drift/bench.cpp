@@ -229,8 +229,10 @@ int bench_frame(MPI_Comm comm, const FrameBenchArgs& a) {
     j["device"] = device_label(backend);
     j["width"] = a.width;
     j["height"] = a.height;
-    // The bins of the default layout: the domain's pixels in the frame (about 78 % of the width).
-    const int nx = int(std::lround(0.76 * a.width)), ny = nx;
+    // The bins the viewer uses: the domain's pixels in the frame.
+    const FrameLayout layout =
+        layout_for(a.width, a.height, parse_scene(kStepScene, "drift bench frame").domain());
+    const int nx = layout.nx, ny = layout.ny;
     std::printf("drift bench frame: %d x %d bins, %s backend (%s), best of %d\n", nx, ny, to_string(backend),
                 j["device"].get<std::string>().c_str(), a.reps);
     std::printf("%12s  %12s  %12s\n", "particles", "gather ms", "x smallest N");

@@ -84,6 +84,11 @@ std::string read_scene_text(MPI_Comm comm, const std::string& path) {
   return text;
 }
 
+#ifndef DRIFT_HAVE_VIZ
+constexpr const char* kNoViewer =
+    "this build of drift has no viewer (configure where VTK 9 is found: libvtk9-dev)";
+#endif
+
 struct RunArgs {
   std::string scene_path;
   std::vector<std::string> sets;
@@ -116,10 +121,9 @@ int run(MPI_Comm comm, const RunArgs& a) {
                          "is found: Debian's libhdf5-openmpi-dev)");
 #ifndef DRIFT_HAVE_VIZ
     if (scene.pvtu_every > 0)
-      throw drift::Error(
-          "output.pvtu_every needs VTK, but this build of drift has no viewer (configure where VTK 9 is "
-          "found: "
-          "libvtk9-dev)");
+      throw drift::Error(std::string("output.pvtu_every needs VTK, but ") + kNoViewer);
+    if (scene.viz_every > 0 && scene.viz_required)
+      throw drift::Error(std::string(kNoViewer) + " (viz.required = true)");
 #endif
   });
   if (code) return code;
@@ -179,15 +183,8 @@ int run(MPI_Comm comm, const RunArgs& a) {
     if (code) return code;
   }
 #else
-  if (scene.viz_every > 0 && rank == 0) {
-    const char* why = "this build of drift has no viewer (configure where VTK 9 is found: libvtk9-dev)";
-    if (scene.viz_required) {
-      std::fprintf(stderr, "drift: error: %s (viz.required = true)\n", why);
-      return 2;
-    }
-    std::fprintf(stderr, "drift: warning: %s; frames are off\n", why);
-  }
-  if (scene.viz_every > 0 && scene.viz_required) return 2;
+  if (scene.viz_every > 0 && rank == 0)
+    std::fprintf(stderr, "drift: warning: %s; frames are off\n", kNoViewer);
 #endif
   const double setup = seconds_since(setup_start);
 

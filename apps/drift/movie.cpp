@@ -2,33 +2,19 @@
 
 #include <spawn.h>
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <vector>
 
+#include "drift/program.hpp"
+
 extern char** environ;
 
 namespace drift::app {
 
 namespace fs = std::filesystem;
-
-namespace {
-bool on_path(const std::string& exe) {
-  const char* p = std::getenv("PATH");
-  const std::string path = p ? p : "";
-  for (std::size_t start = 0; start <= path.size();) {
-    std::size_t end = path.find(':', start);
-    if (end == std::string::npos) end = path.size();
-    const std::string dir = path.substr(start, end - start);
-    if (::access(((dir.empty() ? "." : dir) + "/" + exe).c_str(), X_OK) == 0) return true;
-    start = end + 1;
-  }
-  return false;
-}
-}  // namespace
 
 int movie(const MovieArgs& a) {
   const std::string frames = a.out + "/frames";
@@ -43,7 +29,8 @@ int movie(const MovieArgs& a) {
                  frames.c_str());
     return 2;
   }
-  if (!on_path("ffmpeg")) {
+  const std::string ffmpeg = drift::find_program("ffmpeg");
+  if (ffmpeg.empty()) {
     std::fprintf(stderr, "drift: error: drift movie needs ffmpeg on PATH (Debian: apt-get install ffmpeg)\n");
     return 2;
   }
@@ -60,7 +47,7 @@ int movie(const MovieArgs& a) {
   for (auto& s : args) argv.push_back(s.data());
   argv.push_back(nullptr);
   pid_t pid = 0;
-  if (::posix_spawnp(&pid, "ffmpeg", nullptr, nullptr, argv.data(), environ) != 0) {
+  if (::posix_spawn(&pid, ffmpeg.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
     std::fprintf(stderr, "drift: error: cannot start ffmpeg\n");
     return 2;
   }

@@ -66,20 +66,12 @@ std::uint64_t global_checksum(const std::vector<T>& v, std::uint64_t offset, MPI
   return all;
 }
 
-/// One global 1-D dataset, this rank's `n` elements at `offset`, in two agreed steps
-/// (create, write), with an optional checksum attribute.
+/// h5::write_array with the message "cannot write WHERE NAME".
 void write_array(h5::Steps& step, hid_t loc, const std::string& where, const char* name, hid_t type,
                  std::uint64_t total, std::uint64_t offset, std::uint64_t n, const void* data, hid_t dxpl,
                  const std::uint64_t* checksum = nullptr) {
-  const std::string what = "cannot write " + where + name;
-  h5::Id ds;
-  step(what, [&] {
-    ds = h5::create_1d(loc, name, type, total);
-    return ds.valid();
-  });
-  step(what, [&] { return h5::write_part(ds, type, offset, n, data, dxpl); });
-  if (checksum) step(what, [&] { return h5::write_attr(ds, "checksum", *checksum); });
-  step(what, [&] { return ds.reset(); });
+  h5::write_array(step, loc, name, type, total, offset, n, data, dxpl, "cannot write " + where + name,
+                  checksum);
 }
 
 /// A small array written whole by rank 0 (the others take part with nothing).

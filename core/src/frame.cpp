@@ -1,8 +1,26 @@
 #include "drift/frame.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace drift {
+
+FrameLayout layout_for(int width, int height, const Box& b) {
+  // The domain fits [4 %, 80 %] x [5 %, 90 %] of the frame, centred there.
+  const double left = 0.04 * width, right = 0.80 * width, bottom = 0.05 * height, top = 0.90 * height;
+  const double bw = b.hi_x - b.lo_x, bh = b.hi_y - b.lo_y;
+  const double scale = std::min((right - left) / bw, (top - bottom) / bh);
+  FrameLayout l{};
+  l.width = width;
+  l.height = height;
+  l.scale = scale;
+  l.nx = std::max(1, int(std::lround(bw * scale)));
+  l.ny = std::max(1, int(std::lround(bh * scale)));
+  l.scale = std::min(l.nx / bw, l.ny / bh);  // whole pixels per bin
+  l.x0 = std::round(left + 0.5 * ((right - left) - l.nx));
+  l.y0 = std::round(bottom + 0.5 * ((top - bottom) - l.ny));
+  return l;
+}
 
 FrameData gather_frame(const Engine& e, int width, int height, int root) {
   MPI_Comm comm = e.comm();

@@ -1,5 +1,7 @@
 #include "hdf5_file.hpp"
 
+#include "drift/agree.hpp"
+
 #include <sys/resource.h>
 #include <sys/statvfs.h>
 
@@ -37,25 +39,17 @@ std::string last_error() {
 
 bool Steps::agree(bool mine, const std::string& what) {
   if (!ok_) return false;
-  int rank = 0, size = 1;
-  MPI_Comm_rank(comm_, &rank);
-  MPI_Comm_size(comm_, &size);
-  int me = mine ? size : rank, first = size;
-  MPI_Allreduce(&me, &first, 1, MPI_INT, MPI_MIN, comm_);
-  if (first == size) return true;
-  ok_ = false;
-  if (mode_ == writing) Id::abandon_all();
   std::string m;
-  if (rank == first) {
+  if (!mine) {
     std::string why = last_error();
     if (why.empty() && errno_ != 0) why = std::strerror(errno_);
     m = why.empty() ? what : what + ": " + why;
+    if (m.empty()) m = "HDF5 output failed";
   }
-  int len = int(m.size());
-  MPI_Bcast(&len, 1, MPI_INT, first, comm_);
-  m.resize(std::size_t(len));
-  MPI_Bcast(m.data(), len, MPI_CHAR, first, comm_);
-  msg_ = m;
+  msg_ = first_failure(m, comm_);
+  if (msg_.empty()) return true;
+  ok_ = false;
+  if (mode_ == writing) Id::abandon_all();
   return false;
 }
 
@@ -133,6 +127,19 @@ bool read_part(hid_t ds, hid_t type, std::uint64_t offset, std::uint64_t n, void
   if (!file_space.valid() || !select(file_space, mem_space, offset, n)) return false;
   std::uint64_t dummy = 0;
   return H5Dread(ds, type, mem_space, file_space, dxpl, n ? data : &dummy) >= 0;
+}
+
+void write_array(Steps& step, hid_t loc, const char* name, hid_t type, std::uint64_t total,
+                 std::uint64_t offset, std::uint64_t n, const void* data, hid_t dxpl, const std::string& what,
+                 const std::uint64_t* checksum) {
+  Id ds;
+  step(what, [&] {
+    ds = create_1d(loc, name, type, total);
+    return ds.valid();
+  });
+  step(what, [&] { return write_part(ds, type, offset, n, data, dxpl); });
+  if (checksum) step(what, [&] { return write_attr(ds, "checksum", *checksum); });
+  step(what, [&] { return ds.reset(); });
 }
 
 std::int64_t length(hid_t ds) {

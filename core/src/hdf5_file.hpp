@@ -144,6 +144,13 @@ Id create_1d(hid_t loc, const char* name, hid_t type, std::uint64_t total);
 bool write_part(hid_t ds, hid_t type, std::uint64_t offset, std::uint64_t n, const void* data, hid_t dxpl);
 /// Reads `n` elements at `offset` (collective with dxpl).
 bool read_part(hid_t ds, hid_t type, std::uint64_t offset, std::uint64_t n, void* data, hid_t dxpl);
+/// A global 1-D dataset of `total` elements, this rank's `n` at `offset`, in agreed
+/// steps (create, write, the optional uint64 attribute "checksum", close); `what` is the
+/// message of a failure.
+void write_array(Steps& step, hid_t loc, const char* name, hid_t type, std::uint64_t total,
+                 std::uint64_t offset, std::uint64_t n, const void* data, hid_t dxpl, const std::string& what,
+                 const std::uint64_t* checksum = nullptr);
+
 /// The length of a 1-D dataset; -1 if it is not 1-D.
 std::int64_t length(hid_t ds);
 

@@ -96,18 +96,9 @@ void SnapshotSeries::write(const Engine& engine) {
       return grp.valid() && h5::write_attr(grp, "TimeValue", engine.time()) &&
              h5::write_attr(grp, "Step", std::int64_t(engine.step()));
     });
-    const auto array = [&](const char* name, hid_t type, const void* data) {
-      h5::Id ds;
-      step(what, [&] {
-        ds = h5::create_1d(grp, name, type, total);
-        return ds.valid();
-      });
-      step(what, [&] { return h5::write_part(ds, type, offset, n, data, dxpl); });
-      step(what, [&] { return ds.reset(); });
-    };
-    array("x", H5T_NATIVE_DOUBLE, p.x.data());
-    array("y", H5T_NATIVE_DOUBLE, p.y.data());
-    array("id", H5T_NATIVE_UINT64, p.id.data());
+    h5::write_array(step, grp, "x", H5T_NATIVE_DOUBLE, total, offset, n, p.x.data(), dxpl, what);
+    h5::write_array(step, grp, "y", H5T_NATIVE_DOUBLE, total, offset, n, p.y.data(), dxpl, what);
+    h5::write_array(step, grp, "id", H5T_NATIVE_UINT64, total, offset, n, p.id.data(), dxpl, what);
     step(what, [&] { return grp.reset(); });
     step("cannot close '" + h5_ + "'", [&] { return file.reset(); });
   }

@@ -17,6 +17,7 @@
 #include <vtkRenderWindow.h>
 
 #include "drift/error.hpp"
+#include "drift/program.hpp"
 
 namespace drift::viz {
 
@@ -36,20 +37,6 @@ void on_signal(int sig) {
   stop_xvfb_now();
   ::signal(sig, SIG_DFL);
   ::raise(sig);
-}
-
-std::string find_on_path(const std::string& exe) {
-  const char* path = std::getenv("PATH");
-  std::string p = path ? path : "";
-  for (std::size_t start = 0; start <= p.size();) {
-    std::size_t end = p.find(':', start);
-    if (end == std::string::npos) end = p.size();
-    const std::string dir = p.substr(start, end - start);
-    const std::string full = (dir.empty() ? "." : dir) + "/" + exe;
-    if (::access(full.c_str(), X_OK) == 0) return full;
-    start = end + 1;
-  }
-  return "";
 }
 
 /// Stops our Xvfb: SIGTERM, then SIGKILL if it has not gone after 2 s (an Xvfb busy
@@ -135,7 +122,7 @@ std::unique_ptr<Display> Display::ensure(int width, int height) {
                     "' but that X display does not answer (unset DISPLAY to let drift start Xvfb)",
                 2);
   }
-  const std::string exe = find_on_path("Xvfb");
+  const std::string exe = find_program("Xvfb");
   if (exe.empty())
     throw Error(
         "cannot render frames: DISPLAY is unset and Xvfb is not on PATH (install xvfb, or set DISPLAY; "

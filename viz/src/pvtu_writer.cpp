@@ -19,6 +19,7 @@
 #include <vtkXMLPUnstructuredGridWriter.h>
 #include <vtkXMLUnstructuredGridWriter.h>
 
+#include "drift/agree.hpp"
 #include "drift/error.hpp"
 #include "drift/fields.hpp"
 #include "drift/output.hpp"
@@ -26,22 +27,6 @@
 namespace drift::viz {
 
 namespace {
-
-/// Agreement of all ranks on a failure ("" = none): the lowest failing rank's message.
-std::string agree(const std::string& mine, MPI_Comm comm) {
-  int rank = 0, size = 1;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &size);
-  int me = mine.empty() ? size : rank, first = size;
-  MPI_Allreduce(&me, &first, 1, MPI_INT, MPI_MIN, comm);
-  if (first == size) return "";
-  std::string m = rank == first ? mine : "";
-  int n = int(m.size());
-  MPI_Bcast(&n, 1, MPI_INT, first, comm);
-  m.resize(std::size_t(n));
-  MPI_Bcast(m.data(), n, MPI_CHAR, first, comm);
-  return m;
-}
 
 template <class W>
 void appended_compressed(W* w) {
@@ -69,7 +54,7 @@ PvtuSeries::PvtuSeries(MPI_Comm comm, const std::string& out_dir)
     } catch (const Error& e) {
       err = e.what();
     }
-  err = agree(err, comm_);
+  err = first_failure(err, comm_);
   if (!err.empty()) throw Error(err, 3);
 }
 
@@ -179,7 +164,7 @@ void PvtuSeries::write(const Engine& e) {
     appended_compressed(w.Get());
     if (w->Write() != 1 || w->GetErrorCode() != 0) err = "cannot write '" + dir_ + "/" + decomposition + "'";
   }
-  err = agree(err, comm_);
+  err = first_failure(err, comm_);
   if (!err.empty()) throw Error(err, 3);
 
   // The time series, rewritten whole through a rename.
@@ -202,7 +187,7 @@ void PvtuSeries::write(const Engine& e) {
     } catch (const Error& ex) {
       err = ex.what();
     }
-  err = agree(err, comm_);
+  err = first_failure(err, comm_);
   if (!err.empty()) throw Error(err, 3);
 }
 

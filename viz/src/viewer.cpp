@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "drift/agree.hpp"
 #include "drift/error.hpp"
 #include "drift/frame.hpp"
 #include "drift/output.hpp"
@@ -17,14 +18,6 @@ double since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-/// Rank 0's message to all ranks ("" = fine).
-std::string share(std::string msg, MPI_Comm comm) {
-  int n = int(msg.size());
-  MPI_Bcast(&n, 1, MPI_INT, 0, comm);
-  msg.resize(std::size_t(n));
-  MPI_Bcast(msg.data(), n, MPI_CHAR, 0, comm);
-  return msg;
-}
 }  // namespace
 
 Viewer::Viewer(const Scene& scene, const std::string& out_dir, MPI_Comm comm)
@@ -42,7 +35,7 @@ Viewer::Viewer(const Scene& scene, const std::string& out_dir, MPI_Comm comm)
       err = e.what();
     }
   }
-  err = share(err, comm_);
+  err = first_failure(err, comm_);
   if (!err.empty()) {
     renderer_.reset();
     display_.reset();
@@ -80,7 +73,7 @@ void Viewer::frame(const Engine& engine) {
     }
     render_s_ += since(t1);
   }
-  err = share(err, comm_);
+  err = first_failure(err, comm_);
   if (!err.empty()) throw Error(err, 3);
   ++frames_;
 }

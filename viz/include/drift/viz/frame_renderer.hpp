@@ -13,19 +13,6 @@
 
 namespace drift::viz {
 
-/// Where the domain lands in the frame: pixel (x0 + (X - lo_x) * scale, y0 + (Y - lo_y)
-/// * scale), pixel rows counted from the bottom; room is left for the text above and
-/// the colour bar on the right.
-struct FrameLayout {
-  int width, height;  ///< the frame
-  double x0, y0;      ///< pixel of the domain's lower-left corner
-  double scale;       ///< pixels per domain unit
-  int nx, ny;         ///< the density bins: the domain's size in pixels
-  double px(double X, const Box& b) const { return x0 + (X - b.lo_x) * scale; }
-  double py(double Y, const Box& b) const { return y0 + (Y - b.lo_y) * scale; }
-};
-FrameLayout layout_for(int width, int height, const Box& box);
-
 /// The colour of the subdomain outlines, exactly (unlit, no antialiasing).
 constexpr unsigned char kCutColour[3] = {255, 255, 255};
 
