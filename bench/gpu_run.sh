@@ -147,6 +147,11 @@ if want step; then
   --json "$OUT/step-cuda-fused10.json"
 OMP_NUM_THREADS=$(nproc) "$B/drift" bench step --backend omp --particles 1e6,1e7 --precision float64,float32 \
   --steps 10 --json "$OUT/step-omp.json"
+# A field without trigonometry (rotation: uniform in space) is bound by memory on both backends.
+"$B/drift" bench step --backend cuda --field rotation --particles 1e8,1e9 --precision float64,float32 \
+  --steps 50 --json "$OUT/step-cuda-rotation.json"
+OMP_NUM_THREADS=$(nproc) "$B/drift" bench step --backend omp --field rotation --particles 1e7,1e8 \
+  --precision float64,float32 --steps 10 --json "$OUT/step-omp-rotation.json"
 fi
 if want profile; then
 # What limits the advance: FP64 pipe and DRAM utilisation of drift's advance and of the plain kernel.

@@ -165,8 +165,9 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
     const BackendKind backend = chosen_backend(a.backend);
     double largest = 0;
     for (double n : a.particles) largest = std::max(largest, n);
-    // The roof: copies of 8 B x min(N, 1e8) so that caches do not help.
-    const double bandwidth = benchmark_copy_bandwidth(backend, std::size_t(std::min(largest, 1e8) * 8), 10);
+    // The roof: copies of 8 B x N, between 256 MB (no cache holds it) and 800 MB.
+    const double bandwidth =
+        benchmark_copy_bandwidth(backend, std::size_t(std::clamp(largest, 3.2e7, 1e8) * 8), 10);
     nlohmann::json j;
     j["benchmark"] = "step";
     j["backend"] = to_string(backend);
@@ -174,9 +175,10 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
     j["copy_bandwidth_bytes_per_second"] = bandwidth;
     j["steps"] = a.steps;
     j["steps_per_launch"] = a.fused;
+    j["field"] = a.field;
     std::printf(
-        "drift bench step: RK4 vortex, %s backend (%s), %d steps, %d per launch; copy roof %.4g GB/s\n",
-        to_string(backend), j["device"].get<std::string>().c_str(), a.steps, a.fused, bandwidth * 1e-9);
+        "drift bench step: RK4 %s, %s backend (%s), %d steps, %d per launch; copy roof %.4g GB/s\n",
+        a.field.c_str(), to_string(backend), j["device"].get<std::string>().c_str(), a.steps, a.fused, bandwidth * 1e-9);
     std::printf("%12s  %-8s  %12s  %12s  %12s  %10s  %9s\n", "particles", "prec", "step p-s/s",
                 "advance p-s/s", "other ms/step", "B/p-step", "of roof");
     for (const std::string& prec : a.precisions) {
@@ -184,7 +186,8 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
         const std::string base = prec.substr(0, prec.find('+'));
         std::vector<std::string> sets = {"particles.count=" + std::to_string(std::uint64_t(n)),
                                          "precision=" + base,
-                                         "migration.exchange_every=" + std::to_string(a.fused)};
+                                         "migration.exchange_every=" + std::to_string(a.fused),
+                                         "field.type=" + a.field};
         if (prec == "float32+fast") sets.push_back("field.math=fast");
         const Scene s = parse_scene(kStepScene, "drift bench step", sets);
         auto e = make_engine(s, backend, MPI_COMM_SELF);

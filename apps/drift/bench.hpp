@@ -23,11 +23,12 @@ struct StepBenchArgs {
   std::vector<std::string> precisions = {"float64", "float32"};
   int steps = 50;
   int fused = 1;  ///< migration.exchange_every: steps per launch
+  std::string field = "vortex";  ///< field.type: vortex, or rotation / uniform (no trigonometry per particle)
   std::string backend = "auto";
   std::string json;
 };
 
-/// Runs the RK4 vortex on rank 0 alone for each size and precision and prints the
+/// Runs the RK4 vortex (or another field) on rank 0 alone for each size and precision and prints the
 /// particle-steps/s overall and by phase, with the advance's memory traffic as a
 /// fraction of the copy bandwidth measured in the same run. Returns the exit code.
 int bench_step(MPI_Comm comm, const StepBenchArgs& a);

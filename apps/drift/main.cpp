@@ -429,7 +429,7 @@ int main(int argc, char** argv) {
   acc_cmd->add_option("--csv", ab.csv, "also write the rows as CSV to this file");
   drift::app::StepBenchArgs sb;
   auto* step_cmd = bench_cmd->add_subcommand(
-      "step", "the RK4 vortex step by phase for several sizes, against the measured copy bandwidth");
+      "step", "the RK4 step (vortex by default) by phase for several sizes, against the measured copy bandwidth");
   step_cmd->add_option("--particles", sb.particles, "particle counts (comma separated)")
       ->check(CLI::Range(1.0, 1e10))
       ->delimiter(',');
@@ -437,6 +437,8 @@ int main(int argc, char** argv) {
   step_cmd->add_option("--steps", sb.steps, "timed steps per case")->check(CLI::Range(1, 1000000));
   step_cmd->add_option("--fused", sb.fused, "steps per launch (migration.exchange_every)")
       ->check(CLI::Range(1, 1000000));
+  step_cmd->add_option("--field", sb.field, "the velocity field (vortex: trigonometry; rotation, uniform: none)")
+      ->check(CLI::IsMember({"vortex", "rotation", "uniform"}));
   add_backend_option(step_cmd, sb.backend);
   step_cmd->add_option("--json", sb.json, "also write the results as JSON to this file");
 

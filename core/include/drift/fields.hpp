@@ -66,17 +66,43 @@ struct VortexField {
     Real a;
     bool fast;  ///< the same for every particle: a branch without divergence
     DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const {
+      Anchor p;
+      trig(x, &p.sx, &p.cx);
+      trig(y, &p.sy, &p.cy);
+      return pattern(p.sx, p.cx, p.sy, p.cy);
+    }
+    /// sin and cos of pi x and pi y at a step's start, shared by its stages.
+    struct Anchor {
+      Real x, y, sx, cx, sy, cy;
+    };
+    DRIFT_INLINE Anchor anchor(Real x, Real y) const {
+      Anchor p{x, y};
+      trig(x, &p.sx, &p.cx);
+      trig(y, &p.sy, &p.cy);
+      return p;
+    }
+    DRIFT_INLINE Vec2<Real> velocity(const Anchor& p) const { return pattern(p.sx, p.cx, p.sy, p.cy); }
+    /// The velocity at (x + dx, y + dy): the anchor's sines and cosines shifted by the
+    /// angle-addition formulas (sincospi_shifted), a third of the arithmetic of new ones.
+    DRIFT_INLINE Vec2<Real> velocity(const Anchor& p, Real dx, Real dy) const {
+      // On the GPU fast float32 trigonometry (__sincosf) is cheaper than the shift; the host has
+      // no fast path, so there "fast" stays bitwise the exact path.
+      if (std::is_same<Real, float>::value && on_device() && fast) return velocity(p.x + dx, p.y + dy);
       Real sx, cx, sy, cy;
+      sincospi_shifted(p.x, p.sx, p.cx, dx, &sx, &cx);
+      sincospi_shifted(p.y, p.sy, p.cy, dy, &sy, &cy);
+      return pattern(sx, cx, sy, cy);
+    }
+    DRIFT_INLINE Vec2<Real> pattern(Real sx, Real cx, Real sy, Real cy) const {
+      return {-a * sx * sx * sy * cy, a * sx * cx * sy * sy};
+    }
+    DRIFT_INLINE void trig(Real x, Real* s, Real* c) const {
       // Only float32 has a fast path; float64 keeps one code path (a second copy of
       // its trigonometry behind the branch cost it a third of its speed on the H100).
-      if (std::is_same<Real, float>::value && fast) {
-        fast_sincospi(x, &sx, &cx);
-        fast_sincospi(y, &sy, &cy);
-      } else {
-        sincospi(x, &sx, &cx);
-        sincospi(y, &sy, &cy);
-      }
-      return {-a * sx * sx * sy * cy, a * sx * cx * sy * sy};
+      if (std::is_same<Real, float>::value && fast)
+        fast_sincospi(x, s, c);
+      else
+        sincospi(x, s, c);
     }
   };
   Slice at(double t) const { return {Real(2 * std::cos(pi<double>() * t * inv_period)), fast}; }
@@ -114,6 +140,49 @@ struct FrozenField {
   Real t;
   DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const { return field.velocity(x, y, t); }
 };
+
+/// The stages of one step evaluate a slice at points a few dt from the step's start. A
+/// slice may share work between them: it gives `Anchor anchor(x, y)` (what depends only on
+/// the start point), `velocity(const Anchor&)` (the velocity there) and
+/// `velocity(const Anchor&, dx, dy)` (the velocity at x + dx, y + dy).
+/// `anchor_at` and `velocity_near` use that when it is there and plain `velocity` when not.
+template <class Real>
+struct PlainAnchor {
+  Real x, y;
+};
+
+namespace detail {
+template <class S, class = void>
+struct has_anchor : std::false_type {};
+template <class S>
+struct has_anchor<S, std::void_t<typename S::Anchor>> : std::true_type {};
+}  // namespace detail
+
+template <class S, class Real>
+DRIFT_INLINE auto anchor_at(const S& s, Vec2<Real> p) {
+  if constexpr (detail::has_anchor<S>::value)
+    return s.anchor(p.x, p.y);
+  else
+    return PlainAnchor<Real>{p.x, p.y};
+}
+
+/// The velocity at the anchor itself.
+template <class S, class A>
+DRIFT_INLINE auto velocity_at(const S& s, const A& a) {
+  if constexpr (detail::has_anchor<S>::value)
+    return s.velocity(a);
+  else
+    return s.velocity(a.x, a.y);
+}
+
+/// The velocity at the anchor moved by (dx, dy).
+template <class S, class A, class Real>
+DRIFT_INLINE Vec2<Real> velocity_near(const S& s, const A& a, Real dx, Real dy) {
+  if constexpr (detail::has_anchor<S>::value)
+    return s.velocity(a, dx, dy);
+  else
+    return s.velocity(a.x + dx, a.y + dy);
+}
 
 namespace detail {
 template <class F, class = void>

@@ -4,7 +4,8 @@
 // displacement of the step (the engine adds it to the position, with
 // compensated summation when the scene asks for it). `stages` holds the field frozen at the step's stage
 // times t, t + dt/2 and t + dt (fields.hpp: built once per step on the host), so the classical methods pay
-// nothing per particle for a time factor; methods with other stage times (Dormand-Prince) evaluate `field` at
+// nothing per particle for a time factor, and evaluate the stages near the step's start through an anchor
+// (fields.hpp: `anchor_at`, `velocity_near`); methods with other stage times (Dormand-Prince) evaluate `field` at
 // (x, y, t) instead.
 #pragma once
 
@@ -43,7 +44,7 @@ struct Euler {
   explicit Euler(const IntegratorParams&) {}
   template <class Field, class S, class Real>
   DRIFT_INLINE Vec2<Real> increment(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
-    const Vec2<Real> k1 = f.start.velocity(p.x, p.y);
+    const Vec2<Real> k1 = velocity_at(f.start, anchor_at(f.start, p));
     return {dt * k1.x, dt * k1.y};
   }
 };
@@ -55,8 +56,9 @@ struct Heun {
   explicit Heun(const IntegratorParams&) {}
   template <class Field, class S, class Real>
   DRIFT_INLINE Vec2<Real> increment(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
-    const Vec2<Real> k1 = f.start.velocity(p.x, p.y);
-    const Vec2<Real> k2 = f.end.velocity(p.x + dt * k1.x, p.y + dt * k1.y);
+    const auto a = anchor_at(f.start, p);
+    const Vec2<Real> k1 = velocity_at(f.start, a);
+    const Vec2<Real> k2 = velocity_near(f.end, a, dt * k1.x, dt * k1.y);
     const Real h = dt * Real(0.5);
     return {h * (k1.x + k2.x), h * (k1.y + k2.y)};
   }
@@ -70,10 +72,11 @@ struct Rk4 {
   template <class Field, class S, class Real>
   DRIFT_INLINE Vec2<Real> increment(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
     const Real h = dt * Real(0.5);
-    const Vec2<Real> k1 = f.start.velocity(p.x, p.y);
-    const Vec2<Real> k2 = f.half.velocity(p.x + h * k1.x, p.y + h * k1.y);
-    const Vec2<Real> k3 = f.half.velocity(p.x + h * k2.x, p.y + h * k2.y);
-    const Vec2<Real> k4 = f.end.velocity(p.x + dt * k3.x, p.y + dt * k3.y);
+    const auto a = anchor_at(f.start, p);  // the stages share the start's trigonometry
+    const Vec2<Real> k1 = velocity_at(f.start, a);
+    const Vec2<Real> k2 = velocity_near(f.half, a, h * k1.x, h * k1.y);
+    const Vec2<Real> k3 = velocity_near(f.half, a, h * k2.x, h * k2.y);
+    const Vec2<Real> k4 = velocity_near(f.end, a, dt * k3.x, dt * k3.y);
     const Real s = dt / Real(6);
     return {s * (k1.x + Real(2) * (k2.x + k3.x) + k4.x), s * (k1.y + Real(2) * (k2.y + k3.y) + k4.y)};
   }

@@ -19,6 +19,15 @@ DRIFT_INLINE constexpr Real pi() {
   return Real(3.141592653589793238462643383279502884);
 }
 
+/// Whether this is the device pass of a CUDA compilation.
+DRIFT_INLINE constexpr bool on_device() {
+#if defined(__CUDA_ARCH__)
+  return true;
+#else
+  return false;
+#endif
+}
+
 /// sin(pi*x) and cos(pi*x); on the device the fused CUDA intrinsic, on the host glibc's
 /// sincos (one argument reduction for both: 2.3x faster than sin and cos apart).
 DRIFT_INLINE void sincospi(double x, double* s, double* c) {
@@ -49,6 +58,26 @@ DRIFT_INLINE void fast_sincospi(float x, float* s, float* c) {
 }
 DRIFT_INLINE void fast_sincospi(double x, double* s, double* c) {
   sincospi(x, s, c);
+}
+
+/// sin(pi (x + d)) and cos(pi (x + d)) from s = sin(pi x) and c = cos(pi x). For |d| <= 1/64
+/// by the angle-addition formulas, with sin(pi d) to d^7 and cos(pi d) to d^8 of their Taylor
+/// series (truncation below 5e-18, under a tenth of an ulp of float64 near 1): 13 multiply-adds,
+/// against about 22 for a sincospi. Farther away, sincospi(x + d) itself.
+template <class Real>
+DRIFT_INLINE void sincospi_shifted(Real x, Real s, Real c, Real d, Real* sd, Real* cd) {
+  if (d > Real(1.0 / 64) || d < -Real(1.0 / 64)) {
+    sincospi(x + d, sd, cd);
+    return;
+  }
+  constexpr double p = pi<double>(), p2 = p * p, p3 = p2 * p, p4 = p2 * p2;
+  const Real d2 = d * d;
+  const Real sin_d =
+      d * (Real(p) + d2 * (Real(-p3 / 6) + d2 * (Real(p3 * p2 / 120) + d2 * Real(-p4 * p3 / 5040))));
+  const Real cos_d1 =  // cos(pi d) - 1: the sums below add a small correction to s and c
+      d2 * (Real(-p2 / 2) + d2 * (Real(p4 / 24) + d2 * (Real(-p4 * p2 / 720) + d2 * Real(p4 * p4 / 40320))));
+  *sd = s + (s * cos_d1 + c * sin_d);
+  *cd = c + (c * cos_d1 - s * sin_d);
 }
 
 /// A 2D vector in the working precision.
