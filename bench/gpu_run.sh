@@ -3,7 +3,7 @@
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
 #   parts: tests baseline omp vortex uniform histogram balance rotation step profile accuracy io crossing
-#          stall comm
+#          mps stall comm
 #   (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
@@ -212,6 +212,28 @@ for np in 1 4; do
   case_ "crossing-1pct-np$np" $np $U --backend cuda --set particles.count=$((4194304 * np)) --set time.dt=0.0025 \
     --set time.steps=400 --set memory.defrag=auto --set output.progress_seconds=0
 done
+fi
+if want mps; then
+# The 1 % crossing step with the GPU shared through CUDA MPS (kernels of the 4 ranks run side by
+# side instead of time-slicing): 4 ranks of 4,194,304 against 1 rank of all 16,777,216 (no crossing).
+if command -v nvidia-cuda-mps-control > /dev/null; then
+  export CUDA_MPS_PIPE_DIRECTORY=/tmp/mps-pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps-log
+  mkdir -p $CUDA_MPS_PIPE_DIRECTORY $CUDA_MPS_LOG_DIRECTORY
+  if nvidia-cuda-mps-control -d; then
+    sleep 1
+    case_ "crossing-1pct-mps-np1-16M" 1 $U --backend cuda --set particles.count=16777216 --set time.dt=0.0025 \
+      --set time.steps=400 --set memory.defrag=auto --set output.progress_seconds=0
+    for np in 1 4; do
+      case_ "crossing-1pct-mps-np$np" $np $U --backend cuda --set particles.count=$((4194304 * np)) \
+        --set time.dt=0.0025 --set time.steps=400 --set memory.defrag=auto --set output.progress_seconds=0
+    done
+    echo quit | nvidia-cuda-mps-control
+  else
+    echo "MPS daemon did not start"
+  fi
+else
+  echo "no nvidia-cuda-mps-control on this machine"
+fi
 fi
 if want stall; then
 # Compensated float32 at dt = 1e-6 over 700,000 steps: the CUDA and the OpenMP backend, same particles.

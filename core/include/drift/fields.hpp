@@ -66,46 +66,58 @@ struct VortexField {
     Real a;
     bool fast;  ///< the same for every particle: a branch without divergence
     DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const {
-      Anchor p;
-      trig(x, &p.sx, &p.cx);
-      trig(y, &p.sy, &p.cy);
-      return pattern(p.sx, p.cx, p.sy, p.cy);
+      Real sx, cx, sy, cy;
+      trig(fast, x, &sx, &cx);
+      trig(fast, y, &sy, &cy);
+      return pattern(a, sx, cx, sy, cy);
     }
-    /// sin and cos of pi x and pi y at a step's start, shared by its stages.
+  };
+  /// The same slice for steps whose stages all lie within 1/64 of the step's start: sin and
+  /// cos of pi x and pi y are taken once at the start (the anchor) and shifted to each stage
+  /// by the angle-addition formulas (sincospi_shifted), a third of the arithmetic of new ones.
+  struct NearSlice {
+    Real a;
+    bool fast;
     struct Anchor {
       Real x, y, sx, cx, sy, cy;
     };
+    DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const { return Slice{a, fast}.velocity(x, y); }
     DRIFT_INLINE Anchor anchor(Real x, Real y) const {
-      Anchor p{x, y};
-      trig(x, &p.sx, &p.cx);
-      trig(y, &p.sy, &p.cy);
+      Anchor p{x, y, 0, 0, 0, 0};
+      trig(fast, x, &p.sx, &p.cx);
+      trig(fast, y, &p.sy, &p.cy);
       return p;
     }
-    DRIFT_INLINE Vec2<Real> velocity(const Anchor& p) const { return pattern(p.sx, p.cx, p.sy, p.cy); }
-    /// The velocity at (x + dx, y + dy): the anchor's sines and cosines shifted by the
-    /// angle-addition formulas (sincospi_shifted), a third of the arithmetic of new ones.
+    DRIFT_INLINE Vec2<Real> velocity(const Anchor& p) const { return pattern(a, p.sx, p.cx, p.sy, p.cy); }
     DRIFT_INLINE Vec2<Real> velocity(const Anchor& p, Real dx, Real dy) const {
       // On the GPU fast float32 trigonometry (__sincosf) is cheaper than the shift; the host has
       // no fast path, so there "fast" stays bitwise the exact path.
       if (std::is_same<Real, float>::value && on_device() && fast) return velocity(p.x + dx, p.y + dy);
       Real sx, cx, sy, cy;
-      sincospi_shifted(p.x, p.sx, p.cx, dx, &sx, &cx);
-      sincospi_shifted(p.y, p.sy, p.cy, dy, &sy, &cy);
-      return pattern(sx, cx, sy, cy);
-    }
-    DRIFT_INLINE Vec2<Real> pattern(Real sx, Real cx, Real sy, Real cy) const {
-      return {-a * sx * sx * sy * cy, a * sx * cx * sy * sy};
-    }
-    DRIFT_INLINE void trig(Real x, Real* s, Real* c) const {
-      // Only float32 has a fast path; float64 keeps one code path (a second copy of
-      // its trigonometry behind the branch cost it a third of its speed on the H100).
-      if (std::is_same<Real, float>::value && fast)
-        fast_sincospi(x, s, c);
-      else
-        sincospi(x, s, c);
+      sincospi_shifted(p.sx, p.cx, dx, &sx, &cx);
+      sincospi_shifted(p.sy, p.cy, dy, &sy, &cy);
+      return pattern(a, sx, cx, sy, cy);
     }
   };
-  Slice at(double t) const { return {Real(2 * std::cos(pi<double>() * t * inv_period)), fast}; }
+  Slice at(double t) const { return {a_at(t), fast}; }
+  NearSlice near_at(double t) const { return {a_at(t), fast}; }
+  /// Whether every stage of a step of dt stays within 1/64 of its start in x and y:
+  /// |u|, |v| <= |a| / 2 <= 1, and no stage moves more than dt times that.
+  static bool near_valid(double dt) { return dt > 0 && dt <= 1.0 / 64; }
+
+ private:
+  Real a_at(double t) const { return Real(2 * std::cos(pi<double>() * t * inv_period)); }
+  DRIFT_INLINE static Vec2<Real> pattern(Real a, Real sx, Real cx, Real sy, Real cy) {
+    return {-a * sx * sx * sy * cy, a * sx * cx * sy * sy};
+  }
+  DRIFT_INLINE static void trig(bool fast, Real x, Real* s, Real* c) {
+    // Only float32 has a fast path; float64 keeps one code path (a second copy of
+    // its trigonometry behind the branch cost it a third of its speed on the H100).
+    if (std::is_same<Real, float>::value && fast)
+      fast_sincospi(x, s, c);
+    else
+      sincospi(x, s, c);
+  }
 };
 
 /// Uniform rotation of the velocity vector (paper eqs. 25-26):
@@ -198,6 +210,25 @@ auto slice_at(const Field& f, double t) {
     return f.at(t);
   else
     return FrozenField<Field, Real>{f, Real(t)};
+}
+
+/// A field may also give `near_at(t)`, a slice with an anchor (above) that is right only
+/// while each stage stays close to the step's start, and `near_valid(dt)`, whether steps
+/// of dt do. The engine uses it for the integrators that evaluate stages near an anchor.
+namespace detail {
+template <class F, class = void>
+struct has_near : std::false_type {};
+template <class F>
+struct has_near<F, std::void_t<decltype(std::declval<const F&>().near_at(0.0))>> : std::true_type {};
+}  // namespace detail
+
+/// The field frozen at time t, the near slice when `Near` (host side).
+template <class Real, bool Near, class Field>
+auto stage_slice_at(const Field& f, double t) {
+  if constexpr (Near)
+    return f.near_at(t);
+  else
+    return slice_at<Real>(f, t);
 }
 
 /// The registry of fields: `visit` calls `f(Field{params})` for the one named.

@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "drift/fields.hpp"
@@ -30,12 +31,20 @@ struct Stages {
   Slice start, half, end;
 };
 
-/// The stages of the step from t to t + dt (host side).
-template <class Real, class Field>
+/// The stages of the step from t to t + dt (host side); the field's near slices when `Near`.
+template <class Real, bool Near = false, class Field>
 auto make_stages(const Field& f, double t, double dt) {
-  using S = decltype(slice_at<Real>(f, t));
-  return Stages<S>{slice_at<Real>(f, t), slice_at<Real>(f, t + 0.5 * dt), slice_at<Real>(f, t + dt)};
+  using S = decltype(stage_slice_at<Real, Near>(f, t));
+  return Stages<S>{stage_slice_at<Real, Near>(f, t), stage_slice_at<Real, Near>(f, t + 0.5 * dt),
+                   stage_slice_at<Real, Near>(f, t + dt)};
 }
+
+/// Whether an integrator evaluates its stages near an anchor (`velocity_near`), so that a
+/// field's near slices pay off: it says so with `static constexpr bool near_stages = true`.
+template <class I, class = void>
+struct uses_near_stages : std::false_type {};
+template <class I>
+struct uses_near_stages<I, std::void_t<decltype(I::near_stages)>> : std::bool_constant<I::near_stages> {};
 
 /// Forward Euler, order 1: x' = x + dt u(x, t).
 struct Euler {
@@ -53,6 +62,7 @@ struct Euler {
 struct Heun {
   static constexpr const char* name = "heun";
   static constexpr int order = 2;
+  static constexpr bool near_stages = true;
   explicit Heun(const IntegratorParams&) {}
   template <class Field, class S, class Real>
   DRIFT_INLINE Vec2<Real> increment(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
@@ -68,6 +78,7 @@ struct Heun {
 struct Rk4 {
   static constexpr const char* name = "rk4";
   static constexpr int order = 4;
+  static constexpr bool near_stages = true;
   explicit Rk4(const IntegratorParams&) {}
   template <class Field, class S, class Real>
   DRIFT_INLINE Vec2<Real> increment(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {

@@ -60,16 +60,12 @@ DRIFT_INLINE void fast_sincospi(double x, double* s, double* c) {
   sincospi(x, s, c);
 }
 
-/// sin(pi (x + d)) and cos(pi (x + d)) from s = sin(pi x) and c = cos(pi x). For |d| <= 1/64
-/// by the angle-addition formulas, with sin(pi d) to d^7 and cos(pi d) to d^8 of their Taylor
-/// series (truncation below 5e-18, under a tenth of an ulp of float64 near 1): 13 multiply-adds,
-/// against about 22 for a sincospi. Farther away, sincospi(x + d) itself.
+/// sin(pi (x + d)) and cos(pi (x + d)) from s = sin(pi x) and c = cos(pi x), for |d| <= 1/64
+/// (the caller guarantees it): the angle-addition formulas with sin(pi d) to d^7 and cos(pi d)
+/// to d^8 of their Taylor series (truncation below 5e-18, under a tenth of an ulp of float64
+/// near 1). 13 multiply-adds, against about 22 for a sincospi and its argument reduction.
 template <class Real>
-DRIFT_INLINE void sincospi_shifted(Real x, Real s, Real c, Real d, Real* sd, Real* cd) {
-  if (d > Real(1.0 / 64) || d < -Real(1.0 / 64)) {
-    sincospi(x + d, sd, cd);
-    return;
-  }
+DRIFT_INLINE void sincospi_shifted(Real s, Real c, Real d, Real* sd, Real* cd) {
   constexpr double p = pi<double>(), p2 = p * p, p3 = p2 * p, p4 = p2 * p2;
   const Real d2 = d * d;
   const Real sin_d =

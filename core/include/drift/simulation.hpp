@@ -40,6 +40,18 @@ struct StepTable {
   int count;
 };
 
+/// Whether field F has near slices (fields.hpp) and integrator I evaluates stages near an
+/// anchor; then `near_stages_valid` says whether steps of dt may use them.
+template <class F, class I>
+constexpr bool near_stages_possible = detail::has_near<F>::value && uses_near_stages<I>::value;
+template <class F, class I>
+bool near_stages_valid(double dt) {
+  if constexpr (near_stages_possible<F, I>)
+    return F::near_valid(dt);
+  else
+    return false;
+}
+
 /// `count` steps of one particle (integrate, apply the walls, each step), then the
 /// owner lookup. Returns 1 for a particle that now belongs to another rank, so the
 /// launch counts the leavers as it goes (Backend::transform_count) and the exchange
@@ -432,22 +444,33 @@ class Simulation final : public Engine {
     ScopedPhase t(timers_, Phase::integrate);
     const std::size_t n = store_.slots();
     std::size_t leavers = 0;
+    const auto launch = [&](auto field, auto integrator, auto near) {
+      using F = decltype(field);
+      constexpr bool Near = decltype(near)::value;
+      using S = decltype(stage_slice_at<Real, Near>(field, 0.0));
+      using K = AdvanceKernel<Real, F, S, decltype(integrator)>;
+      StepTable<S> table{};
+      table.count = m;
+      for (int k = 0; k < m; ++k) {
+        table.t[k] = scene_.t0 + double(step_ + k) * scene_.dt;
+        table.step[k] = make_stages<Real, Near>(field, table.t[k], scene_.dt);
+      }
+      Real* cx = store_.compensated ? raw(store_.cx) : nullptr;
+      Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
+      const K kernel{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
+                     integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_};
+      leavers = Backend::transform_count(n, kernel);
+    };
     bool ok = FieldTypes::visit<Real>(scene_.field_type, scene_.field, [&](auto field) {
       IntegratorTypes::visit(scene_.integrator, scene_.integrator_params, [&](auto integrator) {
+        // The near slices when the field has them, the integrator uses them and dt allows
+        // them: a kernel of its own, so that the other one keeps no second code path.
         using F = decltype(field);
-        using S = decltype(slice_at<Real>(field, 0.0));
-        using K = AdvanceKernel<Real, F, S, decltype(integrator)>;
-        StepTable<S> table{};
-        table.count = m;
-        for (int k = 0; k < m; ++k) {
-          table.t[k] = scene_.t0 + double(step_ + k) * scene_.dt;
-          table.step[k] = make_stages<Real>(field, table.t[k], scene_.dt);
-        }
-        Real* cx = store_.compensated ? raw(store_.cx) : nullptr;
-        Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
-        const K kernel{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
-                       integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_};
-        leavers = Backend::transform_count(n, kernel);
+        using I = decltype(integrator);
+        if (near_stages_valid<F, I>(scene_.dt))
+          launch(field, integrator, std::bool_constant<near_stages_possible<F, I>>{});
+        else
+          launch(field, integrator, std::false_type{});
       });
     });
     if (!ok) throw Error("unknown field '" + scene_.field_type + "'");
