@@ -3,7 +3,7 @@
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
 #   parts: tests baseline omp vortex uniform histogram balance rotation step profile accuracy io crossing
-#          mps stall comm
+#          mps fig19 stall comm
 #   (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
@@ -233,6 +233,30 @@ if command -v nvidia-cuda-mps-control > /dev/null; then
   fi
 else
   echo "no nvidia-cuda-mps-control on this machine"
+fi
+fi
+if want fig19; then
+# Paper Fig. 19 and Table 1: the Gaussian rotation with the eq. 28 trigger against no balancing,
+# on 1-16 CPU ranks (one core each) and on 1-4 ranks sharing the GPU through CUDA MPS.
+for mode in threshold off; do
+  for np in 1 2 4 8 16; do
+    OMP_NUM_THREADS=1 case_ "fig19-omp-$mode-np$np" $np $R --backend omp --set particles.count=1000000 --set particles.mean=[0.3,0.3] \
+      --set time.steps=1000 --set balance.mode=$mode --set output.progress_seconds=0
+  done
+done
+if command -v nvidia-cuda-mps-control > /dev/null; then
+  export CUDA_MPS_PIPE_DIRECTORY=/tmp/mps-pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps-log
+  mkdir -p $CUDA_MPS_PIPE_DIRECTORY $CUDA_MPS_LOG_DIRECTORY
+  if nvidia-cuda-mps-control -d; then
+    sleep 1
+    for mode in threshold off; do
+      for np in 1 2 4; do
+        case_ "fig19-cuda-mps-$mode-np$np" $np $R --backend cuda --set particles.count=10000000 \
+          --set time.steps=2000 --set particles.mean=[0.3,0.3] --set balance.mode=$mode --set output.progress_seconds=0
+      done
+    done
+    echo quit | nvidia-cuda-mps-control
+  fi
 fi
 fi
 if want stall; then

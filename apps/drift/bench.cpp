@@ -93,69 +93,104 @@ v = -0.2
 progress_seconds = 0
 )",
      1.0},
+    // Constant and fast: at 16 steps over the span a particle moves 0.14 in x a step, at
+    // 2 steps 1.15, so on a 4 x 4 grid it crosses up to four subdomains (and the box) a step.
+    {"jumps", R"(
+[particles]
+distribution = "uniform"
+[domain]
+boundary = "periodic"
+[field]
+type = "uniform"
+u = 2.3
+v = -1.7
+[output]
+progress_seconds = 0
+)",
+     1.0},
 };
 
-/// Where the particles of `start` are exactly at t_end.
-ParticleData exact_positions(const AccuracyScene& sc, const ParticleData& start) {
+/// Where the particles of `start` are exactly at time t.
+ParticleData exact_positions(const AccuracyScene& sc, const ParticleData& start, double t) {
   ParticleData e = start;
   const std::string name = sc.name;
   for (std::size_t i = 0; i < e.size(); ++i) {
     if (name == "rotation") {
-      const double T = 1.0, w = M_PI * sc.t_end / T;
+      const double T = 1.0, w = M_PI * t / T;
       e.x[i] -= (T / M_PI) * std::sin(w);
       e.y[i] += (T / M_PI) * (1 - std::cos(w));
     } else if (name == "uniform") {
-      e.x[i] += 0.3 * sc.t_end;
-      e.y[i] -= 0.2 * sc.t_end;
-    }  // the vortex returns to its start
+      e.x[i] += 0.3 * t;
+      e.y[i] -= 0.2 * t;
+    } else if (name == "jumps") {
+      e.x[i] += 2.3 * t;
+      e.y[i] -= 1.7 * t;
+    }  // the vortex returns to its start at every multiple of T
   }
   return e;
 }
 }  // namespace
 
 int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a) {
-  return on_rank0(comm, [&] {
+  return on_every_rank(comm, [&] {
+    int rank = 0, ranks = 1;
+    MPI_Comm_rank(comm, &rank);
+    MPI_Comm_size(comm, &ranks);
+    const bool root = rank == 0;
     const BackendKind backend = chosen_backend(a.backend);
     std::string csv =
-        "scene,integrator,precision,backend,steps,dt,particles,seconds,seconds_per_particle_step,max_error\n";
-    std::printf("drift bench accuracy: %llu particles, %s backend\n", (unsigned long long)a.particles,
-                to_string(backend));
-    std::printf("%-9s %-6s %-8s %6s %10s %14s %12s\n", "scene", "method", "prec", "steps", "dt",
-                "s/particle-step", "max error");
+        "scene,integrator,precision,backend,steps,dt,particles,seconds,seconds_per_particle_step,max_error,"
+        "periods,ranks\n";
+    if (root) {
+      std::printf("drift bench accuracy: %llu particles, %s backend, %d rank(s)\n",
+                  (unsigned long long)a.particles, to_string(backend), ranks);
+      std::printf("%-9s %-6s %-13s %7s %7s %10s %14s %12s\n", "scene", "method", "prec", "periods", "steps",
+                  "dt", "s/particle-step", "max error");
+    }
     for (const std::string& name : a.scenes) {
       const AccuracyScene* sc = nullptr;
       for (const auto& c : kAccuracyScenes)
         if (name == c.name) sc = &c;
-      if (!sc) throw Error("bench accuracy: unknown scene '" + name + "' (vortex, rotation, uniform)", 2);
+      if (!sc) throw Error("bench accuracy: unknown scene '" + name + "' (vortex, rotation, uniform, jumps)", 2);
       for (const std::string& prec : a.precisions)
         for (const std::string& integ : a.integrators)
-          for (int steps : a.steps) {
-            // float32+fast: the GPU's fast trigonometry; float32+kahan: compensated positions.
-            const std::string base = prec.substr(0, prec.find('+'));
-            std::vector<std::string> sets = {"particles.count=" + std::to_string(a.particles),
-                                             "precision=" + base, "integrator=" + integ,
-                                             "time.steps=" + std::to_string(steps)};
-            if (prec == "float32+fast") sets.push_back("field.math=fast");
-            if (prec == "float32+kahan") sets.push_back("compensation=kahan");
-            Scene s = parse_scene(sc->toml, std::string("drift bench accuracy: ") + sc->name, sets);
-            s.dt = sc->t_end / steps;
-            auto e = make_engine(s, backend, MPI_COMM_SELF);
-            const ParticleData start = e->gather_particles(0);
-            const auto t0 = std::chrono::steady_clock::now();
-            e->advance(steps);
-            const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            const double err = max_distance(e->gather_particles(0), exact_positions(*sc, start), s);
-            const double per = wall / (double(a.particles) * steps);
-            std::printf("%-9s %-6s %-8s %6d %10.4g %14.4g %12.4g\n", sc->name, integ.c_str(), prec.c_str(),
-                        steps, s.dt, per, err);
-            char line[256];
-            std::snprintf(line, sizeof line, "%s,%s,%s,%s,%d,%.10g,%llu,%.6g,%.6g,%.6g\n", sc->name,
-                          integ.c_str(), prec.c_str(), to_string(backend), steps, s.dt,
-                          (unsigned long long)a.particles, wall, per, err);
-            csv += line;
-          }
+          for (int periods : a.periods)
+            for (int steps_per_span : a.steps) {
+              // float32+fast: the GPU's fast trigonometry; float32+kahan: compensated positions.
+              const std::string base = prec.substr(0, prec.find('+'));
+              const int steps = steps_per_span * periods;
+              std::vector<std::string> sets = {"particles.count=" + std::to_string(a.particles),
+                                               "precision=" + base, "integrator=" + integ,
+                                               "time.steps=" + std::to_string(steps)};
+              if (prec == "float32+fast") sets.push_back("field.math=fast");
+              if (prec == "float32+kahan") sets.push_back("compensation=kahan");
+              Scene s = parse_scene(sc->toml, std::string("drift bench accuracy: ") + sc->name, sets);
+              s.dt = sc->t_end / steps_per_span;
+              auto e = make_engine(s, backend, comm);
+              const ParticleData start = e->gather_particles(0);
+              MPI_Barrier(comm);
+              const auto t0 = std::chrono::steady_clock::now();
+              e->advance(steps);
+              MPI_Barrier(comm);
+              const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+              const ParticleData end = e->gather_particles(0);
+              if (!root) continue;
+              if (end.size() != start.size())
+                throw Error("bench accuracy: " + std::to_string(start.size() - end.size()) +
+                                " particles were lost (" + sc->name + ", " + integ + ", " + prec + ")",
+                            3);
+              const double err = max_distance(end, exact_positions(*sc, start, sc->t_end * periods), s);
+              const double per = wall / (double(a.particles) * steps);
+              std::printf("%-9s %-6s %-13s %7d %7d %10.4g %14.4g %12.4g\n", sc->name, integ.c_str(),
+                          prec.c_str(), periods, steps, s.dt, per, err);
+              char line[320];
+              std::snprintf(line, sizeof line, "%s,%s,%s,%s,%d,%.10g,%llu,%.6g,%.6g,%.6g,%d,%d\n", sc->name,
+                            integ.c_str(), prec.c_str(), to_string(backend), steps, s.dt,
+                            (unsigned long long)a.particles, wall, per, err, periods, ranks);
+              csv += line;
+            }
     }
-    if (!a.csv.empty()) write_file_atomic(a.csv, csv);
+    if (root && !a.csv.empty()) write_file_atomic(a.csv, csv);
     return 0;
   });
 }

@@ -38,6 +38,7 @@ struct AccuracyBenchArgs {
   std::vector<std::string> integrators = {"euler", "heun", "rk4", "dp5", "rk45"};
   std::vector<std::string> precisions = {"float64", "float32"};
   std::vector<int> steps = {25, 50, 100, 200, 400, 800, 1600};  ///< steps over the scene's time span
+  std::vector<int> periods = {1};  ///< multiples of the scene's time span, each with the same dt
   std::uint64_t particles = 10000;
   std::string backend = "auto";
   std::string csv;  ///< write the rows here too (empty = no file)

@@ -323,6 +323,16 @@ struct ChartArgs {
   std::string against = "cost";
   std::string png;
   double baseline = 0;
+#ifdef DRIFT_HAVE_VIZ
+  drift::viz::CsvChart csv;  ///< drift chart csv
+#else
+  struct {
+    std::string x;
+    std::vector<std::string> y, group, where;
+    bool log_x = false, log_y = false;
+    std::string title, x_label, y_label;
+  } csv;
+#endif
 };
 
 /// `drift chart`: on rank 0, a PNG drawn with VTK's charts.
@@ -348,6 +358,8 @@ int chart(MPI_Comm comm, const ChartArgs& a) {
       drift::viz::chart_histogram(csv, png);
     else if (a.kind == "step")
       drift::viz::chart_step(csv, png, a.baseline);
+    else if (a.kind == "csv")
+      drift::viz::chart_csv(csv, a.csv, png);
     else
       drift::viz::chart_accuracy(csv, a.scene, png, a.against == "dt");
     std::fprintf(stderr, "drift: wrote %s\n", png.c_str());
@@ -410,9 +422,14 @@ int main(int argc, char** argv) {
   hist_cmd->add_option("--json", hb.json, "also write the results as JSON to this file");
   drift::app::AccuracyBenchArgs ab;
   auto* acc_cmd = bench_cmd->add_subcommand(
-      "accuracy", "error against wall time per particle-step for every integrator, dt and precision");
-  acc_cmd->add_option("--scenes", ab.scenes, "vortex, rotation, uniform (comma separated)")
-      ->check(CLI::IsMember({"vortex", "rotation", "uniform"}))
+      "accuracy",
+      "error against wall time per particle-step for every integrator, dt and precision (on every rank of "
+      "mpirun)");
+  acc_cmd
+      ->add_option("--scenes", ab.scenes,
+                   "vortex, rotation, uniform, jumps (uniform and fast: particles cross several "
+                   "subdomains a step under mpirun) (comma separated)")
+      ->check(CLI::IsMember({"vortex", "rotation", "uniform", "jumps"}))
       ->delimiter(',');
   acc_cmd->add_option("--integrators", ab.integrators, "integrators (comma separated)")->delimiter(',');
   acc_cmd
@@ -425,6 +442,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100000000))
       ->delimiter(',');
   acc_cmd->add_option("--particles", ab.particles, "particles per run")->check(CLI::Range(1, 1000000000));
+  acc_cmd
+      ->add_option("--periods", ab.periods,
+                   "run each case over this many times the scene's span, with the same dt (comma separated)")
+      ->check(CLI::Range(1, 1000))
+      ->delimiter(',');
   add_backend_option(acc_cmd, ab.backend);
   acc_cmd->add_option("--csv", ab.csv, "also write the rows as CSV to this file");
   drift::app::StepBenchArgs sb;
@@ -471,6 +493,19 @@ int main(int argc, char** argv) {
   chart_step->add_option("input", ca.input, "the JSON")->required();
   chart_step->add_option("--baseline", ca.baseline, "a reference kernel's particle-steps/s, drawn flat");
   chart_step->add_option("--png", ca.png, "the PNG to write (default: beside the JSON)");
+  auto* chart_csv = chart_cmd->add_subcommand("csv", "columns of any CSV against one column, a line per group");
+  chart_csv->add_option("input", ca.input, "the CSV")->required();
+  chart_csv->add_option("--x", ca.csv.x, "the x column (a text column becomes categories)")->required();
+  chart_csv->add_option("--y", ca.csv.y, "the y column(s) (comma separated)")->required()->delimiter(',');
+  chart_csv->add_option("--group", ca.csv.group, "columns whose values make one line each (comma separated)")
+      ->delimiter(',');
+  chart_csv->add_option("--where", ca.csv.where, "keep rows with COLUMN=VALUE (repeatable)");
+  chart_csv->add_flag("--log-x", ca.csv.log_x, "logarithmic x axis");
+  chart_csv->add_flag("--log-y", ca.csv.log_y, "logarithmic y axis");
+  chart_csv->add_option("--title", ca.csv.title, "the chart's title (default: the file name)");
+  chart_csv->add_option("--x-label", ca.csv.x_label, "the x axis title (default: the column)");
+  chart_csv->add_option("--y-label", ca.csv.y_label, "the y axis title (default: the column)");
+  chart_csv->add_option("--png", ca.png, "the PNG to write (default: beside the CSV)");
 
   drift::app::FrameBenchArgs fb;
   auto* frame_cmd = bench_cmd->add_subcommand(
@@ -517,8 +552,12 @@ int main(int argc, char** argv) {
     code = info(MPI_COMM_WORLD, keys);
   else if (*movie_cmd)
     code = rank == 0 ? drift::app::movie(ma) : 0;
-  else if (*chart_balance || *chart_acc || *chart_hist || *chart_step) {
-    ca.kind = *chart_balance ? "balance" : *chart_hist ? "histogram" : *chart_step ? "step" : "accuracy";
+  else if (*chart_balance || *chart_acc || *chart_hist || *chart_step || *chart_csv) {
+    ca.kind = *chart_balance ? "balance"
+              : *chart_hist  ? "histogram"
+              : *chart_step  ? "step"
+              : *chart_csv   ? "csv"
+                             : "accuracy";
     code = chart(MPI_COMM_WORLD, ca);
   } else if (*plan_cmd)
     code = drift::app::plan(MPI_COMM_WORLD, pa);

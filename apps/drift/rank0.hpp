@@ -23,4 +23,17 @@ inline int on_rank0(MPI_Comm comm, const std::function<int()>& fn) {
   }
 }
 
+/// Commands that run on every rank (a benchmark of the distributed engine): a
+/// drift::Error, thrown on every rank alike, is reported once, by rank 0.
+inline int on_every_rank(MPI_Comm comm, const std::function<int()>& fn) {
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  try {
+    return fn();
+  } catch (const Error& e) {
+    if (rank == 0) std::fprintf(stderr, "drift: error: %s\n", e.what());
+    return e.exit_code();
+  }
+}
+
 }  // namespace drift::app

@@ -14,6 +14,7 @@
 #include <vtkContextActor.h>
 #include <vtkContextScene.h>
 #include <vtkDoubleArray.h>
+#include <vtkStringArray.h>
 #include <vtkNew.h>
 #include <vtkPNGWriter.h>
 #include <vtkPen.h>
@@ -309,6 +310,89 @@ void chart_step(const std::string& json, const std::string& png, double baseline
   cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle("particles");
   cv.chart->GetAxis(vtkAxis::BOTTOM)->SetLogScale(true);
   cv.chart->GetAxis(vtkAxis::LEFT)->SetTitle("particle-steps per second");
+  cv.write(png);
+}
+
+void chart_csv(const std::string& csv, const CsvChart& spec, const std::string& png, int width, int height) {
+  const Csv c = read_csv(csv);
+  if (spec.y.empty()) throw Error("drift chart csv: name at least one --y column", 2);
+  const int xc = c.column(csv, spec.x);
+  std::vector<int> yc, gc;
+  for (const auto& n : spec.y) yc.push_back(c.column(csv, n));
+  for (const auto& n : spec.group) gc.push_back(c.column(csv, n));
+  std::vector<std::pair<int, std::string>> filters;
+  for (const auto& w : spec.where) {
+    const auto eq = w.find('=');
+    if (eq == std::string::npos) throw Error("drift chart csv: --where wants COLUMN=VALUE, not '" + w + "'", 2);
+    filters.emplace_back(c.column(csv, w.substr(0, eq)), w.substr(eq + 1));
+  }
+  // A category axis when some x is not a number.
+  bool categorical = false;
+  for (const auto& r : c.rows)
+    if (int(r.size()) > xc && !std::isfinite(number(r[std::size_t(xc)]))) categorical = true;
+  std::vector<std::string> categories;
+  std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> lines;
+  std::vector<std::string> order;
+  for (const auto& r : c.rows) {
+    if (int(r.size()) < int(c.names.size())) continue;
+    bool keep = true;
+    for (const auto& [col, value] : filters) keep = keep && r[std::size_t(col)] == value;
+    if (!keep) continue;
+    double x = 0;
+    if (categorical) {
+      const std::string& v = r[std::size_t(xc)];
+      auto it = std::find(categories.begin(), categories.end(), v);
+      if (it == categories.end()) it = categories.insert(categories.end(), v);
+      x = double(it - categories.begin());
+    } else {
+      x = number(r[std::size_t(xc)]);
+    }
+    std::string base;
+    for (int g : gc) base += (base.empty() ? "" : " ") + r[std::size_t(g)];
+    for (std::size_t k = 0; k < yc.size(); ++k) {
+      const double y = number(r[std::size_t(yc[k])]);
+      if (!std::isfinite(x) || !std::isfinite(y)) continue;
+      if ((spec.log_x && !(x > 0)) || (spec.log_y && !(y > 0))) continue;  // log axes
+      const std::string key = yc.size() > 1 || base.empty()
+                                  ? (base.empty() ? spec.y[k] : base + " " + spec.y[k])
+                                  : base;
+      if (!lines.count(key)) order.push_back(key);
+      lines[key].first.push_back(x);
+      lines[key].second.push_back(y);
+    }
+  }
+  if (order.empty()) throw Error("'" + csv + "' has no rows to draw", 2);
+  Canvas cv(width, height, spec.title.empty() ? std::filesystem::path(csv).filename().string() : spec.title);
+  int k = 0;
+  for (const auto& key : order) {
+    if (categorical) {
+      vtkPlot* p = cv.chart->AddPlot(vtkChart::POINTS);
+      p->SetInputData(table(spec.x.c_str(), key.c_str(), lines[key].first, lines[key].second), 0, 1);
+      const unsigned char* col = kPalette[k++ % 8];
+      p->SetColor(col[0], col[1], col[2], 255);
+      p->SetWidth(3.0);
+      if (auto* pts = vtkPlotPoints::SafeDownCast(p)) pts->SetMarkerSize(12);
+    } else {
+      add_sorted_line(cv, key, spec.x.c_str(), lines[key].first, lines[key].second, k++);
+    }
+  }
+  vtkAxis* xa = cv.chart->GetAxis(vtkAxis::BOTTOM);
+  if (categorical) {
+    vtkNew<vtkDoubleArray> at;
+    vtkNew<vtkStringArray> names;
+    for (std::size_t i = 0; i < categories.size(); ++i) {
+      at->InsertNextValue(double(i));
+      names->InsertNextValue(categories[i]);
+    }
+    xa->SetCustomTickPositions(at, names);
+    xa->SetBehavior(vtkAxis::FIXED);
+    xa->SetRange(-0.5, double(categories.size()) - 0.5);
+  }
+  xa->SetTitle(spec.x_label.empty() ? spec.x : spec.x_label);
+  xa->SetLogScale(spec.log_x && !categorical);
+  vtkAxis* ya = cv.chart->GetAxis(vtkAxis::LEFT);
+  ya->SetTitle(spec.y_label.empty() ? (spec.y.size() == 1 ? spec.y[0] : std::string()) : spec.y_label);
+  ya->SetLogScale(spec.log_y);
   cv.write(png);
 }
 

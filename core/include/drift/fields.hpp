@@ -75,24 +75,22 @@ struct VortexField {
   /// The same slice for steps whose stages all lie within 1/64 of the step's start: sin and
   /// cos of pi x and pi y are taken once at the start (the anchor) and shifted to each stage
   /// by the angle-addition formulas (sincospi_shifted), a third of the arithmetic of new ones.
+  /// Exact trigonometry only: fast float32 on the GPU does not use near slices (near_valid),
+  /// and on the host fast is exact.
   struct NearSlice {
     Real a;
-    bool fast;
     struct Anchor {
       Real x, y, sx, cx, sy, cy;
     };
-    DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const { return Slice{a, fast}.velocity(x, y); }
+    DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const { return Slice{a, false}.velocity(x, y); }
     DRIFT_INLINE Anchor anchor(Real x, Real y) const {
       Anchor p{x, y, 0, 0, 0, 0};
-      trig(fast, x, &p.sx, &p.cx);
-      trig(fast, y, &p.sy, &p.cy);
+      sincospi(x, &p.sx, &p.cx);
+      sincospi(y, &p.sy, &p.cy);
       return p;
     }
     DRIFT_INLINE Vec2<Real> velocity(const Anchor& p) const { return pattern(a, p.sx, p.cx, p.sy, p.cy); }
     DRIFT_INLINE Vec2<Real> velocity(const Anchor& p, Real dx, Real dy) const {
-      // On the GPU fast float32 trigonometry (__sincosf) is cheaper than the shift; the host has
-      // no fast path, so there "fast" stays bitwise the exact path.
-      if (std::is_same<Real, float>::value && on_device() && fast) return velocity(p.x + dx, p.y + dy);
       Real sx, cx, sy, cy;
       sincospi_shifted(p.sx, p.cx, dx, &sx, &cx);
       sincospi_shifted(p.sy, p.cy, dy, &sy, &cy);
@@ -100,10 +98,14 @@ struct VortexField {
     }
   };
   Slice at(double t) const { return {a_at(t), fast}; }
-  NearSlice near_at(double t) const { return {a_at(t), fast}; }
-  /// Whether every stage of a step of dt stays within 1/64 of its start in x and y:
-  /// |u|, |v| <= |a| / 2 <= 1, and no stage moves more than dt times that.
-  static bool near_valid(double dt) { return dt > 0 && dt <= 1.0 / 64; }
+  NearSlice near_at(double t) const { return {a_at(t)}; }
+  /// Whether steps of dt use the near slices: every stage must stay within 1/64 of the
+  /// step's start in x and y (|u|, |v| <= |a| / 2 <= 1, and no stage moves more than dt times
+  /// that), and fast float32 on the GPU (`device`) keeps its __sincosf per stage, which is
+  /// cheaper than the shift there.
+  bool near_valid(double dt, bool device) const {
+    return dt > 0 && dt <= 1.0 / 64 && !(device && std::is_same<Real, float>::value && fast);
+  }
 
  private:
   Real a_at(double t) const { return Real(2 * std::cos(pi<double>() * t * inv_period)); }
@@ -213,8 +215,8 @@ auto slice_at(const Field& f, double t) {
 }
 
 /// A field may also give `near_at(t)`, a slice with an anchor (above) that is right only
-/// while each stage stays close to the step's start, and `near_valid(dt)`, whether steps
-/// of dt do. The engine uses it for the integrators that evaluate stages near an anchor.
+/// while each stage stays close to the step's start, and `near_valid(dt, device)`, whether steps
+/// of dt do (on the device or the host). The engine uses it for the integrators that evaluate stages near an anchor.
 namespace detail {
 template <class F, class = void>
 struct has_near : std::false_type {};

@@ -19,15 +19,6 @@ DRIFT_INLINE constexpr Real pi() {
   return Real(3.141592653589793238462643383279502884);
 }
 
-/// Whether this is the device pass of a CUDA compilation.
-DRIFT_INLINE constexpr bool on_device() {
-#if defined(__CUDA_ARCH__)
-  return true;
-#else
-  return false;
-#endif
-}
-
 /// sin(pi*x) and cos(pi*x); on the device the fused CUDA intrinsic, on the host glibc's
 /// sincos (one argument reduction for both: 2.3x faster than sin and cos apart).
 DRIFT_INLINE void sincospi(double x, double* s, double* c) {

@@ -45,9 +45,9 @@ struct StepTable {
 template <class F, class I>
 constexpr bool near_stages_possible = detail::has_near<F>::value && uses_near_stages<I>::value;
 template <class F, class I>
-bool near_stages_valid(double dt) {
+bool near_stages_valid(const F& field, double dt, bool device) {
   if constexpr (near_stages_possible<F, I>)
-    return F::near_valid(dt);
+    return field.near_valid(dt, device);
   else
     return false;
 }
@@ -467,7 +467,7 @@ class Simulation final : public Engine {
         // them: a kernel of its own, so that the other one keeps no second code path.
         using F = decltype(field);
         using I = decltype(integrator);
-        if (near_stages_valid<F, I>(scene_.dt))
+        if (near_stages_valid<F, I>(field, scene_.dt, !Backend::memory_is_host))
           launch(field, integrator, std::bool_constant<near_stages_possible<F, I>>{});
         else
           launch(field, integrator, std::false_type{});

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace drift::viz {
 
@@ -27,5 +28,20 @@ void chart_histogram(const std::string& json, const std::string& png, int width 
 /// as a flat line.
 void chart_step(const std::string& json, const std::string& png, double baseline = 0, int width = 1024,
                 int height = 640);
+
+/// Any CSV: one or more y columns against an x column, one line per value of the
+/// `group` columns (or per y column when there are several). Rows are kept when every
+/// `where` entry (COLUMN=VALUE) matches. A non-numeric x is a category: each value met
+/// gets a tick of its own, in the order met, and the series are drawn as markers.
+struct CsvChart {
+  std::string x;
+  std::vector<std::string> y;
+  std::vector<std::string> group;
+  std::vector<std::string> where;
+  bool log_x = false, log_y = false;
+  std::string title, x_label, y_label;
+};
+void chart_csv(const std::string& csv, const CsvChart& spec, const std::string& png, int width = 1024,
+               int height = 640);
 
 }  // namespace drift::viz
