@@ -9,7 +9,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -20,14 +22,30 @@ struct Result {
   std::string output;
 };
 
-Result drift(const std::string& args) {
-  const std::string cmd = std::string(DRIFT_BIN) + " " + args + " 2>&1";
-  std::FILE* p = ::popen(cmd.c_str(), "r");
+/// Runs a shell command line; its exit code and output.
+Result shell(const std::string& cmd) {
+  std::FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
   std::string out;
   char buf[4096];
   for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
   const int status = ::pclose(p);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+Result drift(const std::string& args) { return shell(std::string(DRIFT_BIN) + " " + args); }
+
+/// The CSV's rows (after the header) as cells.
+std::vector<std::vector<std::string>> csv_rows(const std::string& path, std::string* header) {
+  std::ifstream in(path);
+  std::getline(in, *header);
+  std::vector<std::vector<std::string>> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+    rows.push_back(cells);
+  }
+  return rows;
 }
 
 class Cli : public ::testing::Test {
@@ -74,17 +92,59 @@ TEST_F(Cli, AccuracyBenchmarkWritesConvergingRows) {
       "--backend omp --csv " +
       csv);
   ASSERT_EQ(r.code, 0) << r.output;
-  std::ifstream in(csv);
-  std::string header, a, b, extra;
-  std::getline(in, header);
-  std::getline(in, a);
-  std::getline(in, b);
-  EXPECT_FALSE(std::getline(in, extra));
-  EXPECT_EQ(
-      header,
-      "scene,integrator,precision,backend,steps,dt,particles,seconds,seconds_per_particle_step,max_error");
-  const double ea = std::stod(a.substr(a.rfind(',') + 1)), eb = std::stod(b.substr(b.rfind(',') + 1));
-  EXPECT_GT(ea / eb, 12.0) << a << "\n" << b;  // RK4: halving dt divides the error by about 16
+  std::string header;
+  const auto rows = csv_rows(csv, &header);
+  EXPECT_EQ(header,
+            "scene,integrator,precision,backend,steps,dt,particles,seconds,seconds_per_particle_step,max_error,"
+            "periods,ranks");
+  ASSERT_EQ(rows.size(), 2u);
+  const double ea = std::stod(rows[0][9]), eb = std::stod(rows[1][9]);
+  EXPECT_GT(ea / eb, 12.0) << ea << " " << eb;  // RK4: halving dt divides the error by about 16
+}
+
+// --periods k runs k times the span with the same dt; the vortex returns at every period,
+// and its RK4 error grows slowly (docs/ACCURACY.md: about linearly).
+TEST_F(Cli, AccuracyBenchmarkRunsSeveralPeriods) {
+  const std::string csv = (dir_ / "periods.csv").string();
+  const Result r = drift(
+      "bench accuracy --scenes vortex --integrators rk4 --precision float64 --steps 400 --periods 1,3 "
+      "--particles 20 --backend omp --csv " +
+      csv);
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::string header;
+  const auto rows = csv_rows(csv, &header);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0][4], "400");
+  EXPECT_EQ(rows[1][4], "1200");
+  EXPECT_EQ(rows[0][5], rows[1][5]);  // the same dt
+  EXPECT_EQ(rows[1][10], "3");
+  const double e1 = std::stod(rows[0][9]), e3 = std::stod(rows[1][9]);
+  EXPECT_LT(e1, 1e-6);
+  EXPECT_GT(e3, e1);
+  EXPECT_LT(e3, 10 * e1);
+}
+
+// Particles that cross several subdomains (and the periodic box) a step, on 4 ranks:
+// none is lost and each lands where the exact solution says, to rounding, as on 1 rank.
+TEST_F(Cli, AccuracyBenchmarkJumpsAcrossSubdomainsOnFourRanks) {
+  std::string errors[2];
+  for (int np : {1, 4}) {
+    const std::string csv = (dir_ / ("jumps" + std::to_string(np) + ".csv")).string();
+    const Result r = shell(std::string(MPIEXEC) + " --oversubscribe -np " + std::to_string(np) + " " + DRIFT_BIN +
+                           " bench accuracy --scenes jumps --integrators rk4 --precision float64 --steps 2,4 "
+                           "--particles 300 --backend omp --csv " +
+                           csv);
+    ASSERT_EQ(r.code, 0) << r.output;
+    std::string header;
+    const auto rows = csv_rows(csv, &header);
+    ASSERT_EQ(rows.size(), 2u);
+    for (const auto& row : rows) {
+      EXPECT_EQ(row[11], std::to_string(np));
+      EXPECT_LT(std::stod(row[9]), 1e-13) << "dt " << row[5] << " on " << np << " ranks";
+    }
+    errors[np == 1 ? 0 : 1] = rows[0][9] + " " + rows[1][9];
+  }
+  EXPECT_EQ(errors[0], errors[1]);
 }
 
 TEST_F(Cli, AccuracyBenchmarkNamesABadIntegrator) {
@@ -326,17 +386,6 @@ TEST_F(Cli, InfoNamesBackendsAndMpi) {
   EXPECT_NE(r.output.find("MPI library: "), std::string::npos) << r.output;
 }
 
-#if defined(DRIFT_HAVE_HDF5) || defined(DRIFT_HAVE_VIZ)
-/// Runs a shell command line; its exit code and output.
-Result shell(const std::string& cmd) {
-  std::FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
-  std::string out;
-  char buf[4096];
-  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-  const int status = ::pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-#endif
 
 #ifdef DRIFT_HAVE_HDF5
 std::string slurp(const std::string& path) {

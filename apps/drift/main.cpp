@@ -499,7 +499,7 @@ int main(int argc, char** argv) {
   chart_csv->add_option("--y", ca.csv.y, "the y column(s) (comma separated)")->required()->delimiter(',');
   chart_csv->add_option("--group", ca.csv.group, "columns whose values make one line each (comma separated)")
       ->delimiter(',');
-  chart_csv->add_option("--where", ca.csv.where, "keep rows with COLUMN=VALUE (repeatable)");
+  chart_csv->add_option("--where", ca.csv.where, "keep rows with COLUMN=VALUE or COLUMN=A|B (repeatable: all must hold)");
   chart_csv->add_flag("--log-x", ca.csv.log_x, "logarithmic x axis");
   chart_csv->add_flag("--log-y", ca.csv.log_y, "logarithmic y axis");
   chart_csv->add_option("--title", ca.csv.title, "the chart's title (default: the file name)");

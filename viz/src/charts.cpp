@@ -336,7 +336,12 @@ void chart_csv(const std::string& csv, const CsvChart& spec, const std::string& 
   for (const auto& r : c.rows) {
     if (int(r.size()) < int(c.names.size())) continue;
     bool keep = true;
-    for (const auto& [col, value] : filters) keep = keep && r[std::size_t(col)] == value;
+    for (const auto& [col, values] : filters) {  // VALUE may list alternatives: a|b
+      bool any = false;
+      std::stringstream ss(values);
+      for (std::string v; std::getline(ss, v, '|');) any = any || r[std::size_t(col)] == v;
+      keep = keep && any;
+    }
     if (!keep) continue;
     double x = 0;
     if (categorical) {
@@ -389,10 +394,22 @@ void chart_csv(const std::string& csv, const CsvChart& spec, const std::string& 
     xa->SetRange(-0.5, double(categories.size()) - 0.5);
   }
   xa->SetTitle(spec.x_label.empty() ? spec.x : spec.x_label);
-  xa->SetLogScale(spec.log_x && !categorical);
   vtkAxis* ya = cv.chart->GetAxis(vtkAxis::LEFT);
   ya->SetTitle(spec.y_label.empty() ? (spec.y.size() == 1 ? spec.y[0] : std::string()) : spec.y_label);
-  ya->SetLogScale(spec.log_y);
+  // Log axes get the data's range with a margin (VTK's automatic log range can cut it).
+  const auto fit_log = [&](vtkAxis* axis, bool use_x) {
+    double lo = HUGE_VAL, hi = 0;
+    for (const auto& key : order)
+      for (double v : use_x ? lines[key].first : lines[key].second) {
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+      }
+    axis->SetLogScale(true);
+    axis->SetBehavior(vtkAxis::FIXED);
+    axis->SetUnscaledRange(lo / 1.3, hi * 1.3);
+  };
+  if (spec.log_x && !categorical) fit_log(xa, true);
+  if (spec.log_y) fit_log(ya, false);
   cv.write(png);
 }
 
