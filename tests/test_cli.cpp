@@ -590,6 +590,27 @@ TEST_F(Cli, BalanceChartIsAPng) {
       << bad.output;
 }
 
+TEST_F(Cli, CsvChartDrawsAnyCsvAndNamesBadColumns) {
+  const std::string csv = (dir_ / "t.csv").string();
+  std::ofstream(csv) << "phase,paper,drift\nadvance,0.46,0.13\npack,0.58,0.28\nmpi,0.26,0.40\n";
+  const std::string png = (dir_ / "t.png").string();
+  const Result r = drift("chart csv " + csv + " --x phase --y paper,drift --log-y --png " + png);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(png_size(png), std::make_pair(1024, 640));
+  const std::string lines = (dir_ / "l.csv").string();
+  std::ofstream(lines) << "n,mode,v\n1,a,2\n2,a,4\n1,b,3\n2,b,5\n1,c,9\n";
+  EXPECT_EQ(drift("chart csv " + lines + " --x n --y v --group mode --where \"mode=a|b\" --png " + png).code, 0);
+  const Result missing = drift("chart csv " + csv + " --x phase --y cost --png " + png);
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.output.find("'" + csv + "' has no column 'cost'"), std::string::npos) << missing.output;
+  const Result where = drift("chart csv " + lines + " --x n --y v --where mode --png " + png);
+  EXPECT_EQ(where.code, 2);
+  EXPECT_NE(where.output.find("--where wants COLUMN=VALUE, not 'mode'"), std::string::npos) << where.output;
+  const Result none = drift("chart csv " + lines + " --x n --y v --where mode=z --png " + png);
+  EXPECT_EQ(none.code, 2);
+  EXPECT_NE(none.output.find("has no rows to draw"), std::string::npos) << none.output;
+}
+
 TEST_F(Cli, FramesAreWrittenEveryVizEverySteps) {
   const Result r = drift("run " + scene_ + " --out " + out() +
                          " --set viz.every=1 --set viz.width=256 --set viz.height=200");

@@ -3,7 +3,9 @@
 // result does not depend on the number of ranks or on the memory scheme.
 #include <gtest/gtest.h>
 
+#include "drift/backend_omp.hpp"
 #include "drift/initial.hpp"
+#include "drift/migration.hpp"
 #include "helpers.hpp"
 
 namespace drift::test {
@@ -197,6 +199,52 @@ TEST(Migration, IntervalModeKeepsHolesUntilTheResort) {
   e->advance(1);  // step 10: re-sorted
   EXPECT_EQ(e->local_slots(), e->local_count());
   EXPECT_EQ(e->resort().sorts(), 1);
+}
+
+// The exchange packs from the keys the advance collected (Backend::transform_select) or
+// from its own pass over the store: both give the same store and the same arrivals.
+TEST(Migration, CollectedLeaversPackLikeAScanOfTheStore) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  using Store = ParticleStore<double, OmpBackend>;
+  // 20,000 a rank: at 3 ranks and more the first round overflows the initial room (4,096 keys), so both ways
+  // of packing from keys meet the scan: after an overflow and with room.
+  const std::size_t n = 20000 + 37 * std::size_t(rank);
+  Store a;
+  a.resize(n, rank);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t h = mix64(i * 131 + std::uint64_t(rank));
+    a.x[i] = double(h % 1000) / 1000;
+    a.y[i] = double((h >> 20) % 1000) / 1000;
+    a.id[i] = std::uint64_t(rank) * 100000 + i;
+    // About a third leave, to any rank; a few slots are holes already.
+    a.dest[i] = h % 97 == 0 ? kHole : (h % 3 == 0 ? int((h >> 40) % std::uint64_t(size)) : rank);
+  }
+  a.holes = 0;
+  for (std::size_t i = 0; i < n; ++i) a.holes += a.dest[i] == kHole;
+  Store b = a;
+  PhaseTimers t;
+  Migrator<double, OmpBackend> collect(MPI_COMM_WORLD, false), scan(MPI_COMM_WORLD, false);
+  for (int round = 0; round < 2; ++round) {
+    std::size_t room = 0;
+    std::uint64_t* keys = collect.leaver_keys(&room);
+    const int* dest = raw(a.dest);
+    const std::size_t leavers = OmpBackend::transform_select(
+        a.slots(), [&](std::size_t i) { return dest[i] != rank && dest[i] != kHole ? dest[i] : -1; }, keys, room);
+    collect.exchange(a, false, t, std::int64_t(leavers), leavers <= room);
+    scan.exchange(b, false, t);
+    ASSERT_EQ(a.slots(), b.slots());
+    EXPECT_EQ(a.holes, b.holes);
+    for (std::size_t i = 0; i < a.slots(); ++i) {
+      ASSERT_EQ(a.id[i], b.id[i]) << "slot " << i << ", round " << round;
+      ASSERT_EQ(a.dest[i], b.dest[i]) << "slot " << i;
+      ASSERT_EQ(a.x[i], b.x[i]);
+      ASSERT_EQ(a.y[i], b.y[i]);
+    }
+    for (std::size_t i = 0; i < a.slots(); ++i)  // new leavers for the second round
+      if (a.dest[i] != kHole && i % 5 == 0) a.dest[i] = b.dest[i] = int((i / 5) % std::size_t(size));
+  }
 }
 
 TEST(Communicator, EngineUsesItsOwnDuplicate) {

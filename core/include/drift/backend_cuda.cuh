@@ -4,6 +4,7 @@
 #include <cuda_runtime.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 
 #include <thrust/fill.h>
@@ -12,6 +13,7 @@
 #include <thrust/system/cuda/execution_policy.h>
 #include <thrust/system/cuda/vector.h>
 #include <cub/block/block_reduce.cuh>
+#include <cub/block/block_scan.cuh>
 #include <cub/device/device_histogram.cuh>
 #include <cub/util_allocator.cuh>
 
@@ -117,6 +119,24 @@ __global__ void __launch_bounds__(kCountThreads)
   const int mine = i < n ? f(i) : 0;
   const int sum = Reduce(tmp).Sum(mine);
   if (threadIdx.x == 0 && sum) atomicAdd(total, (unsigned long long)sum);
+}
+
+/// One thread per index: f(i) returns a destination (>= 0) to select i, or -1. Each block
+/// places its selections with a scan and one atomic on *total, and writes each as
+/// (destination << 32 | i) while there is room (`cap`); *total counts them all.
+template <class F>
+__global__ void __launch_bounds__(kCountThreads)
+    transform_select_kernel(std::size_t n, F f, std::uint64_t* keys, std::size_t cap, unsigned long long* total) {
+  using Scan = cub::BlockScan<int, kCountThreads>;
+  __shared__ typename Scan::TempStorage tmp;
+  __shared__ unsigned long long base;
+  const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;
+  const int d = i < n ? f(i) : -1;
+  int pos = 0, count = 0;
+  Scan(tmp).ExclusiveSum(d >= 0 ? 1 : 0, pos, count);
+  if (threadIdx.x == 0 && count) base = atomicAdd(total, (unsigned long long)count);
+  __syncthreads();
+  if (d >= 0 && base + pos < cap) keys[base + pos] = (std::uint64_t(d) << 32) | std::uint32_t(i);
 }
 
 /// Scratch memory for Thrust's algorithms from CUB's caching allocator: a step calls a
@@ -226,6 +246,28 @@ struct CudaBackend {
     if (n) {
       const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
       transform_count_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, total);
+      cuda_check(cudaGetLastError(), "advance kernel launch");
+    }
+    cuda_check(cudaMemcpy(&host, total, sizeof host, cudaMemcpyDeviceToHost), "advance kernel");
+    return std::size_t(host);
+  }
+
+  /// Runs f(i) for every i in [0, n); f returns a destination (>= 0) to select i, or -1.
+  /// Returns how many were selected and writes the first `cap` of them to `keys` as
+  /// (destination << 32 | i), in no particular order: one thread per index, as above.
+  template <class F>
+  static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap) {
+    using namespace cuda_detail;
+    static unsigned long long* total = [] {
+      unsigned long long* p = nullptr;
+      cuda_check(cudaMalloc(&p, sizeof(unsigned long long)), "cudaMalloc (counter)");
+      return p;
+    }();
+    unsigned long long host = 0;
+    cuda_check(cudaMemsetAsync(total, 0, sizeof host), "cudaMemsetAsync");
+    if (n) {
+      const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
+      transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, keys, cap, total);
       cuda_check(cudaGetLastError(), "advance kernel launch");
     }
     cuda_check(cudaMemcpy(&host, total, sizeof host, cudaMemcpyDeviceToHost), "advance kernel");

@@ -8,6 +8,10 @@
 #include <string>
 #include <vector>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 #include <thrust/fill.h>
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
@@ -80,6 +84,39 @@ struct OmpBackend {
 #pragma omp parallel for schedule(static) reduction(+ : total)
     for (std::int64_t i = 0; i < nn; ++i) total += f(std::size_t(i));
     return std::size_t(total);
+  }
+
+  /// Runs f(i) for every i in [0, n); f returns a destination (>= 0) to select i, or -1.
+  /// Returns how many were selected and writes the first `cap` of them to `keys` as
+  /// (destination << 32 | i), in increasing i (each thread's static chunk in turn).
+  template <class F>
+  static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap) {
+    const std::int64_t nn = std::int64_t(n);
+#ifdef _OPENMP
+    std::vector<std::vector<std::uint64_t>> parts(static_cast<std::size_t>(omp_get_max_threads()));
+#pragma omp parallel
+    {
+      std::vector<std::uint64_t>& mine = parts[static_cast<std::size_t>(omp_get_thread_num())];
+#pragma omp for schedule(static)
+      for (std::int64_t i = 0; i < nn; ++i) {
+        const int d = f(std::size_t(i));
+        if (d >= 0) mine.push_back((std::uint64_t(d) << 32) | std::uint32_t(i));
+      }
+    }
+#else
+    std::vector<std::vector<std::uint64_t>> parts(1);
+    for (std::int64_t i = 0; i < nn; ++i) {
+      const int d = f(std::size_t(i));
+      if (d >= 0) parts[0].push_back((std::uint64_t(d) << 32) | std::uint32_t(i));
+    }
+#endif
+    std::size_t total = 0;
+    for (const auto& part : parts)
+      for (std::uint64_t k : part) {
+        if (total < cap) keys[total] = k;
+        ++total;
+      }
+    return total;
   }
 
   /// No library histogram on the host (the CUDA backend has CUB's).

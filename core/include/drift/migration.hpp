@@ -44,6 +44,31 @@ struct PackOne {
   }
 };
 
+/// Packs the leaver of sorted key k (owner << 32 | slot), marks its slot a hole, and
+/// writes the offsets of the owners' runs (the first key of each owner; `ranks` + 1 entries).
+template <class Real>
+struct PackSorted {
+  const std::uint64_t* keys;
+  std::size_t n;
+  int ranks;
+  const Real *x, *y, *cx, *cy;  ///< cx, cy null without compensation
+  const std::uint64_t* id;
+  int* dest;
+  PackedParticle<Real>* out;
+  int* offsets;
+  DRIFT_INLINE void operator()(std::size_t k) const {
+    const std::uint64_t key = keys[k];
+    const std::uint32_t i = std::uint32_t(key);
+    const int d = int(key >> 32);
+    out[k] = {x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]};
+    dest[i] = kHole;
+    const int before = k == 0 ? -1 : int(keys[k - 1] >> 32);
+    for (int r = before + 1; r <= d; ++r) offsets[r] = int(k);
+    if (k + 1 == n)
+      for (int r = d + 1; r <= ranks; ++r) offsets[r] = int(n);
+  }
+};
+
 template <class Real>
 struct UnpackOne {
   const PackedParticle<Real>* in;
@@ -91,12 +116,21 @@ class Migrator {
   Migrator(const Migrator&) = delete;
   Migrator& operator=(const Migrator&) = delete;
 
+  /// Room for the advance to collect the leavers into (Backend::transform_select): keys
+  /// (owner << 32 | slot), `*room` of them. It grows with the leavers seen.
+  std::uint64_t* leaver_keys(std::size_t* room) {
+    *room = keys_.size();
+    return raw(keys_);
+  }
+
   /// Sends every particle whose dest is another rank to that rank and appends the
   /// arrivals. Leavers' slots become holes; with `compact` the holes are removed
   /// before the arrivals are appended (collective). `leavers`, when >= 0, is the
-  /// number of leavers already known (counted by the advance), saving a pass.
-  void exchange(ParticleStore<Real, Backend>& s, bool compact, PhaseTimers& timers,
-                std::int64_t leavers = -1) {
+  /// number of leavers already known (counted by the advance), saving a pass; with
+  /// `collected` the advance also left their keys in leaver_keys(), so the exchange
+  /// sorts those and packs, with no pass over the store at all.
+  void exchange(ParticleStore<Real, Backend>& s, bool compact, PhaseTimers& timers, std::int64_t leavers = -1,
+                bool collected = false) {
     const auto pol = Backend::policy();
     const std::size_t n = s.slots();
     std::size_t nl = 0;
@@ -105,9 +139,19 @@ class Migrator {
       auto d = s.dest.begin();
       nl = leavers >= 0 ? std::size_t(leavers)
                         : std::size_t(thrust::count_if(pol, d, d + n, detail::IsLeaver{rank_}));
-      leaver_idx_.resize(nl);
-      leaver_dest_.resize(nl);
-      if (nl) {
+      if (nl && collected && leavers >= 0 && nl <= keys_.size()) {
+        // Sorted keys order the leavers by owner and, within an owner, by slot: the order
+        // of the stable sort below, so both ways give the same runs.
+        thrust::sort(pol, keys_.begin(), keys_.begin() + std::ptrdiff_t(nl));
+        send_.resize(nl);
+        dev_offsets_.resize(size_ + 1);
+        thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0), thrust::counting_iterator<std::size_t>(nl),
+                         detail::PackSorted<Real>{raw(keys_), nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
+                                                  raw(s.id), raw(s.dest), raw(send_), raw(dev_offsets_)});
+        s.holes += std::int64_t(nl);
+      } else if (nl) {
+        leaver_idx_.resize(nl);
+        leaver_dest_.resize(nl);
         thrust::copy_if(pol, thrust::counting_iterator<std::uint32_t>(0),
                         thrust::counting_iterator<std::uint32_t>(std::uint32_t(n)), d, leaver_idx_.begin(),
                         detail::IsLeaver{rank_});
@@ -120,12 +164,12 @@ class Migrator {
         thrust::fill(pol, thrust::make_permutation_iterator(d, leaver_idx_.begin()),
                      thrust::make_permutation_iterator(d, leaver_idx_.end()), kHole);
         s.holes += std::int64_t(nl);
-      }
-      if (nl) {
         dev_offsets_.resize(size_ + 1);
         thrust::lower_bound(pol, leaver_dest_.begin(), leaver_dest_.end(), thrust::counting_iterator<int>(0),
                             thrust::counting_iterator<int>(size_ + 1), dev_offsets_.begin());
       }
+      // Room for twice this exchange's leavers next time (the advance collects into it).
+      if (keys_.size() < 2 * nl) keys_.resize(2 * nl);
     }
     const Packed* send_ptr = raw(send_);
     {
@@ -206,6 +250,7 @@ class Migrator {
   int rank_ = 0, size_ = 1;
   bool gpu_aware_;
   MPI_Datatype type_;
+  vec<std::uint64_t> keys_ = vec<std::uint64_t>(4096);
   vec<std::uint32_t> leaver_idx_;
   vec<int> leaver_dest_, dev_offsets_;
   vec<Packed> send_, recv_;

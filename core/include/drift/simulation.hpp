@@ -53,9 +53,9 @@ bool near_stages_valid(const F& field, double dt, bool device) {
 }
 
 /// `count` steps of one particle (integrate, apply the walls, each step), then the
-/// owner lookup. Returns 1 for a particle that now belongs to another rank, so the
-/// launch counts the leavers as it goes (Backend::transform_count) and the exchange
-/// needs no pass of its own to find out how many there are.
+/// owner lookup. Returns the new owner of a particle that now belongs to another rank
+/// and -1 otherwise, so the launch collects the leavers as it goes
+/// (Backend::transform_select) and the exchange needs no pass over the store of its own.
 template <class Real, class Field, class Slice, class Integrator>
 struct AdvanceKernel {
   Real *x, *y;
@@ -69,7 +69,7 @@ struct AdvanceKernel {
   Real dt;
   int rank;
   DRIFT_INLINE int operator()(std::size_t i) const {
-    if (dest[i] == kHole) return 0;
+    if (dest[i] == kHole) return -1;
     Vec2<Real> p{x[i], y[i]};
     if (cx) {
       // Kahan summation: c holds what the last additions lost, and is put back first.
@@ -97,7 +97,7 @@ struct AdvanceKernel {
     y[i] = p.y;
     const int d = grid.owner(double(p.x), double(p.y));
     dest[i] = d;
-    return d != rank ? 1 : 0;
+    return d != rank ? d : -1;
   }
 };
 
@@ -459,7 +459,12 @@ class Simulation final : public Engine {
       Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
       const K kernel{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
                      integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_};
-      leavers = Backend::transform_count(n, kernel);
+      // The leavers' (owner, slot) keys go straight to the exchange's buffer; slots must fit 32 bits.
+      std::size_t room = 0;
+      std::uint64_t* keys = migrator_->leaver_keys(&room);
+      if (n > std::size_t(UINT32_MAX)) room = 0;
+      leavers = Backend::transform_select(n, kernel, keys, room);
+      keys_collected_ = leavers <= room;
     };
     bool ok = FieldTypes::visit<Real>(scene_.field_type, scene_.field, [&](auto field) {
       IntegratorTypes::visit(scene_.integrator, scene_.integrator_params, [&](auto integrator) {
@@ -484,7 +489,8 @@ class Simulation final : public Engine {
     const std::size_t leavers = integrate(m);
     step_ += m;
     if (step_ % scene_.exchange_every == 0)
-      migrator_->exchange(store_, scene_.defrag == DefragMode::compact, timers_, std::int64_t(leavers));
+      migrator_->exchange(store_, scene_.defrag == DefragMode::compact, timers_, std::int64_t(leavers),
+                          keys_collected_);
     if (scene_.defrag != DefragMode::compact) {
       const double block =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / m;
@@ -522,6 +528,7 @@ class Simulation final : public Engine {
   ResortScheduler resort_;
   PhaseTimers timers_;
   std::int64_t step_ = 0;
+  bool keys_collected_ = false;  ///< the last advance put every leaver's key in the migrator's buffer
   std::uint64_t total_ = 0;
   std::vector<LoadRecord> load_;
   AutoBalanceRule auto_rule_;
