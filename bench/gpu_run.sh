@@ -3,7 +3,7 @@
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
 #   parts: tests baseline omp vortex uniform histogram balance rotation step profile accuracy io crossing
-#          mps fig19 stall comm
+#          mps fig19 weights stall comm
 #   (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
@@ -258,6 +258,23 @@ if command -v nvidia-cuda-mps-control > /dev/null; then
     echo quit | nvidia-cuda-mps-control
   fi
 fi
+fi
+if want weights; then
+# balance.weight = time on unequal ranks: rank 0 has 1 OpenMP thread, ranks 1-3 have 4 each.
+# Balancing counts leaves rank 0 the slowest; balancing work gives it fewer particles.
+for w in count time; do
+  rm -rf /tmp/drift-w
+  args=(run $V --backend omp --out /tmp/drift-w --set particles.count=2000000 --set particles.distribution=uniform
+        --set time.steps=300 --set balance.mode=every --set balance.every=50 --set balance.weight=$w
+        --set output.progress_seconds=0)
+  if mpirun --bind-to none -np 1 -x OMP_NUM_THREADS=1 "$B/drift" "${args[@]}" : \
+       -np 3 -x OMP_NUM_THREADS=4 "$B/drift" "${args[@]}" > /tmp/drift-run.log 2>&1; then
+    printf '{"label":"%s","np":%d,"summary":%s}\n' "weights-omp-1-4-4-4-$w" 4 "$(tr -d '\n' < /tmp/drift-w/summary.json)" >> "$runs"
+    echo "weight=$w: $(grep -o '"particle_steps_per_second": [0-9.e+]*' /tmp/drift-w/summary.json)"
+  else
+    echo "weight=$w FAILED"; tail -5 /tmp/drift-run.log
+  fi
+done
 fi
 if want stall; then
 # Compensated float32 at dt = 1e-6 over 700,000 steps: the CUDA and the OpenMP backend, same particles.

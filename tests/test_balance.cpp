@@ -107,6 +107,58 @@ TEST(Balance, BalancingNeverChangesTrajectories) {
   }
 }
 
+// Work weights: rank 0's particles cost 3 times the others'. Balancing the counts leaves
+// rank 0 with 3P/(P + 2) times the mean work; balancing the work evens it out.
+TEST(Balance, WeightedBalanceEvensTheWork) {
+  const int p = world_size();
+  if (p < 2) GTEST_SKIP() << "one rank has nothing to balance against";
+  const auto work_over_mean = [&](const Engine& e) {
+    const double mine = double(e.local_count()) * (e.rank() == 0 ? 3.0 : 1.0);
+    double max = 0, sum = 0;
+    MPI_Allreduce(&mine, &max, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+    MPI_Allreduce(&mine, &sum, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+    return max / (sum / p);
+  };
+  const Scene s = scene(kBlob);
+  auto counts = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+  counts->rebalance();
+  // Weights are measured per rank, so they describe the particles each rank holds: they
+  // are applied from a balanced state, where every rank holds its own region's particles.
+  auto work = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+  work->rebalance();
+  // The rows pass weighs the particles a column pass brought in by their new holder, so
+  // one weighted balance gets most of the way and a few more converge.
+  work->rebalance_weighted(work->rank() == 0 ? 3.0 : 1.0);
+  const double by_work_once = work_over_mean(*work);
+  for (int k = 0; k < 2; ++k) work->rebalance_weighted(work->rank() == 0 ? 3.0 : 1.0);
+  const double by_count = work_over_mean(*counts), by_work = work_over_mean(*work);
+  if (work->rank() == 0)
+    std::printf("%d ranks: max/mean work %.3f balancing counts, %.3f after one work balance, %.3f after three\n",
+                p, by_count, by_work_once, by_work);
+  EXPECT_NEAR(by_count, 3.0 * p / (p + 2), 0.1);
+  EXPECT_LT(by_work_once, 1.3);
+  EXPECT_LT(by_work, 1.08);
+  expect_conserved_and_owned(*work, 100000);
+  // Equal weights everywhere are the count balance, cut for cut.
+  auto equal = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+  equal->rebalance_weighted(2.0);
+  EXPECT_EQ(equal->grid().xcuts(), counts->grid().xcuts());
+}
+
+// balance.weight = "time" weighs by measured advance times, which differ from run to
+// run; the trajectories do not depend on who holds a particle, so they are unchanged.
+TEST(Balance, TimeWeightsNeverChangeTrajectories) {
+  const std::vector<std::string> run = {"particles.count=3000", "time.steps=60", "integrator=rk45"};
+  std::vector<std::string> timed = run;
+  timed.push_back("balance.mode=every");
+  timed.push_back("balance.every=10");
+  timed.push_back("balance.weight=time");
+  const Scene s = scene(kBlob, timed);
+  EXPECT_EQ(s.balance.weight, BalanceWeight::time);
+  const ParticleData ref = run_and_gather(scene(kBlob, run), MPI_COMM_WORLD);
+  expect_bitwise_equal(run_and_gather(s, MPI_COMM_WORLD), ref);
+}
+
 TEST(Balance, ThresholdTriggerKeepsTheLoadBelowIt) {
   auto e =
       make_engine(scene(kBlob, {"particles.count=20000", "balance.mode=threshold", "balance.threshold=0.2"}),

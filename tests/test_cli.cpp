@@ -302,6 +302,11 @@ TEST_F(Cli, BadBalanceKeys) {
   expect_bad("--set balance.min_width=1.5",
              "key 'balance.min_width' must be a finite number in (0, 1) (got 1.5)");
   expect_bad("--set balance.threshold=0", "key 'balance.threshold' must be a finite number > 0 (got 0)");
+  expect_bad("--set balance.weight=work",
+             "key 'balance.weight' must be one of \"count\", \"time\" (got \"work\")");
+  expect_bad("--set balance.weight=time --set balance.mode=threshold",
+             "key 'balance.weight' = \"time\" needs balance.mode = \"every\" or \"off\" (the threshold "
+             "trigger judges particle counts, which a work balance leaves unequal)");
 }
 TEST_F(Cli, BadDomain) {
   expect_bad("--set domain.hi=[0.0,1.0]",

@@ -53,6 +53,10 @@ const char* to_string(HistogramMethod m) {
                                            : "privatized";
 }
 
+const char* to_string(BalanceWeight w) {
+  return w == BalanceWeight::time ? "time" : "count";
+}
+
 namespace {
 
 /// A value that failed its rule; the caller adds the key and the source.
@@ -337,6 +341,14 @@ const std::vector<KeyRule>& rules() {
                                                      : HistogramMethod::privatized;
           },
           [](const Scene& s) { return to_string(s.balance.histogram); }),
+      choice(
+          "balance.weight", {"count", "time"},
+          "what a balance evens out: the particles per rank, or their work (each rank's particles "
+          "weighted by the advance time per particle it measured since the last balance)",
+          [](Scene& s, const std::string& v) {
+            s.balance.weight = v == "time" ? BalanceWeight::time : BalanceWeight::count;
+          },
+          [](const Scene& s) { return to_string(s.balance.weight); }),
       number("accuracy.tolerance", "a finite number >= 0",
              "drift plan: the largest position error at the end of the run (0 = unset)",
              REF(accuracy_tolerance), nonneg),
@@ -482,6 +494,10 @@ Scene parse_scene(const std::string& text, const std::string& source,
                 "non-empty rectangle inside the domain");
   if (s.checkpoint_dir.empty())
     throw Error(source + ": key 'checkpoint.dir' must be a non-empty directory name (a string)");
+  if (s.balance.weight == BalanceWeight::time &&
+      (s.balance.mode == BalanceMode::threshold || s.balance.mode == BalanceMode::auto_))
+    throw Error(source + ": key 'balance.weight' = \"time\" needs balance.mode = \"every\" or \"off\" (the " +
+                to_string(s.balance.mode) + " trigger judges particle counts, which a work balance leaves unequal)");
   s.initial.box_lo_x = s.lo_x;
   s.initial.box_lo_y = s.lo_y;
   s.initial.box_hi_x = s.hi_x;

@@ -21,6 +21,11 @@ enum class BalanceMode { off, every, threshold, auto_ };
 /// per-thread private counts, global atomics, or the paper's table reduction.
 enum class HistogramMethod { privatized, atomic, reduction };
 
+/// What a balance evens out: the particles per rank (count), or the work, each rank's
+/// particles weighted by the advance time per particle it measured since the last
+/// balance (time: for runs whose particles cost unequal work, such as rk45's sub-steps).
+enum class BalanceWeight { count, time };
+
 /// The auto trigger, a ski-rental rule: a step whose slowest rank holds max particles
 /// where mean would do loses (1 - mean/max) of its time; once the losses accumulated
 /// since the last balance exceed the measured cost of that balance, balancing pays, and
@@ -59,6 +64,7 @@ struct BalanceOptions {
   int max_levels = 8;       ///< refinement passes per cut
   double min_width = 1e-6;  ///< the narrowest subdomain, as a fraction of the domain's side
   HistogramMethod histogram = HistogramMethod::privatized;
+  BalanceWeight weight = BalanceWeight::count;
 };
 
 /// One axis's cut problem: intervals (disjoint, sorted within a group) each split into `cells`.

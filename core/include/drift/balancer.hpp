@@ -44,29 +44,43 @@ class SliceGridBalancer {
   SliceGridBalancer& operator=(const SliceGridBalancer&) = delete;
 
   /// New x-cuts giving every column N/px particles; each column keeps its y-cuts (collective).
+  /// Each of this rank's particles counts `weight` times (1 everywhere: particle counts).
   SliceGrid balance_columns(const ParticleStore<Real, Backend>& s, const SliceGrid& old, const Box& d,
-                            const BalanceOptions& o, std::uint64_t global_n, PhaseTimers& timers) {
+                            const BalanceOptions& o, std::uint64_t weight, PhaseTimers& timers) {
     const int px = old.px();
     if (px == 1) return old;
-    const double tol = tolerance_count(o, global_n, old.size());
     const auto sum_all = [this](std::vector<std::uint64_t>& v) {
       reduce(v, column_comm_);  // this column's ranks
       reduce(v, row_comm_);     // then one rank of every column
     };
+    std::vector<std::uint64_t> total = {std::uint64_t(s.live()) * weight};
+    {
+      ScopedPhase t(timers, Phase::balance_reduce);
+      sum_all(total);
+    }
+    const double tol = tolerance_count(o, total[0], old.size());
+    weight_ = weight;
     const std::vector<double> xcuts =
-        search(s, 0, {d.lo_x, d.hi_x}, {global_n}, px, d.lo_x, d.hi_x, o, tol, sum_all, timers);
+        search(s, 0, {d.lo_x, d.hi_x}, total, px, d.lo_x, d.hi_x, o, tol, sum_all, timers);
     return SliceGrid(px, old.py(), xcuts, old.ycuts());
   }
 
   /// New y-cuts inside every column giving each rank of the column an equal share; the
-  /// particles must be in their columns already (collective).
+  /// particles must be in their columns already (collective). `weight` as above.
   SliceGrid balance_rows(const ParticleStore<Real, Backend>& s, const SliceGrid& old, const Box& d,
-                         const BalanceOptions& o, std::uint64_t global_n, PhaseTimers& timers) {
+                         const BalanceOptions& o, std::uint64_t weight, PhaseTimers& timers) {
     const int px = old.px(), py = old.py();
     if (py == 1) return old;
-    const double tol = tolerance_count(o, global_n, old.size());
+    std::vector<std::uint64_t> everything = {std::uint64_t(s.live()) * weight};
+    {
+      ScopedPhase t(timers, Phase::balance_reduce);
+      reduce(everything, column_comm_);
+      reduce(everything, row_comm_);
+    }
+    const double tol = tolerance_count(o, everything[0], old.size());
+    weight_ = weight;
     const auto sum_column = [this](std::vector<std::uint64_t>& v) { reduce(v, column_comm_); };
-    std::vector<std::uint64_t> total = {std::uint64_t(s.live())};
+    std::vector<std::uint64_t> total = {std::uint64_t(s.live()) * weight};
     {
       ScopedPhase t(timers, Phase::balance_reduce);
       sum_column(total);
@@ -110,6 +124,8 @@ class SliceGridBalancer {
     Backend::histogram(s.slots(), bins, nbins, method, raw(d_counts_));
     std::vector<std::uint64_t> out(static_cast<std::size_t>(nbins));
     Backend::copy_to_host(out.data(), raw(d_counts_), out.size() * sizeof(std::uint64_t));
+    if (weight_ != 1)
+      for (auto& c : out) c *= weight_;
     return out;
   }
 
@@ -155,6 +171,7 @@ class SliceGridBalancer {
   }
 
   int column_ = 0;
+  std::uint64_t weight_ = 1;  ///< what each of this rank's particles counts in the pass under way
   MPI_Comm column_comm_ = MPI_COMM_NULL, row_comm_ = MPI_COMM_NULL;
   vec<double> d_groups_, d_lo_, d_hi_;
   vec<int> d_first_;

@@ -100,8 +100,13 @@ class Engine {
   virtual ParticleData gather_particles(int root) const = 0;
 
   /// Moves the slice-grid cuts so that every rank holds the even share (to the scene's
-  /// balance.tolerance) and moves the particles to their new owners (collective).
+  /// balance.tolerance) and moves the particles to their new owners (collective). With
+  /// balance.weight = "time" the share is of work: rebalance_weighted with this rank's
+  /// measured advance time per particle over the mean.
   virtual void rebalance() = 0;
+  /// As rebalance, with each of this rank's particles counting `relative_cost` times
+  /// (each rank its own; 1 on every rank evens out the particle counts).
+  virtual void rebalance_weighted(double relative_cost) = 0;
   /// The load after every step so far (and after setup, as step 0).
   virtual const std::vector<LoadRecord>& load_history() const = 0;
 

@@ -99,5 +99,6 @@ const char* to_string(DefragMode m);
 const char* to_string(GpuAwareMpi g);
 const char* to_string(BalanceMode m);
 const char* to_string(HistogramMethod m);
+const char* to_string(BalanceWeight w);
 
 }  // namespace drift

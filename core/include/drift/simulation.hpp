@@ -295,10 +295,12 @@ class Simulation final : public Engine {
   }
 
   void rebalance() override {
-    // Columns first, then the rows inside the columns once the particles are in them.
-    adopt(balancer_->balance_columns(store_, grid_, scene_.domain(), scene_.balance, total_, timers_));
-    adopt(balancer_->balance_rows(store_, grid_, scene_.domain(), scene_.balance, total_, timers_));
+    if (scene_.balance.weight == BalanceWeight::time)
+      balance_with(weight_of(measured_relative_cost()));
+    else
+      balance_with(1);
   }
+  void rebalance_weighted(double relative_cost) override { balance_with(weight_of(relative_cost)); }
   const std::vector<LoadRecord>& load_history() const override { return load_; }
 
   const SliceGrid& grid() const override { return grid_; }
@@ -332,6 +334,28 @@ class Simulation final : public Engine {
   }
 
   /// Makes `g` the grid: relabels every particle's owner and moves the particles.
+  /// Columns first, then the rows inside the columns once the particles are in them; each
+  /// of this rank's particles counts `weight` times.
+  void balance_with(std::uint64_t weight) {
+    adopt(balancer_->balance_columns(store_, grid_, scene_.domain(), scene_.balance, weight, timers_));
+    adopt(balancer_->balance_rows(store_, grid_, scene_.domain(), scene_.balance, weight, timers_));
+    work_seconds_ = 0;
+    work_particle_steps_ = 0;
+  }
+  /// A relative cost as the balancer's integer weight: 1/256 resolution, at least 1.
+  static std::uint64_t weight_of(double relative_cost) {
+    const double w = std::round(256 * relative_cost);
+    return w >= 1 && std::isfinite(w) ? std::uint64_t(std::min(w, 1e9)) : 1;
+  }
+  /// This rank's advance time per particle-step since the last balance over the mean of
+  /// all ranks (1 for a rank that advanced nothing; collective).
+  double measured_relative_cost() {
+    double mine[2] = {work_seconds_, work_particle_steps_}, all[2] = {0, 0};
+    MPI_Allreduce(mine, all, 2, MPI_DOUBLE, MPI_SUM, comm_);
+    if (!(all[0] > 0 && all[1] > 0 && mine[0] > 0 && mine[1] > 0)) return 1;
+    return (mine[0] / mine[1]) / (all[0] / all[1]);
+  }
+
   void adopt(const SliceGrid& g) {
     if (g == grid_) return;
     std::size_t leavers = 0;
@@ -442,6 +466,7 @@ class Simulation final : public Engine {
   /// by another rank).
   std::size_t integrate(int m) {
     ScopedPhase t(timers_, Phase::integrate);
+    work_particle_steps_ += double(store_.live()) * m;
     const std::size_t n = store_.slots();
     std::size_t leavers = 0;
     const auto launch = [&](auto field, auto integrator, auto near) {
@@ -479,6 +504,7 @@ class Simulation final : public Engine {
       });
     });
     if (!ok) throw Error("unknown field '" + scene_.field_type + "'");
+    work_seconds_ += t.stop();
     return leavers;
   }
 
@@ -528,6 +554,7 @@ class Simulation final : public Engine {
   ResortScheduler resort_;
   PhaseTimers timers_;
   std::int64_t step_ = 0;
+  double work_seconds_ = 0, work_particle_steps_ = 0;  ///< the advance since the last balance (weight = time)
   bool keys_collected_ = false;  ///< the last advance put every leaver's key in the migrator's buffer
   std::uint64_t total_ = 0;
   std::vector<LoadRecord> load_;
