@@ -157,12 +157,12 @@ if want profile; then
 # What limits the advance: FP64 pipe and DRAM utilisation of drift's advance and of the plain kernel.
 M=sm__pipe_fp64_cycles_active.avg.pct_of_peak_sustained_active,sm__inst_executed_pipe_fp64.avg.pct_of_peak_sustained_active,dram__throughput.avg.pct_of_peak_sustained_elapsed,sm__throughput.avg.pct_of_peak_sustained_elapsed,sm__warps_active.avg.pct_of_peak_sustained_active,launch__registers_per_thread,gpu__time_duration.sum
 for prec in float64 float32; do
-  timeout 120 ncu --kernel-name regex:transform_count --launch-skip 3 --launch-count 1 --metrics $M \
+  timeout 120 ncu --kernel-name regex:transform_select --launch-skip 3 --launch-count 1 --metrics $M \
     "$B/drift" bench step --backend cuda --particles 1e7 --precision $prec --steps 4 > "$OUT/ncu-advance-$prec.txt" 2>&1
 done
 timeout 120 ncu --kernel-name regex:plain_rk4 --launch-skip 2 --launch-count 2 --metrics $M \
   "$B/drift-baseline" 10000000 4 > "$OUT/ncu-plain.txt" 2>&1
-grep -hE "transform_count|plain_rk4|fp64|dram__|sm__throughput|warps_active|registers|duration" "$OUT"/ncu-*.txt | head -60
+grep -hE "transform_select|plain_rk4|fp64|dram__|sm__throughput|warps_active|registers|duration" "$OUT"/ncu-*.txt | head -60
 fi
 if want accuracy; then
 # Work against precision on the GPU (docs/ACCURACY.md), and the float32 stall with and without compensation.

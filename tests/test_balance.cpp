@@ -133,8 +133,9 @@ TEST(Balance, WeightedBalanceEvensTheWork) {
   for (int k = 0; k < 2; ++k) work->rebalance_weighted(work->rank() == 0 ? 3.0 : 1.0);
   const double by_count = work_over_mean(*counts), by_work = work_over_mean(*work);
   if (work->rank() == 0)
-    std::printf("%d ranks: max/mean work %.3f balancing counts, %.3f after one work balance, %.3f after three\n",
-                p, by_count, by_work_once, by_work);
+    std::printf(
+        "%d ranks: max/mean work %.3f balancing counts, %.3f after one work balance, %.3f after three\n", p,
+        by_count, by_work_once, by_work);
   EXPECT_NEAR(by_count, 3.0 * p / (p + 2), 0.1);
   EXPECT_LT(by_work_once, 1.3);
   EXPECT_LT(by_work, 1.08);

@@ -32,7 +32,9 @@ Result shell(const std::string& cmd) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
-Result drift(const std::string& args) { return shell(std::string(DRIFT_BIN) + " " + args); }
+Result drift(const std::string& args) {
+  return shell(std::string(DRIFT_BIN) + " " + args);
+}
 
 /// The CSV's rows (after the header) as cells.
 std::vector<std::vector<std::string>> csv_rows(const std::string& path, std::string* header) {
@@ -94,9 +96,10 @@ TEST_F(Cli, AccuracyBenchmarkWritesConvergingRows) {
   ASSERT_EQ(r.code, 0) << r.output;
   std::string header;
   const auto rows = csv_rows(csv, &header);
-  EXPECT_EQ(header,
-            "scene,integrator,precision,backend,steps,dt,particles,seconds,seconds_per_particle_step,max_error,"
-            "periods,ranks");
+  EXPECT_EQ(
+      header,
+      "scene,integrator,precision,backend,steps,dt,particles,seconds,seconds_per_particle_step,max_error,"
+      "periods,ranks");
   ASSERT_EQ(rows.size(), 2u);
   const double ea = std::stod(rows[0][9]), eb = std::stod(rows[1][9]);
   EXPECT_GT(ea / eb, 12.0) << ea << " " << eb;  // RK4: halving dt divides the error by about 16
@@ -130,10 +133,11 @@ TEST_F(Cli, AccuracyBenchmarkJumpsAcrossSubdomainsOnFourRanks) {
   std::string errors[2];
   for (int np : {1, 4}) {
     const std::string csv = (dir_ / ("jumps" + std::to_string(np) + ".csv")).string();
-    const Result r = shell(std::string(MPIEXEC) + " --oversubscribe -np " + std::to_string(np) + " " + DRIFT_BIN +
-                           " bench accuracy --scenes jumps --integrators rk4 --precision float64 --steps 2,4 "
-                           "--particles 300 --backend omp --csv " +
-                           csv);
+    const Result r =
+        shell(std::string(MPIEXEC) + " --oversubscribe -np " + std::to_string(np) + " " + DRIFT_BIN +
+              " bench accuracy --scenes jumps --integrators rk4 --precision float64 --steps 2,4 "
+              "--particles 300 --backend omp --csv " +
+              csv);
     ASSERT_EQ(r.code, 0) << r.output;
     std::string header;
     const auto rows = csv_rows(csv, &header);
@@ -391,7 +395,6 @@ TEST_F(Cli, InfoNamesBackendsAndMpi) {
   EXPECT_NE(r.output.find("MPI library: "), std::string::npos) << r.output;
 }
 
-
 #ifdef DRIFT_HAVE_HDF5
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -604,7 +607,8 @@ TEST_F(Cli, CsvChartDrawsAnyCsvAndNamesBadColumns) {
   EXPECT_EQ(png_size(png), std::make_pair(1024, 640));
   const std::string lines = (dir_ / "l.csv").string();
   std::ofstream(lines) << "n,mode,v\n1,a,2\n2,a,4\n1,b,3\n2,b,5\n1,c,9\n";
-  EXPECT_EQ(drift("chart csv " + lines + " --x n --y v --group mode --where \"mode=a|b\" --png " + png).code, 0);
+  EXPECT_EQ(drift("chart csv " + lines + " --x n --y v --group mode --where \"mode=a|b\" --png " + png).code,
+            0);
   const Result missing = drift("chart csv " + csv + " --x phase --y cost --png " + png);
   EXPECT_EQ(missing.code, 2);
   EXPECT_NE(missing.output.find("'" + csv + "' has no column 'cost'"), std::string::npos) << missing.output;

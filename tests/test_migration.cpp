@@ -231,7 +231,8 @@ TEST(Migration, CollectedLeaversPackLikeAScanOfTheStore) {
     std::uint64_t* keys = collect.leaver_keys(&room);
     const int* dest = raw(a.dest);
     const std::size_t leavers = OmpBackend::transform_select(
-        a.slots(), [&](std::size_t i) { return dest[i] != rank && dest[i] != kHole ? dest[i] : -1; }, keys, room);
+        a.slots(), [&](std::size_t i) { return dest[i] != rank && dest[i] != kHole ? dest[i] : -1; }, keys,
+        room);
     collect.exchange(a, false, t, std::int64_t(leavers), leavers <= room);
     scan.exchange(b, false, t);
     ASSERT_EQ(a.slots(), b.slots());

@@ -151,7 +151,8 @@ int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a) {
       const AccuracyScene* sc = nullptr;
       for (const auto& c : kAccuracyScenes)
         if (name == c.name) sc = &c;
-      if (!sc) throw Error("bench accuracy: unknown scene '" + name + "' (vortex, rotation, uniform, jumps)", 2);
+      if (!sc)
+        throw Error("bench accuracy: unknown scene '" + name + "' (vortex, rotation, uniform, jumps)", 2);
       for (const std::string& prec : a.precisions)
         for (const std::string& integ : a.integrators)
           for (int periods : a.periods)
@@ -172,7 +173,8 @@ int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a) {
               const auto t0 = std::chrono::steady_clock::now();
               e->advance(steps);
               MPI_Barrier(comm);
-              const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+              const double wall =
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
               const ParticleData end = e->gather_particles(0);
               if (!root) continue;
               if (end.size() != start.size())
@@ -211,18 +213,17 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
     j["steps"] = a.steps;
     j["steps_per_launch"] = a.fused;
     j["field"] = a.field;
-    std::printf(
-        "drift bench step: RK4 %s, %s backend (%s), %d steps, %d per launch; copy roof %.4g GB/s\n",
-        a.field.c_str(), to_string(backend), j["device"].get<std::string>().c_str(), a.steps, a.fused, bandwidth * 1e-9);
+    std::printf("drift bench step: RK4 %s, %s backend (%s), %d steps, %d per launch; copy roof %.4g GB/s\n",
+                a.field.c_str(), to_string(backend), j["device"].get<std::string>().c_str(), a.steps, a.fused,
+                bandwidth * 1e-9);
     std::printf("%12s  %-8s  %12s  %12s  %12s  %10s  %9s\n", "particles", "prec", "step p-s/s",
                 "advance p-s/s", "other ms/step", "B/p-step", "of roof");
     for (const std::string& prec : a.precisions) {
       for (double n : a.particles) {
         const std::string base = prec.substr(0, prec.find('+'));
-        std::vector<std::string> sets = {"particles.count=" + std::to_string(std::uint64_t(n)),
-                                         "precision=" + base,
-                                         "migration.exchange_every=" + std::to_string(a.fused),
-                                         "field.type=" + a.field};
+        std::vector<std::string> sets = {
+            "particles.count=" + std::to_string(std::uint64_t(n)), "precision=" + base,
+            "migration.exchange_every=" + std::to_string(a.fused), "field.type=" + a.field};
         if (prec == "float32+fast") sets.push_back("field.math=fast");
         const Scene s = parse_scene(kStepScene, "drift bench step", sets);
         auto e = make_engine(s, backend, MPI_COMM_SELF);

@@ -22,7 +22,7 @@ struct StepBenchArgs {
   std::vector<double> particles = {1e6, 1e7, 1e8};
   std::vector<std::string> precisions = {"float64", "float32"};
   int steps = 50;
-  int fused = 1;  ///< migration.exchange_every: steps per launch
+  int fused = 1;                 ///< migration.exchange_every: steps per launch
   std::string field = "vortex";  ///< field.type: vortex, or rotation / uniform (no trigonometry per particle)
   std::string backend = "auto";
   std::string json;

@@ -451,7 +451,8 @@ int main(int argc, char** argv) {
   acc_cmd->add_option("--csv", ab.csv, "also write the rows as CSV to this file");
   drift::app::StepBenchArgs sb;
   auto* step_cmd = bench_cmd->add_subcommand(
-      "step", "the RK4 step (vortex by default) by phase for several sizes, against the measured copy bandwidth");
+      "step",
+      "the RK4 step (vortex by default) by phase for several sizes, against the measured copy bandwidth");
   step_cmd->add_option("--particles", sb.particles, "particle counts (comma separated)")
       ->check(CLI::Range(1.0, 1e10))
       ->delimiter(',');
@@ -459,7 +460,8 @@ int main(int argc, char** argv) {
   step_cmd->add_option("--steps", sb.steps, "timed steps per case")->check(CLI::Range(1, 1000000));
   step_cmd->add_option("--fused", sb.fused, "steps per launch (migration.exchange_every)")
       ->check(CLI::Range(1, 1000000));
-  step_cmd->add_option("--field", sb.field, "the velocity field (vortex: trigonometry; rotation, uniform: none)")
+  step_cmd
+      ->add_option("--field", sb.field, "the velocity field (vortex: trigonometry; rotation, uniform: none)")
       ->check(CLI::IsMember({"vortex", "rotation", "uniform"}));
   add_backend_option(step_cmd, sb.backend);
   step_cmd->add_option("--json", sb.json, "also write the results as JSON to this file");
@@ -493,13 +495,15 @@ int main(int argc, char** argv) {
   chart_step->add_option("input", ca.input, "the JSON")->required();
   chart_step->add_option("--baseline", ca.baseline, "a reference kernel's particle-steps/s, drawn flat");
   chart_step->add_option("--png", ca.png, "the PNG to write (default: beside the JSON)");
-  auto* chart_csv = chart_cmd->add_subcommand("csv", "columns of any CSV against one column, a line per group");
+  auto* chart_csv =
+      chart_cmd->add_subcommand("csv", "columns of any CSV against one column, a line per group");
   chart_csv->add_option("input", ca.input, "the CSV")->required();
   chart_csv->add_option("--x", ca.csv.x, "the x column (a text column becomes categories)")->required();
   chart_csv->add_option("--y", ca.csv.y, "the y column(s) (comma separated)")->required()->delimiter(',');
   chart_csv->add_option("--group", ca.csv.group, "columns whose values make one line each (comma separated)")
       ->delimiter(',');
-  chart_csv->add_option("--where", ca.csv.where, "keep rows with COLUMN=VALUE or COLUMN=A|B (repeatable: all must hold)");
+  chart_csv->add_option("--where", ca.csv.where,
+                        "keep rows with COLUMN=VALUE or COLUMN=A|B (repeatable: all must hold)");
   chart_csv->add_flag("--log-x", ca.csv.log_x, "logarithmic x axis");
   chart_csv->add_flag("--log-y", ca.csv.log_y, "logarithmic y axis");
   chart_csv->add_option("--title", ca.csv.title, "the chart's title (default: the file name)");

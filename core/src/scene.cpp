@@ -497,7 +497,8 @@ Scene parse_scene(const std::string& text, const std::string& source,
   if (s.balance.weight == BalanceWeight::time &&
       (s.balance.mode == BalanceMode::threshold || s.balance.mode == BalanceMode::auto_))
     throw Error(source + ": key 'balance.weight' = \"time\" needs balance.mode = \"every\" or \"off\" (the " +
-                to_string(s.balance.mode) + " trigger judges particle counts, which a work balance leaves unequal)");
+                to_string(s.balance.mode) +
+                " trigger judges particle counts, which a work balance leaves unequal)");
   s.initial.box_lo_x = s.lo_x;
   s.initial.box_lo_y = s.lo_y;
   s.initial.box_hi_x = s.hi_x;

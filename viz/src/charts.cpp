@@ -14,7 +14,6 @@
 #include <vtkContextActor.h>
 #include <vtkContextScene.h>
 #include <vtkDoubleArray.h>
-#include <vtkStringArray.h>
 #include <vtkNew.h>
 #include <vtkPNGWriter.h>
 #include <vtkPen.h>
@@ -22,6 +21,7 @@
 #include <vtkPlotPoints.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
+#include <vtkStringArray.h>
 #include <vtkTable.h>
 #include <vtkTextProperty.h>
 #include <vtkWindowToImageFilter.h>
@@ -323,7 +323,8 @@ void chart_csv(const std::string& csv, const CsvChart& spec, const std::string& 
   std::vector<std::pair<int, std::string>> filters;
   for (const auto& w : spec.where) {
     const auto eq = w.find('=');
-    if (eq == std::string::npos) throw Error("drift chart csv: --where wants COLUMN=VALUE, not '" + w + "'", 2);
+    if (eq == std::string::npos)
+      throw Error("drift chart csv: --where wants COLUMN=VALUE, not '" + w + "'", 2);
     filters.emplace_back(c.column(csv, w.substr(0, eq)), w.substr(eq + 1));
   }
   // A category axis when some x is not a number.
@@ -358,9 +359,8 @@ void chart_csv(const std::string& csv, const CsvChart& spec, const std::string& 
       const double y = number(r[std::size_t(yc[k])]);
       if (!std::isfinite(x) || !std::isfinite(y)) continue;
       if ((spec.log_x && !(x > 0)) || (spec.log_y && !(y > 0))) continue;  // log axes
-      const std::string key = yc.size() > 1 || base.empty()
-                                  ? (base.empty() ? spec.y[k] : base + " " + spec.y[k])
-                                  : base;
+      const std::string key =
+          yc.size() > 1 || base.empty() ? (base.empty() ? spec.y[k] : base + " " + spec.y[k]) : base;
       if (!lines.count(key)) order.push_back(key);
       lines[key].first.push_back(x);
       lines[key].second.push_back(y);

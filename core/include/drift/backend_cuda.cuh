@@ -108,25 +108,13 @@ inline int grid_blocks(std::size_t n, int threads, int per_sm) {
 
 constexpr int kCountThreads = 256;
 
-/// One thread per index: f(i) returns 0 or 1 (with its side effects); each block sums
-/// its results and adds them to *total with one atomic.
-template <class F>
-__global__ void __launch_bounds__(kCountThreads)
-    transform_count_kernel(std::size_t n, F f, unsigned long long* total) {
-  using Reduce = cub::BlockReduce<int, kCountThreads>;
-  __shared__ typename Reduce::TempStorage tmp;
-  const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;
-  const int mine = i < n ? f(i) : 0;
-  const int sum = Reduce(tmp).Sum(mine);
-  if (threadIdx.x == 0 && sum) atomicAdd(total, (unsigned long long)sum);
-}
-
 /// One thread per index: f(i) returns a destination (>= 0) to select i, or -1. Each block
 /// places its selections with a scan and one atomic on *total, and writes each as
 /// (destination << 32 | i) while there is room (`cap`); *total counts them all.
 template <class F>
 __global__ void __launch_bounds__(kCountThreads)
-    transform_select_kernel(std::size_t n, F f, std::uint64_t* keys, std::size_t cap, unsigned long long* total) {
+    transform_select_kernel(std::size_t n, F f, std::uint64_t* keys, std::size_t cap,
+                            unsigned long long* total) {
   using Scan = cub::BlockScan<int, kCountThreads>;
   __shared__ typename Scan::TempStorage tmp;
   __shared__ unsigned long long base;
@@ -231,30 +219,10 @@ struct CudaBackend {
                      thrust::counting_iterator<std::size_t>(n), AtomicHistogramKernel<Bins>{bins, counts});
   }
 
-  /// Runs f(i) for every i in [0, n) and returns the sum of its results (0 or 1 each):
-  /// one thread per index, so a heavy f (the advance) keeps its registers and occupancy.
-  template <class F>
-  static std::size_t transform_count(std::size_t n, const F& f) {
-    using namespace cuda_detail;
-    static unsigned long long* total = [] {
-      unsigned long long* p = nullptr;
-      cuda_check(cudaMalloc(&p, sizeof(unsigned long long)), "cudaMalloc (counter)");
-      return p;
-    }();
-    unsigned long long host = 0;
-    cuda_check(cudaMemsetAsync(total, 0, sizeof host), "cudaMemsetAsync");
-    if (n) {
-      const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
-      transform_count_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, total);
-      cuda_check(cudaGetLastError(), "advance kernel launch");
-    }
-    cuda_check(cudaMemcpy(&host, total, sizeof host, cudaMemcpyDeviceToHost), "advance kernel");
-    return std::size_t(host);
-  }
-
   /// Runs f(i) for every i in [0, n); f returns a destination (>= 0) to select i, or -1.
   /// Returns how many were selected and writes the first `cap` of them to `keys` as
-  /// (destination << 32 | i), in no particular order: one thread per index, as above.
+  /// (destination << 32 | i), in no particular order (keys may be null when cap is 0): one
+  /// thread per index, so a heavy f (the advance) keeps its registers and occupancy.
   template <class F>
   static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap) {
     using namespace cuda_detail;

@@ -76,22 +76,19 @@ struct OmpBackend {
     }
   }
 
-  /// Runs f(i) for every i in [0, n) and returns the sum of its results (0 or 1 each).
-  template <class F>
-  static std::size_t transform_count(std::size_t n, const F& f) {
-    const std::int64_t nn = std::int64_t(n);
-    std::int64_t total = 0;
-#pragma omp parallel for schedule(static) reduction(+ : total)
-    for (std::int64_t i = 0; i < nn; ++i) total += f(std::size_t(i));
-    return std::size_t(total);
-  }
-
   /// Runs f(i) for every i in [0, n); f returns a destination (>= 0) to select i, or -1.
   /// Returns how many were selected and writes the first `cap` of them to `keys` as
-  /// (destination << 32 | i), in increasing i (each thread's static chunk in turn).
+  /// (destination << 32 | i), in increasing i (each thread's static chunk in turn; keys
+  /// may be null when cap is 0).
   template <class F>
   static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap) {
     const std::int64_t nn = std::int64_t(n);
+    if (cap == 0) {  // count only
+      std::int64_t total = 0;
+#pragma omp parallel for schedule(static) reduction(+ : total)
+      for (std::int64_t i = 0; i < nn; ++i) total += f(std::size_t(i)) >= 0 ? 1 : 0;
+      return std::size_t(total);
+    }
 #ifdef _OPENMP
     std::vector<std::vector<std::uint64_t>> parts(static_cast<std::size_t>(omp_get_max_threads()));
 #pragma omp parallel

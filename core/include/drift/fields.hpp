@@ -216,7 +216,8 @@ auto slice_at(const Field& f, double t) {
 
 /// A field may also give `near_at(t)`, a slice with an anchor (above) that is right only
 /// while each stage stays close to the step's start, and `near_valid(dt, device)`, whether steps
-/// of dt do (on the device or the host). The engine uses it for the integrators that evaluate stages near an anchor.
+/// of dt do (on the device or the host). The engine uses it for the integrators that evaluate stages near an
+/// anchor.
 namespace detail {
 template <class F, class = void>
 struct has_near : std::false_type {};

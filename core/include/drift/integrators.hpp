@@ -5,8 +5,8 @@
 // compensated summation when the scene asks for it). `stages` holds the field frozen at the step's stage
 // times t, t + dt/2 and t + dt (fields.hpp: built once per step on the host), so the classical methods pay
 // nothing per particle for a time factor, and evaluate the stages near the step's start through an anchor
-// (fields.hpp: `anchor_at`, `velocity_near`); methods with other stage times (Dormand-Prince) evaluate `field` at
-// (x, y, t) instead.
+// (fields.hpp: `anchor_at`, `velocity_near`); methods with other stage times (Dormand-Prince) evaluate
+// `field` at (x, y, t) instead.
 #pragma once
 
 #include <cmath>

@@ -145,9 +145,10 @@ class Migrator {
         thrust::sort(pol, keys_.begin(), keys_.begin() + std::ptrdiff_t(nl));
         send_.resize(nl);
         dev_offsets_.resize(size_ + 1);
-        thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0), thrust::counting_iterator<std::size_t>(nl),
-                         detail::PackSorted<Real>{raw(keys_), nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
-                                                  raw(s.id), raw(s.dest), raw(send_), raw(dev_offsets_)});
+        thrust::for_each(
+            pol, thrust::counting_iterator<std::size_t>(0), thrust::counting_iterator<std::size_t>(nl),
+            detail::PackSorted<Real>{raw(keys_), nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
+                                     raw(s.id), raw(s.dest), raw(send_), raw(dev_offsets_)});
         s.holes += std::int64_t(nl);
       } else if (nl) {
         leaver_idx_.resize(nl);

@@ -43,7 +43,7 @@ struct StepTable {
 /// Whether field F has near slices (fields.hpp) and integrator I evaluates stages near an
 /// anchor; then `near_stages_valid` says whether steps of dt may use them.
 template <class F, class I>
-constexpr bool near_stages_possible = detail::has_near<F>::value && uses_near_stages<I>::value;
+constexpr bool near_stages_possible = detail::has_near<F>::value&& uses_near_stages<I>::value;
 template <class F, class I>
 bool near_stages_valid(const F& field, double dt, bool device) {
   if constexpr (near_stages_possible<F, I>)
@@ -101,8 +101,8 @@ struct AdvanceKernel {
   }
 };
 
-/// Looks up every particle's owner in a new grid; returns 1 for one that now belongs
-/// to another rank (Backend::transform_count sums them for the exchange).
+/// Looks up every particle's owner in a new grid; returns the new owner of one that now
+/// belongs to another rank and -1 otherwise (Backend::transform_select counts them).
 template <class Real>
 struct RelabelKernel {
   const Real *x, *y;
@@ -110,9 +110,10 @@ struct RelabelKernel {
   SliceGridView grid;
   int rank;
   DRIFT_INLINE int operator()(std::size_t i) const {
-    if (dest[i] == kHole) return 0;
-    dest[i] = grid.owner(double(x[i]), double(y[i]));
-    return dest[i] != rank ? 1 : 0;
+    if (dest[i] == kHole) return -1;
+    const int d = grid.owner(double(x[i]), double(y[i]));
+    dest[i] = d;
+    return d != rank ? d : -1;
   }
 };
 
@@ -363,9 +364,9 @@ class Simulation final : public Engine {
       ScopedPhase t(timers_, Phase::balance_search);
       grid_ = g;
       upload_grid();
-      leavers = Backend::transform_count(
+      leavers = Backend::transform_select(
           store_.slots(),
-          RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_, rank_});
+          RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_, rank_}, nullptr, 0);
     }
     ScopedPhase t(timers_, Phase::balance_migrate);
     PhaseTimers inside;  // the exchange's own phases are not the step's
@@ -416,8 +417,9 @@ class Simulation final : public Engine {
     }
     Backend::copy_to_device(raw(store_.id), p.id.data(), n * sizeof(std::uint64_t));
     thrust::fill(Backend::policy(), store_.dest.begin(), store_.dest.end(), rank_);
-    const std::size_t leavers = Backend::transform_count(
-        n, RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_, rank_});
+    const std::size_t leavers = Backend::transform_select(
+        n, RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_, rank_}, nullptr,
+        0);
     PhaseTimers setup;
     migrator_->exchange(store_, true, setup, std::int64_t(leavers));
     step_ = r.step;
