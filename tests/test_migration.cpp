@@ -186,8 +186,30 @@ TEST(Migration, CompensatedPositionsSurviveHolesAndResorts) {
   }
 }
 
+// The re-sort model weighs time only; the holes are removed as well once they outnumber
+// the live particles, so a store never holds much more than twice its particles.
+TEST(Migration, HolesNeverOutnumberTheParticlesForLong) {
+  const Scene s = scene(kCrossing, {"memory.defrag=interval", "memory.sort_interval=100000", "field.u=2.3",
+                                    "field.v=-1.7", "time.dt=0.37"});
+  auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+  long long worst = 0;
+  for (int k = 0; k < 40; ++k) {
+    e->advance(1);
+    const long long excess = e->local_slots() - 2 * e->local_count();
+    worst = std::max(worst, excess);
+  }
+  long long all_worst = 0, mine = e->resort().sorts(), all_sorts = 0;
+  MPI_Allreduce(&worst, &all_worst, 1, MPI_LONG_LONG, MPI_MAX, MPI_COMM_WORLD);
+  MPI_Allreduce(&mine, &all_sorts, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  if (world_size() > 1) {
+    EXPECT_GT(all_sorts, 0) << "the holes never reached the live count";
+  }
+  EXPECT_LE(all_worst, 0) << "a store held more than twice its particles after a step";
+}
+
 TEST(Migration, IntervalModeKeepsHolesUntilTheResort) {
-  const Scene s = scene(kCrossing, {"memory.defrag=interval", "memory.sort_interval=10"});
+  // Slow enough that the holes stay below the live count (which would re-sort earlier).
+  const Scene s = scene(kCrossing, {"memory.defrag=interval", "memory.sort_interval=10", "time.dt=0.01"});
   auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
   long long holes = 0, total = 0;
   e->advance(9);

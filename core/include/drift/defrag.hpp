@@ -10,6 +10,10 @@
 //           since the last re-sort, Tsort is the measured time of that re-sort, and
 //           the next interval is S_opt = sqrt((A + Tsort) / B) (eqs. 18-19), re-fitted
 //           after every re-sort.
+// With interval and auto the engine also re-sorts once the holes outnumber the live
+// particles, whatever the interval: the model sees only time, and a run whose B is
+// zero within noise (an H100: S_opt clamped to 100,000) would otherwise grow its store
+// by every step's leavers.
 #pragma once
 
 #include <cstdint>

@@ -523,7 +523,9 @@ class Simulation final : public Engine {
       const double block =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / m;
       for (int k = 0; k < m; ++k) resort_.record_step(block);
-      if (resort_.due()) {
+      // The cost model weighs time only: holes also cost memory, so the store is re-sorted
+      // as well once they outnumber the live particles (at most twice the slots needed).
+      if (resort_.due() || store_.holes > store_.live()) {
         ScopedPhase t(timers_, Phase::resort);
         store_.remove_holes();
         resort_.record_sort(t.stop());
