@@ -45,7 +45,7 @@ struct Scene {
   int exchange_every = 1;
   GpuAwareMpi gpu_aware = GpuAwareMpi::auto_;
 
-  DefragMode defrag = DefragMode::compact;
+  DefragMode defrag = DefragMode::auto_;
   int sort_interval = 100;
 
   BalanceOptions balance;
