@@ -7,11 +7,9 @@ A=$1/bin B=$2/bin OUT=$3
 mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 export LD_LIBRARY_PATH="$2/lib:$1/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
-export CUDA_MPS_PIPE_DIRECTORY=/tmp/mps-pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps-log
-mkdir -p $CUDA_MPS_PIPE_DIRECTORY $CUDA_MPS_LOG_DIRECTORY
+. "$(dirname "$0")/mps.sh"
 nvidia-smi --query-gpu=name --format=csv,noheader > "$OUT/device.txt"
-nvidia-cuda-mps-control -d || { echo "no MPS"; exit 1; }
-sleep 1
+mps_start || exit 1
 for round in 1 2; do
   for side in A B; do
     bin=$A; [ $side = B ] && bin=$B
@@ -26,4 +24,4 @@ for round in 1 2; do
     done
   done
 done
-echo quit | nvidia-cuda-mps-control
+mps_stop

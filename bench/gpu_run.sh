@@ -11,6 +11,7 @@ OUT=${2:-/tmp/drift-bench}
 shift 2 || true
 parts=${*:-tests baseline vortex uniform}
 want() { [[ " $parts " == *" $1 "* ]]; }
+. "$(dirname "$0")/mps.sh"
 mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/device.txt"
@@ -216,23 +217,14 @@ fi
 if want mps; then
 # The 1 % crossing step with the GPU shared through CUDA MPS (kernels of the 4 ranks run side by
 # side instead of time-slicing): 4 ranks of 4,194,304 against 1 rank of all 16,777,216 (no crossing).
-if command -v nvidia-cuda-mps-control > /dev/null; then
-  export CUDA_MPS_PIPE_DIRECTORY=/tmp/mps-pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps-log
-  mkdir -p $CUDA_MPS_PIPE_DIRECTORY $CUDA_MPS_LOG_DIRECTORY
-  if nvidia-cuda-mps-control -d; then
-    sleep 1
-    case_ "crossing-1pct-mps-np1-16M" 1 $U --backend cuda --set particles.count=16777216 --set time.dt=0.0025 \
-      --set time.steps=400 --set memory.defrag=auto --set output.progress_seconds=0
-    for np in 1 4; do
-      case_ "crossing-1pct-mps-np$np" $np $U --backend cuda --set particles.count=$((4194304 * np)) \
-        --set time.dt=0.0025 --set time.steps=400 --set memory.defrag=auto --set output.progress_seconds=0
-    done
-    echo quit | nvidia-cuda-mps-control
-  else
-    echo "MPS daemon did not start"
-  fi
-else
-  echo "no nvidia-cuda-mps-control on this machine"
+if mps_start; then
+  case_ "crossing-1pct-mps-np1-16M" 1 $U --backend cuda --set particles.count=16777216 --set time.dt=0.0025 \
+    --set time.steps=400 --set memory.defrag=auto --set output.progress_seconds=0
+  for np in 1 4; do
+    case_ "crossing-1pct-mps-np$np" $np $U --backend cuda --set particles.count=$((4194304 * np)) \
+      --set time.dt=0.0025 --set time.steps=400 --set memory.defrag=auto --set output.progress_seconds=0
+  done
+  mps_stop
 fi
 fi
 if want fig19; then
@@ -244,19 +236,14 @@ for mode in threshold off; do
       --set time.steps=1000 --set balance.mode=$mode --set output.progress_seconds=0
   done
 done
-if command -v nvidia-cuda-mps-control > /dev/null; then
-  export CUDA_MPS_PIPE_DIRECTORY=/tmp/mps-pipe CUDA_MPS_LOG_DIRECTORY=/tmp/mps-log
-  mkdir -p $CUDA_MPS_PIPE_DIRECTORY $CUDA_MPS_LOG_DIRECTORY
-  if nvidia-cuda-mps-control -d; then
-    sleep 1
-    for mode in threshold off; do
-      for np in 1 2 4; do
-        case_ "fig19-cuda-mps-$mode-np$np" $np $R --backend cuda --set particles.count=10000000 \
-          --set time.steps=2000 --set particles.mean=[0.3,0.3] --set balance.mode=$mode --set output.progress_seconds=0
-      done
+if mps_start; then
+  for mode in threshold off; do
+    for np in 1 2 4; do
+      case_ "fig19-cuda-mps-$mode-np$np" $np $R --backend cuda --set particles.count=10000000 \
+        --set time.steps=2000 --set particles.mean=[0.3,0.3] --set balance.mode=$mode --set output.progress_seconds=0
     done
-    echo quit | nvidia-cuda-mps-control
-  fi
+  done
+  mps_stop
 fi
 fi
 if want weights; then

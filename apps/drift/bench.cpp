@@ -30,6 +30,10 @@ BackendKind chosen_backend(const std::string& name) {
 std::string device_label(BackendKind b) {
   return b == BackendKind::cuda ? cuda_device_name(0) : "host";
 }
+/// The head of a benchmark's JSON: its name, the backend and the device.
+nlohmann::json report(const char* benchmark, BackendKind b) {
+  return {{"benchmark", benchmark}, {"backend", to_string(b)}, {"device", device_label(b)}};
+}
 /// The benchmark scene: the RK4 vortex, particles spread over the middle of the box.
 const char* kStepScene = R"(
 integrator = "rk4"
@@ -205,10 +209,7 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
     // The roof: copies of 8 B x N, between 256 MB (no cache holds it) and 800 MB.
     const double bandwidth =
         benchmark_copy_bandwidth(backend, std::size_t(std::clamp(largest, 3.2e7, 1e8) * 8), 10);
-    nlohmann::json j;
-    j["benchmark"] = "step";
-    j["backend"] = to_string(backend);
-    j["device"] = device_label(backend);
+    nlohmann::json j = report("step", backend);
     j["copy_bandwidth_bytes_per_second"] = bandwidth;
     j["steps"] = a.steps;
     j["steps_per_launch"] = a.fused;
@@ -262,10 +263,7 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
 int bench_frame(MPI_Comm comm, const FrameBenchArgs& a) {
   return on_rank0(comm, [&] {
     const BackendKind backend = chosen_backend(a.backend);
-    nlohmann::json j;
-    j["benchmark"] = "frame";
-    j["backend"] = to_string(backend);
-    j["device"] = device_label(backend);
+    nlohmann::json j = report("frame", backend);
     j["width"] = a.width;
     j["height"] = a.height;
     // The bins the viewer uses: the domain's pixels in the frame.
@@ -359,10 +357,7 @@ int bench_comm(MPI_Comm comm, const CommBenchArgs& a) {
 int bench_histogram(MPI_Comm comm, const HistogramBenchArgs& a) {
   return on_rank0(comm, [&] {
     const BackendKind backend = chosen_backend(a.backend);
-    nlohmann::json j;
-    j["benchmark"] = "histogram";
-    j["backend"] = to_string(backend);
-    j["device"] = device_label(backend);
+    nlohmann::json j = report("histogram", backend);
     j["particles"] = a.particles;
     j["repetitions"] = a.reps;
     std::printf("drift bench histogram: %zu particles, %s backend (%s), best of %d\n", a.particles,

@@ -49,10 +49,7 @@ class SliceGridBalancer {
                             const BalanceOptions& o, std::uint64_t weight, PhaseTimers& timers) {
     const int px = old.px();
     if (px == 1) return old;
-    const auto sum_all = [this](std::vector<std::uint64_t>& v) {
-      reduce(v, column_comm_);  // this column's ranks
-      reduce(v, row_comm_);     // then one rank of every column
-    };
+    const auto sum_all = [this](std::vector<std::uint64_t>& v) { sum_over_all(v); };
     std::vector<std::uint64_t> total = {std::uint64_t(s.live()) * weight};
     {
       ScopedPhase t(timers, Phase::balance_reduce);
@@ -74,8 +71,7 @@ class SliceGridBalancer {
     std::vector<std::uint64_t> everything = {std::uint64_t(s.live()) * weight};
     {
       ScopedPhase t(timers, Phase::balance_reduce);
-      reduce(everything, column_comm_);
-      reduce(everything, row_comm_);
+      sum_over_all(everything);
     }
     const double tol = tolerance_count(o, everything[0], old.size());
     weight_ = weight;
@@ -105,6 +101,11 @@ class SliceGridBalancer {
 
   static void reduce(std::vector<std::uint64_t>& v, MPI_Comm comm) {
     MPI_Allreduce(MPI_IN_PLACE, v.data(), int(v.size()), MPI_UINT64_T, MPI_SUM, comm);
+  }
+  /// Sums over every rank: this column's ranks, then one rank of every column.
+  void sum_over_all(std::vector<std::uint64_t>& v) const {
+    reduce(v, column_comm_);
+    reduce(v, row_comm_);
   }
 
   /// This rank's counts of its particles in the given intervals (host copy).
