@@ -60,6 +60,21 @@ if(DRIFT_ENABLE_HDF5)
 endif()
 message(STATUS "drift: HDF5 checkpoints and snapshots ${DRIFT_HAVE_HDF5}")
 
+# The OpenMP backend's advance is written for the host compiler to vectorise across
+# particles (OmpBackend::transform_select). DRIFT_HOST_ARCH is the CPU it is compiled for
+# (-march; "native" by default: this machine's vector units; empty for the compiler's
+# default, e.g. binaries that move to another machine). -ffp-contract=off keeps every host
+# result the same whatever the vector width (a particle computed in a vector lane or in the
+# scalar remainder of a loop rounds alike), so runs stay bitwise independent of the rank
+# count; -fno-trapping-math lets the compiler evaluate both sides of a select (drift
+# enables no floating-point traps).
+set(DRIFT_HOST_ARCH "native" CACHE STRING "Host CPU to compile for (-march value; empty: the compiler's default)")
+add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off> $<$<COMPILE_LANGUAGE:CXX>:-fno-trapping-math>)
+if(DRIFT_HOST_ARCH)
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=${DRIFT_HOST_ARCH}>)
+endif()
+message(STATUS "drift: host code for -march=${DRIFT_HOST_ARCH}")
+
 add_library(drift_warnings INTERFACE)
 target_compile_options(drift_warnings INTERFACE
   $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic $<$<BOOL:${DRIFT_WERROR}>:-Werror>>)

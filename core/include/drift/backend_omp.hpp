@@ -2,10 +2,14 @@
 // compiler; the same algorithm templates are instantiated for CudaBackend by nvcc.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <numeric>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #ifdef _OPENMP
@@ -21,6 +25,15 @@
 #include "drift/histogram.hpp"
 
 namespace drift {
+
+namespace detail {
+/// Whether a kernel gives `block(first, m, out)`: its values for [first, first + m).
+template <class F, class = void>
+struct has_block : std::false_type {};
+template <class F>
+struct has_block<F, std::void_t<decltype(std::declval<const F&>().block(std::size_t(0), 0, (int*)nullptr))>>
+    : std::true_type {};
+}  // namespace detail
 
 struct OmpBackend {
   static constexpr const char* name = "omp";
@@ -76,38 +89,62 @@ struct OmpBackend {
     }
   }
 
+  /// Slots per block of transform_select: f runs over a block as one vectorised loop
+  /// (`omp simd`), or as its own `f.block(first, m, out)` when it has one (a kernel whose
+  /// work has loops inside, which the compiler cannot vectorise around), and the selection
+  /// is a second, scalar pass over the block's results.
+  static constexpr std::size_t kSelectBlock = 512;
+
   /// Runs f(i) for every i in [0, n); f returns a destination (>= 0) to select i, or -1.
   /// Returns how many were selected and writes the first `cap` of them to `keys` as
-  /// (destination << 32 | i), in increasing i (each thread's static chunk in turn; keys
-  /// may be null when cap is 0).
+  /// (destination << 32 | i), in increasing i (each thread's static range of blocks in
+  /// turn; keys may be null when cap is 0). f must not depend on the order of the i: a
+  /// block's calls run as one SIMD loop.
   template <class F>
   static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap) {
-    const std::int64_t nn = std::int64_t(n);
-    if (cap == 0) {  // count only
-      std::int64_t total = 0;
-#pragma omp parallel for schedule(static) reduction(+ : total)
-      for (std::int64_t i = 0; i < nn; ++i) total += f(std::size_t(i)) >= 0 ? 1 : 0;
-      return std::size_t(total);
-    }
+    const std::int64_t blocks = std::int64_t((n + kSelectBlock - 1) / kSelectBlock);
+    const auto run_block = [&](std::int64_t b, int* d) {
+      const std::size_t first = std::size_t(b) * kSelectBlock;
+      const int m = int(std::min(kSelectBlock, n - first));
+      if constexpr (detail::has_block<F>::value) {
+        f.block(first, m, d);
+      } else {
+#pragma omp simd
+        for (int j = 0; j < m; ++j) d[j] = f(first + std::size_t(j));
+      }
+      return m;
+    };
 #ifdef _OPENMP
-    std::vector<std::vector<std::uint64_t>> parts(static_cast<std::size_t>(omp_get_max_threads()));
+    const std::size_t threads = static_cast<std::size_t>(omp_get_max_threads());
+#else
+    const std::size_t threads = 1;
+#endif
+    std::vector<std::vector<std::uint64_t>> parts(threads);
+    std::vector<std::size_t> counts(threads, 0);
 #pragma omp parallel
     {
-      std::vector<std::uint64_t>& mine = parts[static_cast<std::size_t>(omp_get_thread_num())];
-#pragma omp for schedule(static)
-      for (std::int64_t i = 0; i < nn; ++i) {
-        const int d = f(std::size_t(i));
-        if (d >= 0) mine.push_back((std::uint64_t(d) << 32) | std::uint32_t(i));
-      }
-    }
+#ifdef _OPENMP
+      const std::size_t me = static_cast<std::size_t>(omp_get_thread_num());
 #else
-    std::vector<std::vector<std::uint64_t>> parts(1);
-    for (std::int64_t i = 0; i < nn; ++i) {
-      const int d = f(std::size_t(i));
-      if (d >= 0) parts[0].push_back((std::uint64_t(d) << 32) | std::uint32_t(i));
-    }
+      const std::size_t me = 0;
 #endif
+      std::vector<std::uint64_t>& mine = parts[me];
+      int d[kSelectBlock];
+      std::size_t count = 0;
+#pragma omp for schedule(static)
+      for (std::int64_t b = 0; b < blocks; ++b) {
+        const int m = run_block(b, d);
+        const std::uint64_t first = std::uint64_t(b) * kSelectBlock;
+        for (int j = 0; j < m; ++j)
+          if (d[j] >= 0) {
+            if (cap) mine.push_back((std::uint64_t(d[j]) << 32) | std::uint32_t(first + std::uint64_t(j)));
+            ++count;
+          }
+      }
+      counts[me] = count;
+    }
     std::size_t total = 0;
+    if (!cap) return std::accumulate(counts.begin(), counts.end(), std::size_t(0));
     for (const auto& part : parts)
       for (std::uint64_t k : part) {
         if (total < cap) keys[total] = k;

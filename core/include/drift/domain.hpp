@@ -28,14 +28,16 @@ struct Domain {
 
   /// Maps a position after a step back into the box according to the boundary rule.
   DRIFT_INLINE Vec2<Real> apply(Vec2<Real> p) const {
-    if (boundary == Boundary::periodic) {
-      p.x = wrap(p.x, lo_x, hi_x);
-      p.y = wrap(p.y, lo_y, hi_y);
-    } else {
-      p.x = p.x < lo_x ? lo_x : (p.x > hi_x ? hi_x : p.x);
-      p.y = p.y < lo_y ? lo_y : (p.y > hi_y ? hi_y : p.y);
-    }
-    return p;
+    return boundary == Boundary::periodic ? apply_as<Boundary::periodic>(p) : apply_as<Boundary::closed>(p);
+  }
+  /// The same for a rule known at compile time (loops the host compiler vectorises cannot
+  /// hold a select on a value that is the same in every lane).
+  template <Boundary B>
+  DRIFT_INLINE Vec2<Real> apply_as(Vec2<Real> p) const {
+    if constexpr (B == Boundary::periodic)
+      return {wrap(p.x, lo_x, hi_x), wrap(p.y, lo_y, hi_y)};
+    else
+      return {p.x < lo_x ? lo_x : (p.x > hi_x ? hi_x : p.x), p.y < lo_y ? lo_y : (p.y > hi_y ? hi_y : p.y)};
   }
 
   /// What the boundary rule did to the position q, as a change of a compensated
@@ -46,19 +48,30 @@ struct Domain {
   /// until its velocity turns). Closed: the particle was stopped at the wall; its
   /// compensation goes.
   DRIFT_INLINE Real compensation_after(Real q, Real r, Real c, Real lo, Real hi) const {
-    if (boundary != Boundary::periodic) return Real(0);
-    const Real len = hi - lo, d = q - r;
-    return c + (d - len * std::round(d / len));
+    return boundary == Boundary::periodic ? compensation_as<Boundary::periodic>(q, r, c, lo, hi)
+                                          : compensation_as<Boundary::closed>(q, r, c, lo, hi);
+  }
+  template <Boundary B>
+  DRIFT_INLINE static Real compensation_as(Real q, Real r, Real c, Real lo, Real hi) {
+    if constexpr (B == Boundary::periodic) {
+      const Real len = hi - lo, d = q - r;
+      return c + (d - len * std::round(d / len));
+    } else {
+      return Real(0);
+    }
   }
 
   /// Periodic image of v in [lo, hi); exact (untouched) for values already inside.
   DRIFT_INLINE static Real wrap(Real v, Real lo, Real hi) {
-    if (v >= lo && v < hi) return v;
+#if defined(__CUDA_ARCH__)
+    if (v >= lo && v < hi) return v;  // most particles: no division on the device
+#endif
+    // The rest without branches (selects), so that loops over particles vectorise on the host.
     const Real len = hi - lo;
-    v -= len * std::floor((v - lo) / len);
+    const Real w = v - len * std::floor((v - lo) / len);
     // Roundoff can land exactly on hi (or a hair below lo): keep the half-open interval.
-    if (v >= hi || v < lo) v = lo;
-    return v;
+    const Real image = w >= hi || w < lo ? lo : w;
+    return v >= lo && v < hi ? v : image;
   }
 };
 

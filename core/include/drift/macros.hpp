@@ -4,6 +4,11 @@
 #if defined(__CUDACC__)
 #define DRIFT_HD __host__ __device__
 #define DRIFT_INLINE __host__ __device__ __forceinline__
+#elif defined(__GNUC__)
+// Forced on the host too: the OpenMP backend's loops over particles vectorise only with
+// the whole step inlined into them, which the compiler's size limits would refuse.
+#define DRIFT_HD
+#define DRIFT_INLINE inline __attribute__((always_inline))
 #else
 #define DRIFT_HD
 #define DRIFT_INLINE inline
@@ -19,13 +24,50 @@ DRIFT_INLINE constexpr Real pi() {
   return Real(3.141592653589793238462643383279502884);
 }
 
-/// sin(pi*x) and cos(pi*x); on the device the fused CUDA intrinsic, on the host glibc's
-/// sincos (one argument reduction for both: 2.3x faster than sin and cos apart).
+namespace detail {
+/// sin(pi x) and cos(pi x) in float64 on the host, without a library call, so that a loop
+/// over particles vectorises: 2x rounded to the nearest integer k (|x| < 2^50), the exact
+/// remainder r = x - k/2 in [-1/4, 1/4], the Taylor series of sin(pi r) to r^17 and of
+/// cos(pi r) to r^16 (truncation below 1e-17), and the quadrant k mod 4. Within 2 ulp of
+/// the true values; exact at the multiples of 1/2 (sin(pi) is 0, not 1.2e-16).
+DRIFT_INLINE void host_sincospi(double x, double* s, double* c) {
+  constexpr double kRound = 6755399441055744.0;  // 1.5 * 2^52: adding and subtracting rounds
+  const double k = (2 * x + kRound) - kRound;
+  const double r = x - 0.5 * k;
+  const double q = k - 4 * ((0.25 * k + kRound) - kRound);  // k mod 4, as -2 .. 2
+  const double m = q < 0 ? q + 4 : q;
+  const double r2 = r * r;
+  const double sr =
+      r * (3.141592653589793 +
+           r2 * (-5.16771278004997 +
+                 r2 * (2.5501640398773455 +
+                       r2 * (-0.5992645293207921 +
+                             r2 * (0.08214588661112823 +
+                                   r2 * (-0.0073704309457143504 +
+                                         r2 * (0.00046630280576761255 +
+                                               r2 * (-2.1915353447830217e-05 + r2 * 7.952054001475513e-07))))))));
+  const double cr =
+      1.0 + r2 * (-4.934802200544679 +
+                  r2 * (4.0587121264167685 +
+                        r2 * (-1.3352627688545895 +
+                              r2 * (0.2353306303588932 +
+                                    r2 * (-0.02580689139001406 +
+                                          r2 * (0.0019295743094039231 +
+                                                r2 * (-0.0001046381049248457 + r2 * 4.303069587032947e-06)))))));
+  const bool odd = m == 1 || m == 3;
+  const double so = odd ? cr : sr, co = odd ? sr : cr;
+  *s = m >= 2 ? -so : so;
+  *c = m == 1 || m == 2 ? -co : co;
+}
+}  // namespace detail
+
+/// sin(pi*x) and cos(pi*x); on the device the fused CUDA intrinsic, on the host
+/// detail::host_sincospi (float32 through float64, then rounded).
 DRIFT_INLINE void sincospi(double x, double* s, double* c) {
 #if defined(__CUDA_ARCH__)
   ::sincospi(x, s, c);
 #else
-  __builtin_sincos(pi<double>() * x, s, c);
+  detail::host_sincospi(x, s, c);
 #endif
 }
 
@@ -33,7 +75,10 @@ DRIFT_INLINE void sincospi(float x, float* s, float* c) {
 #if defined(__CUDA_ARCH__)
   ::sincospif(x, s, c);
 #else
-  __builtin_sincosf(pi<float>() * x, s, c);
+  double sd, cd;
+  detail::host_sincospi(double(x), &sd, &cd);
+  *s = float(sd);
+  *c = float(cd);
 #endif
 }
 

@@ -56,6 +56,8 @@ bool near_stages_valid(const F& field, double dt, bool device) {
 /// owner lookup. Returns the new owner of a particle that now belongs to another rank
 /// and -1 otherwise, so the launch collects the leavers as it goes
 /// (Backend::transform_select) and the exchange needs no pass over the store of its own.
+/// Holes are advanced too and their slots written back unchanged: one path for every
+/// slot, all loads of a slot issued together (the GPU waits for memory once, not twice).
 template <class Real, class Field, class Slice, class Integrator>
 struct AdvanceKernel {
   Real *x, *y;
@@ -68,36 +70,121 @@ struct AdvanceKernel {
   SliceGridView grid;
   Real dt;
   int rank;
+
+  /// The step with stages s from time t at p; the boundary rule read at run time (Rule =
+  /// AnyBoundary: one copy of the integrator in a GPU kernel) or fixed (BoundaryIs<B>).
+  struct AnyBoundary {};
+  template <Boundary B>
+  struct BoundaryIs {};
+  DRIFT_INLINE Vec2<Real> apply(Vec2<Real> q, AnyBoundary) const { return domain.apply(q); }
+  template <Boundary B>
+  DRIFT_INLINE Vec2<Real> apply(Vec2<Real> q, BoundaryIs<B>) const {
+    return domain.template apply_as<B>(q);
+  }
+  DRIFT_INLINE Real compensation(Real q, Real r, Real c, Real lo, Real hi, AnyBoundary) const {
+    return domain.compensation_after(q, r, c, lo, hi);
+  }
+  template <Boundary B>
+  DRIFT_INLINE Real compensation(Real q, Real r, Real c, Real lo, Real hi, BoundaryIs<B>) const {
+    return Domain<Real>::template compensation_as<B>(q, r, c, lo, hi);
+  }
+
+  template <class Rule = AnyBoundary>
+  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Rule rule = {}) const {
+    const Vec2<Real> d = integrator.increment(field, s, p, t, dt);
+    return apply(Vec2<Real>{p.x + d.x, p.y + d.y}, rule);
+  }
+  /// The same with Kahan summation: c holds what the last additions lost, and is put back
+  /// first.
+  template <class Rule = AnyBoundary>
+  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Vec2<Real>& c, Rule rule = {}) const {
+    const Vec2<Real> d = integrator.increment(field, s, Vec2<Real>{p.x + c.x, p.y + c.y}, t, dt);
+    const Vec2<Real> u{d.x + c.x, d.y + c.y}, q{p.x + u.x, p.y + u.y};
+    c = {u.x - (q.x - p.x), u.y - (q.y - p.y)};
+    const Vec2<Real> r = apply(q, rule);
+    // Wrapped (the remainder of the wrap joins c) or clamped by a wall (c goes). On the
+    // device the division only where that happened; on the host selects, which vectorise.
+#if defined(__CUDA_ARCH__)
+    if (r.x != q.x) c.x = compensation(q.x, r.x, c.x, domain.lo_x, domain.hi_x, rule);
+    if (r.y != q.y) c.y = compensation(q.y, r.y, c.y, domain.lo_y, domain.hi_y, rule);
+#else
+    const Real wx = compensation(q.x, r.x, c.x, domain.lo_x, domain.hi_x, rule);
+    const Real wy = compensation(q.y, r.y, c.y, domain.lo_y, domain.hi_y, rule);
+    c = {r.x != q.x ? wx : c.x, r.y != q.y ? wy : c.y};
+#endif
+    return r;
+  }
+  /// The owner lookup after the steps; the value transform_select collects.
+  DRIFT_INLINE int relabel(std::size_t i, bool hole, Vec2<Real> p) const {
+    const int d = grid.owner(double(p.x), double(p.y));
+    dest[i] = hole ? kHole : d;
+    return hole || d == rank ? -1 : d;
+  }
+
   DRIFT_INLINE int operator()(std::size_t i) const {
-    if (dest[i] == kHole) return -1;
-    Vec2<Real> p{x[i], y[i]};
+    const bool hole = dest[i] == kHole;
+    const Vec2<Real> p0{x[i], y[i]};
+    Vec2<Real> p = p0;
     if (cx) {
-      // Kahan summation: c holds what the last additions lost, and is put back first.
       Vec2<Real> c{cx[i], cy[i]};
-      for (int k = 0; k < steps.count; ++k) {
-        const Vec2<Real> d = integrator.increment(field, steps.step[k], Vec2<Real>{p.x + c.x, p.y + c.y},
-                                                  Real(steps.t[k]), dt);
-        const Vec2<Real> u{d.x + c.x, d.y + c.y}, q{p.x + u.x, p.y + u.y};
-        c = {u.x - (q.x - p.x), u.y - (q.y - p.y)};
-        const Vec2<Real> r = domain.apply(q);
-        // Wrapped (the remainder of the wrap joins c) or clamped by a wall (c goes).
-        if (r.x != q.x) c.x = domain.compensation_after(q.x, r.x, c.x, domain.lo_x, domain.hi_x);
-        if (r.y != q.y) c.y = domain.compensation_after(q.y, r.y, c.y, domain.lo_y, domain.hi_y);
-        p = r;
-      }
-      cx[i] = c.x;
-      cy[i] = c.y;
+      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p, c);
+      cx[i] = hole ? cx[i] : c.x;
+      cy[i] = hole ? cy[i] : c.y;
     } else {
-      for (int k = 0; k < steps.count; ++k) {
-        const Vec2<Real> d = integrator.increment(field, steps.step[k], p, Real(steps.t[k]), dt);
-        p = domain.apply(Vec2<Real>{p.x + d.x, p.y + d.y});
+      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p);
+    }
+    x[i] = hole ? p0.x : p.x;
+    y[i] = hole ? p0.y : p.y;
+    return relabel(i, hole, p);
+  }
+
+  /// The same as operator() over slots [first, first + m), writing its values to out[0, m),
+  /// for the host (OmpBackend::transform_select): each step a loop over the slots with no
+  /// loop inside, which the compiler vectorises (the block stays in cache between the
+  /// steps), then the owner lookups.
+  void block(std::size_t first, int m, int* out) const {
+    if (domain.boundary == Boundary::periodic)
+      block_as(first, m, out, BoundaryIs<Boundary::periodic>{});
+    else
+      block_as(first, m, out, BoundaryIs<Boundary::closed>{});
+  }
+
+ private:
+  template <class Rule>
+  void block_as(std::size_t first, int m, int* out, Rule rule) const {
+    const AdvanceKernel self = *this;  // a local copy: the stores below cannot alias it
+    Real *x = self.x, *y = self.y, *cx = self.cx, *cy = self.cy;
+    const int* dest = self.dest;
+    for (int k = 0; k < self.steps.count; ++k) {
+      const Stages<Slice> s = self.steps.step[k];
+      const Real t = Real(self.steps.t[k]);
+      if (cx) {
+#pragma omp simd
+        for (int j = 0; j < m; ++j) {
+          const std::size_t i = first + std::size_t(j);
+          Vec2<Real> c{cx[i], cy[i]};
+          const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, c, rule);
+          const bool hole = dest[i] == kHole;
+          x[i] = hole ? x[i] : p.x;
+          y[i] = hole ? y[i] : p.y;
+          cx[i] = hole ? cx[i] : c.x;
+          cy[i] = hole ? cy[i] : c.y;
+        }
+      } else {
+#pragma omp simd
+        for (int j = 0; j < m; ++j) {
+          const std::size_t i = first + std::size_t(j);
+          const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, rule);
+          const bool hole = dest[i] == kHole;
+          x[i] = hole ? x[i] : p.x;
+          y[i] = hole ? y[i] : p.y;
+        }
       }
     }
-    x[i] = p.x;
-    y[i] = p.y;
-    const int d = grid.owner(double(p.x), double(p.y));
-    dest[i] = d;
-    return d != rank ? d : -1;
+    for (int j = 0; j < m; ++j) {
+      const std::size_t i = first + std::size_t(j);
+      out[j] = self.relabel(i, dest[i] == kHole, Vec2<Real>{x[i], y[i]});
+    }
   }
 };
 

@@ -16,17 +16,18 @@ struct SliceGridView {
   const double* ycuts;  ///< px * (py + 1) values, column c at [c*(py+1), (c+1)*(py+1))
   int px, py;
 
-  /// Number of the n sorted values c[0..n) that are <= v.
+  /// Number of the n sorted values c[0..n) that are <= v. Branch-free, with a number of
+  /// halvings that depends on n only: the same path for every particle, which keeps a GPU
+  /// warp together and lets the host compiler vectorise the owner lookup across particles.
   DRIFT_INLINE static int count_le(const double* c, int n, double v) {
-    int lo = 0, hi = n;
-    while (lo < hi) {
-      const int mid = (lo + hi) >> 1;
-      if (c[mid] <= v)
-        lo = mid + 1;
-      else
-        hi = mid;
+    if (n <= 0) return 0;
+    int base = 0;  // c[0..base) are <= v; the answer lies in [base, base + len]
+    for (int len = n; len > 1;) {
+      const int half = len >> 1;
+      base = c[base + half - 1] <= v ? base + half : base;
+      len -= half;
     }
-    return lo;
+    return base + (c[base] <= v ? 1 : 0);
   }
 
   /// Rank owning the point (x, y). A point on a cut belongs to the cell above it;
