@@ -73,6 +73,13 @@ add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-ffp-contract=off> $<$<COMPILE_LAN
 if(DRIFT_HOST_ARCH)
   add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-march=${DRIFT_HOST_ARCH}>)
 endif()
+# AVX-512 CPUs: the full width (GCC prefers half of it by default); 1.6x on the vortex on a
+# Xeon with AVX-512 (docs/BENCHMARKS.md). Harmless on CPUs without it.
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-mprefer-vector-width=512 DRIFT_HAS_VECTOR_WIDTH_FLAG)
+if(DRIFT_HAS_VECTOR_WIDTH_FLAG)
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-mprefer-vector-width=512>)
+endif()
 message(STATUS "drift: host code for -march=${DRIFT_HOST_ARCH}")
 
 add_library(drift_warnings INTERFACE)

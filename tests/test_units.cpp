@@ -3,8 +3,11 @@
 // histogram methods against a plain count.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <set>
+#include <vector>
 
 #include "drift/backend_omp.hpp"
 #include "drift/benchmarks.hpp"
@@ -12,6 +15,7 @@
 #include "drift/error.hpp"
 #include "drift/initial.hpp"
 #include "drift/scene.hpp"
+#include "drift/simulation.hpp"
 #include "drift/slice_grid.hpp"
 #include "helpers.hpp"
 
@@ -216,6 +220,119 @@ TEST(Domain, PeriodicWrapAndClosedClamp) {
   const Domain<double> c{0, 0, 1, 1, Boundary::closed};
   EXPECT_EQ(c.apply({1.0 + 1e-15, -1e-17}).x, 1.0);
   EXPECT_EQ(c.apply({1.0 + 1e-15, -1e-17}).y, 0.0);
+}
+
+TEST(SliceGrid, BranchFreeSearchCountsLikeUpperBound) {
+  // Every length up to 40 (the halvings depend on it), repeated values, and values on,
+  // between, below and above the cuts.
+  std::mt19937 g(1);
+  for (int n = 0; n <= 40; ++n)
+    for (int t = 0; t < 500; ++t) {
+      std::vector<double> c(static_cast<std::size_t>(n));
+      for (double& v : c) v = double(g() % 20);
+      std::sort(c.begin(), c.end());
+      const double v = double(int(g() % 23) - 1) + (g() % 2 ? 0.5 : 0.0);
+      ASSERT_EQ(SliceGridView::count_le(c.data(), n, v), int(std::upper_bound(c.begin(), c.end(), v) - c.begin()))
+          << "n = " << n << ", v = " << v;
+    }
+}
+
+TEST(HostTrigonometry, SincospiWithinTwoUlpAndExactAtHalfIntegers) {
+  std::mt19937_64 g(3);
+  std::uniform_real_distribution<double> u(-8, 8);
+  const long double pi_l = 3.141592653589793238462643383279502884L;
+  const auto ulps = [](double got, long double want) {
+    return double(std::fabs((long double)got - want)) / std::ldexp(1.0, std::ilogb(double(want)) - 52);
+  };
+  double worst = 0;
+  for (int i = 0; i < 200000; ++i) {
+    const double x = u(g);
+    double s, c;
+    sincospi(x, &s, &c);
+    const long double ws = std::sin(pi_l * x), wc = std::cos(pi_l * x);
+    // Near the zeros the reference's own argument rounding (1e-18) dominates: relative
+    // accuracy is checked where the value is at least 0.01.
+    if (std::fabs(double(ws)) > 0.01) worst = std::max(worst, ulps(s, ws));
+    if (std::fabs(double(wc)) > 0.01) worst = std::max(worst, ulps(c, wc));
+  }
+  EXPECT_LE(worst, 2.0);
+  for (int k = -8; k <= 8; ++k) {
+    double s, c;
+    sincospi(0.5 * k, &s, &c);
+    EXPECT_EQ(s, k % 2 ? (((k % 4) + 4) % 4 == 1 ? 1.0 : -1.0) : 0.0) << k;
+    EXPECT_EQ(c, k % 2 ? 0.0 : (((k % 4) + 4) % 4 == 0 ? 1.0 : -1.0)) << k;
+  }
+  float sf, cf;
+  sincospi(0.25f, &sf, &cf);
+  EXPECT_EQ(sf, float(std::sqrt(0.5)));
+  EXPECT_EQ(cf, float(std::sqrt(0.5)));
+}
+
+/// The host's vectorised advance (AdvanceKernel::block, one SIMD loop a step) against the
+/// same kernel called slot by slot: bit for bit, for every slot of a store whose length
+/// is no multiple of any vector width, with holes, fused steps, both walls and Kahan.
+template <class Slice, class Field>
+void expect_block_matches_slots(const Field& field, Slice (Field::*slice)(double) const, Boundary boundary,
+                                bool compensated) {
+  const std::size_t n = 1037;
+  std::mt19937_64 g(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0), small(-1e-17, 1e-17);
+  std::vector<double> x(n), y(n), cx(n), cy(n);
+  std::vector<int> dest(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = u(g);
+    y[i] = u(g);
+    cx[i] = small(g);
+    cy[i] = small(g);
+    if (i % 17 == 5) dest[i] = kHole;
+  }
+  x[3] = 1.0 - 1e-12;  // about to leave through a wall or wrap
+  y[4] = 1e-13;
+  const SliceGrid grid(2, 3, Box{0, 0, 1, 1});
+  const double dt = 1.0 / 128;
+  StepTable<Slice> steps{};
+  steps.count = 3;
+  for (int s = 0; s < 3; ++s) {
+    steps.t[s] = 0.1 + s * dt;
+    steps.step[s] = Stages<Slice>{(field.*slice)(0.1 + s * dt), (field.*slice)(0.1 + (s + 0.5) * dt),
+                                  (field.*slice)(0.1 + (s + 1) * dt)};
+  }
+  AdvanceKernel<double, Field, Slice, Rk4> k{nullptr, nullptr, nullptr, nullptr, nullptr,
+                                             field, Rk4(IntegratorParams{}), steps,
+                                             Domain<double>{0, 0, 1, 1, boundary}, grid.view(),
+                                             dt, 2};
+  auto a = std::make_tuple(x, y, cx, cy, dest), b = a;
+  const auto bind = [&](auto& t) {
+    k.x = std::get<0>(t).data();
+    k.y = std::get<1>(t).data();
+    k.cx = compensated ? std::get<2>(t).data() : nullptr;
+    k.cy = compensated ? std::get<3>(t).data() : nullptr;
+    k.dest = std::get<4>(t).data();
+  };
+  std::vector<int> by_block(n), by_slot(n);
+  bind(a);
+  k.block(0, int(n), by_block.data());
+  bind(b);
+  for (std::size_t i = 0; i < n; ++i) by_slot[i] = k(i);
+  EXPECT_EQ(by_block, by_slot);
+  EXPECT_EQ(std::get<0>(a), std::get<0>(b));
+  EXPECT_EQ(std::get<1>(a), std::get<1>(b));
+  EXPECT_EQ(std::get<2>(a), std::get<2>(b));
+  EXPECT_EQ(std::get<3>(a), std::get<3>(b));
+  EXPECT_EQ(std::get<4>(a), std::get<4>(b));
+  EXPECT_NE(std::get<0>(a), x);  // it did move them
+}
+
+TEST(HostAdvance, VectorisedBlockIsBitwiseTheSlotBySlotKernel) {
+  const VortexField<double> vortex(FieldParams{});
+  const RotationField<double> rotation(FieldParams{});
+  for (const Boundary b : {Boundary::periodic, Boundary::closed})
+    for (const bool kahan : {false, true}) {
+      SCOPED_TRACE(std::string(b == Boundary::periodic ? "periodic" : "closed") + (kahan ? ", Kahan" : ""));
+      expect_block_matches_slots(vortex, &VortexField<double>::near_at, b, kahan);
+      expect_block_matches_slots(vortex, &VortexField<double>::at, b, kahan);
+      expect_block_matches_slots(rotation, &RotationField<double>::at, b, kahan);
+    }
 }
 
 TEST(Scene, DefaultsAndOverrides) {

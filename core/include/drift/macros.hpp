@@ -24,6 +24,20 @@ DRIFT_INLINE constexpr Real pi() {
   return Real(3.141592653589793238462643383279502884);
 }
 
+/// a * b + c, rounded once where the hardware fuses it (the device; a host compiled for a
+/// CPU with FMA, e.g. DRIFT_HOST_ARCH=native on x86-64-v3 and later), else rounded twice.
+/// Explicit, so a result is the same in a vector lane and in scalar code of one build.
+template <class Real>
+DRIFT_INLINE Real fmadd(Real a, Real b, Real c) {
+#if defined(__CUDA_ARCH__)
+  return fma(a, b, c);
+#elif defined(__FMA__) || defined(__ARM_FEATURE_FMA)
+  return std::fma(a, b, c);
+#else
+  return a * b + c;
+#endif
+}
+
 namespace detail {
 /// sin(pi x) and cos(pi x) in float64 on the host, without a library call, so that a loop
 /// over particles vectorises: 2x rounded to the nearest integer k (|x| < 2^50), the exact
@@ -37,23 +51,25 @@ DRIFT_INLINE void host_sincospi(double x, double* s, double* c) {
   const double q = k - 4 * ((0.25 * k + kRound) - kRound);  // k mod 4, as -2 .. 2
   const double m = q < 0 ? q + 4 : q;
   const double r2 = r * r;
-  const double sr =
-      r * (3.141592653589793 +
-           r2 * (-5.16771278004997 +
-                 r2 * (2.5501640398773455 +
-                       r2 * (-0.5992645293207921 +
-                             r2 * (0.08214588661112823 +
-                                   r2 * (-0.0073704309457143504 +
-                                         r2 * (0.00046630280576761255 +
-                                               r2 * (-2.1915353447830217e-05 + r2 * 7.952054001475513e-07))))))));
-  const double cr =
-      1.0 + r2 * (-4.934802200544679 +
-                  r2 * (4.0587121264167685 +
-                        r2 * (-1.3352627688545895 +
-                              r2 * (0.2353306303588932 +
-                                    r2 * (-0.02580689139001406 +
-                                          r2 * (0.0019295743094039231 +
-                                                r2 * (-0.0001046381049248457 + r2 * 4.303069587032947e-06)))))));
+  double sp = 7.952054001475513e-07;  // Horner: the coefficients of sin(pi r) / r in r^2
+  sp = fmadd(sp, r2, -2.1915353447830217e-05);
+  sp = fmadd(sp, r2, 0.00046630280576761255);
+  sp = fmadd(sp, r2, -0.0073704309457143504);
+  sp = fmadd(sp, r2, 0.08214588661112823);
+  sp = fmadd(sp, r2, -0.5992645293207921);
+  sp = fmadd(sp, r2, 2.5501640398773455);
+  sp = fmadd(sp, r2, -5.16771278004997);
+  sp = fmadd(sp, r2, 3.141592653589793);
+  const double sr = r * sp;
+  double cp = 4.303069587032947e-06;  // and of (cos(pi r) - 1) / r^2
+  cp = fmadd(cp, r2, -0.0001046381049248457);
+  cp = fmadd(cp, r2, 0.0019295743094039231);
+  cp = fmadd(cp, r2, -0.02580689139001406);
+  cp = fmadd(cp, r2, 0.2353306303588932);
+  cp = fmadd(cp, r2, -1.3352627688545895);
+  cp = fmadd(cp, r2, 4.0587121264167685);
+  cp = fmadd(cp, r2, -4.934802200544679);
+  const double cr = fmadd(cp, r2, 1.0);
   const bool odd = m == 1 || m == 3;
   const double so = odd ? cr : sr, co = odd ? sr : cr;
   *s = m >= 2 ? -so : so;
@@ -105,11 +121,12 @@ DRIFT_INLINE void sincospi_shifted(Real s, Real c, Real d, Real* sd, Real* cd) {
   constexpr double p = pi<double>(), p2 = p * p, p3 = p2 * p, p4 = p2 * p2;
   const Real d2 = d * d;
   const Real sin_d =
-      d * (Real(p) + d2 * (Real(-p3 / 6) + d2 * (Real(p3 * p2 / 120) + d2 * Real(-p4 * p3 / 5040))));
+      d * fmadd(d2, fmadd(d2, fmadd(d2, Real(-p4 * p3 / 5040), Real(p3 * p2 / 120)), Real(-p3 / 6)), Real(p));
   const Real cos_d1 =  // cos(pi d) - 1: the sums below add a small correction to s and c
-      d2 * (Real(-p2 / 2) + d2 * (Real(p4 / 24) + d2 * (Real(-p4 * p2 / 720) + d2 * Real(p4 * p4 / 40320))));
-  *sd = s + (s * cos_d1 + c * sin_d);
-  *cd = c + (c * cos_d1 - s * sin_d);
+      d2 * fmadd(d2, fmadd(d2, fmadd(d2, Real(p4 * p4 / 40320), Real(-p4 * p2 / 720)), Real(p4 / 24)),
+                 Real(-p2 / 2));
+  *sd = s + fmadd(s, cos_d1, c * sin_d);
+  *cd = c + fmadd(c, cos_d1, -(s * sin_d));
 }
 
 /// A 2D vector in the working precision.
