@@ -236,9 +236,10 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
         const auto after = e->timers().totals();
         const double ps = n * a.steps;
         const double adv = after[int(Phase::integrate)] - before[int(Phase::integrate)];
-        // The advance reads and writes x, y and dest once per launch.
+        // The advance reads and writes x and y once per launch and reads dest; it writes
+        // dest only where the owner changed, which on one rank is never.
         const double real = base == "float32" ? 4 : 8;
-        const double bytes = 2 * (2 * real + 4) / a.fused;
+        const double bytes = (2 * 2 * real + 4) / a.fused;
         const double roof_fraction = adv > 0 ? ps / adv * bytes / bandwidth : 0.0;
         std::printf("%12.4g  %-8s  %12.4g  %12.4g  %12.4f  %10.1f  %8.1f%%\n", n, prec.c_str(), ps / wall,
                     ps / adv, (wall - adv) / a.steps * 1e3, bytes, roof_fraction * 100);

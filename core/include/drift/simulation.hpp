@@ -114,28 +114,35 @@ struct AdvanceKernel {
 #endif
     return r;
   }
-  /// The owner lookup after the steps; the value transform_select collects.
-  DRIFT_INLINE int relabel(std::size_t i, bool hole, Vec2<Real> p) const {
-    const int d = grid.owner(double(p.x), double(p.y));
-    dest[i] = hole ? kHole : d;
+  /// The owner lookup after the steps; the value transform_select collects. dest is
+  /// written only where it changes: most particles stay with their owner, and their
+  /// slots' 4 bytes are not stored again.
+  DRIFT_INLINE int relabel(std::size_t i, int before, Vec2<Real> p) const {
+    const bool hole = before == kHole;
+    const int d = grid.owner(double(p.x), double(p.y)), now = hole ? kHole : d;
+    if (now != before) dest[i] = now;
     return hole || d == rank ? -1 : d;
   }
 
   DRIFT_INLINE int operator()(std::size_t i) const {
-    const bool hole = dest[i] == kHole;
-    const Vec2<Real> p0{x[i], y[i]};
-    Vec2<Real> p = p0;
+    const int before = dest[i];
+    const bool hole = before == kHole;
+    Vec2<Real> p{x[i], y[i]};
     if (cx) {
       Vec2<Real> c{cx[i], cy[i]};
       for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p, c);
-      cx[i] = hole ? cx[i] : c.x;
-      cy[i] = hole ? cy[i] : c.y;
+      if (!hole) {
+        cx[i] = c.x;
+        cy[i] = c.y;
+      }
     } else {
       for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p);
     }
-    x[i] = hole ? p0.x : p.x;
-    y[i] = hole ? p0.y : p.y;
-    return relabel(i, hole, p);
+    if (!hole) {  // stored only where it moved: nothing of the start stays live
+      x[i] = p.x;
+      y[i] = p.y;
+    }
+    return relabel(i, before, p);
   }
 
   /// The same as operator() over slots [first, first + m), writing its values to out[0, m),
@@ -183,7 +190,7 @@ struct AdvanceKernel {
     }
     for (int j = 0; j < m; ++j) {
       const std::size_t i = first + std::size_t(j);
-      out[j] = self.relabel(i, dest[i] == kHole, Vec2<Real>{x[i], y[i]});
+      out[j] = self.relabel(i, dest[i], Vec2<Real>{x[i], y[i]});
     }
   }
 };
