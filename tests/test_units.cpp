@@ -237,6 +237,29 @@ TEST(SliceGrid, BranchFreeSearchCountsLikeUpperBound) {
     }
 }
 
+TEST(SliceGrid, SmallGridOwnerWithoutLoopsIsTheOwner) {
+  std::mt19937 g(2);
+  std::uniform_real_distribution<double> u(-0.1, 1.1);
+  for (const auto& [px, py] : {std::pair{1, 1}, std::pair{1, 2}, std::pair{2, 1}, std::pair{2, 2}}) {
+    std::vector<double> xc{0}, yc;
+    if (px == 2) xc.push_back(0.4);
+    xc.push_back(1);
+    for (int c = 0; c < px; ++c) {
+      yc.push_back(0);
+      if (py == 2) yc.push_back(c ? 0.3 : 0.6);
+      yc.push_back(1);
+    }
+    const SliceGrid grid(px, py, xc, yc);
+    ASSERT_TRUE(grid.view().small());
+    for (int t = 0; t < 2000; ++t) {
+      const double x = t < 4 ? 0.4 : u(g), y = t < 2 ? 0.3 : (t < 4 ? 0.6 : u(g));  // on the cuts too
+      ASSERT_EQ(grid.view().owner_small(x, y), grid.owner(x, y)) << px << " x " << py << " at " << x << ", " << y;
+    }
+  }
+  EXPECT_FALSE(SliceGrid(3, 1, Box{0, 0, 1, 1}).view().small());
+  EXPECT_FALSE(SliceGrid(2, 3, Box{0, 0, 1, 1}).view().small());
+}
+
 TEST(HostTrigonometry, SincospiWithinTwoUlpAndExactAtHalfIntegers) {
   std::mt19937_64 g(3);
   std::uniform_real_distribution<double> u(-8, 8);
@@ -273,7 +296,7 @@ TEST(HostTrigonometry, SincospiWithinTwoUlpAndExactAtHalfIntegers) {
 /// is no multiple of any vector width, with holes, fused steps, both walls and Kahan.
 template <class Slice, class Field>
 void expect_block_matches_slots(const Field& field, Slice (Field::*slice)(double) const, Boundary boundary,
-                                bool compensated) {
+                                bool compensated, const SliceGrid& grid) {
   const std::size_t n = 1037;
   std::mt19937_64 g(7);
   std::uniform_real_distribution<double> u(0.0, 1.0), small(-1e-17, 1e-17);
@@ -288,7 +311,6 @@ void expect_block_matches_slots(const Field& field, Slice (Field::*slice)(double
   }
   x[3] = 1.0 - 1e-12;  // about to leave through a wall or wrap
   y[4] = 1e-13;
-  const SliceGrid grid(2, 3, Box{0, 0, 1, 1});
   const double dt = 1.0 / 128;
   StepTable<Slice> steps{};
   steps.count = 3;
@@ -300,7 +322,7 @@ void expect_block_matches_slots(const Field& field, Slice (Field::*slice)(double
   AdvanceKernel<double, Field, Slice, Rk4> k{nullptr, nullptr, nullptr, nullptr, nullptr,
                                              field, Rk4(IntegratorParams{}), steps,
                                              Domain<double>{0, 0, 1, 1, boundary}, grid.view(),
-                                             dt, 2};
+                                             dt, grid.size() > 2 ? 2 : 0};
   auto a = std::make_tuple(x, y, cx, cy, dest), b = a;
   const auto bind = [&](auto& t) {
     k.x = std::get<0>(t).data();
@@ -326,13 +348,18 @@ void expect_block_matches_slots(const Field& field, Slice (Field::*slice)(double
 TEST(HostAdvance, VectorisedBlockIsBitwiseTheSlotBySlotKernel) {
   const VortexField<double> vortex(FieldParams{});
   const RotationField<double> rotation(FieldParams{});
-  for (const Boundary b : {Boundary::periodic, Boundary::closed})
-    for (const bool kahan : {false, true}) {
-      SCOPED_TRACE(std::string(b == Boundary::periodic ? "periodic" : "closed") + (kahan ? ", Kahan" : ""));
-      expect_block_matches_slots(vortex, &VortexField<double>::near_at, b, kahan);
-      expect_block_matches_slots(vortex, &VortexField<double>::at, b, kahan);
-      expect_block_matches_slots(rotation, &RotationField<double>::at, b, kahan);
-    }
+  // 2 x 3 looks owners up with loops; 1 x 1 and 2 x 2 (small grids) in the vectorised loop.
+  for (const auto& [px, py] : {std::pair{2, 3}, std::pair{1, 1}, std::pair{2, 2}}) {
+    const SliceGrid grid(px, py, Box{0, 0, 1, 1});
+    for (const Boundary b : {Boundary::periodic, Boundary::closed})
+      for (const bool kahan : {false, true}) {
+        SCOPED_TRACE(std::to_string(px) + " x " + std::to_string(py) +
+                     (b == Boundary::periodic ? ", periodic" : ", closed") + (kahan ? ", Kahan" : ""));
+        expect_block_matches_slots(vortex, &VortexField<double>::near_at, b, kahan, grid);
+        expect_block_matches_slots(vortex, &VortexField<double>::at, b, kahan, grid);
+        expect_block_matches_slots(rotation, &RotationField<double>::at, b, kahan, grid);
+      }
+  }
 }
 
 TEST(Scene, DefaultsAndOverrides) {

@@ -118,8 +118,11 @@ struct AdvanceKernel {
   /// written only where it changes: most particles stay with their owner, and their
   /// slots' 4 bytes are not stored again.
   DRIFT_INLINE int relabel(std::size_t i, int before, Vec2<Real> p) const {
+    return relabel_as(i, before, grid.owner(double(p.x), double(p.y)));
+  }
+  DRIFT_INLINE int relabel_as(std::size_t i, int before, int d) const {
     const bool hole = before == kHole;
-    const int d = grid.owner(double(p.x), double(p.y)), now = hole ? kHole : d;
+    const int now = hole ? kHole : d;
     if (now != before) dest[i] = now;
     return hole || d == rank ? -1 : d;
   }
@@ -161,7 +164,7 @@ struct AdvanceKernel {
   void block_as(std::size_t first, int m, int* out, Rule rule) const {
     const AdvanceKernel self = *this;  // a local copy: the stores below cannot alias it
     Real *x = self.x, *y = self.y, *cx = self.cx, *cy = self.cy;
-    const int* dest = self.dest;
+    int* dest = self.dest;
     for (int k = 0; k < self.steps.count; ++k) {
       const Stages<Slice> s = self.steps.step[k];
       const Real t = Real(self.steps.t[k]);
@@ -188,9 +191,17 @@ struct AdvanceKernel {
         }
       }
     }
-    for (int j = 0; j < m; ++j) {
-      const std::size_t i = first + std::size_t(j);
-      out[j] = self.relabel(i, dest[i], Vec2<Real>{x[i], y[i]});
+    if (self.grid.small()) {  // up to 4 ranks: the owner lookup vectorises too
+#pragma omp simd
+      for (int j = 0; j < m; ++j) {
+        const std::size_t i = first + std::size_t(j);
+        out[j] = self.relabel_as(i, dest[i], self.grid.owner_small(double(x[i]), double(y[i])));
+      }
+    } else {
+      for (int j = 0; j < m; ++j) {
+        const std::size_t i = first + std::size_t(j);
+        out[j] = self.relabel(i, dest[i], Vec2<Real>{x[i], y[i]});
+      }
     }
   }
 };

@@ -37,6 +37,16 @@ struct SliceGridView {
     const int row = count_le(ycuts + col * (py + 1) + 1, py - 1, y);
     return col * py + row;
   }
+
+  /// Whether the grid has at most two columns and two rows in each (up to 4 ranks): then
+  /// `owner_small` finds the owner without a loop, which the host vectorises.
+  DRIFT_INLINE bool small() const { return px <= 2 && py <= 2; }
+  /// owner(x, y) for a small() grid: each search is at most one comparison.
+  DRIFT_INLINE int owner_small(double x, double y) const {
+    const int col = px == 2 && xcuts[1] <= x ? 1 : 0;
+    const int row = py == 2 && ycuts[col * (py + 1) + 1] <= y ? 1 : 0;
+    return col * py + row;
+  }
 };
 
 /// Host-side slice grid: owns the cuts; copied to each backend's memory for lookups.
