@@ -260,7 +260,7 @@ TEST(SliceGrid, SmallGridOwnerWithoutLoopsIsTheOwner) {
   EXPECT_FALSE(SliceGrid(2, 3, Box{0, 0, 1, 1}).view().small());
 }
 
-TEST(HostTrigonometry, SincospiWithinTwoUlpAndExactAtHalfIntegers) {
+TEST(HostTrigonometry, SincospiWithinTwoUlpAndExactAtHalfIntegersInBothPrecisions) {
   std::mt19937_64 g(3);
   std::uniform_real_distribution<double> u(-8, 8);
   const long double pi_l = 3.141592653589793238462643383279502884L;
@@ -285,10 +285,26 @@ TEST(HostTrigonometry, SincospiWithinTwoUlpAndExactAtHalfIntegers) {
     EXPECT_EQ(s, k % 2 ? (((k % 4) + 4) % 4 == 1 ? 1.0 : -1.0) : 0.0) << k;
     EXPECT_EQ(c, k % 2 ? 0.0 : (((k % 4) + 4) % 4 == 0 ? 1.0 : -1.0)) << k;
   }
-  float sf, cf;
-  sincospi(0.25f, &sf, &cf);
-  EXPECT_EQ(sf, float(std::sqrt(0.5)));
-  EXPECT_EQ(cf, float(std::sqrt(0.5)));
+  // float32: its own polynomial, within 2 ulp of float where the value is at least 0.01.
+  double worst_f = 0;
+  for (int i = 0; i < 200000; ++i) {
+    const float x = float(u(g));
+    float s, c;
+    sincospi(x, &s, &c);
+    const long double ws = std::sin(pi_l * x), wc = std::cos(pi_l * x);
+    const auto ulps_f = [](float got, long double want) {
+      return double(std::fabs((long double)got - want)) / std::ldexp(1.0, std::ilogb(double(want)) - 23);
+    };
+    if (std::fabs(double(ws)) > 0.01) worst_f = std::max(worst_f, ulps_f(s, ws));
+    if (std::fabs(double(wc)) > 0.01) worst_f = std::max(worst_f, ulps_f(c, wc));
+  }
+  EXPECT_LE(worst_f, 2.0);
+  for (int k = -8; k <= 8; ++k) {
+    float s, c;
+    sincospi(0.5f * float(k), &s, &c);
+    EXPECT_EQ(s, k % 2 ? (((k % 4) + 4) % 4 == 1 ? 1.0f : -1.0f) : 0.0f) << k;
+    EXPECT_EQ(c, k % 2 ? 0.0f : (((k % 4) + 4) % 4 == 0 ? 1.0f : -1.0f)) << k;
+  }
 }
 
 /// The host's vectorised advance (AdvanceKernel::block, one SIMD loop a step) against the

@@ -75,10 +75,37 @@ DRIFT_INLINE void host_sincospi(double x, double* s, double* c) {
   *s = m >= 2 ? -so : so;
   *c = m == 1 || m == 2 ? -co : co;
 }
+
+/// The same in float32 (|x| < 2^21): the series to r^9 and r^10 (truncation below 2e-9),
+/// within 2 ulp of float; twice the lanes of the float64 version in a vector.
+DRIFT_INLINE void host_sincospi(float x, float* s, float* c) {
+  constexpr float kRound = 12582912.0f;  // 1.5 * 2^23
+  const float k = (2 * x + kRound) - kRound;
+  const float r = x - 0.5f * k;
+  const float q = k - 4 * ((0.25f * k + kRound) - kRound);
+  const float m = q < 0 ? q + 4 : q;
+  const float r2 = r * r;
+  float sp = 0.08214588463306427f;
+  sp = fmadd(sp, r2, -0.5992645025253296f);
+  sp = fmadd(sp, r2, 2.550163984298706f);
+  sp = fmadd(sp, r2, -5.167712688446045f);
+  sp = fmadd(sp, r2, 3.1415927410125732f);
+  const float sr = r * sp;
+  float cp = -0.025806890800595284f;
+  cp = fmadd(cp, r2, 0.23533062636852264f);
+  cp = fmadd(cp, r2, -1.3352627754211426f);
+  cp = fmadd(cp, r2, 4.058712005615234f);
+  cp = fmadd(cp, r2, -4.934802055358887f);
+  const float cr = fmadd(cp, r2, 1.0f);
+  const bool odd = m == 1 || m == 3;
+  const float so = odd ? cr : sr, co = odd ? sr : cr;
+  *s = m >= 2 ? -so : so;
+  *c = m == 1 || m == 2 ? -co : co;
+}
 }  // namespace detail
 
 /// sin(pi*x) and cos(pi*x); on the device the fused CUDA intrinsic, on the host
-/// detail::host_sincospi (float32 through float64, then rounded).
+/// detail::host_sincospi.
 DRIFT_INLINE void sincospi(double x, double* s, double* c) {
 #if defined(__CUDA_ARCH__)
   ::sincospi(x, s, c);
@@ -91,10 +118,7 @@ DRIFT_INLINE void sincospi(float x, float* s, float* c) {
 #if defined(__CUDA_ARCH__)
   ::sincospif(x, s, c);
 #else
-  double sd, cd;
-  detail::host_sincospi(double(x), &sd, &cd);
-  *s = float(sd);
-  *c = float(cd);
+  detail::host_sincospi(x, s, c);
 #endif
 }
 
