@@ -39,68 +39,71 @@ DRIFT_INLINE Real fmadd(Real a, Real b, Real c) {
 }
 
 namespace detail {
-/// sin(pi x) and cos(pi x) in float64 on the host, without a library call, so that a loop
-/// over particles vectorises: 2x rounded to the nearest integer k (|x| < 2^50), the exact
-/// remainder r = x - k/2 in [-1/4, 1/4], the Taylor series of sin(pi r) to r^17 and of
-/// cos(pi r) to r^16 (truncation below 1e-17), and the quadrant k mod 4. Within 2 ulp of
-/// the true values; exact at the multiples of 1/2 (sin(pi) is 0, not 1.2e-16).
-DRIFT_INLINE void host_sincospi(double x, double* s, double* c) {
-  constexpr double kRound = 6755399441055744.0;  // 1.5 * 2^52: adding and subtracting rounds
-  const double k = (2 * x + kRound) - kRound;
-  const double r = x - 0.5 * k;
-  const double q = k - 4 * ((0.25 * k + kRound) - kRound);  // k mod 4, as -2 .. 2
-  const double m = q < 0 ? q + 4 : q;
-  const double r2 = r * r;
-  double sp = 7.952054001475513e-07;  // Horner: the coefficients of sin(pi r) / r in r^2
-  sp = fmadd(sp, r2, -2.1915353447830217e-05);
-  sp = fmadd(sp, r2, 0.00046630280576761255);
-  sp = fmadd(sp, r2, -0.0073704309457143504);
-  sp = fmadd(sp, r2, 0.08214588661112823);
-  sp = fmadd(sp, r2, -0.5992645293207921);
-  sp = fmadd(sp, r2, 2.5501640398773455);
-  sp = fmadd(sp, r2, -5.16771278004997);
-  sp = fmadd(sp, r2, 3.141592653589793);
-  const double sr = r * sp;
-  double cp = 4.303069587032947e-06;  // and of (cos(pi r) - 1) / r^2
-  cp = fmadd(cp, r2, -0.0001046381049248457);
-  cp = fmadd(cp, r2, 0.0019295743094039231);
-  cp = fmadd(cp, r2, -0.02580689139001406);
-  cp = fmadd(cp, r2, 0.2353306303588932);
-  cp = fmadd(cp, r2, -1.3352627688545895);
-  cp = fmadd(cp, r2, 4.0587121264167685);
-  cp = fmadd(cp, r2, -4.934802200544679);
-  const double cr = fmadd(cp, r2, 1.0);
+/// c0 + x (c1 + x (c2 + ...)) by Horner's rule with fmadd.
+template <class Real>
+DRIFT_INLINE Real horner(Real, Real c) {
+  return c;
+}
+template <class Real, class... C>
+DRIFT_INLINE Real horner(Real x, Real c0, Real c1, C... rest) {
+  return fmadd(horner(x, c1, Real(rest)...), x, c0);
+}
+
+/// sin(pi x) and cos(pi x) on the host without a library call or a branch, so that a loop
+/// over particles vectorises: 2x rounded to the nearest integer k (adding and subtracting
+/// `round`, 1.5 times 2 to the mantissa's length), the exact remainder r = x - k/2 in
+/// [-1/4, 1/4], sin(pi r) = r S(r^2) and cos(pi r) = 1 + r^2 C(r^2) from the caller, and
+/// the quadrant k mod 4. Exact at the multiples of 1/2 (sin(pi) is 0, not 1.2e-16).
+template <class Real, class SinSeries, class CosSeries>
+DRIFT_INLINE void sincospi_reduced(Real x, Real round, SinSeries sin_series, CosSeries cos_series, Real* s,
+                                   Real* c) {
+  const Real k = (2 * x + round) - round;
+  const Real r = x - Real(0.5) * k;
+  const Real q = k - 4 * ((Real(0.25) * k + round) - round);  // k mod 4, as -2 .. 2
+  const Real m = q < 0 ? q + 4 : q;
+  const Real r2 = r * r;
+  const Real sr = r * sin_series(r2), cr = fmadd(cos_series(r2), r2, Real(1));
   const bool odd = m == 1 || m == 3;
-  const double so = odd ? cr : sr, co = odd ? sr : cr;
+  const Real so = odd ? cr : sr, co = odd ? sr : cr;
   *s = m >= 2 ? -so : so;
   *c = m == 1 || m == 2 ? -co : co;
 }
 
-/// The same in float32 (|x| < 2^21): the series to r^9 and r^10 (truncation below 2e-9),
-/// within 2 ulp of float; twice the lanes of the float64 version in a vector.
+/// The float64 series: Taylor's to r^17 and r^16 (truncation below 1e-17); |x| < 2^50,
+/// within 2 ulp.
+struct SinSeries64 {
+  DRIFT_INLINE double operator()(double r2) const {
+    return horner(r2, 3.141592653589793, -5.16771278004997, 2.5501640398773455, -0.5992645293207921,
+                  0.08214588661112823, -0.0073704309457143504, 0.00046630280576761255,
+                  -2.1915353447830217e-05, 7.952054001475513e-07);
+  }
+};
+struct CosSeries64 {  // (cos(pi r) - 1) / r^2
+  DRIFT_INLINE double operator()(double r2) const {
+    return horner(r2, -4.934802200544679, 4.0587121264167685, -1.3352627688545895, 0.2353306303588932,
+                  -0.02580689139001406, 0.0019295743094039231, -0.0001046381049248457, 4.303069587032947e-06);
+  }
+};
+/// The float32 series: to r^9 and r^10 (truncation below 2e-9); |x| < 2^21, within 2 ulp of
+/// float, and twice the lanes of float64 in a vector.
+struct SinSeries32 {
+  DRIFT_INLINE float operator()(float r2) const {
+    return horner(r2, 3.1415927410125732f, -5.167712688446045f, 2.550163984298706f, -0.5992645025253296f,
+                  0.08214588463306427f);
+  }
+};
+struct CosSeries32 {
+  DRIFT_INLINE float operator()(float r2) const {
+    return horner(r2, -4.934802055358887f, 4.058712005615234f, -1.3352627754211426f, 0.23533062636852264f,
+                  -0.025806890800595284f);
+  }
+};
+
+DRIFT_INLINE void host_sincospi(double x, double* s, double* c) {
+  sincospi_reduced(x, 6755399441055744.0, SinSeries64{}, CosSeries64{}, s, c);
+}
 DRIFT_INLINE void host_sincospi(float x, float* s, float* c) {
-  constexpr float kRound = 12582912.0f;  // 1.5 * 2^23
-  const float k = (2 * x + kRound) - kRound;
-  const float r = x - 0.5f * k;
-  const float q = k - 4 * ((0.25f * k + kRound) - kRound);
-  const float m = q < 0 ? q + 4 : q;
-  const float r2 = r * r;
-  float sp = 0.08214588463306427f;
-  sp = fmadd(sp, r2, -0.5992645025253296f);
-  sp = fmadd(sp, r2, 2.550163984298706f);
-  sp = fmadd(sp, r2, -5.167712688446045f);
-  sp = fmadd(sp, r2, 3.1415927410125732f);
-  const float sr = r * sp;
-  float cp = -0.025806890800595284f;
-  cp = fmadd(cp, r2, 0.23533062636852264f);
-  cp = fmadd(cp, r2, -1.3352627754211426f);
-  cp = fmadd(cp, r2, 4.058712005615234f);
-  cp = fmadd(cp, r2, -4.934802055358887f);
-  const float cr = fmadd(cp, r2, 1.0f);
-  const bool odd = m == 1 || m == 3;
-  const float so = odd ? cr : sr, co = odd ? sr : cr;
-  *s = m >= 2 ? -so : so;
-  *c = m == 1 || m == 2 ? -co : co;
+  sincospi_reduced(x, 12582912.0f, SinSeries32{}, CosSeries32{}, s, c);
 }
 }  // namespace detail
 
