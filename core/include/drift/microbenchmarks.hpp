@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <vector>
@@ -67,15 +68,29 @@ std::vector<HistogramTiming> histogram_bench(std::size_t n, int cells, int reps)
   return out;
 }
 
+/// The copy roof: bytes read and written per second by the best of `reps` passes over
+/// `bytes` of doubles. On the device Thrust's copy; on the host a STREAM-style update in
+/// place, one vectorised loop over each thread's static share (Thrust's OpenMP copy went
+/// through an iterator adaptor that the compiler did not vectorise).
 template <class Backend>
 double copy_bandwidth_bench(std::size_t bytes, int reps) {
   const std::size_t n = bytes / sizeof(double);
-  typename Backend::template vector<double> a(n, 1.0), b(n);
+  typename Backend::template vector<double> a(n, 1.0), b(n);  // filled in parallel: first touch
   double best = std::numeric_limits<double>::infinity();
   for (int r = -1; r < reps; ++r) {
     Backend::synchronize();
     const auto t0 = std::chrono::steady_clock::now();
-    thrust::copy(Backend::policy(), a.begin(), a.end(), b.begin());
+    if constexpr (Backend::memory_is_host) {
+      // In place (each element read and written back, as the advance does with x and y):
+      // a copy to another array would also read every destination line before writing it
+      // (write-allocate), traffic that neither the copy's count nor the advance's has.
+      double* pa = thrust::raw_pointer_cast(a.data());
+      const std::int64_t nn = std::int64_t(n);
+#pragma omp parallel for simd schedule(static)
+      for (std::int64_t i = 0; i < nn; ++i) pa[i] = pa[i] * 0.5 + 0.5;
+    } else {
+      thrust::copy(Backend::policy(), a.begin(), a.end(), b.begin());
+    }
     Backend::synchronize();
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (r >= 0) best = std::min(best, s);
