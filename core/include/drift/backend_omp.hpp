@@ -135,6 +135,10 @@ struct OmpBackend {
       for (std::int64_t b = 0; b < blocks; ++b) {
         const int m = run_block(b, d);
         const std::uint64_t first = std::uint64_t(b) * kSelectBlock;
+        int largest = -1;  // most blocks select nothing: one vectorised pass says so
+#pragma omp simd reduction(max : largest)
+        for (int j = 0; j < m; ++j) largest = d[j] > largest ? d[j] : largest;
+        if (largest < 0) continue;
         for (int j = 0; j < m; ++j)
           if (d[j] >= 0) {
             if (cap) mine.push_back((std::uint64_t(d[j]) << 32) | std::uint32_t(first + std::uint64_t(j)));
