@@ -108,10 +108,10 @@ TEST(Balance, BalancingNeverChangesTrajectories) {
 }
 
 // Work weights: rank 0's particles cost 3 times the others'. Balancing the counts leaves
-// rank 0 with 3P/(P + 2) times the mean work; balancing the work evens it out.
+// rank 0 with 3P/(P + 2) times the mean work; balancing the work evens it out. (On one
+// rank both are 1: the weighted balance runs and changes nothing.)
 TEST(Balance, WeightedBalanceEvensTheWork) {
   const int p = world_size();
-  if (p < 2) GTEST_SKIP() << "one rank has nothing to balance against";
   const auto work_over_mean = [&](const Engine& e) {
     const double mine = double(e.local_count()) * (e.rank() == 0 ? 3.0 : 1.0);
     double max = 0, sum = 0;

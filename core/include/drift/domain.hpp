@@ -20,6 +20,14 @@ struct Box {
 ///            (clamped). No particle is ever lost or leaves the box.
 enum class Boundary { periodic, closed };
 
+/// Which boundary rule a call applies: the domain's own, read at run time (AnyBoundary: one
+/// copy of the code that calls it, as a GPU kernel wants), or one fixed at compile time
+/// (BoundaryIs<B>: a loop the host compiler vectorises cannot hold a select on a value that
+/// is the same in every lane).
+struct AnyBoundary {};
+template <Boundary B>
+struct BoundaryIs {};
+
 /// An axis-aligned box [lo_x, hi_x] x [lo_y, hi_y] with its boundary rule.
 template <class Real>
 struct Domain {
@@ -27,13 +35,12 @@ struct Domain {
   Boundary boundary;
 
   /// Maps a position after a step back into the box according to the boundary rule.
-  DRIFT_INLINE Vec2<Real> apply(Vec2<Real> p) const {
-    return boundary == Boundary::periodic ? apply_as<Boundary::periodic>(p) : apply_as<Boundary::closed>(p);
+  DRIFT_INLINE Vec2<Real> apply(Vec2<Real> p, AnyBoundary = {}) const {
+    return boundary == Boundary::periodic ? apply(p, BoundaryIs<Boundary::periodic>{})
+                                          : apply(p, BoundaryIs<Boundary::closed>{});
   }
-  /// The same for a rule known at compile time (loops the host compiler vectorises cannot
-  /// hold a select on a value that is the same in every lane).
   template <Boundary B>
-  DRIFT_INLINE Vec2<Real> apply_as(Vec2<Real> p) const {
+  DRIFT_INLINE Vec2<Real> apply(Vec2<Real> p, BoundaryIs<B>) const {
     if constexpr (B == Boundary::periodic)
       return {wrap(p.x, lo_x, hi_x), wrap(p.y, lo_y, hi_y)};
     else
@@ -47,12 +54,13 @@ struct Domain {
   /// this a particle creeping across lo in steps below float spacing would stick there
   /// until its velocity turns). Closed: the particle was stopped at the wall; its
   /// compensation goes.
-  DRIFT_INLINE Real compensation_after(Real q, Real r, Real c, Real lo, Real hi) const {
-    return boundary == Boundary::periodic ? compensation_as<Boundary::periodic>(q, r, c, lo, hi)
-                                          : compensation_as<Boundary::closed>(q, r, c, lo, hi);
+  DRIFT_INLINE Real compensation_after(Real q, Real r, Real c, Real lo, Real hi, AnyBoundary = {}) const {
+    return boundary == Boundary::periodic
+               ? compensation_after(q, r, c, lo, hi, BoundaryIs<Boundary::periodic>{})
+               : compensation_after(q, r, c, lo, hi, BoundaryIs<Boundary::closed>{});
   }
   template <Boundary B>
-  DRIFT_INLINE static Real compensation_as(Real q, Real r, Real c, Real lo, Real hi) {
+  DRIFT_INLINE Real compensation_after(Real q, Real r, Real c, Real lo, Real hi, BoundaryIs<B>) const {
     if constexpr (B == Boundary::periodic) {
       const Real len = hi - lo, d = q - r;
       return c + (d - len * std::round(d / len));

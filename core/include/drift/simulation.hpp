@@ -56,8 +56,8 @@ bool near_stages_valid(const F& field, double dt, bool device) {
 /// owner lookup. Returns the new owner of a particle that now belongs to another rank
 /// and -1 otherwise, so the launch collects the leavers as it goes
 /// (Backend::transform_select) and the exchange needs no pass over the store of its own.
-/// Holes are advanced too and their slots written back unchanged: one path for every
-/// slot, all loads of a slot issued together (the GPU waits for memory once, not twice).
+/// Holes are advanced too and not stored: one path for every slot, all loads of a slot
+/// issued together (the GPU waits for memory once, not twice).
 template <class Real, class Field, class Slice, class Integrator>
 struct AdvanceKernel {
   Real *x, *y;
@@ -72,44 +72,29 @@ struct AdvanceKernel {
   int rank;
 
   /// The step with stages s from time t at p; the boundary rule read at run time (Rule =
-  /// AnyBoundary: one copy of the integrator in a GPU kernel) or fixed (BoundaryIs<B>).
-  struct AnyBoundary {};
-  template <Boundary B>
-  struct BoundaryIs {};
-  DRIFT_INLINE Vec2<Real> apply(Vec2<Real> q, AnyBoundary) const { return domain.apply(q); }
-  template <Boundary B>
-  DRIFT_INLINE Vec2<Real> apply(Vec2<Real> q, BoundaryIs<B>) const {
-    return domain.template apply_as<B>(q);
-  }
-  DRIFT_INLINE Real compensation(Real q, Real r, Real c, Real lo, Real hi, AnyBoundary) const {
-    return domain.compensation_after(q, r, c, lo, hi);
-  }
-  template <Boundary B>
-  DRIFT_INLINE Real compensation(Real q, Real r, Real c, Real lo, Real hi, BoundaryIs<B>) const {
-    return Domain<Real>::template compensation_as<B>(q, r, c, lo, hi);
-  }
-
+  /// AnyBoundary) or fixed (BoundaryIs<B>; domain.hpp).
   template <class Rule = AnyBoundary>
   DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Rule rule = {}) const {
     const Vec2<Real> d = integrator.increment(field, s, p, t, dt);
-    return apply(Vec2<Real>{p.x + d.x, p.y + d.y}, rule);
+    return domain.apply(Vec2<Real>{p.x + d.x, p.y + d.y}, rule);
   }
   /// The same with Kahan summation: c holds what the last additions lost, and is put back
   /// first.
   template <class Rule = AnyBoundary>
-  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Vec2<Real>& c, Rule rule = {}) const {
+  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Vec2<Real>& c,
+                               Rule rule = {}) const {
     const Vec2<Real> d = integrator.increment(field, s, Vec2<Real>{p.x + c.x, p.y + c.y}, t, dt);
     const Vec2<Real> u{d.x + c.x, d.y + c.y}, q{p.x + u.x, p.y + u.y};
     c = {u.x - (q.x - p.x), u.y - (q.y - p.y)};
-    const Vec2<Real> r = apply(q, rule);
+    const Vec2<Real> r = domain.apply(q, rule);
     // Wrapped (the remainder of the wrap joins c) or clamped by a wall (c goes). On the
     // device the division only where that happened; on the host selects, which vectorise.
 #if defined(__CUDA_ARCH__)
-    if (r.x != q.x) c.x = compensation(q.x, r.x, c.x, domain.lo_x, domain.hi_x, rule);
-    if (r.y != q.y) c.y = compensation(q.y, r.y, c.y, domain.lo_y, domain.hi_y, rule);
+    if (r.x != q.x) c.x = domain.compensation_after(q.x, r.x, c.x, domain.lo_x, domain.hi_x, rule);
+    if (r.y != q.y) c.y = domain.compensation_after(q.y, r.y, c.y, domain.lo_y, domain.hi_y, rule);
 #else
-    const Real wx = compensation(q.x, r.x, c.x, domain.lo_x, domain.hi_x, rule);
-    const Real wy = compensation(q.y, r.y, c.y, domain.lo_y, domain.hi_y, rule);
+    const Real wx = domain.compensation_after(q.x, r.x, c.x, domain.lo_x, domain.hi_x, rule);
+    const Real wy = domain.compensation_after(q.y, r.y, c.y, domain.lo_y, domain.hi_y, rule);
     c = {r.x != q.x ? wx : c.x, r.y != q.y ? wy : c.y};
 #endif
     return r;
@@ -439,9 +424,8 @@ class Simulation final : public Engine {
     grid_view_ = SliceGridView{raw(grid_x_), raw(grid_y_), grid_.px(), grid_.py()};
   }
 
-  /// Makes `g` the grid: relabels every particle's owner and moves the particles.
-  /// Columns first, then the rows inside the columns once the particles are in them; each
-  /// of this rank's particles counts `weight` times.
+  /// One balance: columns first, then the rows inside the columns once the particles are
+  /// in them; each of this rank's particles counts `weight` times.
   void balance_with(std::uint64_t weight) {
     adopt(balancer_->balance_columns(store_, grid_, scene_.domain(), scene_.balance, weight, timers_));
     adopt(balancer_->balance_rows(store_, grid_, scene_.domain(), scene_.balance, weight, timers_));
@@ -462,6 +446,7 @@ class Simulation final : public Engine {
     return (mine[0] / mine[1]) / (all[0] / all[1]);
   }
 
+  /// Makes `g` the grid: relabels every particle's owner and moves the particles.
   void adopt(const SliceGrid& g) {
     if (g == grid_) return;
     std::size_t leavers = 0;
