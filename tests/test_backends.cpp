@@ -3,6 +3,11 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
 #include "drift/benchmarks.hpp"
 #include "helpers.hpp"
 
@@ -51,8 +56,52 @@ TEST(Reproducibility, Float32TracksFloat64) {
   EXPECT_LT(err, 1e-4);
 }
 
+// The trigonometry every kernel uses (sincospi: a polynomial of drift's own on each
+// backend) against long double: within 2 ulp where the value is at least 0.01 (near the
+// zeros the reference's own argument rounding dominates), and exact at every multiple of 1/2,
+// in both precisions, on the CPU and, where a GPU is visible, on it.
+template <class Real>
+void expect_sincospi_within_two_ulp(BackendKind backend) {
+  std::mt19937_64 g(3);
+  std::uniform_real_distribution<double> u(-8, 8);
+  std::vector<Real> x(200000);
+  for (Real& v : x) v = Real(u(g));
+  for (int k = -8; k <= 8; ++k) x[std::size_t(k + 8)] = Real(0.5) * Real(k);
+  std::vector<Real> s, c;
+  backend_sincospi(backend, x, &s, &c);
+  const long double pi_l = 3.141592653589793238462643383279502884L;
+  const int digits = std::numeric_limits<Real>::digits - 1;
+  const auto ulps = [&](Real got, long double want) {
+    return double(std::fabs((long double)got - want)) / std::ldexp(1.0, std::ilogb(double(want)) - digits);
+  };
+  double worst = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const long double ws = std::sin(pi_l * x[i]), wc = std::cos(pi_l * x[i]);
+    if (std::fabs(double(ws)) > 0.01) worst = std::max(worst, ulps(s[i], ws));
+    if (std::fabs(double(wc)) > 0.01) worst = std::max(worst, ulps(c[i], wc));
+  }
+  EXPECT_LE(worst, 2.0);
+  for (int k = -8; k <= 8; ++k) {
+    const std::size_t i = std::size_t(k + 8);
+    const int m = ((k % 4) + 4) % 4;
+    EXPECT_EQ(s[i], k % 2 ? (m == 1 ? Real(1) : Real(-1)) : Real(0)) << k;
+    EXPECT_EQ(c[i], k % 2 ? Real(0) : (m == 0 ? Real(1) : Real(-1))) << k;
+  }
+  if (world_rank() == 0)
+    std::printf("%s sincospi (%s): within %.2f ulp\n", backend == BackendKind::cuda ? "cuda" : "omp",
+                sizeof(Real) == 8 ? "float64" : "float32", worst);
+}
+
+TEST(Trigonometry, SincospiWithinTwoUlpAndExactAtHalfIntegersOnEveryBackend) {
+  expect_sincospi_within_two_ulp<double>(BackendKind::omp);
+  expect_sincospi_within_two_ulp<float>(BackendKind::omp);
+  if (!gpu_visible()) return;  // the device's own polynomial is checked on the GPU machine
+  expect_sincospi_within_two_ulp<double>(BackendKind::cuda);
+  expect_sincospi_within_two_ulp<float>(BackendKind::cuda);
+}
+
 // The same scene on both backends. Not bitwise: nvcc contracts a*b+c into FMAs and
-// the device's sin/cos differ from glibc's in the last bit. Measured on an H100:
+// the device's sincospi polynomial is not the host's. Measured on an H100:
 // see docs/BENCHMARKS.md; the bound here is 1e-11 after 200 steps in float64.
 TEST(Backends, CudaAgreesWithOpenMp) {
   if (!gpu_visible()) {

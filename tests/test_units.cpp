@@ -260,51 +260,40 @@ TEST(SliceGrid, SmallGridOwnerWithoutLoopsIsTheOwner) {
   EXPECT_FALSE(SliceGrid(2, 3, Box{0, 0, 1, 1}).view().small());
 }
 
-TEST(HostTrigonometry, SincospiWithinTwoUlpAndExactAtHalfIntegersInBothPrecisions) {
-  std::mt19937_64 g(3);
-  std::uniform_real_distribution<double> u(-8, 8);
+// The near slices' shift (sincospi_shifted) against sin and cos of pi (x + d) in long
+// double: within its reach the truncated series add no error that matters (the anchor's own
+// rounding dominates), and the close series are wrong beyond theirs, so the reach decides.
+TEST(NearSlices, ShiftedTrigonometryIsExactWithinItsReach) {
+  std::mt19937_64 g(11);
+  std::uniform_real_distribution<double> u(0, 1), unit(-1, 1);
   const long double pi_l = 3.141592653589793238462643383279502884L;
-  const auto ulps = [](double got, long double want) {
-    return double(std::fabs((long double)got - want)) / std::ldexp(1.0, std::ilogb(double(want)) - 52);
+  const auto worst_error = [&](auto reach, double dmax) {
+    double worst = 0;
+    for (int i = 0; i < 100000; ++i) {
+      const double x = u(g), d = dmax * unit(g);
+      double s, c, sd, cd;
+      sincospi(x, &s, &c);
+      sincospi_shifted<decltype(reach)::value>(s, c, d, &sd, &cd);
+      const long double w = pi_l * ((long double)x + d);
+      worst = std::max({worst, double(std::fabs(sd - std::sin(w))), double(std::fabs(cd - std::cos(w)))});
+    }
+    return worst / std::ldexp(1.0, -53);  // in half-ulps of 1
   };
-  double worst = 0;
-  for (int i = 0; i < 200000; ++i) {
-    const double x = u(g);
-    double s, c;
-    sincospi(x, &s, &c);
-    const long double ws = std::sin(pi_l * x), wc = std::cos(pi_l * x);
-    // Near the zeros the reference's own argument rounding (1e-18) dominates: relative
-    // accuracy is checked where the value is at least 0.01.
-    if (std::fabs(double(ws)) > 0.01) worst = std::max(worst, ulps(s, ws));
-    if (std::fabs(double(wc)) > 0.01) worst = std::max(worst, ulps(c, wc));
-  }
-  EXPECT_LE(worst, 2.0);
-  for (int k = -8; k <= 8; ++k) {
-    double s, c;
-    sincospi(0.5 * k, &s, &c);
-    EXPECT_EQ(s, k % 2 ? (((k % 4) + 4) % 4 == 1 ? 1.0 : -1.0) : 0.0) << k;
-    EXPECT_EQ(c, k % 2 ? 0.0 : (((k % 4) + 4) % 4 == 0 ? 1.0 : -1.0)) << k;
-  }
-  // float32: its own polynomial, within 2 ulp of float where the value is at least 0.01.
-  double worst_f = 0;
-  for (int i = 0; i < 200000; ++i) {
-    const float x = float(u(g));
-    float s, c;
-    sincospi(x, &s, &c);
-    const long double ws = std::sin(pi_l * x), wc = std::cos(pi_l * x);
-    const auto ulps_f = [](float got, long double want) {
-      return double(std::fabs((long double)got - want)) / std::ldexp(1.0, std::ilogb(double(want)) - 23);
-    };
-    if (std::fabs(double(ws)) > 0.01) worst_f = std::max(worst_f, ulps_f(s, ws));
-    if (std::fabs(double(wc)) > 0.01) worst_f = std::max(worst_f, ulps_f(c, wc));
-  }
-  EXPECT_LE(worst_f, 2.0);
-  for (int k = -8; k <= 8; ++k) {
-    float s, c;
-    sincospi(0.5f * float(k), &s, &c);
-    EXPECT_EQ(s, k % 2 ? (((k % 4) + 4) % 4 == 1 ? 1.0f : -1.0f) : 0.0f) << k;
-    EXPECT_EQ(c, k % 2 ? 0.0f : (((k % 4) + 4) % 4 == 0 ? 1.0f : -1.0f)) << k;
-  }
+  const std::integral_constant<Reach, Reach::wide> wide;
+  const std::integral_constant<Reach, Reach::close> close;
+  EXPECT_LE(worst_error(wide, reach_limit(Reach::wide)), 3.0);
+  EXPECT_LE(worst_error(close, reach_limit(Reach::close)), 3.0);
+  EXPECT_GT(worst_error(close, reach_limit(Reach::wide)), 1e3);  // the close series, too far out
+
+  const VortexField<double> vortex(FieldParams{});
+  EXPECT_EQ(vortex.near_reach(1e-3, true), Reach::close);
+  EXPECT_EQ(vortex.near_reach(1.0 / 64, true), Reach::wide);
+  EXPECT_EQ(vortex.near_reach(0.02, false), std::nullopt);
+  EXPECT_EQ(vortex.near_reach(0.0, false), std::nullopt);
+  FieldParams fast;
+  fast.fast_math = true;
+  EXPECT_EQ(VortexField<float>(fast).near_reach(1e-3, true), std::nullopt);  // __sincosf per stage
+  EXPECT_EQ(VortexField<float>(fast).near_reach(1e-3, false), Reach::close);
 }
 
 /// The host's vectorised advance (AdvanceKernel::block, one SIMD loop a step) against the
@@ -312,7 +301,7 @@ TEST(HostTrigonometry, SincospiWithinTwoUlpAndExactAtHalfIntegersInBothPrecision
 /// is no multiple of any vector width, with holes, fused steps, both walls and Kahan.
 template <class Slice, class Field>
 void expect_block_matches_slots(const Field& field, Slice (Field::*slice)(double) const, Boundary boundary,
-                                bool compensated, const SliceGrid& grid) {
+                                bool compensated, const SliceGrid& grid, double dt = 1.0 / 128) {
   const std::size_t n = 1037;
   std::mt19937_64 g(7);
   std::uniform_real_distribution<double> u(0.0, 1.0), small(-1e-17, 1e-17);
@@ -327,7 +316,6 @@ void expect_block_matches_slots(const Field& field, Slice (Field::*slice)(double
   }
   x[3] = 1.0 - 1e-12;  // about to leave through a wall or wrap
   y[4] = 1e-13;
-  const double dt = 1.0 / 128;
   StepTable<Slice> steps{};
   steps.count = 3;
   for (int s = 0; s < 3; ++s) {
@@ -371,7 +359,8 @@ TEST(HostAdvance, VectorisedBlockIsBitwiseTheSlotBySlotKernel) {
       for (const bool kahan : {false, true}) {
         SCOPED_TRACE(std::to_string(px) + " x " + std::to_string(py) +
                      (b == Boundary::periodic ? ", periodic" : ", closed") + (kahan ? ", Kahan" : ""));
-        expect_block_matches_slots(vortex, &VortexField<double>::near_at, b, kahan, grid);
+        expect_block_matches_slots(vortex, &VortexField<double>::near_at<Reach::wide>, b, kahan, grid);
+        expect_block_matches_slots(vortex, &VortexField<double>::near_at<Reach::close>, b, kahan, grid, 1e-3);
         expect_block_matches_slots(vortex, &VortexField<double>::at, b, kahan, grid);
         expect_block_matches_slots(rotation, &RotationField<double>::at, b, kahan, grid);
       }

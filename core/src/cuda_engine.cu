@@ -55,4 +55,14 @@ double cuda_copy_bandwidth(std::size_t bytes, int reps) {
   return copy_bandwidth_bench<CudaBackend>(bytes, reps);
 }
 
+void cuda_sincospi(const std::vector<double>& x, std::vector<double>* s, std::vector<double>* c) {
+  require_device();
+  sincospi_on<CudaBackend>(x, s, c);
+}
+
+void cuda_sincospi(const std::vector<float>& x, std::vector<float>* s, std::vector<float>* c) {
+  require_device();
+  sincospi_on<CudaBackend>(x, s, c);
+}
+
 }  // namespace drift

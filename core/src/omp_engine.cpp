@@ -51,4 +51,12 @@ double omp_copy_bandwidth(std::size_t bytes, int reps) {
   return copy_bandwidth_bench<OmpBackend>(bytes, reps);
 }
 
+void omp_sincospi(const std::vector<double>& x, std::vector<double>* s, std::vector<double>* c) {
+  sincospi_on<OmpBackend>(x, s, c);
+}
+
+void omp_sincospi(const std::vector<float>& x, std::vector<float>* s, std::vector<float>* c) {
+  sincospi_on<OmpBackend>(x, s, c);
+}
+
 }  // namespace drift

@@ -109,8 +109,9 @@ inline int grid_blocks(std::size_t n, int threads, int per_sm) {
 constexpr int kCountThreads = 256;
 
 /// One thread per index: f(i) returns a destination (>= 0) to select i, or -1. Each block
-/// places its selections with a scan and one atomic on *total, and writes each as
-/// (destination << 32 | i) while there is room (`cap`); *total counts them all.
+/// that selects any places its selections with a scan and one atomic on *total, and writes
+/// each as (destination << 32 | i) while there is room (`cap`); *total counts them all. A
+/// block that selects none (all of them on one rank) leaves after one barrier.
 template <class F>
 __global__ void __launch_bounds__(kCountThreads)
     transform_select_kernel(std::size_t n, F f, std::uint64_t* keys, std::size_t cap,
@@ -120,6 +121,7 @@ __global__ void __launch_bounds__(kCountThreads)
   __shared__ unsigned long long base;
   const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;
   const int d = i < n ? f(i) : -1;
+  if (!__syncthreads_or(d >= 0)) return;  // the same answer for the whole block
   int pos = 0, count = 0;
   Scan(tmp).ExclusiveSum(d >= 0 ? 1 : 0, pos, count);
   if (threadIdx.x == 0 && count) base = atomicAdd(total, (unsigned long long)count);

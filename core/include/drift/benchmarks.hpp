@@ -26,4 +26,11 @@ std::vector<HistogramTiming> benchmark_histogram(BackendKind backend, std::size_
 /// best of `reps` copies of `bytes` bytes, counting each byte read and written.
 double benchmark_copy_bandwidth(BackendKind backend, std::size_t bytes, int reps);
 
+/// sin(pi x) and cos(pi x) of every x as the backend's kernels compute them (`sincospi`,
+/// macros.hpp), so that tests can check the device's trigonometry against a reference.
+void backend_sincospi(BackendKind backend, const std::vector<double>& x, std::vector<double>* s,
+                      std::vector<double>* c);
+void backend_sincospi(BackendKind backend, const std::vector<float>& x, std::vector<float>* s,
+                      std::vector<float>* c);
+
 }  // namespace drift

@@ -14,6 +14,7 @@
 // are frozen generically (`FrozenField`).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -72,11 +73,12 @@ struct VortexField {
       return pattern(a, sx, cx, sy, cy);
     }
   };
-  /// The same slice for steps whose stages all lie within 1/64 of the step's start: sin and
-  /// cos of pi x and pi y are taken once at the start (the anchor) and shifted to each stage
-  /// by the angle-addition formulas (sincospi_shifted), a third of the arithmetic of new ones.
-  /// Exact trigonometry only: fast float32 on the GPU does not use near slices (near_valid),
-  /// and on the host fast is exact.
+  /// The same slice for steps whose stages all lie within the reach R of the step's start
+  /// (1/64 or 1/1000): sin and cos of pi x and pi y are taken once at the start (the anchor)
+  /// and shifted to each stage by the angle-addition formulas (sincospi_shifted), a third of
+  /// the arithmetic of new ones or less. Exact trigonometry only: fast float32 on the GPU
+  /// does not use near slices (near_reach), and on the host fast is exact.
+  template <Reach R>
   struct NearSlice {
     Real a;
     struct Anchor {
@@ -92,19 +94,24 @@ struct VortexField {
     DRIFT_INLINE Vec2<Real> velocity(const Anchor& p) const { return pattern(a, p.sx, p.cx, p.sy, p.cy); }
     DRIFT_INLINE Vec2<Real> velocity(const Anchor& p, Real dx, Real dy) const {
       Real sx, cx, sy, cy;
-      sincospi_shifted(p.sx, p.cx, dx, &sx, &cx);
-      sincospi_shifted(p.sy, p.cy, dy, &sy, &cy);
+      sincospi_shifted<R>(p.sx, p.cx, dx, &sx, &cx);
+      sincospi_shifted<R>(p.sy, p.cy, dy, &sy, &cy);
       return pattern(a, sx, cx, sy, cy);
     }
   };
   Slice at(double t) const { return {a_at(t), fast}; }
-  NearSlice near_at(double t) const { return {a_at(t)}; }
-  /// Whether steps of dt use the near slices: every stage must stay within 1/64 of the
-  /// step's start in x and y (|u|, |v| <= |a| / 2 <= 1, and no stage moves more than dt times
-  /// that), and fast float32 on the GPU (`device`) keeps its __sincosf per stage, which is
-  /// cheaper than the shift there.
-  bool near_valid(double dt, bool device) const {
-    return dt > 0 && dt <= 1.0 / 64 && !(device && std::is_same<Real, float>::value && fast);
+  template <Reach R>
+  NearSlice<R> near_at(double t) const {
+    return {a_at(t)};
+  }
+  /// The closest reach that steps of dt allow, or none: no stage moves more than dt times
+  /// the largest speed (|u|, |v| <= |a| / 2 <= 1) from the step's start. Fast float32 on the
+  /// GPU (`device`) keeps its __sincosf per stage, which is cheaper than the shift there.
+  std::optional<Reach> near_reach(double dt, bool device) const {
+    if (!(dt > 0) || (device && std::is_same<Real, float>::value && fast)) return std::nullopt;
+    if (dt <= reach_limit(Reach::close)) return Reach::close;
+    if (dt <= reach_limit(Reach::wide)) return Reach::wide;
+    return std::nullopt;
   }
 
  private:
@@ -214,24 +221,32 @@ auto slice_at(const Field& f, double t) {
     return FrozenField<Field, Real>{f, Real(t)};
 }
 
-/// A field may also give `near_at(t)`, a slice with an anchor (above) that is right only
-/// while each stage stays close to the step's start, and `near_valid(dt, device)`, whether steps
-/// of dt do (on the device or the host). The engine uses it for the integrators that evaluate stages near an
-/// anchor.
+/// A field may also give `near_at<R>(t)`, a slice with an anchor (above) that is right only
+/// while each stage stays within the reach R of the step's start, and
+/// `near_reach(dt, device)`, the closest reach steps of dt allow (on the device or the
+/// host), if any. The engine uses it for the integrators that evaluate stages near an anchor.
 namespace detail {
 template <class F, class = void>
 struct has_near : std::false_type {};
 template <class F>
-struct has_near<F, std::void_t<decltype(std::declval<const F&>().near_at(0.0))>> : std::true_type {};
+struct has_near<F, std::void_t<decltype(std::declval<const F&>().template near_at<Reach::wide>(0.0))>>
+    : std::true_type {};
 }  // namespace detail
 
-/// The field frozen at time t, the near slice when `Near` (host side).
-template <class Real, bool Near, class Field>
-auto stage_slice_at(const Field& f, double t) {
-  if constexpr (Near)
-    return f.near_at(t);
-  else
+/// The slices a kernel's stages use: the field's plain ones, or its near ones of reach R.
+struct PlainStages {};
+template <Reach R>
+struct NearStages {
+  static constexpr Reach reach = R;
+};
+
+/// The field frozen at time t as the slices of kind K (host side).
+template <class Real, class K, class Field>
+auto stage_slice_at(const Field& f, double t, K = {}) {
+  if constexpr (std::is_same<K, PlainStages>::value)
     return slice_at<Real>(f, t);
+  else
+    return f.template near_at<K::reach>(t);
 }
 
 /// The registry of fields: `visit` calls `f(Field{params})` for the one named.

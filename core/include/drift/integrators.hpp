@@ -31,12 +31,12 @@ struct Stages {
   Slice start, half, end;
 };
 
-/// The stages of the step from t to t + dt (host side); the field's near slices when `Near`.
-template <class Real, bool Near = false, class Field>
+/// The stages of the step from t to t + dt (host side), as slices of kind K (fields.hpp).
+template <class Real, class K = PlainStages, class Field>
 auto make_stages(const Field& f, double t, double dt) {
-  using S = decltype(stage_slice_at<Real, Near>(f, t));
-  return Stages<S>{stage_slice_at<Real, Near>(f, t), stage_slice_at<Real, Near>(f, t + 0.5 * dt),
-                   stage_slice_at<Real, Near>(f, t + dt)};
+  using S = decltype(stage_slice_at<Real, K>(f, t));
+  return Stages<S>{stage_slice_at<Real, K>(f, t), stage_slice_at<Real, K>(f, t + 0.5 * dt),
+                   stage_slice_at<Real, K>(f, t + dt)};
 }
 
 /// Whether an integrator evaluates its stages near an anchor (`velocity_near`), so that a
@@ -88,7 +88,7 @@ struct Rk4 {
     const Vec2<Real> k2 = velocity_near(f.half, a, h * k1.x, h * k1.y);
     const Vec2<Real> k3 = velocity_near(f.half, a, h * k2.x, h * k2.y);
     const Vec2<Real> k4 = velocity_near(f.end, a, dt * k3.x, dt * k3.y);
-    const Real s = dt / Real(6);
+    const Real s = dt * Real(1.0 / 6);  // a product: a division per particle costs ~10 FP64 operations on a GPU
     return {s * (k1.x + Real(2) * (k2.x + k3.x) + k4.x), s * (k1.y + Real(2) * (k2.y + k3.y) + k4.y)};
   }
 };

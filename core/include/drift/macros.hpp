@@ -107,11 +107,50 @@ DRIFT_INLINE void host_sincospi(float x, float* s, float* c) {
 }
 }  // namespace detail
 
-/// sin(pi*x) and cos(pi*x); on the device the fused CUDA intrinsic, on the host
-/// detail::host_sincospi.
+#if defined(__CUDA_ARCH__)
+namespace detail {
+/// sin(pi x) and cos(pi x) on the device: k = rint(2x), the exact remainder r = x - k/2 in
+/// [-1/4, 1/4], polynomials in r^2 fitted to Chebyshev nodes (relative error below 4e-18 in
+/// float64 with 7 and 7 terms, below 4e-9 in float32 with 4 and 4), and the quadrant from the
+/// integer k: a swap and two sign flips of the high word. About two thirds of the
+/// instructions of the CUDA library's sincospi, which also tests for infinities and
+/// integers; exact at the multiples of 1/2 all the same (r is 0 there). |x| < 2^52 (float:
+/// 2^22).
+__device__ __forceinline__ void device_sincospi(double x, double* s, double* c) {
+  const double k = rint(x + x);
+  const double r = fma(k, -0.5, x);
+  const unsigned q = unsigned(static_cast<long long>(k));  // k mod 4 in the low bits
+  const double u = r * r;
+  const double sr = r * horner(u, 3.141592653589793, -5.167712780049954, 2.5501640398733763, -0.5992645289396449,
+                               0.08214586918000175, -0.007370021586907771, 0.000461531855383581);
+  const double cr = fma(horner(u, -4.934802200544679, 4.058712126416765, -1.3352627688538095, 0.23533063028399223,
+                               -0.025806887964701878, 0.001929493874894941, -0.00010370082971594627),
+                        u, 1.0);
+  const bool odd = q & 1;
+  const double a = odd ? cr : sr, b = odd ? sr : cr;
+  *s = __hiloint2double(__double2hiint(a) ^ int((q & 2) << 30), __double2loint(a));
+  *c = __hiloint2double(__double2hiint(b) ^ int(((q + 1) & 2) << 30), __double2loint(b));
+}
+__device__ __forceinline__ void device_sincospi(float x, float* s, float* c) {
+  const float k = rintf(x + x);
+  const float r = fmaf(k, -0.5f, x);
+  const unsigned q = unsigned(int(k));
+  const float u = r * r;
+  const float sr = r * horner(u, 3.1415926f, -5.1677078f, 2.5497670f, -0.58907510f);
+  const float cr = fmaf(horner(u, -4.9348022f, 4.0587106f, -1.3351378f, 0.23212541f), u, 1.0f);
+  const bool odd = q & 1;
+  const float a = odd ? cr : sr, b = odd ? sr : cr;
+  *s = __uint_as_float(__float_as_uint(a) ^ ((q & 2) << 30));
+  *c = __uint_as_float(__float_as_uint(b) ^ (((q + 1) & 2) << 30));
+}
+}  // namespace detail
+#endif
+
+/// sin(pi*x) and cos(pi*x): detail::device_sincospi on the device, detail::host_sincospi
+/// (branch-free, so that loops over particles vectorise) on the host.
 DRIFT_INLINE void sincospi(double x, double* s, double* c) {
 #if defined(__CUDA_ARCH__)
-  ::sincospi(x, s, c);
+  detail::device_sincospi(x, s, c);
 #else
   detail::host_sincospi(x, s, c);
 #endif
@@ -119,7 +158,7 @@ DRIFT_INLINE void sincospi(double x, double* s, double* c) {
 
 DRIFT_INLINE void sincospi(float x, float* s, float* c) {
 #if defined(__CUDA_ARCH__)
-  ::sincospif(x, s, c);
+  detail::device_sincospi(x, s, c);
 #else
   detail::host_sincospi(x, s, c);
 #endif
@@ -139,19 +178,32 @@ DRIFT_INLINE void fast_sincospi(double x, double* s, double* c) {
   sincospi(x, s, c);
 }
 
-/// sin(pi (x + d)) and cos(pi (x + d)) from s = sin(pi x) and c = cos(pi x), for |d| <= 1/64
-/// (the caller guarantees it): the angle-addition formulas with sin(pi d) to d^7 and cos(pi d)
-/// to d^8 of their Taylor series (truncation below 5e-18, under a tenth of an ulp of float64
-/// near 1). 13 multiply-adds, against about 22 for a sincospi and its argument reduction.
-template <class Real>
+/// How far from its anchor a shifted sin(pi x), cos(pi x) may be taken (sincospi_shifted):
+/// |d| <= 1/64 (`wide`) or |d| <= 1/1000 (`close`). The closer, the shorter the series.
+enum class Reach { wide, close };
+
+/// The largest |d| a reach allows.
+constexpr double reach_limit(Reach r) { return r == Reach::wide ? 1.0 / 64 : 1.0 / 1000; }
+
+/// sin(pi (x + d)) and cos(pi (x + d)) from s = sin(pi x) and c = cos(pi x), for |d| within
+/// the reach R (the caller guarantees it): the angle-addition formulas with the Taylor
+/// series of sin(pi d) and cos(pi d) - 1 cut where the next term is below 5e-18, under a
+/// tenth of an ulp of float64 near 1. `wide`: to d^7 and d^8, 13 multiply-adds; `close`:
+/// to d^5 and d^4, 10; a sincospi with its argument reduction takes about 22.
+template <Reach R = Reach::wide, class Real>
 DRIFT_INLINE void sincospi_shifted(Real s, Real c, Real d, Real* sd, Real* cd) {
   constexpr double p = pi<double>(), p2 = p * p, p3 = p2 * p, p4 = p2 * p2;
   const Real d2 = d * d;
-  const Real sin_d =
-      d * fmadd(d2, fmadd(d2, fmadd(d2, Real(-p4 * p3 / 5040), Real(p3 * p2 / 120)), Real(-p3 / 6)), Real(p));
-  const Real cos_d1 =  // cos(pi d) - 1: the sums below add a small correction to s and c
-      d2 * fmadd(d2, fmadd(d2, fmadd(d2, Real(p4 * p4 / 40320), Real(-p4 * p2 / 720)), Real(p4 / 24)),
-                 Real(-p2 / 2));
+  Real sin_d, cos_d1;  // cos(pi d) - 1: the sums below add a small correction to s and c
+  if constexpr (R == Reach::wide) {
+    sin_d = d * fmadd(d2, fmadd(d2, fmadd(d2, Real(-p4 * p3 / 5040), Real(p3 * p2 / 120)), Real(-p3 / 6)),
+                      Real(p));
+    cos_d1 = d2 * fmadd(d2, fmadd(d2, fmadd(d2, Real(p4 * p4 / 40320), Real(-p4 * p2 / 720)), Real(p4 / 24)),
+                        Real(-p2 / 2));
+  } else {  // |pi d| <= 0.0032: (pi d)^7 / 7! < 1e-21 and (pi d)^6 / 6! < 1.4e-18
+    sin_d = d * fmadd(d2, fmadd(d2, Real(p3 * p2 / 120), Real(-p3 / 6)), Real(p));
+    cos_d1 = d2 * fmadd(d2, Real(p4 / 24), Real(-p2 / 2));
+  }
   *sd = s + fmadd(s, cos_d1, c * sin_d);
   *cd = c + fmadd(c, cos_d1, -(s * sin_d));
 }

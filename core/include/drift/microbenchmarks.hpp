@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <thrust/copy.h>
+#include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 #include <thrust/tabulate.h>
 
@@ -96,6 +97,30 @@ double copy_bandwidth_bench(std::size_t bytes, int reps) {
     if (r >= 0) best = std::min(best, s);
   }
   return 2.0 * double(n * sizeof(double)) / best;
+}
+
+namespace detail {
+template <class Real>
+struct SincospiKernel {
+  const Real* x;
+  Real *s, *c;
+  DRIFT_INLINE void operator()(std::size_t i) const { sincospi(x[i], s + i, c + i); }
+};
+}  // namespace detail
+
+/// sincospi of every x on the backend (benchmarks.hpp: backend_sincospi).
+template <class Backend, class Real>
+void sincospi_on(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c) {
+  const typename Backend::template vector<Real> dx(x.begin(), x.end());
+  typename Backend::template vector<Real> ds(x.size()), dc(x.size());
+  thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+                   thrust::counting_iterator<std::size_t>(x.size()),
+                   detail::SincospiKernel<Real>{thrust::raw_pointer_cast(dx.data()), thrust::raw_pointer_cast(ds.data()),
+                                                thrust::raw_pointer_cast(dc.data())});
+  s->resize(x.size());
+  c->resize(x.size());
+  thrust::copy(ds.begin(), ds.end(), s->begin());
+  thrust::copy(dc.begin(), dc.end(), c->begin());
 }
 
 }  // namespace drift

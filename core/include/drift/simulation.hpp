@@ -41,15 +41,15 @@ struct StepTable {
 };
 
 /// Whether field F has near slices (fields.hpp) and integrator I evaluates stages near an
-/// anchor; then `near_stages_valid` says whether steps of dt may use them.
+/// anchor; then `near_stages_reach` says which reach steps of dt allow, if any.
 template <class F, class I>
 constexpr bool near_stages_possible = detail::has_near<F>::value&& uses_near_stages<I>::value;
 template <class F, class I>
-bool near_stages_valid(const F& field, double dt, bool device) {
+std::optional<Reach> near_stages_reach(const F& field, double dt, bool device) {
   if constexpr (near_stages_possible<F, I>)
-    return field.near_valid(dt, device);
+    return field.near_reach(dt, device);
   else
-    return false;
+    return std::nullopt;
 }
 
 /// `count` steps of one particle (integrate, apply the walls, each step), then the
@@ -561,16 +561,16 @@ class Simulation final : public Engine {
     work_particle_steps_ += double(store_.live()) * m;
     const std::size_t n = store_.slots();
     std::size_t leavers = 0;
-    const auto launch = [&](auto field, auto integrator, auto near) {
+    const auto launch = [&](auto field, auto integrator, auto kind) {
       using F = decltype(field);
-      constexpr bool Near = decltype(near)::value;
-      using S = decltype(stage_slice_at<Real, Near>(field, 0.0));
+      using Kind = decltype(kind);
+      using S = decltype(stage_slice_at<Real, Kind>(field, 0.0));
       using K = AdvanceKernel<Real, F, S, decltype(integrator)>;
       StepTable<S> table{};
       table.count = m;
       for (int k = 0; k < m; ++k) {
         table.t[k] = scene_.t0 + double(step_ + k) * scene_.dt;
-        table.step[k] = make_stages<Real, Near>(field, table.t[k], scene_.dt);
+        table.step[k] = make_stages<Real, Kind>(field, table.t[k], scene_.dt);
       }
       Real* cx = store_.compensated ? raw(store_.cx) : nullptr;
       Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
@@ -586,13 +586,15 @@ class Simulation final : public Engine {
     bool ok = FieldTypes::visit<Real>(scene_.field_type, scene_.field, [&](auto field) {
       IntegratorTypes::visit(scene_.integrator, scene_.integrator_params, [&](auto integrator) {
         // The near slices when the field has them, the integrator uses them and dt allows
-        // them: a kernel of its own, so that the other one keeps no second code path.
+        // them: a kernel for each reach, so that none carries another's code path.
         using F = decltype(field);
         using I = decltype(integrator);
-        if (near_stages_valid<F, I>(field, scene_.dt, !Backend::memory_is_host))
-          launch(field, integrator, std::bool_constant<near_stages_possible<F, I>>{});
-        else
-          launch(field, integrator, std::false_type{});
+        if constexpr (near_stages_possible<F, I>) {
+          const std::optional<Reach> reach = near_stages_reach<F, I>(field, scene_.dt, !Backend::memory_is_host);
+          if (reach == Reach::close) return launch(field, integrator, NearStages<Reach::close>{});
+          if (reach == Reach::wide) return launch(field, integrator, NearStages<Reach::wide>{});
+        }
+        launch(field, integrator, PlainStages{});
       });
     });
     if (!ok) throw Error("unknown field '" + scene_.field_type + "'");
