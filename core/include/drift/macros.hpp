@@ -69,33 +69,30 @@ DRIFT_INLINE void sincospi_reduced(Real x, Real round, SinSeries sin_series, Cos
   *c = m == 1 || m == 2 ? -co : co;
 }
 
-/// The float64 series: Taylor's to r^17 and r^16 (truncation below 1e-17); |x| < 2^50,
-/// within 2 ulp.
+/// sin(pi r) = r S(r^2) and cos(pi r) = 1 + r^2 C(r^2) for |r| <= 1/4, both backends: the
+/// polynomials S and C fitted to sin(pi r) / r and (cos(pi r) - 1) / r^2 at Chebyshev nodes
+/// in r^2 over [0, 1/16] (mpmath.chebyfit), 7 and 7 terms in float64 (relative error below
+/// 4e-18), 5 and 5 in float32 (below 5e-12: float's own rounding decides).
 struct SinSeries64 {
   DRIFT_INLINE double operator()(double r2) const {
-    return horner(r2, 3.141592653589793, -5.16771278004997, 2.5501640398773455, -0.5992645293207921,
-                  0.08214588661112823, -0.0073704309457143504, 0.00046630280576761255,
-                  -2.1915353447830217e-05, 7.952054001475513e-07);
+    return horner(r2, 3.141592653589793, -5.167712780049954, 2.5501640398733763, -0.5992645289396449,
+                  0.08214586918000175, -0.007370021586907771, 0.000461531855383581);
   }
 };
-struct CosSeries64 {  // (cos(pi r) - 1) / r^2
+struct CosSeries64 {
   DRIFT_INLINE double operator()(double r2) const {
-    return horner(r2, -4.934802200544679, 4.0587121264167685, -1.3352627688545895, 0.2353306303588932,
-                  -0.02580689139001406, 0.0019295743094039231, -0.0001046381049248457, 4.303069587032947e-06);
+    return horner(r2, -4.934802200544679, 4.058712126416765, -1.3352627688538095, 0.23533063028399223,
+                  -0.025806887964701878, 0.001929493874894941, -0.00010370082971594627);
   }
 };
-/// The float32 series: to r^9 and r^10 (truncation below 2e-9); |x| < 2^21, within 2 ulp of
-/// float, and twice the lanes of float64 in a vector.
 struct SinSeries32 {
   DRIFT_INLINE float operator()(float r2) const {
-    return horner(r2, 3.1415927410125732f, -5.167712688446045f, 2.550163984298706f, -0.5992645025253296f,
-                  0.08214588463306427f);
+    return horner(r2, 3.1415927f, -5.1677127f, 2.5501626f, -0.5992021f, 0.081001624f);
   }
 };
 struct CosSeries32 {
   DRIFT_INLINE float operator()(float r2) const {
-    return horner(r2, -4.934802055358887f, 4.058712005615234f, -1.3352627754211426f, 0.23533062636852264f,
-                  -0.025806890800595284f);
+    return horner(r2, -4.9348021f, 4.058712f, -1.3352624f, 0.23531426f, -0.02550705f);
   }
 };
 
@@ -110,9 +107,8 @@ DRIFT_INLINE void host_sincospi(float x, float* s, float* c) {
 #if defined(__CUDA_ARCH__)
 namespace detail {
 /// sin(pi x) and cos(pi x) on the device: k = rint(2x), the exact remainder r = x - k/2 in
-/// [-1/4, 1/4], polynomials in r^2 fitted to Chebyshev nodes (relative error below 4e-18 in
-/// float64 with 7 and 7 terms, below 4e-9 in float32 with 4 and 4), and the quadrant from the
-/// integer k: a swap and two sign flips of the high word. About two thirds of the
+/// [-1/4, 1/4], the host's series, and the quadrant from the integer k: a swap and two sign
+/// flips of the high word. About two thirds of the
 /// instructions of the CUDA library's sincospi, which also tests for infinities and
 /// integers; exact at the multiples of 1/2 all the same (r is 0 there). |x| < 2^52 (float:
 /// 2^22).
@@ -121,11 +117,7 @@ __device__ __forceinline__ void device_sincospi(double x, double* s, double* c) 
   const double r = fma(k, -0.5, x);
   const unsigned q = unsigned(static_cast<long long>(k));  // k mod 4 in the low bits
   const double u = r * r;
-  const double sr = r * horner(u, 3.141592653589793, -5.167712780049954, 2.5501640398733763, -0.5992645289396449,
-                               0.08214586918000175, -0.007370021586907771, 0.000461531855383581);
-  const double cr = fma(horner(u, -4.934802200544679, 4.058712126416765, -1.3352627688538095, 0.23533063028399223,
-                               -0.025806887964701878, 0.001929493874894941, -0.00010370082971594627),
-                        u, 1.0);
+  const double sr = r * SinSeries64{}(u), cr = fma(CosSeries64{}(u), u, 1.0);
   const bool odd = q & 1;
   const double a = odd ? cr : sr, b = odd ? sr : cr;
   *s = __hiloint2double(__double2hiint(a) ^ int((q & 2) << 30), __double2loint(a));
@@ -136,8 +128,7 @@ __device__ __forceinline__ void device_sincospi(float x, float* s, float* c) {
   const float r = fmaf(k, -0.5f, x);
   const unsigned q = unsigned(int(k));
   const float u = r * r;
-  const float sr = r * horner(u, 3.1415926f, -5.1677078f, 2.5497670f, -0.58907510f);
-  const float cr = fmaf(horner(u, -4.9348022f, 4.0587106f, -1.3351378f, 0.23212541f), u, 1.0f);
+  const float sr = r * SinSeries32{}(u), cr = fmaf(CosSeries32{}(u), u, 1.0f);
   const bool odd = q & 1;
   const float a = odd ? cr : sr, b = odd ? sr : cr;
   *s = __uint_as_float(__float_as_uint(a) ^ ((q & 2) << 30));
