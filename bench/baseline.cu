@@ -17,21 +17,35 @@
 #include <thrust/device_vector.h>
 #include <thrust/sort.h>
 
-#include "drift/fields.hpp"
-#include "drift/integrators.hpp"
+#include "drift/macros.hpp"
 
 namespace {
 
+// The CUDA math library's sincospi, as a plain kernel calls it (drift has its own).
+__device__ inline void library_sincospi(double x, double* s, double* c) { ::sincospi(x, s, c); }
+__device__ inline void library_sincospi(float x, float* s, float* c) { ::sincospif(x, s, c); }
+
+/// The vortex (paper eqs. 23-24, T = 8) at (x, y, t), evaluated in full.
 template <class Real>
-__global__ void plain_rk4(Real* x, Real* y, std::size_t n, Real t, Real dt, drift::VortexField<Real> f) {
+__device__ drift::Vec2<Real> plain_vortex(Real x, Real y, Real t) {
+  Real st, ct, sx, cx, sy, cy;
+  library_sincospi(t * Real(1.0 / 8), &st, &ct);
+  library_sincospi(x, &sx, &cx);
+  library_sincospi(y, &sy, &cy);
+  const Real a = Real(2) * ct;
+  return {-a * sx * sx * sy * cy, a * sx * cx * sy * sy};
+}
+
+template <class Real>
+__global__ void plain_rk4(Real* x, Real* y, std::size_t n, Real t, Real dt) {
   const std::size_t i = blockIdx.x * std::size_t(blockDim.x) + threadIdx.x;
   if (i >= n) return;
   // Classical RK4 with the field evaluated at (x, y, t) per stage, as a plain kernel does.
   const Real px = x[i], py = y[i], h = dt * Real(0.5);
-  const drift::Vec2<Real> k1 = f.velocity(px, py, t);
-  const drift::Vec2<Real> k2 = f.velocity(px + h * k1.x, py + h * k1.y, t + h);
-  const drift::Vec2<Real> k3 = f.velocity(px + h * k2.x, py + h * k2.y, t + h);
-  const drift::Vec2<Real> k4 = f.velocity(px + dt * k3.x, py + dt * k3.y, t + dt);
+  const drift::Vec2<Real> k1 = plain_vortex(px, py, t);
+  const drift::Vec2<Real> k2 = plain_vortex(px + h * k1.x, py + h * k1.y, t + h);
+  const drift::Vec2<Real> k3 = plain_vortex(px + h * k2.x, py + h * k2.y, t + h);
+  const drift::Vec2<Real> k4 = plain_vortex(px + dt * k3.x, py + dt * k3.y, t + dt);
   const Real s = dt / Real(6);
   x[i] = px + s * (k1.x + Real(2) * (k2.x + k3.x) + k4.x);
   y[i] = py + s * (k1.y + Real(2) * (k2.y + k3.y) + k4.y);
@@ -64,14 +78,12 @@ void bench_plain(std::size_t n, int steps) {
   init<<<g, b>>>(x0, y0, n);
   to_real<<<g, b>>>(x0, x, n);
   to_real<<<g, b>>>(y0, y, n);
-  drift::FieldParams p;
-  const drift::VortexField<Real> f(p);
-  plain_rk4<<<g, b>>>(x, y, n, Real(0), Real(0.01), f);  // warm-up
+  plain_rk4<<<g, b>>>(x, y, n, Real(0), Real(0.01));  // warm-up
   cudaEvent_t a, e;
   cudaEventCreate(&a);
   cudaEventCreate(&e);
   cudaEventRecord(a);
-  for (int s = 0; s < steps; ++s) plain_rk4<<<g, b>>>(x, y, n, Real(0.01 * s), Real(0.01), f);
+  for (int s = 0; s < steps; ++s) plain_rk4<<<g, b>>>(x, y, n, Real(0.01 * s), Real(0.01));
   cudaEventRecord(e);
   cudaEventSynchronize(e);
   float ms = 0;
