@@ -55,14 +55,12 @@ double cuda_copy_bandwidth(std::size_t bytes, int reps) {
   return copy_bandwidth_bench<CudaBackend>(bytes, reps);
 }
 
-void cuda_sincospi(const std::vector<double>& x, std::vector<double>* s, std::vector<double>* c) {
+template <class Real>
+void cuda_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c) {
   require_device();
   sincospi_on<CudaBackend>(x, s, c);
 }
-
-void cuda_sincospi(const std::vector<float>& x, std::vector<float>* s, std::vector<float>* c) {
-  require_device();
-  sincospi_on<CudaBackend>(x, s, c);
-}
+template void cuda_sincospi(const std::vector<double>&, std::vector<double>*, std::vector<double>*);
+template void cuda_sincospi(const std::vector<float>&, std::vector<float>*, std::vector<float>*);
 
 }  // namespace drift

@@ -12,13 +12,13 @@ namespace drift {
 
 std::vector<HistogramTiming> omp_histogram_bench(std::size_t n, int cells, int reps);
 double omp_copy_bandwidth(std::size_t bytes, int reps);
-void omp_sincospi(const std::vector<double>& x, std::vector<double>* s, std::vector<double>* c);
-void omp_sincospi(const std::vector<float>& x, std::vector<float>* s, std::vector<float>* c);
+template <class Real>
+void omp_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c);
 #ifdef DRIFT_HAVE_CUDA
 std::vector<HistogramTiming> cuda_histogram_bench(std::size_t n, int cells, int reps);
 double cuda_copy_bandwidth(std::size_t bytes, int reps);
-void cuda_sincospi(const std::vector<double>& x, std::vector<double>* s, std::vector<double>* c);
-void cuda_sincospi(const std::vector<float>& x, std::vector<float>* s, std::vector<float>* c);
+template <class Real>
+void cuda_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c);
 #endif
 
 std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm, const EngineState* restart);
@@ -120,7 +120,8 @@ double benchmark_copy_bandwidth(BackendKind backend, std::size_t bytes, int reps
   return omp_copy_bandwidth(bytes, reps);
 }
 
-void backend_sincospi(BackendKind backend, const std::vector<double>& x, std::vector<double>* s, std::vector<double>* c) {
+template <class Real>
+void backend_sincospi(BackendKind backend, const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c) {
   if (resolve_backend(backend) == BackendKind::cuda) {
 #ifdef DRIFT_HAVE_CUDA
     return cuda_sincospi(x, s, c);
@@ -130,16 +131,7 @@ void backend_sincospi(BackendKind backend, const std::vector<double>& x, std::ve
   }
   omp_sincospi(x, s, c);
 }
-
-void backend_sincospi(BackendKind backend, const std::vector<float>& x, std::vector<float>* s, std::vector<float>* c) {
-  if (resolve_backend(backend) == BackendKind::cuda) {
-#ifdef DRIFT_HAVE_CUDA
-    return cuda_sincospi(x, s, c);
-#else
-    no_cuda_backend();
-#endif
-  }
-  omp_sincospi(x, s, c);
-}
+template void backend_sincospi(BackendKind, const std::vector<double>&, std::vector<double>*, std::vector<double>*);
+template void backend_sincospi(BackendKind, const std::vector<float>&, std::vector<float>*, std::vector<float>*);
 
 }  // namespace drift

@@ -51,12 +51,11 @@ double omp_copy_bandwidth(std::size_t bytes, int reps) {
   return copy_bandwidth_bench<OmpBackend>(bytes, reps);
 }
 
-void omp_sincospi(const std::vector<double>& x, std::vector<double>* s, std::vector<double>* c) {
+template <class Real>
+void omp_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c) {
   sincospi_on<OmpBackend>(x, s, c);
 }
-
-void omp_sincospi(const std::vector<float>& x, std::vector<float>* s, std::vector<float>* c) {
-  sincospi_on<OmpBackend>(x, s, c);
-}
+template void omp_sincospi(const std::vector<double>&, std::vector<double>*, std::vector<double>*);
+template void omp_sincospi(const std::vector<float>&, std::vector<float>*, std::vector<float>*);
 
 }  // namespace drift

@@ -28,9 +28,8 @@ double benchmark_copy_bandwidth(BackendKind backend, std::size_t bytes, int reps
 
 /// sin(pi x) and cos(pi x) of every x as the backend's kernels compute them (`sincospi`,
 /// macros.hpp), so that tests can check the device's trigonometry against a reference.
-void backend_sincospi(BackendKind backend, const std::vector<double>& x, std::vector<double>* s,
-                      std::vector<double>* c);
-void backend_sincospi(BackendKind backend, const std::vector<float>& x, std::vector<float>* s,
-                      std::vector<float>* c);
+/// Real is double or float.
+template <class Real>
+void backend_sincospi(BackendKind backend, const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c);
 
 }  // namespace drift
