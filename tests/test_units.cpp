@@ -232,7 +232,8 @@ TEST(SliceGrid, BranchFreeSearchCountsLikeUpperBound) {
       for (double& v : c) v = double(g() % 20);
       std::sort(c.begin(), c.end());
       const double v = double(int(g() % 23) - 1) + (g() % 2 ? 0.5 : 0.0);
-      ASSERT_EQ(SliceGridView::count_le(c.data(), n, v), int(std::upper_bound(c.begin(), c.end(), v) - c.begin()))
+      ASSERT_EQ(SliceGridView::count_le(c.data(), n, v),
+                int(std::upper_bound(c.begin(), c.end(), v) - c.begin()))
           << "n = " << n << ", v = " << v;
     }
 }
@@ -253,7 +254,8 @@ TEST(SliceGrid, SmallGridOwnerWithoutLoopsIsTheOwner) {
     ASSERT_TRUE(grid.view().small());
     for (int t = 0; t < 2000; ++t) {
       const double x = t < 4 ? 0.4 : u(g), y = t < 2 ? 0.3 : (t < 4 ? 0.6 : u(g));  // on the cuts too
-      ASSERT_EQ(grid.view().owner_small(x, y), grid.owner(x, y)) << px << " x " << py << " at " << x << ", " << y;
+      ASSERT_EQ(grid.view().owner_small(x, y), grid.owner(x, y))
+          << px << " x " << py << " at " << x << ", " << y;
     }
   }
   EXPECT_FALSE(SliceGrid(3, 1, Box{0, 0, 1, 1}).view().small());

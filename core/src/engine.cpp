@@ -121,7 +121,8 @@ double benchmark_copy_bandwidth(BackendKind backend, std::size_t bytes, int reps
 }
 
 template <class Real>
-void backend_sincospi(BackendKind backend, const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c) {
+void backend_sincospi(BackendKind backend, const std::vector<Real>& x, std::vector<Real>* s,
+                      std::vector<Real>* c) {
   if (resolve_backend(backend) == BackendKind::cuda) {
 #ifdef DRIFT_HAVE_CUDA
     return cuda_sincospi(x, s, c);
@@ -131,7 +132,9 @@ void backend_sincospi(BackendKind backend, const std::vector<Real>& x, std::vect
   }
   omp_sincospi(x, s, c);
 }
-template void backend_sincospi(BackendKind, const std::vector<double>&, std::vector<double>*, std::vector<double>*);
-template void backend_sincospi(BackendKind, const std::vector<float>&, std::vector<float>*, std::vector<float>*);
+template void backend_sincospi(BackendKind, const std::vector<double>&, std::vector<double>*,
+                               std::vector<double>*);
+template void backend_sincospi(BackendKind, const std::vector<float>&, std::vector<float>*,
+                               std::vector<float>*);
 
 }  // namespace drift

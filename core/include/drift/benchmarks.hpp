@@ -30,6 +30,7 @@ double benchmark_copy_bandwidth(BackendKind backend, std::size_t bytes, int reps
 /// macros.hpp), so that tests can check the device's trigonometry against a reference.
 /// Real is double or float.
 template <class Real>
-void backend_sincospi(BackendKind backend, const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c);
+void backend_sincospi(BackendKind backend, const std::vector<Real>& x, std::vector<Real>* s,
+                      std::vector<Real>* c);
 
 }  // namespace drift

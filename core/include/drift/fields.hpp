@@ -242,7 +242,7 @@ struct NearStages {
 
 /// The field frozen at time t as the slices of kind K (host side).
 template <class Real, class K, class Field>
-auto stage_slice_at(const Field& f, double t, K = {}) {
+auto stage_slice_at(const Field& f, double t) {
   if constexpr (std::is_same<K, PlainStages>::value)
     return slice_at<Real>(f, t);
   else

@@ -88,7 +88,7 @@ struct Rk4 {
     const Vec2<Real> k2 = velocity_near(f.half, a, h * k1.x, h * k1.y);
     const Vec2<Real> k3 = velocity_near(f.half, a, h * k2.x, h * k2.y);
     const Vec2<Real> k4 = velocity_near(f.end, a, dt * k3.x, dt * k3.y);
-    const Real s = dt * Real(1.0 / 6);  // a product: a division per particle costs ~10 FP64 operations on a GPU
+    const Real s = dt * Real(1.0 / 6);  // not dt / 6: a division costs ~10 FP64 operations on a GPU
     return {s * (k1.x + Real(2) * (k2.x + k3.x) + k4.x), s * (k1.y + Real(2) * (k2.y + k3.y) + k4.y)};
   }
 };

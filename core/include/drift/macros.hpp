@@ -108,10 +108,9 @@ DRIFT_INLINE void host_sincospi(float x, float* s, float* c) {
 namespace detail {
 /// sin(pi x) and cos(pi x) on the device: k = rint(2x), the exact remainder r = x - k/2 in
 /// [-1/4, 1/4], the host's series, and the quadrant from the integer k: a swap and two sign
-/// flips of the high word. About two thirds of the
-/// instructions of the CUDA library's sincospi, which also tests for infinities and
-/// integers; exact at the multiples of 1/2 all the same (r is 0 there). |x| < 2^52 (float:
-/// 2^22).
+/// flips of the high word. About two thirds of the instructions of the CUDA library's
+/// sincospi, which also tests for infinities and integers; exact at the multiples of 1/2 all
+/// the same (r is 0 there). |x| < 2^52 (float: 2^22).
 __device__ __forceinline__ void device_sincospi(double x, double* s, double* c) {
   const double k = rint(x + x);
   const double r = fma(k, -0.5, x);

@@ -76,7 +76,8 @@ std::vector<HistogramTiming> histogram_bench(std::size_t n, int cells, int reps)
 template <class Backend>
 double copy_bandwidth_bench(std::size_t bytes, int reps) {
   const std::size_t n = bytes / sizeof(double);
-  typename Backend::template vector<double> a(n, 1.0), b(n);  // filled in parallel: first touch
+  // Filled in parallel (first touch); the host updates a in place and needs no b.
+  typename Backend::template vector<double> a(n, 1.0), b(Backend::memory_is_host ? 0 : n);
   double best = std::numeric_limits<double>::infinity();
   for (int r = -1; r < reps; ++r) {
     Backend::synchronize();
@@ -113,10 +114,11 @@ template <class Backend, class Real>
 void sincospi_on(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c) {
   const typename Backend::template vector<Real> dx(x.begin(), x.end());
   typename Backend::template vector<Real> ds(x.size()), dc(x.size());
+  using thrust::raw_pointer_cast;
+  const detail::SincospiKernel<Real> k{raw_pointer_cast(dx.data()), raw_pointer_cast(ds.data()),
+                                       raw_pointer_cast(dc.data())};
   thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
-                   thrust::counting_iterator<std::size_t>(x.size()),
-                   detail::SincospiKernel<Real>{thrust::raw_pointer_cast(dx.data()), thrust::raw_pointer_cast(ds.data()),
-                                                thrust::raw_pointer_cast(dc.data())});
+                   thrust::counting_iterator<std::size_t>(x.size()), k);
   s->resize(x.size());
   c->resize(x.size());
   thrust::copy(ds.begin(), ds.end(), s->begin());

@@ -41,7 +41,9 @@ struct StepTable {
 };
 
 /// Whether field F has near slices (fields.hpp) and integrator I evaluates stages near an
-/// anchor; then `near_stages_reach` says which reach steps of dt allow, if any.
+/// anchor; then `near_stages_reach` says which reach steps of dt allow, if any. (A function
+/// of its own: nvcc compiles a discarded `if constexpr` branch inside a generic lambda, so the
+/// call of `near_reach` cannot sit in the engine's lambda.)
 template <class F, class I>
 constexpr bool near_stages_possible = detail::has_near<F>::value&& uses_near_stages<I>::value;
 template <class F, class I>
