@@ -59,45 +59,95 @@ TEST(Reproducibility, Float32TracksFloat64) {
 // The trigonometry every kernel uses (sincospi: a polynomial of drift's own on each
 // backend) against long double: within 2 ulp where the value is at least 0.01 (near the
 // zeros the reference's own argument rounding dominates), and exact at every multiple of 1/2,
-// in both precisions, on the CPU and, where a GPU is visible, on it.
+// in both precisions, on the CPU and, where a GPU is visible, on it. sincospi_up_to_sign (the
+// vortex's) the same after its sign, which must be common to s and c.
 template <class Real>
-void expect_sincospi_within_two_ulp(BackendKind backend) {
+void expect_sincospi_within_two_ulp(BackendKind backend, Sincospi kind) {
   std::mt19937_64 g(3);
   std::uniform_real_distribution<double> u(-8, 8);
   std::vector<Real> x(200000);
   for (Real& v : x) v = Real(u(g));
   for (int k = -8; k <= 8; ++k) x[std::size_t(k + 8)] = Real(0.5) * Real(k);
   std::vector<Real> s, c;
-  backend_sincospi(backend, x, &s, &c);
+  backend_sincospi(backend, x, &s, &c, kind);
   const long double pi_l = 3.141592653589793238462643383279502884L;
   const int digits = std::numeric_limits<Real>::digits - 1;
   const auto ulps = [&](Real got, long double want) {
     return double(std::fabs((long double)got - want)) / std::ldexp(1.0, std::ilogb(double(want)) - digits);
   };
   double worst = 0;
+  std::size_t flipped = 0;
   for (std::size_t i = 0; i < x.size(); ++i) {
     const long double ws = std::sin(pi_l * x[i]), wc = std::cos(pi_l * x[i]);
-    if (std::fabs(double(ws)) > 0.01) worst = std::max(worst, ulps(s[i], ws));
-    if (std::fabs(double(wc)) > 0.01) worst = std::max(worst, ulps(c[i], wc));
+    // The sign: the larger of |sin| and |cos| (at least 0.7) decides; exact needs +1.
+    const long double big = std::fabs(ws) > std::fabs(wc) ? ws : wc;
+    const Real got_big = std::fabs(ws) > std::fabs(wc) ? s[i] : c[i];
+    const int sign = (got_big < 0) == (big < 0) ? 1 : -1;
+    if (kind == Sincospi::exact) {
+      ASSERT_EQ(sign, 1) << x[i];
+    }
+    flipped += sign < 0;
+    if (std::fabs(double(ws)) > 0.01) worst = std::max(worst, ulps(sign * s[i], ws));
+    if (std::fabs(double(wc)) > 0.01) worst = std::max(worst, ulps(sign * c[i], wc));
   }
   EXPECT_LE(worst, 2.0);
+  if (kind == Sincospi::up_to_sign) {
+    EXPECT_GT(flipped, x.size() / 4);  // it does drop the sign
+  }
   for (int k = -8; k <= 8; ++k) {
     const std::size_t i = std::size_t(k + 8);
     const int m = ((k % 4) + 4) % 4;
-    EXPECT_EQ(s[i], k % 2 ? (m == 1 ? Real(1) : Real(-1)) : Real(0)) << k;
-    EXPECT_EQ(c[i], k % 2 ? Real(0) : (m == 0 ? Real(1) : Real(-1))) << k;
+    const Real want_s = k % 2 ? (m == 1 ? Real(1) : Real(-1)) : Real(0);
+    const Real want_c = k % 2 ? Real(0) : (m == 0 ? Real(1) : Real(-1));
+    if (kind == Sincospi::exact) {
+      EXPECT_EQ(s[i], want_s) << k;
+      EXPECT_EQ(c[i], want_c) << k;
+    } else {
+      EXPECT_EQ(std::fabs(s[i]), std::fabs(want_s)) << k;
+      EXPECT_EQ(std::fabs(c[i]), std::fabs(want_c)) << k;
+    }
   }
   if (world_rank() == 0)
-    std::printf("%s sincospi (%s): within %.2f ulp\n", backend == BackendKind::cuda ? "cuda" : "omp",
+    std::printf("%s %s (%s): within %.2f ulp\n", backend == BackendKind::cuda ? "cuda" : "omp",
+                kind == Sincospi::exact ? "sincospi" : "sincospi_up_to_sign",
                 sizeof(Real) == 8 ? "float64" : "float32", worst);
 }
 
 TEST(Trigonometry, SincospiWithinTwoUlpAndExactAtHalfIntegersOnEveryBackend) {
-  expect_sincospi_within_two_ulp<double>(BackendKind::omp);
-  expect_sincospi_within_two_ulp<float>(BackendKind::omp);
-  if (!gpu_visible()) return;  // the device's own polynomial is checked on the GPU machine
-  expect_sincospi_within_two_ulp<double>(BackendKind::cuda);
-  expect_sincospi_within_two_ulp<float>(BackendKind::cuda);
+  for (const Sincospi kind : {Sincospi::exact, Sincospi::up_to_sign}) {
+    expect_sincospi_within_two_ulp<double>(BackendKind::omp, kind);
+    expect_sincospi_within_two_ulp<float>(BackendKind::omp, kind);
+    if (!gpu_visible()) continue;  // the device's own polynomial is checked on the GPU machine
+    expect_sincospi_within_two_ulp<double>(BackendKind::cuda, kind);
+    expect_sincospi_within_two_ulp<float>(BackendKind::cuda, kind);
+  }
+}
+
+// What lets the vortex use sincospi_up_to_sign without changing a bit: on each backend it
+// gives sincospi's own values, times one sign common to s and c.
+template <class Real>
+void expect_up_to_sign_is_sincospi_with_a_common_sign(BackendKind backend) {
+  std::mt19937_64 g(5);
+  std::uniform_real_distribution<double> u(-8, 8);
+  std::vector<Real> x(100000);
+  for (Real& v : x) v = Real(u(g));
+  for (int k = -16; k <= 16; ++k) x[std::size_t(k + 16)] = Real(0.25) * Real(k);
+  std::vector<Real> s, c, s2, c2;
+  backend_sincospi(backend, x, &s, &c, Sincospi::exact);
+  backend_sincospi(backend, x, &s2, &c2, Sincospi::up_to_sign);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const bool same = s2[i] == s[i] && c2[i] == c[i], flipped = s2[i] == -s[i] && c2[i] == -c[i];
+    ASSERT_TRUE(same || flipped) << "x = " << x[i] << ": " << s[i] << ", " << c[i] << " against " << s2[i]
+                                 << ", " << c2[i];
+  }
+}
+
+TEST(Trigonometry, UpToSignIsSincospiTimesACommonSignOnEveryBackend) {
+  expect_up_to_sign_is_sincospi_with_a_common_sign<double>(BackendKind::omp);
+  expect_up_to_sign_is_sincospi_with_a_common_sign<float>(BackendKind::omp);
+  if (!gpu_visible()) return;
+  expect_up_to_sign_is_sincospi_with_a_common_sign<double>(BackendKind::cuda);
+  expect_up_to_sign_is_sincospi_with_a_common_sign<float>(BackendKind::cuda);
 }
 
 // The same scene on both backends. Not bitwise: nvcc contracts a*b+c into FMAs and

@@ -56,11 +56,11 @@ double cuda_copy_bandwidth(std::size_t bytes, int reps) {
 }
 
 template <class Real>
-void cuda_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c) {
+void cuda_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c, Sincospi kind) {
   require_device();
-  sincospi_on<CudaBackend>(x, s, c);
+  sincospi_on<CudaBackend>(x, s, c, kind);
 }
-template void cuda_sincospi(const std::vector<double>&, std::vector<double>*, std::vector<double>*);
-template void cuda_sincospi(const std::vector<float>&, std::vector<float>*, std::vector<float>*);
+template void cuda_sincospi(const std::vector<double>&, std::vector<double>*, std::vector<double>*, Sincospi);
+template void cuda_sincospi(const std::vector<float>&, std::vector<float>*, std::vector<float>*, Sincospi);
 
 }  // namespace drift

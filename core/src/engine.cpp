@@ -13,12 +13,12 @@ namespace drift {
 std::vector<HistogramTiming> omp_histogram_bench(std::size_t n, int cells, int reps);
 double omp_copy_bandwidth(std::size_t bytes, int reps);
 template <class Real>
-void omp_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c);
+void omp_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c, Sincospi kind);
 #ifdef DRIFT_HAVE_CUDA
 std::vector<HistogramTiming> cuda_histogram_bench(std::size_t n, int cells, int reps);
 double cuda_copy_bandwidth(std::size_t bytes, int reps);
 template <class Real>
-void cuda_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c);
+void cuda_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c, Sincospi kind);
 #endif
 
 std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm, const EngineState* restart);
@@ -122,19 +122,19 @@ double benchmark_copy_bandwidth(BackendKind backend, std::size_t bytes, int reps
 
 template <class Real>
 void backend_sincospi(BackendKind backend, const std::vector<Real>& x, std::vector<Real>* s,
-                      std::vector<Real>* c) {
+                      std::vector<Real>* c, Sincospi kind) {
   if (resolve_backend(backend) == BackendKind::cuda) {
 #ifdef DRIFT_HAVE_CUDA
-    return cuda_sincospi(x, s, c);
+    return cuda_sincospi(x, s, c, kind);
 #else
     no_cuda_backend();
 #endif
   }
-  omp_sincospi(x, s, c);
+  omp_sincospi(x, s, c, kind);
 }
 template void backend_sincospi(BackendKind, const std::vector<double>&, std::vector<double>*,
-                               std::vector<double>*);
+                               std::vector<double>*, Sincospi);
 template void backend_sincospi(BackendKind, const std::vector<float>&, std::vector<float>*,
-                               std::vector<float>*);
+                               std::vector<float>*, Sincospi);
 
 }  // namespace drift

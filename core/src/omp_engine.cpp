@@ -52,10 +52,10 @@ double omp_copy_bandwidth(std::size_t bytes, int reps) {
 }
 
 template <class Real>
-void omp_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c) {
-  sincospi_on<OmpBackend>(x, s, c);
+void omp_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c, Sincospi kind) {
+  sincospi_on<OmpBackend>(x, s, c, kind);
 }
-template void omp_sincospi(const std::vector<double>&, std::vector<double>*, std::vector<double>*);
-template void omp_sincospi(const std::vector<float>&, std::vector<float>*, std::vector<float>*);
+template void omp_sincospi(const std::vector<double>&, std::vector<double>*, std::vector<double>*, Sincospi);
+template void omp_sincospi(const std::vector<float>&, std::vector<float>*, std::vector<float>*, Sincospi);
 
 }  // namespace drift

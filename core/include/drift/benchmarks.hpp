@@ -26,11 +26,14 @@ std::vector<HistogramTiming> benchmark_histogram(BackendKind backend, std::size_
 /// best of `reps` copies of `bytes` bytes, counting each byte read and written.
 double benchmark_copy_bandwidth(BackendKind backend, std::size_t bytes, int reps);
 
-/// sin(pi x) and cos(pi x) of every x as the backend's kernels compute them (`sincospi`,
-/// macros.hpp), so that tests can check the device's trigonometry against a reference.
-/// Real is double or float.
+/// Which of the kernels' sin(pi x), cos(pi x) (macros.hpp): `sincospi`, or
+/// `sincospi_up_to_sign`, the same up to a sign common to both.
+enum class Sincospi { exact, up_to_sign };
+
+/// sin(pi x) and cos(pi x) of every x as the backend's kernels compute them, so that tests
+/// can check the device's trigonometry against a reference. Real is double or float.
 template <class Real>
 void backend_sincospi(BackendKind backend, const std::vector<Real>& x, std::vector<Real>* s,
-                      std::vector<Real>* c);
+                      std::vector<Real>* c, Sincospi kind = Sincospi::exact);
 
 }  // namespace drift

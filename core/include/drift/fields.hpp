@@ -87,8 +87,8 @@ struct VortexField {
     DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const { return Slice{a, false}.velocity(x, y); }
     DRIFT_INLINE Anchor anchor(Real x, Real y) const {
       Anchor p{x, y, 0, 0, 0, 0};
-      sincospi(x, &p.sx, &p.cx);
-      sincospi(y, &p.sy, &p.cy);
+      sincospi_up_to_sign(x, &p.sx, &p.cx);
+      sincospi_up_to_sign(y, &p.sy, &p.cy);
       return p;
     }
     DRIFT_INLINE Vec2<Real> velocity(const Anchor& p) const { return pattern(a, p.sx, p.cx, p.sy, p.cy); }
@@ -116,8 +116,12 @@ struct VortexField {
 
  private:
   Real a_at(double t) const { return Real(2 * std::cos(pi<double>() * t * inv_period)); }
+  /// The velocity from sin and cos of pi x and pi y: seven multiplications. It depends on
+  /// them only through sx sx, sx cx, sy sy and sy cy, so (sx, cx) and (sy, cy) may each come
+  /// with a common sign of their own (sincospi_up_to_sign): the bits are the same.
   DRIFT_INLINE static Vec2<Real> pattern(Real a, Real sx, Real cx, Real sy, Real cy) {
-    return {-a * sx * sx * sy * cy, a * sx * cx * sy * sy};
+    const Real t = sx * sy;
+    return {-a * (t * (sx * cy)), a * (t * (cx * sy))};
   }
   DRIFT_INLINE static void trig(bool fast, Real x, Real* s, Real* c) {
     // Only float32 has a fast path; float64 keeps one code path (a second copy of
@@ -125,7 +129,7 @@ struct VortexField {
     if (std::is_same<Real, float>::value && fast)
       fast_sincospi(x, s, c);
     else
-      sincospi(x, s, c);
+      sincospi_up_to_sign(x, s, c);
   }
 };
 

@@ -57,9 +57,11 @@ DRIFT_INLINE Real horner(Real x, Real c0, Real c1, C... rest) {
 template <class Real, class SinSeries, class CosSeries>
 DRIFT_INLINE void sincospi_reduced(Real x, Real round, SinSeries sin_series, CosSeries cos_series, Real* s,
                                    Real* c) {
-  const Real k = (2 * x + round) - round;
-  const Real r = x - Real(0.5) * k;
-  const Real q = k - 4 * ((Real(0.25) * k + round) - round);  // k mod 4, as -2 .. 2
+  // 2x, k / 2, k / 4, their multiples and the differences below are exact: an fmadd gives
+  // the same bits as a multiply and an add, in one operation.
+  const Real k = fmadd(x, Real(2), round) - round;
+  const Real r = fmadd(k, Real(-0.5), x);
+  const Real q = fmadd(fmadd(k, Real(0.25), round) - round, Real(-4), k);  // k mod 4, as -2 .. 2
   const Real m = q < 0 ? q + 4 : q;
   const Real r2 = r * r;
   const Real sr = r * sin_series(r2), cr = fmadd(cos_series(r2), r2, Real(1));
@@ -67,6 +69,21 @@ DRIFT_INLINE void sincospi_reduced(Real x, Real round, SinSeries sin_series, Cos
   const Real so = odd ? cr : sr, co = odd ? sr : cr;
   *s = m >= 2 ? -so : so;
   *c = m == 1 || m == 2 ? -co : co;
+}
+
+/// The same up to a common sign (sincospi_up_to_sign): only the parity of k is needed, the
+/// quadrant k mod 4 is not, which saves a third of the operations around the series.
+template <class Real, class SinSeries, class CosSeries>
+DRIFT_INLINE void sincospi_reduced_up_to_sign(Real x, Real round, SinSeries sin_series, CosSeries cos_series,
+                                              Real* s, Real* c) {
+  const Real k = fmadd(x, Real(2), round) - round;
+  const Real r = fmadd(k, Real(-0.5), x);
+  const Real h = fmadd(k, Real(0.5), round) - round;  // k / 2 rounded to even: h + h == k iff k is even
+  const bool odd = fmadd(h, Real(-2), k) != Real(0);
+  const Real r2 = r * r;
+  const Real sr = r * sin_series(r2), cr = fmadd(cos_series(r2), r2, Real(1));
+  *s = odd ? cr : sr;
+  *c = odd ? -sr : cr;
 }
 
 /// sin(pi r) = r S(r^2) and cos(pi r) = 1 + r^2 C(r^2) for |r| <= 1/4, both backends: the
@@ -102,6 +119,12 @@ DRIFT_INLINE void host_sincospi(double x, double* s, double* c) {
 DRIFT_INLINE void host_sincospi(float x, float* s, float* c) {
   sincospi_reduced(x, 12582912.0f, SinSeries32{}, CosSeries32{}, s, c);
 }
+DRIFT_INLINE void host_sincospi_up_to_sign(double x, double* s, double* c) {
+  sincospi_reduced_up_to_sign(x, 6755399441055744.0, SinSeries64{}, CosSeries64{}, s, c);
+}
+DRIFT_INLINE void host_sincospi_up_to_sign(float x, float* s, float* c) {
+  sincospi_reduced_up_to_sign(x, 12582912.0f, SinSeries32{}, CosSeries32{}, s, c);
+}
 }  // namespace detail
 
 #if defined(__CUDA_ARCH__)
@@ -133,6 +156,26 @@ __device__ __forceinline__ void device_sincospi(float x, float* s, float* c) {
   *s = __uint_as_float(__float_as_uint(a) ^ ((q & 2) << 30));
   *c = __uint_as_float(__float_as_uint(b) ^ (((q + 1) & 2) << 30));
 }
+/// The same up to a common sign (sincospi_up_to_sign): the parity of k decides, the
+/// quadrant's sign flips go.
+__device__ __forceinline__ void device_sincospi_up_to_sign(double x, double* s, double* c) {
+  const double k = rint(x + x);
+  const double r = fma(k, -0.5, x);
+  const bool odd = static_cast<long long>(k) & 1;
+  const double u = r * r;
+  const double sr = r * SinSeries64{}(u), cr = fma(CosSeries64{}(u), u, 1.0);
+  *s = odd ? cr : sr;
+  *c = odd ? -sr : cr;
+}
+__device__ __forceinline__ void device_sincospi_up_to_sign(float x, float* s, float* c) {
+  const float k = rintf(x + x);
+  const float r = fmaf(k, -0.5f, x);
+  const bool odd = int(k) & 1;
+  const float u = r * r;
+  const float sr = r * SinSeries32{}(u), cr = fmaf(CosSeries32{}(u), u, 1.0f);
+  *s = odd ? cr : sr;
+  *c = odd ? -sr : cr;
+}
 }  // namespace detail
 #endif
 
@@ -151,6 +194,26 @@ DRIFT_INLINE void sincospi(float x, float* s, float* c) {
   detail::device_sincospi(x, s, c);
 #else
   detail::host_sincospi(x, s, c);
+#endif
+}
+
+/// sin(pi*x) and cos(pi*x) up to a common sign: (s, c) = sigma (sin(pi x), cos(pi x)) with
+/// sigma = 1 or -1 the same for both (it is (-1)^floor(x + 1/4)). Enough for what depends on
+/// x only through s^2, c^2 and s c, or through the angle-addition formulas (linear in s and
+/// c, so the sign carries through) followed by those: the vortex field. A third fewer
+/// operations than sincospi around the same series, with the same bits up to that sign.
+DRIFT_INLINE void sincospi_up_to_sign(double x, double* s, double* c) {
+#if defined(__CUDA_ARCH__)
+  detail::device_sincospi_up_to_sign(x, s, c);
+#else
+  detail::host_sincospi_up_to_sign(x, s, c);
+#endif
+}
+DRIFT_INLINE void sincospi_up_to_sign(float x, float* s, float* c) {
+#if defined(__CUDA_ARCH__)
+  detail::device_sincospi_up_to_sign(x, s, c);
+#else
+  detail::host_sincospi_up_to_sign(x, s, c);
 #endif
 }
 
@@ -177,25 +240,28 @@ constexpr double reach_limit(Reach r) { return r == Reach::wide ? 1.0 / 64 : 1.0
 
 /// sin(pi (x + d)) and cos(pi (x + d)) from s = sin(pi x) and c = cos(pi x), for |d| within
 /// the reach R (the caller guarantees it): the angle-addition formulas with the Taylor
-/// series of sin(pi d) and cos(pi d) - 1 cut where the next term is below 5e-18, under a
-/// tenth of an ulp of float64 near 1. `wide`: to d^7 and d^8, 13 multiply-adds; `close`:
-/// to d^5 and d^4, 10; a sincospi with its argument reduction takes about 22.
+/// series of sin(pi d) and cos(pi d) cut where the next term is below 5e-18, under a tenth
+/// of an ulp of float64 near 1. `wide`: to d^7 and d^8, 12 operations after d^2; `close`:
+/// to d^5 and d^4, 9; a sincospi with its argument reduction takes about 22. Rounding
+/// cos(pi d), just below 1, to the working precision adds at most a quarter of an ulp of 1
+/// (tested: NearSlices.ShiftedTrigonometryIsExactWithinItsReach).
 template <Reach R = Reach::wide, class Real>
 DRIFT_INLINE void sincospi_shifted(Real s, Real c, Real d, Real* sd, Real* cd) {
   constexpr double p = pi<double>(), p2 = p * p, p3 = p2 * p, p4 = p2 * p2;
   const Real d2 = d * d;
-  Real sin_d, cos_d1;  // cos(pi d) - 1: the sums below add a small correction to s and c
+  Real sin_d, cos_d;
   if constexpr (R == Reach::wide) {
     sin_d = d * fmadd(d2, fmadd(d2, fmadd(d2, Real(-p4 * p3 / 5040), Real(p3 * p2 / 120)), Real(-p3 / 6)),
                       Real(p));
-    cos_d1 = d2 * fmadd(d2, fmadd(d2, fmadd(d2, Real(p4 * p4 / 40320), Real(-p4 * p2 / 720)), Real(p4 / 24)),
-                        Real(-p2 / 2));
+    cos_d = fmadd(d2, fmadd(d2, fmadd(d2, fmadd(d2, Real(p4 * p4 / 40320), Real(-p4 * p2 / 720)), Real(p4 / 24)),
+                            Real(-p2 / 2)),
+                  Real(1));
   } else {  // |pi d| <= 0.0032: (pi d)^7 / 7! < 1e-21 and (pi d)^6 / 6! < 1.4e-18
     sin_d = d * fmadd(d2, fmadd(d2, Real(p3 * p2 / 120), Real(-p3 / 6)), Real(p));
-    cos_d1 = d2 * fmadd(d2, Real(p4 / 24), Real(-p2 / 2));
+    cos_d = fmadd(d2, fmadd(d2, Real(p4 / 24), Real(-p2 / 2)), Real(1));
   }
-  *sd = s + fmadd(s, cos_d1, c * sin_d);
-  *cd = c + fmadd(c, cos_d1, -(s * sin_d));
+  *sd = fmadd(s, cos_d, c * sin_d);
+  *cd = fmadd(c, cos_d, -(s * sin_d));
 }
 
 /// A 2D vector in the working precision.

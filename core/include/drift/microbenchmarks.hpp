@@ -105,18 +105,25 @@ template <class Real>
 struct SincospiKernel {
   const Real* x;
   Real *s, *c;
-  DRIFT_INLINE void operator()(std::size_t i) const { sincospi(x[i], s + i, c + i); }
+  bool up_to_sign;
+  DRIFT_INLINE void operator()(std::size_t i) const {
+    if (up_to_sign)
+      sincospi_up_to_sign(x[i], s + i, c + i);
+    else
+      sincospi(x[i], s + i, c + i);
+  }
 };
 }  // namespace detail
 
-/// sincospi of every x on the backend (benchmarks.hpp: backend_sincospi).
+/// sincospi or sincospi_up_to_sign of every x on the backend (benchmarks.hpp:
+/// backend_sincospi).
 template <class Backend, class Real>
-void sincospi_on(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c) {
+void sincospi_on(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c, Sincospi kind) {
   const typename Backend::template vector<Real> dx(x.begin(), x.end());
   typename Backend::template vector<Real> ds(x.size()), dc(x.size());
   using thrust::raw_pointer_cast;
   const detail::SincospiKernel<Real> k{raw_pointer_cast(dx.data()), raw_pointer_cast(ds.data()),
-                                       raw_pointer_cast(dc.data())};
+                                       raw_pointer_cast(dc.data()), kind == Sincospi::up_to_sign};
   thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
                    thrust::counting_iterator<std::size_t>(x.size()), k);
   s->resize(x.size());
