@@ -17,6 +17,7 @@
 #include <optional>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "drift/macros.hpp"
@@ -91,12 +92,20 @@ struct VortexField {
       sincospi_up_to_sign(y, &p.sy, &p.cy);
       return p;
     }
-    DRIFT_INLINE Vec2<Real> velocity(const Anchor& p) const { return pattern(a, p.sx, p.cx, p.sy, p.cy); }
+    DRIFT_INLINE Vec2<Real> velocity(const Anchor& p) const { return scaled_velocity(p, Real(1)); }
     DRIFT_INLINE Vec2<Real> velocity(const Anchor& p, Real dx, Real dy) const {
+      return scaled_velocity(p, dx, dy, Real(1));
+    }
+    /// The velocity times `scale` (scaled_velocity_at, _near): the amplitude takes the scale,
+    /// so the product costs nothing.
+    DRIFT_INLINE Vec2<Real> scaled_velocity(const Anchor& p, Real scale) const {
+      return pattern(a * scale, p.sx, p.cx, p.sy, p.cy);
+    }
+    DRIFT_INLINE Vec2<Real> scaled_velocity(const Anchor& p, Real dx, Real dy, Real scale) const {
       Real sx, cx, sy, cy;
       sincospi_shifted<R>(p.sx, p.cx, dx, &sx, &cx);
       sincospi_shifted<R>(p.sy, p.cy, dy, &sy, &cy);
-      return pattern(a, sx, cx, sy, cy);
+      return pattern(a * scale, sx, cx, sy, cy);
     }
   };
   Slice at(double t) const { return {a_at(t), fast}; }
@@ -207,6 +216,38 @@ DRIFT_INLINE Vec2<Real> velocity_near(const S& s, const A& a, Real dx, Real dy) 
     return s.velocity(a, dx, dy);
   else
     return s.velocity(a.x + dx, a.y + dy);
+}
+
+namespace detail {
+template <class S, class = void>
+struct has_scaled_velocity : std::false_type {};
+template <class S>
+struct has_scaled_velocity<S, std::void_t<decltype(std::declval<const S&>().scaled_velocity(
+                                  std::declval<const typename S::Anchor&>(), 1, 1, 1))>> : std::true_type {};
+}  // namespace detail
+
+/// The velocity at the anchor times `scale` (an integrator's step to its next stage), from
+/// the slice itself where it gives `scaled_velocity` (a field that is an amplitude times a
+/// pattern scales the amplitude, one multiplication fewer per component).
+template <class S, class A, class Real>
+DRIFT_INLINE Vec2<Real> scaled_velocity_at(const S& s, const A& a, Real scale) {
+  if constexpr (detail::has_scaled_velocity<S>::value) {
+    return s.scaled_velocity(a, scale);
+  } else {
+    const Vec2<Real> v = velocity_at(s, a);
+    return {scale * v.x, scale * v.y};
+  }
+}
+
+/// The same at the anchor moved by (dx, dy).
+template <class S, class A, class Real>
+DRIFT_INLINE Vec2<Real> scaled_velocity_near(const S& s, const A& a, Real dx, Real dy, Real scale) {
+  if constexpr (detail::has_scaled_velocity<S>::value) {
+    return s.scaled_velocity(a, dx, dy, scale);
+  } else {
+    const Vec2<Real> v = velocity_near(s, a, dx, dy);
+    return {scale * v.x, scale * v.y};
+  }
 }
 
 namespace detail {

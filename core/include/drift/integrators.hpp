@@ -84,12 +84,16 @@ struct Rk4 {
   DRIFT_INLINE Vec2<Real> increment(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
     const Real h = dt * Real(0.5);
     const auto a = anchor_at(f.start, p);  // the stages share the start's trigonometry
-    const Vec2<Real> k1 = velocity_at(f.start, a);
-    const Vec2<Real> k2 = velocity_near(f.half, a, h * k1.x, h * k1.y);
-    const Vec2<Real> k3 = velocity_near(f.half, a, h * k2.x, h * k2.y);
-    const Vec2<Real> k4 = velocity_near(f.end, a, dt * k3.x, dt * k3.y);
-    const Real s = dt * Real(1.0 / 6);  // not dt / 6: a division costs ~10 FP64 operations on a GPU
-    return {s * (k1.x + Real(2) * (k2.x + k3.x) + k4.x), s * (k1.y + Real(2) * (k2.y + k3.y) + k4.y)};
+    // The steps to the stages, h k1, h k2 and dt k3, straight from the slices (scaled_velocity_*).
+    const Vec2<Real> d1 = scaled_velocity_at(f.start, a, h);
+    const Vec2<Real> d2 = scaled_velocity_near(f.half, a, d1.x, d1.y, h);
+    const Vec2<Real> d3 = scaled_velocity_near(f.half, a, d2.x, d2.y, dt);
+    const Vec2<Real> k4 = velocity_near(f.end, a, d3.x, d3.y);
+    // dt/6 (k1 + 2 k2 + 2 k3 + k4) = (h k1 + 2 h k2 + dt k3) / 3 + dt/6 k4; 2 h k2 is exact.
+    // Constants, not dt / 6: a division costs ~10 FP64 operations on a GPU.
+    const Real s = dt * Real(1.0 / 6), third = Real(1.0 / 3);
+    return {fmadd(s, k4.x, third * (fmadd(Real(2), d2.x, d1.x) + d3.x)),
+            fmadd(s, k4.y, third * (fmadd(Real(2), d2.y, d1.y) + d3.y))};
   }
 };
 

@@ -15,6 +15,9 @@
 #endif
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
 
 namespace drift {
 
@@ -76,10 +79,13 @@ DRIFT_INLINE void sincospi_reduced(Real x, Real round, SinSeries sin_series, Cos
 template <class Real, class SinSeries, class CosSeries>
 DRIFT_INLINE void sincospi_reduced_up_to_sign(Real x, Real round, SinSeries sin_series, CosSeries cos_series,
                                               Real* s, Real* c) {
-  const Real k = fmadd(x, Real(2), round) - round;
+  using Bits = std::conditional_t<sizeof(Real) == 8, std::uint64_t, std::uint32_t>;
+  const Real kr = fmadd(x, Real(2), round);  // k + round: its last mantissa bit is k's parity
+  const Real k = kr - round;
   const Real r = fmadd(k, Real(-0.5), x);
-  const Real h = fmadd(k, Real(0.5), round) - round;  // k / 2 rounded to even: h + h == k iff k is even
-  const bool odd = fmadd(h, Real(-2), k) != Real(0);
+  Bits bits;
+  std::memcpy(&bits, &kr, sizeof bits);
+  const bool odd = (bits & 1) != 0;
   const Real r2 = r * r;
   const Real sr = r * sin_series(r2), cr = fmadd(cos_series(r2), r2, Real(1));
   *s = odd ? cr : sr;

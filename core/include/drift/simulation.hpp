@@ -172,10 +172,9 @@ struct AdvanceKernel {
         for (int j = 0; j < m; ++j) {
           const std::size_t i = first + std::size_t(j);
           const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, rule);
-          if (dest[i] != kHole) {  // masked stores
-            x[i] = p.x;
-            y[i] = p.y;
-          }
+          const bool hole = dest[i] == kHole;
+          x[i] = hole ? x[i] : p.x;
+          y[i] = hole ? y[i] : p.y;
         }
       }
     }
