@@ -134,11 +134,14 @@ struct VortexField {
   }
   DRIFT_INLINE static void trig(bool fast, Real x, Real* s, Real* c) {
     // Only float32 has a fast path; float64 keeps one code path (a second copy of
-    // its trigonometry behind the branch cost it a third of its speed on the H100).
+    // its trigonometry behind the branch cost it a third of its speed on the H100). The exact
+    // branch keeps sincospi, not sincospi_up_to_sign: the fast float32 kernel carries it
+    // untaken, and with the shorter one it ran 10 % slower on the H100 (docs/BENCHMARKS.md).
+    // The near slices' anchors, the common path, take sincospi_up_to_sign.
     if (std::is_same<Real, float>::value && fast)
       fast_sincospi(x, s, c);
     else
-      sincospi_up_to_sign(x, s, c);
+      sincospi(x, s, c);
   }
 };
 
