@@ -186,16 +186,9 @@ __device__ __forceinline__ void device_sincospi_up_to_sign(float x, float* s, fl
 #endif
 
 /// sin(pi*x) and cos(pi*x): detail::device_sincospi on the device, detail::host_sincospi
-/// (branch-free, so that loops over particles vectorise) on the host.
-DRIFT_INLINE void sincospi(double x, double* s, double* c) {
-#if defined(__CUDA_ARCH__)
-  detail::device_sincospi(x, s, c);
-#else
-  detail::host_sincospi(x, s, c);
-#endif
-}
-
-DRIFT_INLINE void sincospi(float x, float* s, float* c) {
+/// (branch-free, so that loops over particles vectorise) on the host. Real is double or float.
+template <class Real>
+DRIFT_INLINE void sincospi(Real x, Real* s, Real* c) {
 #if defined(__CUDA_ARCH__)
   detail::device_sincospi(x, s, c);
 #else
@@ -208,14 +201,8 @@ DRIFT_INLINE void sincospi(float x, float* s, float* c) {
 /// x only through s^2, c^2 and s c, or through the angle-addition formulas (linear in s and
 /// c, so the sign carries through) followed by those: the vortex field. A third fewer
 /// operations than sincospi around the same series, with the same bits up to that sign.
-DRIFT_INLINE void sincospi_up_to_sign(double x, double* s, double* c) {
-#if defined(__CUDA_ARCH__)
-  detail::device_sincospi_up_to_sign(x, s, c);
-#else
-  detail::host_sincospi_up_to_sign(x, s, c);
-#endif
-}
-DRIFT_INLINE void sincospi_up_to_sign(float x, float* s, float* c) {
+template <class Real>
+DRIFT_INLINE void sincospi_up_to_sign(Real x, Real* s, Real* c) {
 #if defined(__CUDA_ARCH__)
   detail::device_sincospi_up_to_sign(x, s, c);
 #else
