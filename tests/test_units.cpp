@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <set>
 #include <vector>
@@ -296,6 +297,42 @@ TEST(NearSlices, ShiftedTrigonometryIsExactWithinItsReach) {
   fast.fast_math = true;
   EXPECT_EQ(VortexField<float>(fast).near_reach(1e-3, true), std::nullopt);  // __sincosf per stage
   EXPECT_EQ(VortexField<float>(fast).near_reach(1e-3, false), Reach::close);
+}
+
+/// The vortex's near slice without its scaled_velocity: RK4 then multiplies by h and dt
+/// itself (the path of any slice that does not scale), and must give the same step to
+/// rounding.
+template <class Real, Reach R>
+struct UnscaledNearSlice {
+  using Near = typename VortexField<Real>::template NearSlice<R>;
+  using Anchor = typename Near::Anchor;
+  Near near;
+  Anchor anchor(Real x, Real y) const { return near.anchor(x, y); }
+  Vec2<Real> velocity(const Anchor& p) const { return near.velocity(p); }
+  Vec2<Real> velocity(const Anchor& p, Real dx, Real dy) const { return near.velocity(p, dx, dy); }
+};
+
+TEST(NearSlices, ScaledStageStepsAreTheMultipliedOnesToRounding) {
+  static_assert(detail::has_scaled_velocity<VortexField<double>::NearSlice<Reach::close>>::value);
+  static_assert(!detail::has_scaled_velocity<UnscaledNearSlice<double, Reach::close>>::value);
+  const VortexField<double> vortex(FieldParams{});
+  const double t = 0.3, dt = 1e-3;
+  const Stages<VortexField<double>::NearSlice<Reach::close>> scaled{
+      vortex.near_at<Reach::close>(t), vortex.near_at<Reach::close>(t + 0.5 * dt),
+      vortex.near_at<Reach::close>(t + dt)};
+  const Stages<UnscaledNearSlice<double, Reach::close>> plain{{scaled.start}, {scaled.half}, {scaled.end}};
+  const Rk4 rk4{IntegratorParams{}};
+  std::mt19937_64 g(13);
+  std::uniform_real_distribution<double> u(0, 1);
+  double worst = 0, largest = 0;
+  for (int i = 0; i < 10000; ++i) {
+    const Vec2<double> p{u(g), u(g)};
+    const Vec2<double> a = rk4.increment(vortex, scaled, p, t, dt), b = rk4.increment(vortex, plain, p, t, dt);
+    worst = std::max({worst, std::fabs(a.x - b.x), std::fabs(a.y - b.y)});
+    largest = std::max({largest, std::fabs(b.x), std::fabs(b.y)});
+  }
+  EXPECT_GT(largest, 5e-4);  // steps of about dt |u|: the comparison is not of zeros
+  EXPECT_LE(worst, 8 * std::numeric_limits<double>::epsilon() * largest);
 }
 
 /// The host's vectorised advance (AdvanceKernel::block, one SIMD loop a step) against the
