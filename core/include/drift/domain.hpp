@@ -44,7 +44,7 @@ struct Domain {
     if constexpr (B == Boundary::periodic)
       return {wrap(p.x, lo_x, hi_x), wrap(p.y, lo_y, hi_y)};
     else
-      return {p.x < lo_x ? lo_x : (p.x > hi_x ? hi_x : p.x), p.y < lo_y ? lo_y : (p.y > hi_y ? hi_y : p.y)};
+      return {clamp(p.x, lo_x, hi_x), clamp(p.y, lo_y, hi_y)};
   }
 
   /// What the boundary rule did to the position q, as a change of a compensated
@@ -67,6 +67,13 @@ struct Domain {
     } else {
       return Real(0);
     }
+  }
+
+  /// v put back on [lo, hi]: a max, then a min, in the form of the host's vector max and min
+  /// instructions (NaN and signed zeros as the selects would give them).
+  DRIFT_INLINE static Real clamp(Real v, Real lo, Real hi) {
+    const Real above = lo > v ? lo : v;
+    return hi < above ? hi : above;
   }
 
   /// Periodic image of v in [lo, hi); exact (untouched) for values already inside.
