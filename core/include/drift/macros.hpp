@@ -52,46 +52,6 @@ DRIFT_INLINE Real horner(Real x, Real c0, Real c1, C... rest) {
   return fmadd(horner(x, c1, Real(rest)...), x, c0);
 }
 
-/// sin(pi x) and cos(pi x) on the host without a library call or a branch, so that a loop
-/// over particles vectorises: 2x rounded to the nearest integer k (adding and subtracting
-/// `round`, 1.5 times 2 to the mantissa's length), the exact remainder r = x - k/2 in
-/// [-1/4, 1/4], sin(pi r) = r S(r^2) and cos(pi r) = 1 + r^2 C(r^2) from the caller, and
-/// the quadrant k mod 4. Exact at the multiples of 1/2 (sin(pi) is 0, not 1.2e-16).
-template <class Real, class SinSeries, class CosSeries>
-DRIFT_INLINE void sincospi_reduced(Real x, Real round, SinSeries sin_series, CosSeries cos_series, Real* s,
-                                   Real* c) {
-  // 2x, k / 2, k / 4, their multiples and the differences below are exact: an fmadd gives
-  // the same bits as a multiply and an add, in one operation.
-  const Real k = fmadd(x, Real(2), round) - round;
-  const Real r = fmadd(k, Real(-0.5), x);
-  const Real q = fmadd(fmadd(k, Real(0.25), round) - round, Real(-4), k);  // k mod 4, as -2 .. 2
-  const Real m = q < 0 ? q + 4 : q;
-  const Real r2 = r * r;
-  const Real sr = r * sin_series(r2), cr = fmadd(cos_series(r2), r2, Real(1));
-  const bool odd = m == 1 || m == 3;
-  const Real so = odd ? cr : sr, co = odd ? sr : cr;
-  *s = m >= 2 ? -so : so;
-  *c = m == 1 || m == 2 ? -co : co;
-}
-
-/// The same up to a common sign (sincospi_up_to_sign): only the parity of k is needed, the
-/// quadrant k mod 4 is not, which saves a third of the operations around the series.
-template <class Real, class SinSeries, class CosSeries>
-DRIFT_INLINE void sincospi_reduced_up_to_sign(Real x, Real round, SinSeries sin_series, CosSeries cos_series,
-                                              Real* s, Real* c) {
-  using Bits = std::conditional_t<sizeof(Real) == 8, std::uint64_t, std::uint32_t>;
-  const Real kr = fmadd(x, Real(2), round);  // k + round: its last mantissa bit is k's parity
-  const Real k = kr - round;
-  const Real r = fmadd(k, Real(-0.5), x);
-  Bits bits;
-  std::memcpy(&bits, &kr, sizeof bits);
-  const bool odd = (bits & 1) != 0;
-  const Real r2 = r * r;
-  const Real sr = r * sin_series(r2), cr = fmadd(cos_series(r2), r2, Real(1));
-  *s = odd ? cr : sr;
-  *c = odd ? -sr : cr;
-}
-
 /// sin(pi r) = r S(r^2) and cos(pi r) = 1 + r^2 C(r^2) for |r| <= 1/4, both backends: the
 /// polynomials S and C fitted to sin(pi r) / r and (cos(pi r) - 1) / r^2 at Chebyshev nodes
 /// in r^2 over [0, 1/16] (mpmath.chebyfit), 7 and 7 terms in float64 (relative error below
@@ -119,66 +79,114 @@ struct CosSeries32 {
   }
 };
 
-DRIFT_INLINE void host_sincospi(double x, double* s, double* c) {
-  sincospi_reduced(x, 6755399441055744.0, SinSeries64{}, CosSeries64{}, s, c);
+/// What the reductions below take for each precision: the series, the integer k is read as,
+/// and 1.5 times 2 to the mantissa's length (adding and subtracting it rounds to an integer).
+template <class Real>
+struct Trig;
+template <>
+struct Trig<double> {
+  using Sin = SinSeries64;
+  using Cos = CosSeries64;
+  using Int = long long;
+  using Bits = std::uint64_t;
+  DRIFT_INLINE static constexpr double round() { return 6755399441055744.0; }
+};
+template <>
+struct Trig<float> {
+  using Sin = SinSeries32;
+  using Cos = CosSeries32;
+  using Int = int;
+  using Bits = std::uint32_t;
+  DRIFT_INLINE static constexpr float round() { return 12582912.0f; }
+};
+
+/// The host's reduction without a library call or a branch, so that a loop over particles
+/// vectorises: 2x rounded to the nearest integer k (adding and subtracting `round`), the
+/// exact remainder r = x - k/2 in [-1/4, 1/4], sr = sin(pi r) = r S(r^2) and
+/// cr = cos(pi r) = 1 + r^2 C(r^2). Returns k + round, whose last mantissa bits hold k. 2x,
+/// k / 2, k / 4, their multiples and the differences are exact: an fmadd gives the same bits
+/// as a multiply and an add, in one operation.
+template <class Real>
+DRIFT_INLINE Real host_reduced(Real x, Real* k, Real* sr, Real* cr) {
+  const Real round = Trig<Real>::round();
+  const Real kr = fmadd(x, Real(2), round);
+  *k = kr - round;
+  const Real r = fmadd(*k, Real(-0.5), x);
+  const Real r2 = r * r;
+  *sr = r * typename Trig<Real>::Sin{}(r2);
+  *cr = fmadd(typename Trig<Real>::Cos{}(r2), r2, Real(1));
+  return kr;
 }
-DRIFT_INLINE void host_sincospi(float x, float* s, float* c) {
-  sincospi_reduced(x, 12582912.0f, SinSeries32{}, CosSeries32{}, s, c);
+
+/// sin(pi x) and cos(pi x) on the host: the reduction and the quadrant k mod 4. Exact at the
+/// multiples of 1/2 (sin(pi) is 0, not 1.2e-16).
+template <class Real>
+DRIFT_INLINE void host_sincospi(Real x, Real* s, Real* c) {
+  const Real round = Trig<Real>::round();
+  Real k, sr, cr;
+  host_reduced(x, &k, &sr, &cr);
+  const Real q = fmadd(fmadd(k, Real(0.25), round) - round, Real(-4), k);  // k mod 4, as -2 .. 2
+  const Real m = q < 0 ? q + 4 : q;
+  const bool odd = m == 1 || m == 3;
+  const Real so = odd ? cr : sr, co = odd ? sr : cr;
+  *s = m >= 2 ? -so : so;
+  *c = m == 1 || m == 2 ? -co : co;
 }
-DRIFT_INLINE void host_sincospi_up_to_sign(double x, double* s, double* c) {
-  sincospi_reduced_up_to_sign(x, 6755399441055744.0, SinSeries64{}, CosSeries64{}, s, c);
-}
-DRIFT_INLINE void host_sincospi_up_to_sign(float x, float* s, float* c) {
-  sincospi_reduced_up_to_sign(x, 12582912.0f, SinSeries32{}, CosSeries32{}, s, c);
+
+/// The same up to a common sign (sincospi_up_to_sign): only the parity of k is needed, the
+/// last bit of k + round, not the quadrant, which saves a third of the operations around the
+/// series.
+template <class Real>
+DRIFT_INLINE void host_sincospi_up_to_sign(Real x, Real* s, Real* c) {
+  Real k, sr, cr;
+  const Real kr = host_reduced(x, &k, &sr, &cr);
+  typename Trig<Real>::Bits bits;
+  std::memcpy(&bits, &kr, sizeof bits);
+  const bool odd = (bits & 1) != 0;
+  *s = odd ? cr : sr;
+  *c = odd ? -sr : cr;
 }
 }  // namespace detail
 
 #if defined(__CUDA_ARCH__)
 namespace detail {
-/// sin(pi x) and cos(pi x) on the device: k = rint(2x), the exact remainder r = x - k/2 in
-/// [-1/4, 1/4], the host's series, and the quadrant from the integer k: a swap and two sign
-/// flips of the high word. About two thirds of the instructions of the CUDA library's
-/// sincospi, which also tests for infinities and integers; exact at the multiples of 1/2 all
-/// the same (r is 0 there). |x| < 2^52 (float: 2^22).
-__device__ __forceinline__ void device_sincospi(double x, double* s, double* c) {
-  const double k = rint(x + x);
-  const double r = fma(k, -0.5, x);
-  const unsigned q = unsigned(static_cast<long long>(k));  // k mod 4 in the low bits
-  const double u = r * r;
-  const double sr = r * SinSeries64{}(u), cr = fma(CosSeries64{}(u), u, 1.0);
-  const bool odd = q & 1;
-  const double a = odd ? cr : sr, b = odd ? sr : cr;
-  *s = __hiloint2double(__double2hiint(a) ^ int((q & 2) << 30), __double2loint(a));
-  *c = __hiloint2double(__double2hiint(b) ^ int(((q + 1) & 2) << 30), __double2loint(b));
+/// The device's reduction: k = rint(2x), the exact remainder r = x - k/2 in [-1/4, 1/4] and
+/// the host's series at r. Returns k as an integer (its low bits are k mod 4). |x| < 2^52
+/// (float: 2^22).
+template <class Real>
+__device__ __forceinline__ unsigned device_reduced(Real x, Real* sr, Real* cr) {
+  const Real k = rint(x + x);
+  const Real r = fma(k, Real(-0.5), x);
+  const Real u = r * r;
+  *sr = r * typename Trig<Real>::Sin{}(u);
+  *cr = fma(typename Trig<Real>::Cos{}(u), u, Real(1));
+  return unsigned(static_cast<typename Trig<Real>::Int>(k));
 }
-__device__ __forceinline__ void device_sincospi(float x, float* s, float* c) {
-  const float k = rintf(x + x);
-  const float r = fmaf(k, -0.5f, x);
-  const unsigned q = unsigned(int(k));
-  const float u = r * r;
-  const float sr = r * SinSeries32{}(u), cr = fmaf(CosSeries32{}(u), u, 1.0f);
+/// v with its sign bit flipped where `mask` (0 or 1 << 31) has it: an xor of the high word.
+__device__ __forceinline__ double flip_sign(double v, unsigned mask) {
+  return __hiloint2double(__double2hiint(v) ^ int(mask), __double2loint(v));
+}
+__device__ __forceinline__ float flip_sign(float v, unsigned mask) {
+  return __uint_as_float(__float_as_uint(v) ^ mask);
+}
+/// sin(pi x) and cos(pi x) on the device: the reduction, and the quadrant from the integer
+/// k as a swap and two sign flips. About two thirds of the instructions of the CUDA library's
+/// sincospi, which also tests for infinities and integers; exact at the multiples of 1/2 all
+/// the same (r is 0 there).
+template <class Real>
+__device__ __forceinline__ void device_sincospi(Real x, Real* s, Real* c) {
+  Real sr, cr;
+  const unsigned q = device_reduced(x, &sr, &cr);
   const bool odd = q & 1;
-  const float a = odd ? cr : sr, b = odd ? sr : cr;
-  *s = __uint_as_float(__float_as_uint(a) ^ ((q & 2) << 30));
-  *c = __uint_as_float(__float_as_uint(b) ^ (((q + 1) & 2) << 30));
+  *s = flip_sign(odd ? cr : sr, (q & 2) << 30);
+  *c = flip_sign(odd ? sr : cr, ((q + 1) & 2) << 30);
 }
 /// The same up to a common sign (sincospi_up_to_sign): the parity of k decides, the
 /// quadrant's sign flips go.
-__device__ __forceinline__ void device_sincospi_up_to_sign(double x, double* s, double* c) {
-  const double k = rint(x + x);
-  const double r = fma(k, -0.5, x);
-  const bool odd = static_cast<long long>(k) & 1;
-  const double u = r * r;
-  const double sr = r * SinSeries64{}(u), cr = fma(CosSeries64{}(u), u, 1.0);
-  *s = odd ? cr : sr;
-  *c = odd ? -sr : cr;
-}
-__device__ __forceinline__ void device_sincospi_up_to_sign(float x, float* s, float* c) {
-  const float k = rintf(x + x);
-  const float r = fmaf(k, -0.5f, x);
-  const bool odd = int(k) & 1;
-  const float u = r * r;
-  const float sr = r * SinSeries32{}(u), cr = fmaf(CosSeries32{}(u), u, 1.0f);
+template <class Real>
+__device__ __forceinline__ void device_sincospi_up_to_sign(Real x, Real* s, Real* c) {
+  Real sr, cr;
+  const bool odd = device_reduced(x, &sr, &cr) & 1;
   *s = odd ? cr : sr;
   *c = odd ? -sr : cr;
 }
