@@ -3,7 +3,7 @@
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
 #   parts: tests baseline omp vortex uniform histogram balance rotation step profile accuracy io crossing
-#          mps nodecopy fig19 weights stall comm
+#          mps nodecopy fig19 weights stall comm balancetrace
 #   (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
@@ -306,6 +306,20 @@ fi
 if want comm; then
 # MPI latency and bandwidth between two ranks (host buffers), and the staging copies' cost per exchange.
 mpirun -np 2 "$B/drift" bench comm --reps 20 --json "$OUT/comm-np2.json"
+fi
+if want balancetrace; then
+# One balance of 1e8 particles (4 ranks under MPS, a blob on one of them) with DRIFT_TRACE:
+# every step of the exchange and every phase that takes 2 ms or more, by rank.
+if mps_start; then
+  for nc in on off; do
+    DRIFT_TRACE=0.002 case_ "balancetrace-1e8-$nc" 4 $B4 --backend cuda --set particles.count=100000000 \
+      --set particles.mean=[0.3,0.7] --set particles.sigma=0.08 --set time.steps=3 --set balance.mode=every \
+      --set migration.node_copy=$nc --set output.progress_seconds=0
+    grep 'drift trace' /tmp/drift-run.log > "$OUT/balancetrace-1e8-$nc.log"
+    cp /tmp/drift-run/balance.csv "$OUT/balancetrace-1e8-$nc.csv" 2>/dev/null
+  done
+  mps_stop
+fi
 fi
 # Everything in one archive (the runner brings back a few files only).
 tar -czf /tmp/drift-gpu-results.tgz -C "$OUT" . && rm -rf "${OUT:?}"/* && mv /tmp/drift-gpu-results.tgz "$OUT/"

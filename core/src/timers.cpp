@@ -1,5 +1,9 @@
 #include "drift/timers.hpp"
 
+#include <mpi.h>
+
+#include <cstdlib>
+
 namespace drift {
 
 const char* phase_name(Phase p) {
@@ -10,6 +14,31 @@ const char* phase_name(Phase p) {
   static_assert(sizeof(names) / sizeof(names[0]) == kPhaseCount, "a name for every phase");
   const int i = int(p);
   return i >= 0 && i < kPhaseCount ? names[i] : "?";
+}
+
+double trace_threshold() {
+  static const double t = [] {
+    const char* v = std::getenv("DRIFT_TRACE");
+    if (!v || !*v) return -1.0;
+    char* end = nullptr;
+    const double s = std::strtod(v, &end);
+    return end != v && s >= 0 ? s : 0.0;  // set but not a number: every span
+  }();
+  return t;
+}
+
+int trace_rank() {
+  int init = 0, fin = 0, r = 0;
+  MPI_Initialized(&init);
+  MPI_Finalized(&fin);
+  if (init && !fin) MPI_Comm_rank(MPI_COMM_WORLD, &r);
+  return r;
+}
+
+void trace_phase(Phase p, double seconds) {
+  const double t = trace_threshold();
+  if (t >= 0 && seconds >= t)
+    std::fprintf(stderr, "drift trace: rank %d: phase %s: %.3f ms\n", trace_rank(), phase_name(p), 1e3 * seconds);
 }
 
 }  // namespace drift

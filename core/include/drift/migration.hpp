@@ -195,6 +195,7 @@ class Migrator {
     const auto pol = Backend::policy();
     const std::size_t n = s.slots();
     auto d = s.dest.begin();
+    TraceSpan whole("pack");
     const std::size_t nl = leavers >= 0
                                ? std::size_t(leavers)
                                : std::size_t(thrust::count_if(pol, d, d + n, detail::IsLeaver{rank_}));
@@ -204,14 +205,20 @@ class Migrator {
       // of the stable sort below, so both ways give the same runs. Owners take the
       // key's bits from 32 up to the last rank's width.
       if (keys_alt_.size() < nl) keys_alt_.resize(keys_.size());
-      const std::uint64_t* sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, 32 + owner_bits_);
+      const std::uint64_t* sorted = nullptr;
+      {
+        TraceSpan t("pack: sort the collected keys");
+        sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, 32 + owner_bits_);
+      }
       send = send_buffer(nl);
       dev_offsets_.resize(size_ + 1);
+      TraceSpan t("pack: gather the leavers");
       thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0),
                        thrust::counting_iterator<std::size_t>(nl),
                        detail::PackSorted<Real>{sorted, nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
                                                 raw(s.id), raw(s.dest), send, raw(dev_offsets_)});
     } else if (nl) {
+      TraceSpan t("pack: scan, sort and gather the leavers");
       leaver_idx_.resize(nl);
       leaver_dest_.resize(nl);
       thrust::copy_if(pol, thrust::counting_iterator<std::uint32_t>(0),
@@ -233,7 +240,10 @@ class Migrator {
     }
     s.holes += std::int64_t(nl);
     // Room for twice this exchange's leavers next time (the advance collects into it).
-    if (keys_.size() < 2 * nl) keys_.resize(2 * nl);
+    if (keys_.size() < 2 * nl) {
+      TraceSpan t("pack: room for the next keys");
+      keys_.resize(2 * nl);
+    }
     *nl_out = nl;
     return send;
   }
@@ -247,6 +257,7 @@ class Migrator {
       std::fill(offsets_.begin(), offsets_.end(), 0);
     send_stage_ = send;
     if (!gpu_aware_ && nl) {
+      TraceSpan t("transfer: stage the sends");
       Packed* h = static_cast<Packed*>(send_host_.reserve(nl * sizeof(Packed)));
       for_each_remote_run(offsets_, [&](int a, int b) {
         Backend::copy_to_host(h + a, send + a, std::size_t(b - a) * sizeof(Packed));
@@ -263,14 +274,23 @@ class Migrator {
       send_info_[2 * std::size_t(r)] = offsets_[r + 1] - offsets_[r];
       send_info_[2 * std::size_t(r) + 1] = offsets_[r];
     }
-    MPI_Alltoall(send_info_.data(), 2, MPI_INT, recv_info_.data(), 2, MPI_INT, comm_);
+    {
+      TraceSpan t("mpi: counts (alltoall)");
+      MPI_Alltoall(send_info_.data(), 2, MPI_INT, recv_info_.data(), 2, MPI_INT, comm_);
+    }
     for (int r = 0; r < size_; ++r) recv_offsets_[r + 1] = recv_offsets_[r] + recv_count(r);
     const std::size_t nr = std::size_t(recv_offsets_[size_]);
-    if (node_) node_->publish();
-    // The buffers only grow: a resize past the last size would fill the new tail first.
-    if (recv_.size() < nr) recv_.resize(nr);
-    recv_host_ =
-        !gpu_aware_ && nr ? static_cast<Packed*>(recv_host_buffer_.reserve(nr * sizeof(Packed))) : nullptr;
+    if (node_) {
+      TraceSpan t("mpi: publish the node's buffers");
+      node_->publish();
+    }
+    {
+      TraceSpan t("mpi: room for the arrivals");
+      // The buffers only grow: a resize past the last size would fill the new tail first.
+      if (recv_.size() < nr) recv_.resize(nr);
+      recv_host_ =
+          !gpu_aware_ && nr ? static_cast<Packed*>(recv_host_buffer_.reserve(nr * sizeof(Packed))) : nullptr;
+    }
     Packed* recv_ptr = recv_host_ ? recv_host_ : raw(recv_);
     requests_.clear();
     for (int r = 0; r < size_; ++r) {
@@ -291,8 +311,14 @@ class Migrator {
         MPI_Isend(send_stage_ + offsets_[r], send_count(r), type_, r, kTag, comm_, &requests_.back());
         ++stats_.messages;
       }
-    MPI_Waitall(int(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE);
-    if (node_) node_->wait();
+    {
+      TraceSpan t("mpi: messages (waitall)");
+      MPI_Waitall(int(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE);
+    }
+    if (node_) {
+      TraceSpan t("mpi: node copies (wait)");
+      node_->wait();
+    }
     return nr;
   }
 
@@ -300,7 +326,11 @@ class Migrator {
   void append(ParticleStore<Real, Backend>& s, std::size_t nr) {
     if (!nr) return;
     const std::size_t base = s.slots();
-    s.resize(base + nr, rank_);
+    {
+      TraceSpan t("unpack: room in the store");
+      s.resize(base + nr, rank_);
+    }
+    TraceSpan t("unpack: write the arrivals");
     thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
                      thrust::counting_iterator<std::size_t>(nr),
                      detail::UnpackOne<Real>{raw(recv_), raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id),

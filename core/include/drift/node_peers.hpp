@@ -26,6 +26,7 @@
 
 #include "drift/error.hpp"
 #include "drift/particles.hpp"
+#include "drift/timers.hpp"
 
 namespace drift {
 
@@ -160,10 +161,14 @@ class NodePeers {
   T* begin(std::size_t n) {
     ++exchange_;
     // Buffers replaced two exchanges ago are mapped by nobody now.
-    while (!retired_.empty() && retired_.front().at + 2 <= exchange_) retired_.erase(retired_.begin());
+    while (!retired_.empty() && retired_.front().at + 2 <= exchange_) {
+      TraceSpan t("node copies: free a replaced send buffer");
+      retired_.erase(retired_.begin());
+    }
     const int s = int(exchange_ % 2);
     auto& buf = slot_[s];
     if (n > buf.size()) {
+      TraceSpan t("node copies: a larger send buffer");
       if (buf.size()) retired_.push_back({std::move(buf), exchange_});
       buf = vec<T>(n + n / 2);
       if (!PM::export_handle(raw(buf), &handle_[s]))
@@ -202,6 +207,7 @@ class NodePeers {
     if (!r.valid) throw Error("node copies: a node peer sent particles without a published buffer", 3);
     Mapping& m = cache_[std::size_t(p)][std::size_t(r.slot)];
     if (!m.open) {
+      TraceSpan t("node copies: map a peer's buffer");
       if (!PM::open(r.handle, &m.map))
         throw Error("node copies: cannot map a node peer's exchange buffer", 3);
       m.open = true;

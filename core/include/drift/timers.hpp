@@ -4,6 +4,7 @@
 
 #include <array>
 #include <chrono>
+#include <cstdio>
 
 namespace drift {
 
@@ -30,6 +31,16 @@ constexpr int kPhaseCount = int(Phase::count_);
 /// The name of a phase as written to summary.json.
 const char* phase_name(Phase p);
 
+/// Opt-in timing of the steps inside the phases, for finding where an exchange or a
+/// balance spends its time: with the environment variable DRIFT_TRACE=S (seconds), every
+/// TraceSpan that lasts S or longer is printed to stderr as
+/// "drift trace: rank R: NAME: X ms". Returns S, or a negative number when unset.
+double trace_threshold();
+/// This process's rank in MPI_COMM_WORLD for trace lines (0 before MPI_Init).
+int trace_rank();
+/// Prints a phase's time as a trace line when tracing is on and it lasted long enough.
+void trace_phase(Phase p, double seconds);
+
 class PhaseTimers {
  public:
   void add(Phase p, double seconds) { total_[int(p)] += seconds; }
@@ -53,6 +64,7 @@ class ScopedPhase {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     t_->add(p_, s);
     t_ = nullptr;
+    trace_phase(p_, s);
     return s;
   }
 
@@ -60,6 +72,26 @@ class ScopedPhase {
   PhaseTimers* t_;
   Phase p_;
   std::chrono::steady_clock::time_point start_;
+};
+
+/// One traced step: from construction to destruction (see trace_threshold).
+class TraceSpan {
+ public:
+  explicit TraceSpan(const char* name) : name_(name) {
+    if (trace_threshold() >= 0) start_ = std::chrono::steady_clock::now();
+  }
+  ~TraceSpan() {
+    const double t = trace_threshold();
+    if (t < 0) return;
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    if (s >= t) std::fprintf(stderr, "drift trace: rank %d: %s: %.3f ms\n", trace_rank(), name_, 1e3 * s);
+  }
+  TraceSpan(const TraceSpan&) = delete;
+  TraceSpan& operator=(const TraceSpan&) = delete;
+
+ private:
+  const char* name_;
+  std::chrono::steady_clock::time_point start_{};
 };
 
 }  // namespace drift
