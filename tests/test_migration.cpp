@@ -380,6 +380,49 @@ TEST(Migration, RequiredNodeCopiesThatCannotMapAreRefused) {
   EXPECT_FALSE(fallback.stats().node_copy);
 }
 
+// A big exchange (as a balance that moves most of the particles) leaves the exchange's
+// buffers the size of what it moved; the few-leaver exchanges after it give that memory
+// back (buffer_policy.hpp), through MPI and by node copies, and still deliver alike.
+TEST(Migration, BuffersShrinkBackAfterABigExchange) {
+  const int rank = world_rank(), size = world_size();
+  if (size == 1) GTEST_SKIP() << "one rank sends nothing";
+  // More than kBufferSpare * kBufferFloor particles a rank, so that the buffers are oversized after.
+  const std::size_t n = kBufferSpare * kBufferFloor + 50000;
+  ParticleStore<double, CrossMemoryBackend> a;
+  ParticleStore<double, OmpBackend> b;
+  fill_store(a, n, rank, size);
+  fill_store(b, n, rank, size);
+  PhaseTimers t;
+  Migrator<double, CrossMemoryBackend> nodes(MPI_COMM_WORLD, false, NodeCopy::auto_);
+  Migrator<double, OmpBackend> mpi(MPI_COMM_WORLD, false, NodeCopy::off);
+  const bool copies = nodes.stats().node_copy;  // false where the kernel forbids reading a sibling
+  const long long before = a.live();
+  for (int round = 0; round < 6; ++round) {
+    for (std::size_t i = 0; i < a.slots(); ++i) {
+      if (a.dest[i] == kHole) continue;
+      const bool leaves = round == 0 || mix64(i * 31 + std::uint64_t(round)) % 100 == 0;  // all, then 1 %
+      if (leaves) a.dest[i] = b.dest[i] = (rank + 1 + int(i % std::size_t(size - 1))) % size;
+    }
+    if (copies) nodes.exchange(a, round % 2 == 1, t);
+    mpi.exchange(b, round % 2 == 1, t);
+    if (copies) expect_same_store(a, b, round);
+    if (round == 0) {
+      EXPECT_GT(std::size_t(mpi.stats().buffer_bytes), n * sizeof(PackedParticle<double>));
+      if (copies) EXPECT_GT(std::size_t(nodes.stats().buffer_bytes), n * sizeof(PackedParticle<double>));
+    }
+  }
+  long long live = b.live(), total = 0, total_before = before;
+  MPI_Allreduce(MPI_IN_PLACE, &total_before, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  MPI_Allreduce(&live, &total, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  EXPECT_EQ(total, total_before);
+  // Two exchanges replace both node-copy buffers; the replaced ones are freed two later.
+  EXPECT_LT(mpi.stats().buffer_bytes * 20, mpi.stats().buffer_bytes_peak)
+      << mpi.stats().buffer_bytes << " bytes held after a peak of " << mpi.stats().buffer_bytes_peak;
+  if (copies)
+    EXPECT_LT(nodes.stats().buffer_bytes * 20, nodes.stats().buffer_bytes_peak)
+        << nodes.stats().buffer_bytes << " bytes held after a peak of " << nodes.stats().buffer_bytes_peak;
+}
+
 TEST(Communicator, EngineUsesItsOwnDuplicate) {
   const Scene s = scene(kCrossing, {"time.steps=1"});
   auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);

@@ -87,6 +87,8 @@ std::string summary_json(const Engine& e, double wall, double setup, std::int64_
   const auto& ms = e.migration_stats();
   long long mig[4] = {ms.sent, ms.received, ms.messages, ms.node_copies}, migsum[4] = {0, 0, 0, 0};
   MPI_Reduce(mig, migsum, 4, MPI_LONG_LONG, MPI_SUM, 0, comm);
+  long long held[2] = {ms.buffer_bytes, ms.buffer_bytes_peak}, held_max[2] = {0, 0};
+  MPI_Reduce(held, held_max, 2, MPI_LONG_LONG, MPI_MAX, 0, comm);
   long long live = e.local_count(), lmax = 0, lmin = 0, lsum = 0;
   MPI_Reduce(&live, &lmax, 1, MPI_LONG_LONG, MPI_MAX, 0, comm);
   MPI_Reduce(&live, &lmin, 1, MPI_LONG_LONG, MPI_MIN, 0, comm);
@@ -134,6 +136,8 @@ std::string summary_json(const Engine& e, double wall, double setup, std::int64_
                     {"particles_received", migsum[1]},
                     {"messages", migsum[2]},
                     {"node_copies", migsum[3]},
+                    {"buffer_bytes_max", held_max[0]},
+                    {"buffer_bytes_peak_max", held_max[1]},
                     {"gpu_aware_mpi", ms.gpu_aware},
                     {"node_copy", ms.node_copy}};
   j["load"] = {{"max", lmax},

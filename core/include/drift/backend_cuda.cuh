@@ -18,6 +18,7 @@
 #include <cub/device/device_radix_sort.cuh>
 #include <cub/util_allocator.cuh>
 
+#include "drift/buffer_policy.hpp"
 #include "drift/error.hpp"
 #include "drift/histogram.hpp"
 
@@ -153,12 +154,30 @@ struct ScratchAllocator {
 
 struct CudaBackend {
   static constexpr const char* name = "cuda";
+  static cuda_detail::ScratchAllocator& scratch() {
+    static cuda_detail::ScratchAllocator alloc;
+    return alloc;
+  }
   template <class T>
   using vector = thrust::cuda::vector<T>;
   /// Thrust's CUDA system with cached scratch memory (cuda_detail::ScratchAllocator).
-  static auto policy() {
-    static cuda_detail::ScratchAllocator alloc;
-    return thrust::cuda::par(alloc);
+  static auto policy() { return thrust::cuda::par(scratch()); }
+  /// The same on exchange_stream(), for the exchange's kernels.
+  static auto exchange_policy() { return thrust::cuda::par(scratch()).on(exchange_stream()); }
+  /// The stream of the exchange's kernels (sorting, packing and unpacking the leavers): the
+  /// device's highest priority. On a GPU shared by several ranks (CUDA MPS) the block
+  /// scheduler then dispatches these few small kernels ahead of the other ranks' pending
+  /// advance blocks, rather than after them. A blocking stream: its work is ordered with the
+  /// legacy default stream's, which everything else uses.
+  static cudaStream_t exchange_stream() {
+    static cudaStream_t s = [] {
+      int least = 0, greatest = 0;
+      cudaStream_t st = nullptr;
+      cuda_check(cudaDeviceGetStreamPriorityRange(&least, &greatest), "cudaDeviceGetStreamPriorityRange");
+      cuda_check(cudaStreamCreateWithPriority(&st, cudaStreamDefault, greatest), "cudaStreamCreateWithPriority");
+      return st;  // never destroyed: it lives as long as the process's context
+    }();
+    return s;
   }
   static constexpr bool memory_is_host = false;
 
@@ -171,15 +190,19 @@ struct CudaBackend {
     ~HostBuffer() {
       if (ptr_) cudaFreeHost(ptr_);
     }
+    /// Room for `bytes`; a buffer too small or oversized (buffer_policy.hpp) is replaced.
     void* reserve(std::size_t bytes) {
-      if (bytes > cap_) {
+      if (bytes > cap_ || buffer_oversized(cap_, bytes)) {
         if (ptr_) cuda_check(cudaFreeHost(ptr_), "cudaFreeHost");
         ptr_ = nullptr;
-        cap_ = bytes + bytes / 2;
-        cuda_check(cudaMallocHost(&ptr_, cap_), "cudaMallocHost (MPI staging buffer)");
+        cap_ = 0;
+        const std::size_t want = bytes + bytes / 2;
+        cuda_check(cudaMallocHost(&ptr_, want), "cudaMallocHost (MPI staging buffer)");
+        cap_ = want;
       }
       return ptr_;
     }
+    std::size_t bytes() const { return cap_; }
 
    private:
     void* ptr_ = nullptr;
@@ -272,17 +295,20 @@ struct CudaBackend {
   }
 
   /// Sorts keys[0, n) by their bits [0, end_bit) (the rest must be zero) with CUB's radix
-  /// sort, one pass per 8 bits rather than 8 for a whole 64-bit key; `alt` is room for n
-  /// more. Returns where the sorted keys are: `keys` or `alt`.
+  /// sort on exchange_stream(), one pass per 8 bits rather than 8 for a whole 64-bit key;
+  /// `alt` is room for n more. Returns where the sorted keys are: `keys` or `alt`.
   static const std::uint64_t* sort_keys(std::uint64_t* keys, std::uint64_t* alt, std::size_t n, int end_bit) {
     cub::DoubleBuffer<std::uint64_t> buf(keys, alt);
     std::size_t bytes = 0;
     const auto num = static_cast<std::int64_t>(n);
-    cuda_check(cub::DeviceRadixSort::SortKeys(nullptr, bytes, buf, num, 0, end_bit), "cub::DeviceRadixSort");
-    cuda_detail::ScratchAllocator scratch;
-    char* tmp = scratch.allocate(std::ptrdiff_t(bytes));
-    const cudaError_t e = cub::DeviceRadixSort::SortKeys(tmp, bytes, buf, num, 0, end_bit);
-    scratch.deallocate(tmp, bytes);
+    cuda_check(cub::DeviceRadixSort::SortKeys(nullptr, bytes, buf, num, 0, end_bit, exchange_stream()),
+               "cub::DeviceRadixSort");
+    char* tmp = scratch().allocate(std::ptrdiff_t(bytes));
+    const cudaError_t e = cub::DeviceRadixSort::SortKeys(tmp, bytes, buf, num, 0, end_bit, exchange_stream());
+    // Back to the cache at once: the cache orders reuse on the legacy default stream,
+    // whose work waits for this blocking stream's, and the sorted keys' reader follows on
+    // this stream.
+    scratch().deallocate(tmp, bytes);
     cuda_check(e, "cub::DeviceRadixSort");
     return buf.Current();
   }

@@ -41,6 +41,8 @@ struct OmpBackend {
   template <class T>
   using vector = thrust::omp::vector<T>;
   static auto policy() { return thrust::omp::par; }
+  /// The exchange's algorithms: the same threads (the CUDA backend gives them a stream).
+  static auto exchange_policy() { return thrust::omp::par; }
   /// Backend memory is host memory: MPI reads it directly and staging copies are skipped.
   static constexpr bool memory_is_host = true;
 
@@ -51,6 +53,7 @@ struct OmpBackend {
       if (bytes > buf_.size()) buf_.resize(bytes);
       return buf_.data();
     }
+    std::size_t bytes() const { return buf_.capacity(); }
 
    private:
     std::vector<char> buf_;

@@ -25,6 +25,7 @@
 #include <thrust/sort.h>
 #include <thrust/transform.h>
 
+#include "drift/buffer_policy.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
 #include "drift/node_peers.hpp"
@@ -182,6 +183,8 @@ class Migrator {
     ++stats_.exchanges;
     stats_.sent += std::int64_t(nl);
     stats_.received += std::int64_t(nr);
+    stats_.buffer_bytes = std::int64_t(buffer_bytes());
+    stats_.buffer_bytes_peak = std::max(stats_.buffer_bytes_peak, stats_.buffer_bytes);
   }
 
   const MigrationStats& stats() const { return stats_; }
@@ -192,7 +195,7 @@ class Migrator {
   /// Packs the leavers into the send buffer by owner, then slot (writing *nl and the
   /// owners' offsets in dev_offsets_), and makes their slots holes.
   Packed* pack(ParticleStore<Real, Backend>& s, std::int64_t leavers, bool collected, std::size_t* nl_out) {
-    const auto pol = Backend::policy();
+    const auto pol = Backend::exchange_policy();
     const std::size_t n = s.slots();
     auto d = s.dest.begin();
     TraceSpan whole("pack");
@@ -204,7 +207,7 @@ class Migrator {
       // Sorted keys order the leavers by owner and, within an owner, by slot: the order
       // of the stable sort below, so both ways give the same runs. Owners take the
       // key's bits from 32 up to the last rank's width.
-      if (keys_alt_.size() < nl) keys_alt_.resize(keys_.size());
+      if (keys_alt_.size() < nl) keys_alt_.resize(keys_.size());  // room for keys_ in full
       const std::uint64_t* sorted = nullptr;
       {
         TraceSpan t("pack: sort the collected keys");
@@ -219,6 +222,8 @@ class Migrator {
                                                 raw(s.id), raw(s.dest), send, raw(dev_offsets_)});
     } else if (nl) {
       TraceSpan t("pack: scan, sort and gather the leavers");
+      fit_buffer(leaver_idx_, nl);
+      fit_buffer(leaver_dest_, nl);
       leaver_idx_.resize(nl);
       leaver_dest_.resize(nl);
       thrust::copy_if(pol, thrust::counting_iterator<std::uint32_t>(0),
@@ -240,9 +245,10 @@ class Migrator {
     }
     s.holes += std::int64_t(nl);
     // Room for twice this exchange's leavers next time (the advance collects into it).
-    if (keys_.size() < 2 * nl) {
+    if (keys_.size() < 2 * nl || buffer_oversized(keys_.capacity(), 2 * nl)) {
       TraceSpan t("pack: room for the next keys");
-      keys_.resize(2 * nl);
+      fit_buffer(keys_, 2 * nl);
+      if (buffer_oversized(keys_alt_.capacity(), keys_.size())) vec<std::uint64_t>().swap(keys_alt_);
     }
     *nl_out = nl;
     return send;
@@ -286,8 +292,9 @@ class Migrator {
     }
     {
       TraceSpan t("mpi: room for the arrivals");
-      // The buffers only grow: a resize past the last size would fill the new tail first.
-      if (recv_.size() < nr) recv_.resize(nr);
+      // Kept from exchange to exchange (buffer_policy.hpp): a resize to each exchange's
+      // size would fill the new tail first.
+      fit_buffer(recv_, nr);
       recv_host_ =
           !gpu_aware_ && nr ? static_cast<Packed*>(recv_host_buffer_.reserve(nr * sizeof(Packed))) : nullptr;
     }
@@ -331,10 +338,18 @@ class Migrator {
       s.resize(base + nr, rank_);
     }
     TraceSpan t("unpack: write the arrivals");
-    thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+    thrust::for_each(Backend::exchange_policy(), thrust::counting_iterator<std::size_t>(0),
                      thrust::counting_iterator<std::size_t>(nr),
                      detail::UnpackOne<Real>{raw(recv_), raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id),
                                              raw(s.dest), base, rank_});
+  }
+
+  /// Device and pinned host memory the exchange holds now.
+  std::size_t buffer_bytes() const {
+    return (keys_.capacity() + keys_alt_.capacity()) * sizeof(std::uint64_t) +
+           (leaver_idx_.capacity() + leaver_dest_.capacity() + dev_offsets_.capacity()) * sizeof(int) +
+           (send_.capacity() + recv_.capacity()) * sizeof(Packed) + send_host_.bytes() +
+           recv_host_buffer_.bytes() + (node_ ? node_->buffer_bytes() : 0);
   }
 
   int send_count(int r) const { return send_info_[2 * std::size_t(r)]; }
@@ -345,7 +360,7 @@ class Migrator {
   /// The buffer the leavers are packed into: the node copies' exported one when on.
   Packed* send_buffer(std::size_t n) {
     if (node_) return node_->begin(n);
-    if (send_.size() < n) send_.resize(n);
+    fit_buffer(send_, n);
     return raw(send_);
   }
 

@@ -24,6 +24,7 @@
 #include <utility>
 #include <vector>
 
+#include "drift/buffer_policy.hpp"
 #include "drift/error.hpp"
 #include "drift/particles.hpp"
 #include "drift/timers.hpp"
@@ -157,7 +158,8 @@ class NodePeers {
   }
 
   /// Starts an exchange: room for `n` elements in this exchange's send buffer (null when
-  /// n is 0 and the buffer was never needed).
+  /// n is 0 and the buffer was never needed). A buffer too small or oversized
+  /// (buffer_policy.hpp) is replaced.
   T* begin(std::size_t n) {
     ++exchange_;
     // Buffers replaced two exchanges ago are mapped by nobody now.
@@ -167,10 +169,10 @@ class NodePeers {
     }
     const int s = int(exchange_ % 2);
     auto& buf = slot_[s];
-    if (n > buf.size()) {
-      TraceSpan t("node copies: a larger send buffer");
+    if (n > buf.size() || buffer_oversized(buf.size(), n)) {
+      TraceSpan t("node copies: a new send buffer");
       if (buf.size()) retired_.push_back({std::move(buf), exchange_});
-      buf = vec<T>(n + n / 2);
+      buf = vec<T>(std::max<std::size_t>(n + n / 2, 1));
       if (!PM::export_handle(raw(buf), &handle_[s]))
         throw Error("node copies: cannot export the exchange buffer to the node's other ranks", 3);
       generation_[s] = ++generations_;
@@ -218,6 +220,13 @@ class NodePeers {
 
   /// Waits for the queued copies.
   void wait() { PM::wait(); }
+
+  /// Device memory held in send buffers, the retired ones included.
+  std::size_t buffer_bytes() const {
+    std::size_t n = slot_[0].capacity() + slot_[1].capacity();
+    for (const auto& r : retired_) n += r.buffer.capacity();
+    return n * sizeof(T);
+  }
 
  private:
   struct Record {
