@@ -327,6 +327,23 @@ TEST_F(Cli, NodeCopiesNeedDeviceBuffers) {
   expect_bad("--set migration.node_copy=ipc",
              "key 'migration.node_copy' must be one of \"auto\", \"on\", \"off\" (got \"ipc\")");
 }
+// DRIFT_TRACE: the phases and the exchange's steps, by rank; nothing without it.
+TEST_F(Cli, TraceNamesThePhasesAndTheExchangeStepsOfEveryRank) {
+  write(scene_,
+        "[particles]\ncount = 2000\ndistribution = \"uniform\"\n[domain]\nboundary = \"periodic\"\n"
+        "[field]\ntype = \"uniform\"\nu = 1.0\nv = 1.0\n[time]\ndt = 0.01\nsteps = 3\n");
+  const std::string run = std::string(MPIEXEC) + " --oversubscribe -np 2 " + DRIFT_BIN + " run " + scene_ +
+                          " --backend omp --out " + out();
+  const Result traced = shell("DRIFT_TRACE=0 " + run);
+  ASSERT_EQ(traced.code, 0) << traced.output;
+  for (const char* line : {"drift trace: rank 0: phase integrate: ", "drift trace: rank 1: phase integrate: ",
+                           "drift trace: rank 1: phase mpi: ", "drift trace: rank 0: pack: ",
+                           "drift trace: rank 1: mpi: counts (alltoall): "})
+    EXPECT_NE(traced.output.find(line), std::string::npos) << "no '" << line << "' in:\n" << traced.output;
+  const Result quiet = shell("env -u DRIFT_TRACE " + run + "2");
+  ASSERT_EQ(quiet.code, 0) << quiet.output;
+  EXPECT_EQ(quiet.output.find("drift trace"), std::string::npos) << quiet.output;
+}
 TEST_F(Cli, MalformedToml) {
   write(scene_, "[time\ndt = 1\n");
   expect_bad("", scene_ + ":1:");
