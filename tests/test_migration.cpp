@@ -407,8 +407,8 @@ TEST(Migration, BuffersShrinkBackAfterABigExchange) {
     mpi.exchange(b, round % 2 == 1, t);
     if (copies) expect_same_store(a, b, round);
     if (round == 0) {
-      EXPECT_GT(std::size_t(mpi.stats().buffer_bytes), n * sizeof(PackedParticle<double>));
-      if (copies) EXPECT_GT(std::size_t(nodes.stats().buffer_bytes), n * sizeof(PackedParticle<double>));
+      EXPECT_GT(std::size_t(mpi.stats().buffer_bytes), n * PackedRecord<double>{false}.bytes());
+      if (copies) EXPECT_GT(std::size_t(nodes.stats().buffer_bytes), n * PackedRecord<double>{false}.bytes());
     }
   }
   long long live = b.live(), total = 0, total_before = before;

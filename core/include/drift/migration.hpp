@@ -41,12 +41,17 @@ struct IsLeaver {
   DRIFT_INLINE bool operator()(int d) const { return d != rank && d != kHole; }
 };
 
+/// Packs slot idx[k] into record k (the scan's way).
 template <class Real>
 struct PackOne {
+  const std::uint32_t* idx;
   const Real *x, *y, *cx, *cy;  ///< cx, cy null without compensation
   const std::uint64_t* id;
-  DRIFT_INLINE PackedParticle<Real> operator()(std::uint32_t i) const {
-    return {x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]};
+  PackedRecord<Real> rec;
+  std::uint64_t* out;
+  DRIFT_INLINE void operator()(std::size_t k) const {
+    const std::uint32_t i = idx[k];
+    rec.put(out, k, x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]);
   }
 };
 
@@ -60,13 +65,14 @@ struct PackSorted {
   const Real *x, *y, *cx, *cy;  ///< cx, cy null without compensation
   const std::uint64_t* id;
   int* dest;
-  PackedParticle<Real>* out;
+  PackedRecord<Real> rec;
+  std::uint64_t* out;
   int* offsets;
   DRIFT_INLINE void operator()(std::size_t k) const {
     const std::uint64_t key = keys[k];
     const std::uint32_t i = std::uint32_t(key);
     const int d = int(key >> 32);
-    out[k] = {x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]};
+    rec.put(out, k, x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]);
     dest[i] = kHole;
     const int before = k == 0 ? -1 : int(keys[k - 1] >> 32);
     for (int r = before + 1; r <= d; ++r) offsets[r] = int(k);
@@ -77,21 +83,24 @@ struct PackSorted {
 
 template <class Real>
 struct UnpackOne {
-  const PackedParticle<Real>* in;
+  const std::uint64_t* in;
+  PackedRecord<Real> rec;
   Real *x, *y, *cx, *cy;  ///< cx, cy null without compensation
   std::uint64_t* id;
   int* dest;
   std::size_t base;
   int rank;
   DRIFT_INLINE void operator()(std::size_t i) const {
-    const PackedParticle<Real> p = in[i];
-    x[base + i] = p.x;
-    y[base + i] = p.y;
+    Real px, py, pcx = 0, pcy = 0;
+    std::uint64_t pid;
+    rec.get(in, i, &px, &py, &pcx, &pcy, &pid);
+    x[base + i] = px;
+    y[base + i] = py;
     if (cx) {
-      cx[base + i] = p.cx;
-      cy[base + i] = p.cy;
+      cx[base + i] = pcx;
+      cy[base + i] = pcy;
     }
-    id[base + i] = p.id;
+    id[base + i] = pid;
     dest[base + i] = rank;
   }
 };
@@ -104,7 +113,8 @@ class Migrator {
  public:
   template <class T>
   using vec = typename Backend::template vector<T>;
-  using Packed = PackedParticle<Real>;
+  using Word = std::uint64_t;
+  using Record = PackedRecord<Real>;
 
   /// `comm` is the engine's own communicator (collective); `gpu_aware` hands device
   /// buffers to MPI; `node_copy` says whether the ranks of one node copy each other's
@@ -122,18 +132,23 @@ class Migrator {
     stats_.gpu_aware = gpu_aware && !Backend::memory_is_host;
     if constexpr (has_peer_memory<Backend>) {
       if (node_copy == NodeCopy::on || (node_copy == NodeCopy::auto_ && !gpu_aware)) {
-        node_ = std::make_unique<NodePeers<Packed, Backend>>(comm_, node_copy == NodeCopy::on);
+        node_ = std::make_unique<NodePeers<Word, Backend>>(comm_, node_copy == NodeCopy::on);
         if (!node_->enabled()) node_.reset();
       }
     } else if (node_copy == NodeCopy::on) {
       throw Error("migration.node_copy = \"on\" needs the CUDA backend (device buffers to copy)", 2);
     }
     stats_.node_copy = bool(node_);
-    // Last: a constructor that throws above runs no destructor to free the type.
-    MPI_Type_contiguous(int(sizeof(Packed)), MPI_BYTE, &type_);
-    MPI_Type_commit(&type_);
+    // Last: a constructor that throws above runs no destructor to free the types.
+    for (int c = 0; c < 2; ++c) {
+      MPI_Type_contiguous(int(Record{c == 1}.bytes()), MPI_BYTE, &type_[c]);
+      MPI_Type_commit(&type_[c]);
+    }
   }
-  ~Migrator() { MPI_Type_free(&type_); }
+  ~Migrator() {
+    MPI_Type_free(&type_[0]);
+    MPI_Type_free(&type_[1]);
+  }
   Migrator(const Migrator&) = delete;
   Migrator& operator=(const Migrator&) = delete;
 
@@ -153,7 +168,8 @@ class Migrator {
   void exchange(ParticleStore<Real, Backend>& s, bool compact, PhaseTimers& timers, std::int64_t leavers = -1,
                 bool collected = false) {
     std::size_t nl = 0, nr = 0;
-    Packed* send = nullptr;
+    rec_ = Record{s.compensated};
+    Word* send = nullptr;
     {
       ScopedPhase t(timers, Phase::pack);
       send = pack(s, leavers, collected, &nl);
@@ -173,7 +189,8 @@ class Migrator {
     if (recv_host_) {
       ScopedPhase t(timers, Phase::transfer);
       for_each_remote_run(recv_offsets_, [&](int a, int b) {
-        Backend::copy_to_device(raw(recv_) + a, recv_host_ + a, std::size_t(b - a) * sizeof(Packed));
+        Backend::copy_to_device(raw(recv_) + words(a), recv_host_ + words(a),
+                                std::size_t(b - a) * rec_.bytes());
       });
     }
     {
@@ -194,7 +211,7 @@ class Migrator {
 
   /// Packs the leavers into the send buffer by owner, then slot (writing *nl and the
   /// owners' offsets in dev_offsets_), and makes their slots holes.
-  Packed* pack(ParticleStore<Real, Backend>& s, std::int64_t leavers, bool collected, std::size_t* nl_out) {
+  Word* pack(ParticleStore<Real, Backend>& s, std::int64_t leavers, bool collected, std::size_t* nl_out) {
     const auto pol = Backend::exchange_policy();
     const std::size_t n = s.slots();
     auto d = s.dest.begin();
@@ -202,7 +219,7 @@ class Migrator {
     const std::size_t nl = leavers >= 0
                                ? std::size_t(leavers)
                                : std::size_t(thrust::count_if(pol, d, d + n, detail::IsLeaver{rank_}));
-    Packed* send = nullptr;
+    Word* send = nullptr;
     if (nl && collected && leavers >= 0 && nl <= keys_.size()) {
       // Sorted keys order the leavers by owner and, within an owner, by slot: the order
       // of the stable sort below, so both ways give the same runs. Owners take the
@@ -219,7 +236,7 @@ class Migrator {
       thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0),
                        thrust::counting_iterator<std::size_t>(nl),
                        detail::PackSorted<Real>{sorted, nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
-                                                raw(s.id), raw(s.dest), send, raw(dev_offsets_)});
+                                                raw(s.id), raw(s.dest), rec_, send, raw(dev_offsets_)});
     } else if (nl) {
       TraceSpan t("pack: scan, sort and gather the leavers");
       fit_buffer(leaver_idx_, nl);
@@ -233,8 +250,10 @@ class Migrator {
       // Stable: leavers keep storage order within a destination, so runs are reproducible.
       thrust::stable_sort_by_key(pol, leaver_dest_.begin(), leaver_dest_.end(), leaver_idx_.begin());
       send = send_buffer(nl);
-      thrust::transform(pol, leaver_idx_.begin(), leaver_idx_.end(), send,
-                        detail::PackOne<Real>{raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id)});
+      thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0),
+                       thrust::counting_iterator<std::size_t>(nl),
+                       detail::PackOne<Real>{raw(leaver_idx_), raw(s.x), raw(s.y), comp_x(s), comp_y(s),
+                                             raw(s.id), rec_, send});
       thrust::fill(pol, thrust::make_permutation_iterator(d, leaver_idx_.begin()),
                    thrust::make_permutation_iterator(d, leaver_idx_.end()), kHole);
       dev_offsets_.resize(size_ + 1);
@@ -256,7 +275,7 @@ class Migrator {
 
   /// The owners' offsets to the host, and the runs for ranks reached through MPI into
   /// pinned host memory unless MPI takes device memory (send_stage_ is what MPI sends from).
-  void stage_sends(const Packed* send, std::size_t nl) {
+  void stage_sends(const Word* send, std::size_t nl) {
     if (nl)
       Backend::copy_to_host(offsets_.data(), raw(dev_offsets_), sizeof(int) * (size_ + 1));
     else
@@ -264,9 +283,9 @@ class Migrator {
     send_stage_ = send;
     if (!gpu_aware_ && nl) {
       TraceSpan t("transfer: stage the sends");
-      Packed* h = static_cast<Packed*>(send_host_.reserve(nl * sizeof(Packed)));
+      Word* h = static_cast<Word*>(send_host_.reserve(nl * rec_.bytes()));
       for_each_remote_run(offsets_, [&](int a, int b) {
-        Backend::copy_to_host(h + a, send + a, std::size_t(b - a) * sizeof(Packed));
+        Backend::copy_to_host(h + words(a), send + words(a), std::size_t(b - a) * rec_.bytes());
       });
       send_stage_ = h;
     }
@@ -294,28 +313,29 @@ class Migrator {
       TraceSpan t("mpi: room for the arrivals");
       // Kept from exchange to exchange (buffer_policy.hpp): a resize to each exchange's
       // size would fill the new tail first.
-      fit_buffer(recv_, nr);
+      fit_buffer(recv_, words(nr));
       recv_host_ =
-          !gpu_aware_ && nr ? static_cast<Packed*>(recv_host_buffer_.reserve(nr * sizeof(Packed))) : nullptr;
+          !gpu_aware_ && nr ? static_cast<Word*>(recv_host_buffer_.reserve(nr * rec_.bytes())) : nullptr;
     }
-    Packed* recv_ptr = recv_host_ ? recv_host_ : raw(recv_);
+    Word* recv_ptr = recv_host_ ? recv_host_ : raw(recv_);
+    const MPI_Datatype type = type_[rec_.compensated ? 1 : 0];
     requests_.clear();
     for (int r = 0; r < size_; ++r) {
       const int c = recv_count(r);
       if (!c) continue;
       if (by_node_copy(r)) {
-        node_->copy_from(r, std::size_t(recv_info_[2 * std::size_t(r) + 1]), std::size_t(c),
-                         raw(recv_) + recv_offsets_[r]);
+        node_->copy_from(r, words(recv_info_[2 * std::size_t(r) + 1]), words(c),
+                         raw(recv_) + words(recv_offsets_[r]));
         ++stats_.node_copies;
       } else {
         requests_.emplace_back();
-        MPI_Irecv(recv_ptr + recv_offsets_[r], c, type_, r, kTag, comm_, &requests_.back());
+        MPI_Irecv(recv_ptr + words(recv_offsets_[r]), c, type, r, kTag, comm_, &requests_.back());
       }
     }
     for (int r = 0; r < size_; ++r)
       if (send_count(r) && !by_node_copy(r)) {
         requests_.emplace_back();
-        MPI_Isend(send_stage_ + offsets_[r], send_count(r), type_, r, kTag, comm_, &requests_.back());
+        MPI_Isend(send_stage_ + words(offsets_[r]), send_count(r), type, r, kTag, comm_, &requests_.back());
         ++stats_.messages;
       }
     {
@@ -340,27 +360,31 @@ class Migrator {
     TraceSpan t("unpack: write the arrivals");
     thrust::for_each(Backend::exchange_policy(), thrust::counting_iterator<std::size_t>(0),
                      thrust::counting_iterator<std::size_t>(nr),
-                     detail::UnpackOne<Real>{raw(recv_), raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id),
-                                             raw(s.dest), base, rank_});
+                     detail::UnpackOne<Real>{raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
+                                             raw(s.id), raw(s.dest), base, rank_});
   }
 
   /// Device and pinned host memory the exchange holds now.
   std::size_t buffer_bytes() const {
     return (keys_.capacity() + keys_alt_.capacity()) * sizeof(std::uint64_t) +
            (leaver_idx_.capacity() + leaver_dest_.capacity() + dev_offsets_.capacity()) * sizeof(int) +
-           (send_.capacity() + recv_.capacity()) * sizeof(Packed) + send_host_.bytes() +
+           (send_.capacity() + recv_.capacity()) * sizeof(Word) + send_host_.bytes() +
            recv_host_buffer_.bytes() + (node_ ? node_->buffer_bytes() : 0);
   }
+
+  /// Words of `n` records.
+  std::size_t words(std::size_t n) const { return n * std::size_t(rec_.words()); }
+  std::size_t words(int n) const { return words(std::size_t(n)); }
 
   int send_count(int r) const { return send_info_[2 * std::size_t(r)]; }
   int recv_count(int r) const { return recv_info_[2 * std::size_t(r)]; }
   /// Whether rank r's runs go by node copies rather than MPI.
   bool by_node_copy(int r) const { return node_ && node_->local(r); }
 
-  /// The buffer the leavers are packed into: the node copies' exported one when on.
-  Packed* send_buffer(std::size_t n) {
-    if (node_) return node_->begin(n);
-    fit_buffer(send_, n);
+  /// The buffer the `n` leavers are packed into: the node copies' exported one when on.
+  Word* send_buffer(std::size_t n) {
+    if (node_) return node_->begin(words(n));
+    fit_buffer(send_, words(n));
     return raw(send_);
   }
 
@@ -384,17 +408,18 @@ class Migrator {
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1;
   bool gpu_aware_;
-  MPI_Datatype type_;
-  int owner_bits_ = 1;  ///< bits of the largest rank (at least 1)
+  MPI_Datatype type_[2];  ///< one record without and one with compensation
+  int owner_bits_ = 1;    ///< bits of the largest rank (at least 1)
   vec<std::uint64_t> keys_ = vec<std::uint64_t>(4096), keys_alt_;
   vec<std::uint32_t> leaver_idx_;
   vec<int> leaver_dest_, dev_offsets_;
-  vec<Packed> send_, recv_;
+  vec<Word> send_, recv_;  ///< records of rec_.words() words
   typename Backend::HostBuffer send_host_, recv_host_buffer_;
-  Packed* recv_host_ = nullptr;  ///< this exchange's staged arrivals (null: none, or MPI takes device memory)
+  Word* recv_host_ = nullptr;  ///< this exchange's staged arrivals (null: none, or MPI takes device memory)
   std::vector<int> send_info_, recv_info_, offsets_, recv_offsets_;  ///< info: (count, offset) pairs
-  const Packed* send_stage_ = nullptr;
-  std::unique_ptr<NodePeers<Packed, Backend>> node_;
+  const Word* send_stage_ = nullptr;
+  std::unique_ptr<NodePeers<Word, Backend>> node_;
+  Record rec_{};  ///< this exchange's record layout
   std::vector<MPI_Request> requests_;
   MigrationStats stats_;
 };

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <climits>
 #include <cstdint>
+#include <cstring>
 #include <string>
 
 #include <thrust/iterator/zip_iterator.h>
@@ -27,12 +28,40 @@ auto raw(V& v) {
 /// Destination flag of an empty slot: larger than any rank (paper §2).
 constexpr int kHole = INT_MAX;
 
-/// One particle as it travels between ranks (cx, cy: its position's compensation, 0
-/// unless the run compensates).
+/// One particle as it travels between ranks, in whole 8-byte words: x and y, then cx and
+/// cy (its position's compensation) only when the run compensates, then the id. Float32
+/// positions share words: a record is 3 or 5 words in float64, 2 or 3 in float32.
 template <class Real>
-struct PackedParticle {
-  Real x, y, cx, cy;
-  std::uint64_t id;
+struct PackedRecord {
+  using Word = std::uint64_t;
+  bool compensated = false;
+
+  DRIFT_INLINE int reals() const { return compensated ? 4 : 2; }
+  /// Words per particle.
+  DRIFT_INLINE int words() const { return int((reals() * sizeof(Real) + 7) / 8) + 1; }
+  std::size_t bytes() const { return std::size_t(words()) * sizeof(Word); }
+
+  /// Writes particle k of a buffer of records.
+  DRIFT_INLINE void put(Word* buf, std::size_t k, Real x, Real y, Real cx, Real cy, std::uint64_t id) const {
+    Word* r = buf + k * std::size_t(words());
+    const Real v[4] = {x, y, cx, cy};
+    std::memcpy(r, v, std::size_t(reals()) * sizeof(Real));
+    r[words() - 1] = id;
+  }
+  /// Reads particle k (cx, cy untouched unless compensated).
+  DRIFT_INLINE void get(const Word* buf, std::size_t k, Real* x, Real* y, Real* cx, Real* cy,
+                        std::uint64_t* id) const {
+    const Word* r = buf + k * std::size_t(words());
+    Real v[4];
+    std::memcpy(v, r, std::size_t(reals()) * sizeof(Real));
+    *x = v[0];
+    *y = v[1];
+    if (compensated) {
+      *cx = v[2];
+      *cy = v[3];
+    }
+    *id = r[words() - 1];
+  }
 };
 
 template <class Real, class Backend>
