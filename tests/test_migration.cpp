@@ -408,7 +408,9 @@ TEST(Migration, BuffersShrinkBackAfterABigExchange) {
     if (copies) expect_same_store(a, b, round);
     if (round == 0) {
       EXPECT_GT(std::size_t(mpi.stats().buffer_bytes), n * PackedRecord<double>{false}.bytes());
-      if (copies) EXPECT_GT(std::size_t(nodes.stats().buffer_bytes), n * PackedRecord<double>{false}.bytes());
+      if (copies) {
+        EXPECT_GT(std::size_t(nodes.stats().buffer_bytes), n * PackedRecord<double>{false}.bytes());
+      }
     }
   }
   long long live = b.live(), total = 0, total_before = before;
@@ -418,9 +420,10 @@ TEST(Migration, BuffersShrinkBackAfterABigExchange) {
   // Two exchanges replace both node-copy buffers; the replaced ones are freed two later.
   EXPECT_LT(mpi.stats().buffer_bytes * 20, mpi.stats().buffer_bytes_peak)
       << mpi.stats().buffer_bytes << " bytes held after a peak of " << mpi.stats().buffer_bytes_peak;
-  if (copies)
+  if (copies) {
     EXPECT_LT(nodes.stats().buffer_bytes * 20, nodes.stats().buffer_bytes_peak)
         << nodes.stats().buffer_bytes << " bytes held after a peak of " << nodes.stats().buffer_bytes_peak;
+  }
 }
 
 TEST(Communicator, EngineUsesItsOwnDuplicate) {
