@@ -164,6 +164,9 @@ struct CudaBackend {
   static auto policy() { return thrust::cuda::par(scratch()); }
   /// The same on exchange_stream(), for the exchange's kernels.
   static auto exchange_policy() { return thrust::cuda::par(scratch()).on(exchange_stream()); }
+  /// exchange_policy() without the wait at the end of each algorithm: for a kernel whose
+  /// results a following copy (on the legacy default stream, which waits for this one) reads.
+  static auto exchange_policy_nosync() { return thrust::cuda::par_nosync(scratch()).on(exchange_stream()); }
   /// The stream of the exchange's kernels (sorting, packing and unpacking the leavers): the
   /// device's highest priority. On a GPU shared by several ranks (CUDA MPS) the block
   /// scheduler then dispatches these few small kernels ahead of the other ranks' pending

@@ -43,6 +43,7 @@ struct OmpBackend {
   static auto policy() { return thrust::omp::par; }
   /// The exchange's algorithms: the same threads (the CUDA backend gives them a stream).
   static auto exchange_policy() { return thrust::omp::par; }
+  static auto exchange_policy_nosync() { return thrust::omp::par; }
   /// Backend memory is host memory: MPI reads it directly and staging copies are skipped.
   static constexpr bool memory_is_host = true;
 

@@ -210,7 +210,7 @@ class Migrator {
   static constexpr int kTag = 7101;
 
   /// Packs the leavers into the send buffer by owner, then slot (writing *nl and the
-  /// owners' offsets in dev_offsets_), and makes their slots holes.
+  /// owners' offsets in offsets_), and makes their slots holes.
   Word* pack(ParticleStore<Real, Backend>& s, std::int64_t leavers, bool collected, std::size_t* nl_out) {
     const auto pol = Backend::exchange_policy();
     const std::size_t n = s.slots();
@@ -233,7 +233,8 @@ class Migrator {
       send = send_buffer(nl);
       dev_offsets_.resize(size_ + 1);
       TraceSpan t("pack: gather the leavers");
-      thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0),
+      // Not waited for here: the copy of the offsets below waits for it.
+      thrust::for_each(Backend::exchange_policy_nosync(), thrust::counting_iterator<std::size_t>(0),
                        thrust::counting_iterator<std::size_t>(nl),
                        detail::PackSorted<Real>{sorted, nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
                                                 raw(s.id), raw(s.dest), rec_, send, raw(dev_offsets_)});
@@ -262,6 +263,11 @@ class Migrator {
     } else {
       send = send_buffer(0);  // node copies count every exchange
     }
+    // The owners' offsets to the host: this copy waits for the packing kernel too.
+    if (nl)
+      Backend::copy_to_host(offsets_.data(), raw(dev_offsets_), sizeof(int) * (size_ + 1));
+    else
+      std::fill(offsets_.begin(), offsets_.end(), 0);
     s.holes += std::int64_t(nl);
     // Room for twice this exchange's leavers next time (the advance collects into it).
     if (keys_.size() < 2 * nl || buffer_oversized(keys_.capacity(), 2 * nl)) {
@@ -273,13 +279,9 @@ class Migrator {
     return send;
   }
 
-  /// The owners' offsets to the host, and the runs for ranks reached through MPI into
-  /// pinned host memory unless MPI takes device memory (send_stage_ is what MPI sends from).
+  /// The runs for ranks reached through MPI into pinned host memory unless MPI takes
+  /// device memory (send_stage_ is what MPI sends from).
   void stage_sends(const Word* send, std::size_t nl) {
-    if (nl)
-      Backend::copy_to_host(offsets_.data(), raw(dev_offsets_), sizeof(int) * (size_ + 1));
-    else
-      std::fill(offsets_.begin(), offsets_.end(), 0);
     send_stage_ = send;
     if (!gpu_aware_ && nl) {
       TraceSpan t("transfer: stage the sends");
