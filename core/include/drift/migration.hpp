@@ -176,7 +176,7 @@ class Migrator {
     }
     {
       ScopedPhase t(timers, Phase::transfer);
-      stage_sends(send, nl);
+      stage_sends(send);
     }
     if (compact) {
       ScopedPhase t(timers, Phase::resort);
@@ -281,11 +281,14 @@ class Migrator {
 
   /// The runs for ranks reached through MPI into pinned host memory unless MPI takes
   /// device memory (send_stage_ is what MPI sends from).
-  void stage_sends(const Word* send, std::size_t nl) {
+  void stage_sends(const Word* send) {
     send_stage_ = send;
-    if (!gpu_aware_ && nl) {
+    // Staged up to the end of the last run that goes through MPI: nothing when node
+    // copies carry them all.
+    const std::size_t end = remote_end(offsets_);
+    if (!gpu_aware_ && end) {
       TraceSpan t("transfer: stage the sends");
-      Word* h = static_cast<Word*>(send_host_.reserve(nl * rec_.bytes()));
+      Word* h = static_cast<Word*>(send_host_.reserve(end * rec_.bytes()));
       for_each_remote_run(offsets_, [&](int a, int b) {
         Backend::copy_to_host(h + words(a), send + words(a), std::size_t(b - a) * rec_.bytes());
       });
@@ -316,8 +319,9 @@ class Migrator {
       // Kept from exchange to exchange (buffer_policy.hpp): a resize to each exchange's
       // size would fill the new tail first.
       fit_buffer(recv_, words(nr));
+      const std::size_t end = remote_end(recv_offsets_);  // as for the sends
       recv_host_ =
-          !gpu_aware_ && nr ? static_cast<Word*>(recv_host_buffer_.reserve(nr * rec_.bytes())) : nullptr;
+          !gpu_aware_ && end ? static_cast<Word*>(recv_host_buffer_.reserve(end * rec_.bytes())) : nullptr;
     }
     Word* recv_ptr = recv_host_ ? recv_host_ : raw(recv_);
     const MPI_Datatype type = type_[rec_.compensated ? 1 : 0];
@@ -403,6 +407,12 @@ class Migrator {
         first = -1;
       }
     }
+  }
+  /// Where the last run through MPI (for_each_remote_run) ends; 0 when there is none.
+  std::size_t remote_end(const std::vector<int>& offsets) const {
+    std::size_t end = 0;
+    for_each_remote_run(offsets, [&](int, int b) { end = std::max(end, std::size_t(b)); });
+    return end;
   }
   static Real* comp_x(ParticleStore<Real, Backend>& s) { return s.compensated ? raw(s.cx) : nullptr; }
   static Real* comp_y(ParticleStore<Real, Backend>& s) { return s.compensated ? raw(s.cy) : nullptr; }
