@@ -162,26 +162,9 @@ struct CudaBackend {
   using vector = thrust::cuda::vector<T>;
   /// Thrust's CUDA system with cached scratch memory (cuda_detail::ScratchAllocator).
   static auto policy() { return thrust::cuda::par(scratch()); }
-  /// The same on exchange_stream(), for the exchange's kernels.
-  static auto exchange_policy() { return thrust::cuda::par(scratch()).on(exchange_stream()); }
-  /// exchange_policy() without the wait at the end of each algorithm: for a kernel whose
-  /// results a following copy (on the legacy default stream, which waits for this one) reads.
-  static auto exchange_policy_nosync() { return thrust::cuda::par_nosync(scratch()).on(exchange_stream()); }
-  /// The stream of the exchange's kernels (sorting, packing and unpacking the leavers): the
-  /// device's highest priority. On a GPU shared by several ranks (CUDA MPS) the block
-  /// scheduler then dispatches these few small kernels ahead of the other ranks' pending
-  /// advance blocks, rather than after them. A blocking stream: its work is ordered with the
-  /// legacy default stream's, which everything else uses.
-  static cudaStream_t exchange_stream() {
-    static cudaStream_t s = [] {
-      int least = 0, greatest = 0;
-      cudaStream_t st = nullptr;
-      cuda_check(cudaDeviceGetStreamPriorityRange(&least, &greatest), "cudaDeviceGetStreamPriorityRange");
-      cuda_check(cudaStreamCreateWithPriority(&st, cudaStreamDefault, greatest), "cudaStreamCreateWithPriority");
-      return st;  // never destroyed: it lives as long as the process's context
-    }();
-    return s;
-  }
+  /// policy() without the wait at the end of each algorithm: for a kernel whose results a
+  /// copy that follows on the same (default) stream reads.
+  static auto policy_nosync() { return thrust::cuda::par_nosync(scratch()); }
   static constexpr bool memory_is_host = false;
 
   /// Pinned (page-locked) host staging buffer for MPI: one D->H and one H->D copy per exchange.
@@ -298,20 +281,16 @@ struct CudaBackend {
   }
 
   /// Sorts keys[0, n) by their bits [0, end_bit) (the rest must be zero) with CUB's radix
-  /// sort on exchange_stream(), one pass per 8 bits rather than 8 for a whole 64-bit key;
+  /// sort, one pass per 8 bits rather than 8 for a whole 64-bit key;
   /// `alt` is room for n more. Returns where the sorted keys are: `keys` or `alt`.
   static const std::uint64_t* sort_keys(std::uint64_t* keys, std::uint64_t* alt, std::size_t n, int end_bit) {
     cub::DoubleBuffer<std::uint64_t> buf(keys, alt);
     std::size_t bytes = 0;
     const auto num = static_cast<std::int64_t>(n);
-    cuda_check(cub::DeviceRadixSort::SortKeys(nullptr, bytes, buf, num, 0, end_bit, exchange_stream()),
-               "cub::DeviceRadixSort");
+    cuda_check(cub::DeviceRadixSort::SortKeys(nullptr, bytes, buf, num, 0, end_bit), "cub::DeviceRadixSort");
     char* tmp = scratch().allocate(std::ptrdiff_t(bytes));
-    const cudaError_t e = cub::DeviceRadixSort::SortKeys(tmp, bytes, buf, num, 0, end_bit, exchange_stream());
-    // Back to the cache at once: the cache orders reuse on the legacy default stream,
-    // whose work waits for this blocking stream's, and the sorted keys' reader follows on
-    // this stream.
-    scratch().deallocate(tmp, bytes);
+    const cudaError_t e = cub::DeviceRadixSort::SortKeys(tmp, bytes, buf, num, 0, end_bit);
+    scratch().deallocate(tmp, bytes);  // stream-ordered: whoever reuses it runs after the sort
     cuda_check(e, "cub::DeviceRadixSort");
     return buf.Current();
   }

@@ -41,9 +41,8 @@ struct OmpBackend {
   template <class T>
   using vector = thrust::omp::vector<T>;
   static auto policy() { return thrust::omp::par; }
-  /// The exchange's algorithms: the same threads (the CUDA backend gives them a stream).
-  static auto exchange_policy() { return thrust::omp::par; }
-  static auto exchange_policy_nosync() { return thrust::omp::par; }
+  /// The same: the host's algorithms end when they return.
+  static auto policy_nosync() { return thrust::omp::par; }
   /// Backend memory is host memory: MPI reads it directly and staging copies are skipped.
   static constexpr bool memory_is_host = true;
 

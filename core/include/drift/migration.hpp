@@ -212,7 +212,7 @@ class Migrator {
   /// Packs the leavers into the send buffer by owner, then slot (writing *nl and the
   /// owners' offsets in offsets_), and makes their slots holes.
   Word* pack(ParticleStore<Real, Backend>& s, std::int64_t leavers, bool collected, std::size_t* nl_out) {
-    const auto pol = Backend::exchange_policy();
+    const auto pol = Backend::policy();
     const std::size_t n = s.slots();
     auto d = s.dest.begin();
     TraceSpan whole("pack");
@@ -234,7 +234,7 @@ class Migrator {
       dev_offsets_.resize(size_ + 1);
       TraceSpan t("pack: gather the leavers");
       // Not waited for here: the copy of the offsets below waits for it.
-      thrust::for_each(Backend::exchange_policy_nosync(), thrust::counting_iterator<std::size_t>(0),
+      thrust::for_each(Backend::policy_nosync(), thrust::counting_iterator<std::size_t>(0),
                        thrust::counting_iterator<std::size_t>(nl),
                        detail::PackSorted<Real>{sorted, nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
                                                 raw(s.id), raw(s.dest), rec_, send, raw(dev_offsets_)});
@@ -364,7 +364,7 @@ class Migrator {
       s.resize(base + nr, rank_);
     }
     TraceSpan t("unpack: write the arrivals");
-    thrust::for_each(Backend::exchange_policy(), thrust::counting_iterator<std::size_t>(0),
+    thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
                      thrust::counting_iterator<std::size_t>(nr),
                      detail::UnpackOne<Real>{raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
                                              raw(s.id), raw(s.dest), base, rank_});
