@@ -354,6 +354,55 @@ TEST(Migration, NodeCopiesDeliverWhatMpiDoes) {
   }
 }
 
+/// CrossMemoryBackend as if its memory were a device's with an MPI that is not CUDA-aware:
+/// what goes through MPI is staged in HostBuffers, whose reservations are counted.
+struct StagedBackend : CrossMemoryBackend {
+  static constexpr bool memory_is_host = false;
+  static inline std::size_t reserved = 0;  ///< bytes asked of every HostBuffer so far
+  class HostBuffer : public OmpBackend::HostBuffer {
+   public:
+    void* reserve(std::size_t bytes) {
+      reserved += bytes;
+      return OmpBackend::HostBuffer::reserve(bytes);
+    }
+  };
+};
+
+// Through MPI without CUDA-aware support the runs are staged in host buffers; with node
+// copies for every peer nothing is staged at all. Both deliver what the plain exchange does.
+TEST(Migration, StagingCoversOnlyWhatGoesThroughMpi) {
+  const int rank = world_rank(), size = world_size();
+  if (size == 1) GTEST_SKIP() << "one rank sends nothing";
+  ParticleStore<double, StagedBackend> a, b;
+  ParticleStore<double, OmpBackend> ref;
+  fill_store(a, 5000 + 13 * std::size_t(rank), rank, size);
+  fill_store(b, 5000 + 13 * std::size_t(rank), rank, size);
+  fill_store(ref, 5000 + 13 * std::size_t(rank), rank, size);
+  PhaseTimers t;
+  Migrator<double, StagedBackend> nodes(MPI_COMM_WORLD, false, NodeCopy::auto_);
+  Migrator<double, StagedBackend> staged(MPI_COMM_WORLD, false, NodeCopy::off);
+  Migrator<double, OmpBackend> mpi(MPI_COMM_WORLD, false, NodeCopy::off);
+  if (!nodes.stats().node_copy) GTEST_SKIP() << "this kernel does not let ranks read each other";
+  std::size_t by_nodes = 0, by_mpi = 0;
+  for (int round = 0; round < 3; ++round) {
+    StagedBackend::reserved = 0;
+    nodes.exchange(a, false, t);
+    by_nodes += StagedBackend::reserved;
+    StagedBackend::reserved = 0;
+    staged.exchange(b, false, t);
+    by_mpi += StagedBackend::reserved;
+    mpi.exchange(ref, false, t);
+    expect_same_store(a, ref, round);
+    expect_same_store(b, ref, round);
+    for (std::size_t i = 0; i < ref.slots(); ++i)  // new leavers for the next round
+      if (ref.dest[i] != kHole && i % 7 == std::size_t(round))
+        a.dest[i] = b.dest[i] = ref.dest[i] = int((i / 7 + std::size_t(rank) + 1) % std::size_t(size));
+  }
+  EXPECT_EQ(by_nodes, 0u) << "node copies for every peer: nothing to stage";
+  EXPECT_GT(by_mpi, 0u);
+  EXPECT_GT(staged.stats().messages, 0);
+}
+
 /// A backend whose peers' buffers cannot be mapped (as where CUDA IPC is refused).
 struct UnmappableBackend : OmpBackend {
   struct PeerMemory : CrossMemoryBackend::PeerMemory {
