@@ -2,6 +2,7 @@
 
 #include <mpi.h>
 
+#include <cstdio>
 #include <cstdlib>
 
 namespace drift {
@@ -27,18 +28,21 @@ double trace_threshold() {
   return t;
 }
 
-int trace_rank() {
+namespace {
+/// This process's rank in MPI_COMM_WORLD (0 outside MPI_Init and MPI_Finalize).
+int world_rank() {
   int init = 0, fin = 0, r = 0;
   MPI_Initialized(&init);
   MPI_Finalized(&fin);
   if (init && !fin) MPI_Comm_rank(MPI_COMM_WORLD, &r);
   return r;
 }
+}  // namespace
 
-void trace_phase(Phase p, double seconds) {
+void trace(const char* prefix, const char* name, double seconds) {
   const double t = trace_threshold();
   if (t >= 0 && seconds >= t)
-    std::fprintf(stderr, "drift trace: rank %d: phase %s: %.3f ms\n", trace_rank(), phase_name(p), 1e3 * seconds);
+    std::fprintf(stderr, "drift trace: rank %d: %s%s: %.3f ms\n", world_rank(), prefix, name, 1e3 * seconds);
 }
 
 }  // namespace drift

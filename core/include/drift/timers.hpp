@@ -4,7 +4,6 @@
 
 #include <array>
 #include <chrono>
-#include <cstdio>
 
 namespace drift {
 
@@ -36,10 +35,9 @@ const char* phase_name(Phase p);
 /// TraceSpan that lasts S or longer is printed to stderr as
 /// "drift trace: rank R: NAME: X ms". Returns S, or a negative number when unset.
 double trace_threshold();
-/// This process's rank in MPI_COMM_WORLD for trace lines (0 before MPI_Init).
-int trace_rank();
-/// Prints a phase's time as a trace line when tracing is on and it lasted long enough.
-void trace_phase(Phase p, double seconds);
+/// Prints "drift trace: rank R: PREFIX NAME: X ms" (R: the rank in MPI_COMM_WORLD) when
+/// tracing is on and `seconds` reaches the threshold.
+void trace(const char* prefix, const char* name, double seconds);
 
 class PhaseTimers {
  public:
@@ -64,7 +62,7 @@ class ScopedPhase {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     t_->add(p_, s);
     t_ = nullptr;
-    trace_phase(p_, s);
+    trace("phase ", phase_name(p_), s);
     return s;
   }
 
@@ -81,10 +79,8 @@ class TraceSpan {
     if (trace_threshold() >= 0) start_ = std::chrono::steady_clock::now();
   }
   ~TraceSpan() {
-    const double t = trace_threshold();
-    if (t < 0) return;
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-    if (s >= t) std::fprintf(stderr, "drift trace: rank %d: %s: %.3f ms\n", trace_rank(), name_, 1e3 * s);
+    if (trace_threshold() >= 0)
+      trace("", name_, std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count());
   }
   TraceSpan(const TraceSpan&) = delete;
   TraceSpan& operator=(const TraceSpan&) = delete;
