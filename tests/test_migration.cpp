@@ -275,12 +275,58 @@ TEST(Migration, CollectedLeaversPackLikeAScanOfTheStore) {
     const std::size_t leavers = OmpBackend::transform_select(
         a.slots(), [&](std::size_t i) { return dest[i] != rank && dest[i] != kHole ? dest[i] : -1; }, keys,
         room);
-    collect.exchange(a, false, t, std::int64_t(leavers), leavers <= room);
+    collect.exchange(a, false, t, std::int64_t(leavers),
+                     leavers <= room ? LeaverKeys::collected : LeaverKeys::overflowed);
     scan.exchange(b, false, t);
     expect_same_store(a, b, round);
     for (std::size_t i = 0; i < a.slots(); ++i)  // new leavers for the second round
       if (a.dest[i] != kHole && i % 5 == 0) a.dest[i] = b.dest[i] = int((i / 5) % std::size_t(size));
   }
+}
+
+// The room for the advance's keys follows the steps' exchanges: it grows to twice the
+// leavers of a step whose advance overflowed it, and an exchange of another kind (the
+// initial one, a balance's, a restart's), however large, leaves it as it is.
+TEST(Migration, KeysRoomFollowsTheStepsExchangesOnly) {
+  const int rank = world_rank(), size = world_size();
+  if (size == 1) GTEST_SKIP() << "one rank sends nothing";
+  using Store = ParticleStore<double, OmpBackend>;
+  Store a;
+  fill_store(a, 30000, rank, size);
+  PhaseTimers t;
+  Migrator<double, OmpBackend> m(MPI_COMM_WORLD, false);
+  std::size_t room0 = 0;
+  m.leaver_keys(&room0);
+  // Marks `count` live particles of a as leaving for the next rank; returns how many.
+  const auto leave = [&](std::size_t count) {
+    std::size_t marked = 0;
+    for (std::size_t i = 0; i < a.slots() && marked < count; ++i)
+      if (a.dest[i] == rank) {
+        a.dest[i] = (rank + 1) % size;
+        ++marked;
+      }
+    return marked;
+  };
+  const auto room = [&] {
+    std::size_t r = 0;
+    m.leaver_keys(&r);
+    return r;
+  };
+  const long long before = a.live();
+  leave(a.slots());
+  m.exchange(a, true, t);  // everything moves, as in a balance
+  EXPECT_EQ(room(), room0) << "an exchange of no step's advance sized the keys' room";
+  const std::size_t big = leave(room0 + 1000);
+  ASSERT_EQ(big, room0 + 1000);
+  m.exchange(a, false, t, std::int64_t(big), LeaverKeys::overflowed);
+  EXPECT_EQ(room(), 2 * big);
+  leave(a.slots());
+  m.exchange(a, true, t, -1, LeaverKeys::other);
+  EXPECT_EQ(room(), 2 * big) << "a balance's exchange resized the keys' room";
+  long long live = a.live(), total = 0, total_before = before;
+  MPI_Allreduce(MPI_IN_PLACE, &total_before, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  MPI_Allreduce(&live, &total, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  EXPECT_EQ(total, total_before);
 }
 
 /// The OpenMP backend with node copies through Linux cross-memory attach

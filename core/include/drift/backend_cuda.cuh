@@ -295,6 +295,23 @@ struct CudaBackend {
     return buf.Current();
   }
 
+  /// Sorts the pairs (keys[i], vals[i]), i < n, by the keys' bits [0, end_bit) (the rest
+  /// must be zero) with CUB's radix sort, which is stable: one pass per 8 bits, so one for
+  /// the owners of up to 256 ranks where a whole 32-bit key takes four. `keys_alt` and
+  /// `vals_alt` are room for n more. Returns whether the sorted pairs are in the alt arrays.
+  static bool sort_pairs(std::uint32_t* keys, std::uint32_t* keys_alt, std::uint32_t* vals,
+                         std::uint32_t* vals_alt, std::size_t n, int end_bit) {
+    cub::DoubleBuffer<std::uint32_t> k(keys, keys_alt), v(vals, vals_alt);
+    std::size_t bytes = 0;
+    const auto num = static_cast<std::int64_t>(n);
+    cuda_check(cub::DeviceRadixSort::SortPairs(nullptr, bytes, k, v, num, 0, end_bit), "cub::DeviceRadixSort");
+    char* tmp = scratch().allocate(std::ptrdiff_t(bytes));
+    const cudaError_t e = cub::DeviceRadixSort::SortPairs(tmp, bytes, k, v, num, 0, end_bit);
+    scratch().deallocate(tmp, bytes);  // stream-ordered, as in sort_keys
+    cuda_check(e, "cub::DeviceRadixSort");
+    return k.Current() != keys;
+  }
+
   /// CUB's DeviceHistogram::HistogramEven: `cells` equal cells over [lo, hi) (bench reference).
   static constexpr bool has_library_histogram = true;
   static void library_histogram(const double* v, std::size_t n, double lo, double hi, int cells,

@@ -172,6 +172,14 @@ struct OmpBackend {
     thrust::sort(policy(), keys, keys + n);
     return keys;
   }
+  /// Sorts the pairs (keys[i], vals[i]), i < n, by key, stably (keys' bits from `end_bit` up
+  /// must be zero); `keys_alt` and `vals_alt` are unused. Returns false: the sorted pairs
+  /// are in `keys` and `vals`.
+  static bool sort_pairs(std::uint32_t* keys, std::uint32_t*, std::uint32_t* vals, std::uint32_t*, std::size_t n,
+                         int) {
+    thrust::stable_sort_by_key(policy(), keys, keys + n, vals);
+    return false;
+  }
   /// Bytes the backend could still allocate (0 = unknown).
   static std::size_t free_memory() {
     return 0;

@@ -107,6 +107,12 @@ struct UnpackOne {
 
 }  // namespace detail
 
+/// Where an exchange's leavers come from: a step's advance, which put their keys in
+/// Migrator::leaver_keys() (`collected`) or found more of them than that room held
+/// (`overflowed`); or anything else (`other`: the initial exchange, a balance, a restart).
+/// The room for the keys follows the steps' exchanges only.
+enum class LeaverKeys { other, collected, overflowed };
+
 /// Buffers and the communicator of the exchange, reused from step to step.
 template <class Real, class Backend>
 class Migrator {
@@ -163,16 +169,16 @@ class Migrator {
   /// arrivals. Leavers' slots become holes; with `compact` the holes are removed
   /// before the arrivals are appended (collective). `leavers`, when >= 0, is the
   /// number of leavers already known (counted by the advance), saving a pass; with
-  /// `collected` the advance also left their keys in leaver_keys(), so the exchange
-  /// sorts those and packs, with no pass over the store at all.
+  /// LeaverKeys::collected the advance also left their keys in leaver_keys(), so the
+  /// exchange sorts those and packs, with no pass over the store at all.
   void exchange(ParticleStore<Real, Backend>& s, bool compact, PhaseTimers& timers, std::int64_t leavers = -1,
-                bool collected = false) {
+                LeaverKeys keys = LeaverKeys::other) {
     std::size_t nl = 0, nr = 0;
     rec_ = Record{s.compensated};
     Word* send = nullptr;
     {
       ScopedPhase t(timers, Phase::pack);
-      send = pack(s, leavers, collected, &nl);
+      send = pack(s, leavers, keys, &nl);
     }
     {
       ScopedPhase t(timers, Phase::transfer);
@@ -211,7 +217,7 @@ class Migrator {
 
   /// Packs the leavers into the send buffer by owner, then slot (writing *nl and the
   /// owners' offsets in offsets_), and makes their slots holes.
-  Word* pack(ParticleStore<Real, Backend>& s, std::int64_t leavers, bool collected, std::size_t* nl_out) {
+  Word* pack(ParticleStore<Real, Backend>& s, std::int64_t leavers, LeaverKeys keys, std::size_t* nl_out) {
     const auto pol = Backend::policy();
     const std::size_t n = s.slots();
     auto d = s.dest.begin();
@@ -220,7 +226,7 @@ class Migrator {
                                ? std::size_t(leavers)
                                : std::size_t(thrust::count_if(pol, d, d + n, detail::IsLeaver{rank_}));
     Word* send = nullptr;
-    if (nl && collected && leavers >= 0 && nl <= keys_.size()) {
+    if (nl && keys == LeaverKeys::collected && leavers >= 0 && nl <= keys_.size()) {
       // Sorted keys order the leavers by owner and, within an owner, by slot: the order
       // of the stable sort below, so both ways give the same runs. Owners take the
       // key's bits from 32 up to the last rank's width.
@@ -240,26 +246,30 @@ class Migrator {
                                                 raw(s.id), raw(s.dest), rec_, send, raw(dev_offsets_)});
     } else if (nl) {
       TraceSpan t("pack: scan, sort and gather the leavers");
-      fit_buffer(leaver_idx_, nl);
-      fit_buffer(leaver_dest_, nl);
-      leaver_idx_.resize(nl);
-      leaver_dest_.resize(nl);
+      for (auto* v : {&leaver_idx_, &leaver_dest_, &leaver_idx_alt_, &leaver_dest_alt_}) {
+        fit_buffer(*v, nl);
+        v->resize(nl);
+      }
       thrust::copy_if(pol, thrust::counting_iterator<std::uint32_t>(0),
                       thrust::counting_iterator<std::uint32_t>(std::uint32_t(n)), d, leaver_idx_.begin(),
                       detail::IsLeaver{rank_});
       thrust::gather(pol, leaver_idx_.begin(), leaver_idx_.end(), d, leaver_dest_.begin());
-      // Stable: leavers keep storage order within a destination, so runs are reproducible.
-      thrust::stable_sort_by_key(pol, leaver_dest_.begin(), leaver_dest_.end(), leaver_idx_.begin());
+      // Stable: the leavers are in storage order and keep it within a destination, so the
+      // runs are reproducible (and the order the collected keys give). Owners are below
+      // 2^owner_bits_: one radix pass for up to 256 ranks.
+      const bool alt = Backend::sort_pairs(raw(leaver_dest_), raw(leaver_dest_alt_), raw(leaver_idx_),
+                                           raw(leaver_idx_alt_), nl, owner_bits_);
+      const std::uint32_t* idx = raw(alt ? leaver_idx_alt_ : leaver_idx_);
+      const std::uint32_t* owner = raw(alt ? leaver_dest_alt_ : leaver_dest_);
       send = send_buffer(nl);
       thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0),
                        thrust::counting_iterator<std::size_t>(nl),
-                       detail::PackOne<Real>{raw(leaver_idx_), raw(s.x), raw(s.y), comp_x(s), comp_y(s),
-                                             raw(s.id), rec_, send});
-      thrust::fill(pol, thrust::make_permutation_iterator(d, leaver_idx_.begin()),
-                   thrust::make_permutation_iterator(d, leaver_idx_.end()), kHole);
+                       detail::PackOne<Real>{idx, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), rec_, send});
+      thrust::fill(pol, thrust::make_permutation_iterator(d, idx), thrust::make_permutation_iterator(d, idx + nl),
+                   kHole);
       dev_offsets_.resize(size_ + 1);
-      thrust::lower_bound(pol, leaver_dest_.begin(), leaver_dest_.end(), thrust::counting_iterator<int>(0),
-                          thrust::counting_iterator<int>(size_ + 1), dev_offsets_.begin());
+      thrust::lower_bound(pol, owner, owner + nl, thrust::counting_iterator<std::uint32_t>(0),
+                          thrust::counting_iterator<std::uint32_t>(std::uint32_t(size_) + 1), dev_offsets_.begin());
     } else {
       send = send_buffer(0);  // node copies count every exchange
     }
@@ -269,8 +279,10 @@ class Migrator {
     else
       std::fill(offsets_.begin(), offsets_.end(), 0);
     s.holes += std::int64_t(nl);
-    // Room for twice this exchange's leavers next time (the advance collects into it).
-    if (keys_.size() < 2 * nl || buffer_oversized(keys_.capacity(), 2 * nl)) {
+    // Room for twice this exchange's leavers next time (the advance collects into it),
+    // after the exchanges of steps only: a balance's, the initial one or a restart's move
+    // many more particles than the steps after them do.
+    if (keys != LeaverKeys::other && (keys_.size() < 2 * nl || buffer_oversized(keys_.capacity(), 2 * nl))) {
       TraceSpan t("pack: room for the next keys");
       fit_buffer(keys_, 2 * nl);
       if (buffer_oversized(keys_alt_.capacity(), keys_.size())) vec<std::uint64_t>().swap(keys_alt_);
@@ -373,7 +385,8 @@ class Migrator {
   /// Device and pinned host memory the exchange holds now.
   std::size_t buffer_bytes() const {
     return (keys_.capacity() + keys_alt_.capacity()) * sizeof(std::uint64_t) +
-           (leaver_idx_.capacity() + leaver_dest_.capacity() + dev_offsets_.capacity()) * sizeof(int) +
+           (leaver_idx_.capacity() + leaver_dest_.capacity() + leaver_idx_alt_.capacity() +
+            leaver_dest_alt_.capacity() + dev_offsets_.capacity()) * sizeof(int) +
            (send_.capacity() + recv_.capacity()) * sizeof(Word) + send_host_.bytes() +
            recv_host_buffer_.bytes() + (node_ ? node_->buffer_bytes() : 0);
   }
@@ -423,8 +436,8 @@ class Migrator {
   MPI_Datatype type_[2];  ///< one record without and one with compensation
   int owner_bits_ = 1;    ///< bits of the largest rank (at least 1)
   vec<std::uint64_t> keys_ = vec<std::uint64_t>(4096), keys_alt_;
-  vec<std::uint32_t> leaver_idx_;
-  vec<int> leaver_dest_, dev_offsets_;
+  vec<std::uint32_t> leaver_idx_, leaver_dest_, leaver_idx_alt_, leaver_dest_alt_;  ///< the scan's way
+  vec<int> dev_offsets_;
   vec<Word> send_, recv_;  ///< records of rec_.words() words
   typename Backend::HostBuffer send_host_, recv_host_buffer_;
   Word* recv_host_ = nullptr;  ///< this exchange's staged arrivals (null: none, or MPI takes device memory)

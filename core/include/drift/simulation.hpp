@@ -614,7 +614,7 @@ class Simulation final : public Engine {
     step_ += m;
     if (step_ % scene_.exchange_every == 0)
       migrator_->exchange(store_, scene_.defrag == DefragMode::compact, timers_, std::int64_t(leavers),
-                          keys_collected_);
+                          keys_collected_ ? LeaverKeys::collected : LeaverKeys::overflowed);
     if (scene_.defrag != DefragMode::compact) {
       const double block =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / m;
