@@ -390,6 +390,22 @@ TEST(Migration, NodeCopiesDeliverWhatMpiDoes) {
     mpi.exchange(b, compact, t);
     expect_same_store(a, b, round);
   }
+  // Exchanges that fit the buffers there are replace none, and the handles stay put.
+  const MigrationStats grown = nodes.stats();
+  for (int round = 7; round < 12; ++round) {
+    for (std::size_t i = 0; i < a.slots(); ++i)
+      if (a.dest[i] != kHole && mix64(i * 31 + std::uint64_t(round)) % 100 == 0)
+        a.dest[i] = b.dest[i] = (rank + 1) % size;
+    nodes.exchange(a, false, t);
+    mpi.exchange(b, false, t);
+    expect_same_store(a, b, round);
+  }
+  EXPECT_EQ(nodes.stats().exchanges, grown.exchanges + 5);
+  EXPECT_EQ(nodes.stats().handle_exchanges, grown.handle_exchanges) << "buffer handles sent again unchanged";
+  if (size > 1) {
+    EXPECT_GT(grown.handle_exchanges, 0);
+    EXPECT_LT(grown.handle_exchanges, grown.exchanges);
+  }
   EXPECT_EQ(nodes.stats().messages, 0) << "one node: nothing goes through MPI";
   long long copies = nodes.stats().node_copies, messages = mpi.stats().messages;
   MPI_Allreduce(MPI_IN_PLACE, &copies, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);

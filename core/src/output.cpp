@@ -136,6 +136,7 @@ std::string summary_json(const Engine& e, double wall, double setup, std::int64_
                     {"particles_received", migsum[1]},
                     {"messages", migsum[2]},
                     {"node_copies", migsum[3]},
+                    {"node_handle_exchanges", ms.handle_exchanges},
                     {"buffer_bytes_max", held_max[0]},
                     {"buffer_bytes_peak_max", held_max[1]},
                     {"gpu_aware_mpi", ms.gpu_aware},

@@ -39,9 +39,13 @@ int world_rank() {
 }
 }  // namespace
 
-void trace(const char* prefix, const char* name, double seconds) {
+void trace(const char* prefix, const char* name, double seconds, std::size_t bytes) {
   const double t = trace_threshold();
-  if (t >= 0 && seconds >= t)
+  if (t < 0 || seconds < t) return;
+  if (bytes)
+    std::fprintf(stderr, "drift trace: rank %d: %s%s, %.1f MB: %.3f ms\n", world_rank(), prefix, name,
+                 1e-6 * double(bytes), 1e3 * seconds);
+  else
     std::fprintf(stderr, "drift trace: rank %d: %s%s: %.3f ms\n", world_rank(), prefix, name, 1e3 * seconds);
 }
 

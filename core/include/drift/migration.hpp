@@ -131,8 +131,8 @@ class Migrator {
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &size_);
     recv_offsets_.assign(size_ + 1, 0);
-    send_info_.resize(2 * std::size_t(size_));
-    recv_info_.resize(2 * std::size_t(size_));
+    send_info_.resize(kInfo * std::size_t(size_));
+    recv_info_.resize(kInfo * std::size_t(size_));
     offsets_.resize(size_ + 1);
     while ((1 << owner_bits_) < size_) ++owner_bits_;
     stats_.gpu_aware = gpu_aware && !Backend::memory_is_host;
@@ -214,6 +214,7 @@ class Migrator {
 
  private:
   static constexpr int kTag = 7101;
+  static constexpr int kInfo = 3;  ///< ints a pair's counts exchange carries: count, offset, changed
 
   /// Packs the leavers into the send buffer by owner, then slot (writing *nl and the
   /// owners' offsets in offsets_), and makes their slots holes.
@@ -236,7 +237,7 @@ class Migrator {
         TraceSpan t("pack: sort the collected keys");
         sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, 32 + owner_bits_);
       }
-      send = send_buffer(nl);
+      send = send_buffer(nl, keys);
       dev_offsets_.resize(size_ + 1);
       TraceSpan t("pack: gather the leavers");
       // Not waited for here: the copy of the offsets below waits for it.
@@ -261,7 +262,7 @@ class Migrator {
                                            raw(leaver_idx_alt_), nl, owner_bits_);
       const std::uint32_t* idx = raw(alt ? leaver_idx_alt_ : leaver_idx_);
       const std::uint32_t* owner = raw(alt ? leaver_dest_alt_ : leaver_dest_);
-      send = send_buffer(nl);
+      send = send_buffer(nl, keys);
       thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0),
                        thrust::counting_iterator<std::size_t>(nl),
                        detail::PackOne<Real>{idx, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), rec_, send});
@@ -271,7 +272,7 @@ class Migrator {
       thrust::lower_bound(pol, owner, owner + nl, thrust::counting_iterator<std::uint32_t>(0),
                           thrust::counting_iterator<std::uint32_t>(std::uint32_t(size_) + 1), dev_offsets_.begin());
     } else {
-      send = send_buffer(0);  // node copies count every exchange
+      send = send_buffer(0, keys);  // node copies count every exchange
     }
     // The owners' offsets to the host: this copy waits for the packing kernel too.
     if (nl)
@@ -283,7 +284,7 @@ class Migrator {
     // after the exchanges of steps only: a balance's, the initial one or a restart's move
     // many more particles than the steps after them do.
     if (keys != LeaverKeys::other && (keys_.size() < 2 * nl || buffer_oversized(keys_.capacity(), 2 * nl))) {
-      TraceSpan t("pack: room for the next keys");
+      TraceSpan t("pack: room for the next keys", 2 * nl * sizeof(std::uint64_t));
       fit_buffer(keys_, 2 * nl);
       if (buffer_oversized(keys_alt_.capacity(), keys_.size())) vec<std::uint64_t>().swap(keys_alt_);
     }
@@ -299,7 +300,7 @@ class Migrator {
     // copies carry them all.
     const std::size_t end = remote_end(offsets_);
     if (!gpu_aware_ && end) {
-      TraceSpan t("transfer: stage the sends");
+      TraceSpan t("transfer: stage the sends", end * rec_.bytes());
       Word* h = static_cast<Word*>(send_host_.reserve(end * rec_.bytes()));
       for_each_remote_run(offsets_, [&](int a, int b) {
         Backend::copy_to_host(h + words(a), send + words(a), std::size_t(b - a) * rec_.bytes());
@@ -311,23 +312,28 @@ class Migrator {
   /// The collective part: counts and offsets to every rank, then the runs, by node copies
   /// into recv_ or by MPI (into recv_host_ when staged). Returns how many arrived.
   std::size_t send_and_receive() {
-    // Each pair's count and, for node copies, where the run starts in the sender's buffer.
+    // Each pair's count and, for node copies, where the run starts in the sender's buffer
+    // and whether the sender replaced its buffer (then the node's handles travel).
+    const int changed = node_ && node_->changed() ? 1 : 0;
     for (int r = 0; r < size_; ++r) {
-      send_info_[2 * std::size_t(r)] = offsets_[r + 1] - offsets_[r];
-      send_info_[2 * std::size_t(r) + 1] = offsets_[r];
+      send_info_[kInfo * std::size_t(r)] = offsets_[r + 1] - offsets_[r];
+      send_info_[kInfo * std::size_t(r) + 1] = offsets_[r];
+      send_info_[kInfo * std::size_t(r) + 2] = changed;
     }
+    settle();
     {
       TraceSpan t("mpi: counts (alltoall)");
-      MPI_Alltoall(send_info_.data(), 2, MPI_INT, recv_info_.data(), 2, MPI_INT, comm_);
+      MPI_Alltoall(send_info_.data(), kInfo, MPI_INT, recv_info_.data(), kInfo, MPI_INT, comm_);
     }
-    for (int r = 0; r < size_; ++r) recv_offsets_[r + 1] = recv_offsets_[r] + recv_count(r);
+    bool any_changed = false;
+    for (int r = 0; r < size_; ++r) {
+      recv_offsets_[r + 1] = recv_offsets_[r] + recv_count(r);
+      any_changed = any_changed || recv_info_[kInfo * std::size_t(r) + 2] != 0;
+    }
     const std::size_t nr = std::size_t(recv_offsets_[size_]);
-    if (node_) {
-      TraceSpan t("mpi: publish the node's buffers");
-      node_->publish();
-    }
+    if (node_ && node_->publish(any_changed)) ++stats_.handle_exchanges;  // any_changed: the same on every rank
     {
-      TraceSpan t("mpi: room for the arrivals");
+      TraceSpan t("mpi: room for the arrivals", nr * rec_.bytes());
       // Kept from exchange to exchange (buffer_policy.hpp): a resize to each exchange's
       // size would fill the new tail first.
       fit_buffer(recv_, words(nr));
@@ -342,7 +348,7 @@ class Migrator {
       const int c = recv_count(r);
       if (!c) continue;
       if (by_node_copy(r)) {
-        node_->copy_from(r, words(recv_info_[2 * std::size_t(r) + 1]), words(c),
+        node_->copy_from(r, words(recv_info_[kInfo * std::size_t(r) + 1]), words(c),
                          raw(recv_) + words(recv_offsets_[r]));
         ++stats_.node_copies;
       } else {
@@ -360,10 +366,7 @@ class Migrator {
       TraceSpan t("mpi: messages (waitall)");
       MPI_Waitall(int(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE);
     }
-    if (node_) {
-      TraceSpan t("mpi: node copies (wait)");
-      node_->wait();
-    }
+    // The node copies are not waited for: the unpack after them runs on the same stream.
     return nr;
   }
 
@@ -372,14 +375,29 @@ class Migrator {
     if (!nr) return;
     const std::size_t base = s.slots();
     {
-      TraceSpan t("unpack: room in the store");
+      TraceSpan t("unpack: room in the store", nr * s.bytes_per_slot());
       s.resize(base + nr, rank_);
     }
     TraceSpan t("unpack: write the arrivals");
-    thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+    // Not waited for: what reads the store next runs after it on the same stream, and the
+    // next exchange waits for it before it receives into recv_ again (settle()).
+    unpack_pending_ = true;
+    thrust::for_each(Backend::policy_nosync(), thrust::counting_iterator<std::size_t>(0),
                      thrust::counting_iterator<std::size_t>(nr),
                      detail::UnpackOne<Real>{raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
                                              raw(s.id), raw(s.dest), base, rank_});
+  }
+
+  /// Waits for what the last exchange left running: its unpack, which reads recv_, and
+  /// its node copies, which read the peers' buffers (NodePeers::finish(), before the
+  /// counts, so that no peer reuses a buffer that is still read).
+  void settle() {
+    if (unpack_pending_) {
+      TraceSpan t("unpack: wait for the last exchange's");
+      Backend::synchronize();
+      unpack_pending_ = false;
+    }
+    if (node_) node_->finish();
   }
 
   /// Device and pinned host memory the exchange holds now.
@@ -395,14 +413,15 @@ class Migrator {
   std::size_t words(std::size_t n) const { return n * std::size_t(rec_.words()); }
   std::size_t words(int n) const { return words(std::size_t(n)); }
 
-  int send_count(int r) const { return send_info_[2 * std::size_t(r)]; }
-  int recv_count(int r) const { return recv_info_[2 * std::size_t(r)]; }
+  int send_count(int r) const { return send_info_[kInfo * std::size_t(r)]; }
+  int recv_count(int r) const { return recv_info_[kInfo * std::size_t(r)]; }
   /// Whether rank r's runs go by node copies rather than MPI.
   bool by_node_copy(int r) const { return node_ && node_->local(r); }
 
-  /// The buffer the `n` leavers are packed into: the node copies' exported one when on.
-  Word* send_buffer(std::size_t n) {
-    if (node_) return node_->begin(words(n));
+  /// The buffer the `n` leavers are packed into: the node copies' exported one when on
+  /// (with room to spare for the steps' exchanges, none for the others').
+  Word* send_buffer(std::size_t n, LeaverKeys keys) {
+    if (node_) return node_->begin(words(n), keys == LeaverKeys::other);
     fit_buffer(send_, words(n));
     return raw(send_);
   }
@@ -441,11 +460,12 @@ class Migrator {
   vec<Word> send_, recv_;  ///< records of rec_.words() words
   typename Backend::HostBuffer send_host_, recv_host_buffer_;
   Word* recv_host_ = nullptr;  ///< this exchange's staged arrivals (null: none, or MPI takes device memory)
-  std::vector<int> send_info_, recv_info_, offsets_, recv_offsets_;  ///< info: (count, offset) pairs
+  std::vector<int> send_info_, recv_info_, offsets_, recv_offsets_;  ///< info: kInfo ints a rank
   const Word* send_stage_ = nullptr;
   std::unique_ptr<NodePeers<Word, Backend>> node_;
   Record rec_{};  ///< this exchange's record layout
   std::vector<MPI_Request> requests_;
+  bool unpack_pending_ = false;  ///< the last unpack was launched and not waited for
   MigrationStats stats_;
 };
 

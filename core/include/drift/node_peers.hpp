@@ -12,6 +12,12 @@
 // replaced, and the old one is freed two exchanges later for the same reason: peers
 // unmap a buffer when they learn of its replacement, in the exchange that replaced it
 // (freeing memory another process still maps is undefined behaviour in CUDA).
+//
+// The handles travel only in exchanges where some rank replaced a buffer (the exchange
+// tells every rank whether any did, changed()); otherwise each rank's sends are in the
+// buffer it last published for that slot. The copies are queued on the stream the
+// unpack runs on and waited for at the start of the next exchange (finish()), before its
+// Alltoall, which keeps the rule above.
 #pragma once
 
 #include <mpi.h>
@@ -97,7 +103,7 @@ class NodePeers {
       MPI_Group_free(&node);
     }
     cache_.assign(std::size_t(peers_), std::vector<Mapping>(2));
-    published_.resize(std::size_t(peers_));
+    published_.assign(std::size_t(peers_), std::vector<Record>(2));
     if (peers_ == 1) return;  // nobody to copy from
 
     vec<T> probe(1);
@@ -132,6 +138,7 @@ class NodePeers {
   }
 
   ~NodePeers() {
+    if (pending_ && std::uncaught_exceptions() == 0) PM::wait();
     for (auto& peer : cache_)
       for (auto& m : peer)
         if (m.open) PM::close(m.map);
@@ -159,8 +166,9 @@ class NodePeers {
 
   /// Starts an exchange: room for `n` elements in this exchange's send buffer (null when
   /// n is 0 and the buffer was never needed). A buffer too small or oversized
-  /// (buffer_policy.hpp) is replaced.
-  T* begin(std::size_t n) {
+  /// (buffer_policy.hpp) is replaced: by one of n and a half elements, so that the next
+  /// exchanges' sizes fit it too, or of n exactly with `exact` (a one-off exchange).
+  T* begin(std::size_t n, bool exact = false) {
     ++exchange_;
     // Buffers replaced two exchanges ago are mapped by nobody now.
     while (!retired_.empty() && retired_.front().at + 2 <= exchange_) {
@@ -170,9 +178,10 @@ class NodePeers {
     const int s = int(exchange_ % 2);
     auto& buf = slot_[s];
     if (n > buf.size() || buffer_oversized(buf.size(), n)) {
-      TraceSpan t("node copies: a new send buffer");
+      const std::size_t room = std::max<std::size_t>(exact ? n : n + n / 2, 1);
+      TraceSpan t("node copies: a new send buffer", room * sizeof(T));
       if (buf.size()) retired_.push_back({std::move(buf), exchange_});
-      buf = vec<T>(std::max<std::size_t>(n + n / 2, 1));
+      buf = vec<T>(room);
       if (!PM::export_handle(raw(buf), &handle_[s]))
         throw Error("node copies: cannot export the exchange buffer to the node's other ranks", 3);
       generation_[s] = ++generations_;
@@ -180,46 +189,67 @@ class NodePeers {
     return buf.size() ? raw(buf) : nullptr;
   }
 
-  /// Collective over the node: tells the peers which buffer this exchange's sends are in
-  /// and unmaps the peers' buffers that were replaced.
-  void publish() {
+  /// Waits for the copies of the last exchange: every rank calls it before the counts of
+  /// the next (see the top of this file).
+  void finish() {
+    if (!pending_) return;
+    TraceSpan t("node copies: wait for the last exchange's");
+    PM::wait();
+    pending_ = false;
+  }
+
+  /// Whether this exchange's send buffer is not the one last published for its slot
+  /// (begin() replaced it): then some rank must call publish(true).
+  bool changed() const {
     const int s = int(exchange_ % 2);
+    return generation_[s] != mine_[s];
+  }
+
+  /// Collective over the node, with the same `any` on every rank (whether changed() holds
+  /// on any rank): tells the peers which buffer this exchange's sends are in and unmaps
+  /// the peers' buffers that were replaced. Without `any` nothing travels. Returns `any`.
+  bool publish(bool any) {
+    const int s = int(exchange_ % 2);
+    if (!any) return false;
+    TraceSpan t("node copies: publish the buffers");
     Record mine{};
     mine.handle = handle_[s];
     mine.generation = generation_[s];
-    mine.slot = s;
     mine.valid = generation_[s] != 0;
-    MPI_Allgather(&mine, int(sizeof(Record)), MPI_BYTE, published_.data(), int(sizeof(Record)), MPI_BYTE,
-                  node_);
+    mine.bytes = slot_[s].size() * sizeof(T);
+    mine_[s] = generation_[s];
+    std::vector<Record> all(static_cast<std::size_t>(peers_));
+    MPI_Allgather(&mine, int(sizeof(Record)), MPI_BYTE, all.data(), int(sizeof(Record)), MPI_BYTE, node_);
     for (int p = 0; p < peers_; ++p) {
-      const Record& r = published_[std::size_t(p)];
-      Mapping& m = cache_[std::size_t(p)][std::size_t(r.slot)];
+      const Record& r = all[std::size_t(p)];
+      published_[std::size_t(p)][std::size_t(s)] = r;
+      Mapping& m = cache_[std::size_t(p)][std::size_t(s)];
       if (p != me_ && r.valid && m.generation != r.generation && m.open) {
         PM::close(m.map);
         m = Mapping{};
       }
     }
+    return true;
   }
 
   /// Queues a copy of `count` elements at `offset` of `rank`'s published buffer to `dst`
-  /// (device memory); wait() completes it.
+  /// (device memory), on the stream the unpack runs on; finish() completes it.
   void copy_from(int rank, std::size_t offset, std::size_t count, T* dst) {
     const int p = node_rank_[std::size_t(rank)];
-    const Record& r = published_[std::size_t(p)];
+    const int s = int(exchange_ % 2);
+    const Record& r = published_[std::size_t(p)][std::size_t(s)];
     if (!r.valid) throw Error("node copies: a node peer sent particles without a published buffer", 3);
-    Mapping& m = cache_[std::size_t(p)][std::size_t(r.slot)];
+    Mapping& m = cache_[std::size_t(p)][std::size_t(s)];
     if (!m.open) {
-      TraceSpan t("node copies: map a peer's buffer");
+      TraceSpan t("node copies: map a peer's buffer", std::size_t(r.bytes));
       if (!PM::open(r.handle, &m.map))
         throw Error("node copies: cannot map a node peer's exchange buffer", 3);
       m.open = true;
       m.generation = r.generation;
     }
     PM::copy_async(dst, m.map, offset * sizeof(T), count * sizeof(T));
+    pending_ = true;
   }
-
-  /// Waits for the queued copies.
-  void wait() { PM::wait(); }
 
   /// Device memory held in send buffers, the retired ones included.
   std::size_t buffer_bytes() const {
@@ -232,7 +262,7 @@ class NodePeers {
   struct Record {
     Handle handle;
     std::uint64_t generation;
-    int slot;
+    std::uint64_t bytes;  ///< the buffer's size (for the trace)
     int valid;
   };
   struct Mapping {
@@ -254,8 +284,10 @@ class NodePeers {
   Handle handle_[2]{};
   std::uint64_t generation_[2] = {0, 0};
   std::vector<Retired> retired_;
-  std::vector<Record> published_;            ///< this exchange's buffers, by node rank
-  std::vector<std::vector<Mapping>> cache_;  ///< [node rank][slot]
+  std::vector<std::vector<Record>> published_;  ///< the buffers last published, [node rank][slot]
+  std::uint64_t mine_[2] = {0, 0};             ///< the generations this rank last published, by slot
+  std::vector<std::vector<Mapping>> cache_;    ///< [node rank][slot]
+  bool pending_ = false;                       ///< copies queued and not yet waited for
 };
 
 }  // namespace drift

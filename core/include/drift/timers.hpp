@@ -4,6 +4,7 @@
 
 #include <array>
 #include <chrono>
+#include <cstddef>
 
 namespace drift {
 
@@ -36,8 +37,9 @@ const char* phase_name(Phase p);
 /// "drift trace: rank R: NAME: X ms". Returns S, or a negative number when unset.
 double trace_threshold();
 /// Prints "drift trace: rank R: PREFIX NAME: X ms" (R: the rank in MPI_COMM_WORLD) when
-/// tracing is on and `seconds` reaches the threshold.
-void trace(const char* prefix, const char* name, double seconds);
+/// tracing is on and `seconds` reaches the threshold; with `bytes`, the name is followed
+/// by their size, "NAME, 12.5 MB".
+void trace(const char* prefix, const char* name, double seconds, std::size_t bytes = 0);
 
 class PhaseTimers {
  public:
@@ -75,18 +77,20 @@ class ScopedPhase {
 /// One traced step: from construction to destruction (see trace_threshold).
 class TraceSpan {
  public:
-  explicit TraceSpan(const char* name) : name_(name) {
+  /// `bytes`: the size of what the step allocates, maps or moves, printed with its name.
+  explicit TraceSpan(const char* name, std::size_t bytes = 0) : name_(name), bytes_(bytes) {
     if (trace_threshold() >= 0) start_ = std::chrono::steady_clock::now();
   }
   ~TraceSpan() {
     if (trace_threshold() >= 0)
-      trace("", name_, std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count());
+      trace("", name_, std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count(), bytes_);
   }
   TraceSpan(const TraceSpan&) = delete;
   TraceSpan& operator=(const TraceSpan&) = delete;
 
  private:
   const char* name_;
+  std::size_t bytes_;
   std::chrono::steady_clock::time_point start_{};
 };
 
