@@ -4,8 +4,10 @@
 #include <omp.h>
 
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "drift/benchmarks.hpp"
@@ -148,6 +150,30 @@ TEST(Trigonometry, UpToSignIsSincospiTimesACommonSignOnEveryBackend) {
   if (!gpu_visible()) return;
   expect_up_to_sign_is_sincospi_with_a_common_sign<double>(BackendKind::cuda);
   expect_up_to_sign_is_sincospi_with_a_common_sign<float>(BackendKind::cuda);
+}
+
+// The advance collects its leavers' keys in slot order on every backend (the exchange
+// then sorts them by owner only): the keys are the selected indices in increasing order,
+// each with its owner; with less room, the first ones. Sizes cover one partial tile, many
+// tiles (the CUDA look-back across thousands of blocks) and a selection in every index.
+TEST(Backends, TransformSelectWritesTheSelectionsInIndexOrder) {
+  std::vector<BackendKind> backends{BackendKind::omp};
+  if (gpu_visible()) backends.push_back(BackendKind::cuda);
+  for (const BackendKind b : backends)
+    for (const auto& [n, every] : {std::pair<std::size_t, std::uint32_t>{100, 3}, {3000000, 97}, {700000, 1}}) {
+      std::vector<std::uint64_t> want;
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::uint64_t h = (std::uint64_t(i) + 1) * 0x9E3779B97F4A7C15ull;
+        if ((h >> 40) % every == 0) want.push_back((std::uint64_t((i / 7) % 5) << 32) | i);
+      }
+      std::size_t selected = 0;
+      const std::vector<std::uint64_t> keys = backend_transform_select(b, n, every, 5, want.size() + 10, &selected);
+      EXPECT_EQ(selected, want.size());
+      EXPECT_EQ(keys, want) << (b == BackendKind::cuda ? "cuda" : "omp") << ", n = " << n;
+      const std::vector<std::uint64_t> first = backend_transform_select(b, n, every, 5, want.size() / 3, &selected);
+      EXPECT_EQ(selected, want.size()) << "the count is of all of them, room or not";
+      EXPECT_EQ(first, std::vector<std::uint64_t>(want.begin(), want.begin() + std::ptrdiff_t(want.size() / 3)));
+    }
 }
 
 // The same scene on both backends. Not bitwise: nvcc contracts a*b+c into FMAs and

@@ -63,4 +63,10 @@ void cuda_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector
 template void cuda_sincospi(const std::vector<double>&, std::vector<double>*, std::vector<double>*, Sincospi);
 template void cuda_sincospi(const std::vector<float>&, std::vector<float>*, std::vector<float>*, Sincospi);
 
+std::vector<std::uint64_t> cuda_transform_select(std::size_t n, std::uint32_t every, int owners, std::size_t cap,
+                                                 std::size_t* selected) {
+  require_device();
+  return transform_select_on<CudaBackend>(n, every, owners, cap, selected);
+}
+
 }  // namespace drift

@@ -14,11 +14,15 @@ std::vector<HistogramTiming> omp_histogram_bench(std::size_t n, int cells, int r
 double omp_copy_bandwidth(std::size_t bytes, int reps);
 template <class Real>
 void omp_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c, Sincospi kind);
+std::vector<std::uint64_t> omp_transform_select(std::size_t n, std::uint32_t every, int owners, std::size_t cap,
+                                                std::size_t* selected);
 #ifdef DRIFT_HAVE_CUDA
 std::vector<HistogramTiming> cuda_histogram_bench(std::size_t n, int cells, int reps);
 double cuda_copy_bandwidth(std::size_t bytes, int reps);
 template <class Real>
 void cuda_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c, Sincospi kind);
+std::vector<std::uint64_t> cuda_transform_select(std::size_t n, std::uint32_t every, int owners, std::size_t cap,
+                                                 std::size_t* selected);
 #endif
 
 std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm, const EngineState* restart);
@@ -136,5 +140,18 @@ template void backend_sincospi(BackendKind, const std::vector<double>&, std::vec
                                std::vector<double>*, Sincospi);
 template void backend_sincospi(BackendKind, const std::vector<float>&, std::vector<float>*,
                                std::vector<float>*, Sincospi);
+
+std::vector<std::uint64_t> backend_transform_select(BackendKind backend, std::size_t n, std::uint32_t every,
+                                                    int owners, std::size_t cap, std::size_t* selected) {
+  if (every == 0 || owners < 1) throw Error("transform_select probe: every and owners must be >= 1", 2);
+  if (resolve_backend(backend) == BackendKind::cuda) {
+#ifdef DRIFT_HAVE_CUDA
+    return cuda_transform_select(n, every, owners, cap, selected);
+#else
+    no_cuda_backend();
+#endif
+  }
+  return omp_transform_select(n, every, owners, cap, selected);
+}
 
 }  // namespace drift

@@ -58,4 +58,9 @@ void omp_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<
 template void omp_sincospi(const std::vector<double>&, std::vector<double>*, std::vector<double>*, Sincospi);
 template void omp_sincospi(const std::vector<float>&, std::vector<float>*, std::vector<float>*, Sincospi);
 
+std::vector<std::uint64_t> omp_transform_select(std::size_t n, std::uint32_t every, int owners, std::size_t cap,
+                                                std::size_t* selected) {
+  return transform_select_on<OmpBackend>(n, every, owners, cap, selected);
+}
+
 }  // namespace drift

@@ -34,6 +34,12 @@ struct has_block : std::false_type {};
 template <class F>
 struct has_block<F, std::void_t<decltype(std::declval<const F&>().block(std::size_t(0), 0, (int*)nullptr))>>
     : std::true_type {};
+
+/// Orders keys by their bits from `shift` up.
+struct HighBitsLess {
+  int shift;
+  bool operator()(std::uint64_t a, std::uint64_t b) const { return (a >> shift) < (b >> shift); }
+};
 }  // namespace detail
 
 struct OmpBackend {
@@ -167,9 +173,13 @@ struct OmpBackend {
   static void synchronize() {}
 
   static std::string device_name();
-  /// Sorts keys[0, n) (whose bits from `end_bit` up are zero); `alt` is unused. Returns `keys`.
-  static const std::uint64_t* sort_keys(std::uint64_t* keys, std::uint64_t*, std::size_t n, int) {
-    thrust::sort(policy(), keys, keys + n);
+  /// Sorts keys[0, n) stably by their bits [begin_bit, end_bit) (the bits from end_bit up
+  /// must be zero); `alt` is unused. Returns `keys`.
+  static const std::uint64_t* sort_keys(std::uint64_t* keys, std::uint64_t*, std::size_t n, int begin_bit, int) {
+    if (begin_bit == 0)
+      thrust::sort(policy(), keys, keys + n);
+    else
+      thrust::stable_sort(policy(), keys, keys + n, detail::HighBitsLess{begin_bit});
     return keys;
   }
   /// Sorts the pairs (keys[i], vals[i]), i < n, by key, stably (keys' bits from `end_bit` up

@@ -36,4 +36,11 @@ template <class Real>
 void backend_sincospi(BackendKind backend, const std::vector<Real>& x, std::vector<Real>* s,
                       std::vector<Real>* c, Sincospi kind = Sincospi::exact);
 
+/// The keys (owner << 32 | i) Backend::transform_select writes when index i of [0, n) is
+/// selected for about one in `every` indices (a hash of i decides) with owner (i / 7) %
+/// `owners`, with room for `cap` keys; *selected gets how many were selected. Tests check
+/// the order and the counts on each backend.
+std::vector<std::uint64_t> backend_transform_select(BackendKind backend, std::size_t n, std::uint32_t every,
+                                                    int owners, std::size_t cap, std::size_t* selected);
+
 }  // namespace drift

@@ -115,6 +115,31 @@ struct SincospiKernel {
 };
 }  // namespace detail
 
+namespace detail {
+/// Selects about one index in `every` (benchmarks.hpp: backend_transform_select).
+struct HashedSelection {
+  std::uint32_t every;
+  int owners;
+  DRIFT_INLINE int operator()(std::size_t i) const {
+    const std::uint64_t h = (std::uint64_t(i) + 1) * 0x9E3779B97F4A7C15ull;
+    return (h >> 40) % every == 0 ? int((i / 7) % std::size_t(owners)) : -1;
+  }
+};
+}  // namespace detail
+
+/// Backend::transform_select of detail::HashedSelection (benchmarks.hpp:
+/// backend_transform_select).
+template <class Backend>
+std::vector<std::uint64_t> transform_select_on(std::size_t n, std::uint32_t every, int owners, std::size_t cap,
+                                               std::size_t* selected) {
+  typename Backend::template vector<std::uint64_t> keys(std::max<std::size_t>(cap, 1));
+  *selected = Backend::transform_select(n, detail::HashedSelection{every, owners},
+                                        cap ? thrust::raw_pointer_cast(keys.data()) : nullptr, cap);
+  std::vector<std::uint64_t> out(std::min(cap, *selected));
+  thrust::copy(keys.begin(), keys.begin() + std::ptrdiff_t(out.size()), out.begin());
+  return out;
+}
+
 /// sincospi or sincospi_up_to_sign of every x on the backend (benchmarks.hpp:
 /// backend_sincospi).
 template <class Backend, class Real>

@@ -228,14 +228,15 @@ class Migrator {
                                : std::size_t(thrust::count_if(pol, d, d + n, detail::IsLeaver{rank_}));
     Word* send = nullptr;
     if (nl && keys == LeaverKeys::collected && leavers >= 0 && nl <= keys_.size()) {
-      // Sorted keys order the leavers by owner and, within an owner, by slot: the order
-      // of the stable sort below, so both ways give the same runs. Owners take the
-      // key's bits from 32 up to the last rank's width.
+      // The advance collects the keys in slot order (Backend::transform_select), so a
+      // stable sort by owner, the key's bits from 32 up to the last rank's width (one
+      // radix pass for up to 256 ranks), orders them by owner and, within an owner, by
+      // slot: the order of the scan below, so both ways give the same runs.
       if (keys_alt_.size() < nl) keys_alt_.resize(keys_.size());  // room for keys_ in full
       const std::uint64_t* sorted = nullptr;
       {
         TraceSpan t("pack: sort the collected keys");
-        sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, 32 + owner_bits_);
+        sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, 32, 32 + owner_bits_);
       }
       send = send_buffer(nl, keys);
       dev_offsets_.resize(size_ + 1);
