@@ -5,6 +5,10 @@
 #include <sys/uio.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <set>
+#include <vector>
+
 #include "drift/backend_omp.hpp"
 #include "drift/initial.hpp"
 #include "drift/migration.hpp"
@@ -189,10 +193,12 @@ TEST(Migration, CompensatedPositionsSurviveHolesAndResorts) {
 }
 
 // The re-sort model weighs time only; the holes are removed as well once they outnumber
-// the live particles, so a store never holds much more than twice its particles.
+// the live particles, so a store never holds much more than twice its particles. A blob
+// that jumps from rank to rank leaves holes its rank's arrivals cannot fill.
 TEST(Migration, HolesNeverOutnumberTheParticlesForLong) {
   const Scene s = scene(kCrossing, {"memory.defrag=interval", "memory.sort_interval=100000", "field.u=2.3",
-                                    "field.v=-1.7", "time.dt=0.37"});
+                                    "field.v=-1.7", "time.dt=0.37", "particles.distribution=gaussian",
+                                    "particles.mean=[0.3,0.3]", "particles.sigma=0.05"});
   auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
   long long worst = 0;
   for (int k = 0; k < 40; ++k) {
@@ -210,8 +216,11 @@ TEST(Migration, HolesNeverOutnumberTheParticlesForLong) {
 }
 
 TEST(Migration, IntervalModeKeepsHolesUntilTheResort) {
-  // Slow enough that the holes stay below the live count (which would re-sort earlier).
-  const Scene s = scene(kCrossing, {"memory.defrag=interval", "memory.sort_interval=10", "time.dt=0.01"});
+  // Slow enough that the holes stay below the live count (which would re-sort earlier); a
+  // blob, whose ranks send more than they receive, so that arrivals do not fill every hole.
+  const Scene s = scene(kCrossing, {"memory.defrag=interval", "memory.sort_interval=10", "time.dt=0.01",
+                                    "particles.distribution=gaussian", "particles.mean=[0.45,0.55]",
+                                    "particles.sigma=0.1"});
   auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
   long long holes = 0, total = 0;
   e->advance(9);
@@ -281,6 +290,55 @@ TEST(Migration, CollectedLeaversPackLikeAScanOfTheStore) {
     expect_same_store(a, b, round);
     for (std::size_t i = 0; i < a.slots(); ++i)  // new leavers for the second round
       if (a.dest[i] != kHole && i % 5 == 0) a.dest[i] = b.dest[i] = int((i / 5) % std::size_t(size));
+  }
+}
+
+// Without compaction the arrivals go into the slots the exchange's leavers left, so a
+// rank that receives as many particles as it sends keeps its slots and gains no holes;
+// one that receives more appends the rest; and the particles are those of a compacting
+// exchange.
+TEST(Migration, ArrivalsFillTheHolesTheirLeaversLeft) {
+  const int rank = world_rank(), size = world_size();
+  if (size == 1) GTEST_SKIP() << "one rank sends nothing";
+  using Store = ParticleStore<double, OmpBackend>;
+  Store a, b;
+  fill_store(a, 5000, rank, size);
+  for (std::size_t i = 0; i < a.slots(); ++i)
+    if (a.dest[i] != kHole) a.dest[i] = rank;  // nobody leaves yet
+  b = a;
+  PhaseTimers t;
+  Migrator<double, OmpBackend> fill(MPI_COMM_WORLD, false), compact(MPI_COMM_WORLD, false);
+  for (int round = 0; round < 2; ++round) {
+    // Round 0: every rank sends 300 to the next. Round 1: rank 0 sends 500 more than it gets.
+    const std::size_t send = round == 0 ? 300 : (rank == 0 ? 800 : 300);
+    std::set<std::uint64_t> leaving;  // the same particles leave both stores
+    for (std::size_t i = 0; i < a.slots() && leaving.size() < send; ++i)
+      if (a.dest[i] == rank) {
+        a.dest[i] = (rank + 1) % size;
+        leaving.insert(a.id[i]);
+      }
+    ASSERT_EQ(leaving.size(), send);
+    for (std::size_t i = 0; i < b.slots(); ++i)
+      if (leaving.count(b.id[i])) b.dest[i] = (rank + 1) % size;
+    const std::size_t slots = a.slots();
+    const std::int64_t holes = a.holes;
+    fill.exchange(a, false, t);
+    compact.exchange(b, true, t);
+    const std::size_t got = round == 0 ? 300 : (rank == 1 % size ? 800 : 300);
+    const std::size_t extra = got > send ? got - send : 0, left = send > got ? send - got : 0;
+    EXPECT_EQ(a.slots(), slots + extra) << "round " << round;
+    EXPECT_EQ(a.holes, holes + std::int64_t(left)) << "round " << round;
+    std::vector<std::uint64_t> ia, ib;
+    for (std::size_t i = 0; i < a.slots(); ++i)
+      if (a.dest[i] != kHole) {
+        EXPECT_EQ(a.dest[i], rank);
+        ia.push_back(a.id[i]);
+      }
+    for (std::size_t i = 0; i < b.slots(); ++i) ib.push_back(b.id[i]);
+    std::sort(ia.begin(), ia.end());
+    std::sort(ib.begin(), ib.end());
+    EXPECT_EQ(ia, ib) << "round " << round;
+    EXPECT_EQ(std::int64_t(ia.size()), a.live());
   }
 }
 

@@ -55,8 +55,9 @@ struct PackOne {
   }
 };
 
-/// Packs the leaver of sorted key k (owner << 32 | slot), marks its slot a hole, and
-/// writes the offsets of the owners' runs (the first key of each owner; `ranks` + 1 entries).
+/// Packs the leaver of sorted key k (owner << 32 | slot), marks its slot a hole (and
+/// lists it as hole k), and writes the offsets of the owners' runs (the first key of
+/// each owner; `ranks` + 1 entries).
 template <class Real>
 struct PackSorted {
   const std::uint64_t* keys;
@@ -68,12 +69,14 @@ struct PackSorted {
   PackedRecord<Real> rec;
   std::uint64_t* out;
   int* offsets;
+  std::uint32_t* holes;
   DRIFT_INLINE void operator()(std::size_t k) const {
     const std::uint64_t key = keys[k];
     const std::uint32_t i = std::uint32_t(key);
     const int d = int(key >> 32);
     rec.put(out, k, x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]);
     dest[i] = kHole;
+    holes[k] = i;
     const int before = k == 0 ? -1 : int(keys[k - 1] >> 32);
     for (int r = before + 1; r <= d; ++r) offsets[r] = int(k);
     if (k + 1 == n)
@@ -81,6 +84,8 @@ struct PackSorted {
   }
 };
 
+/// Writes arrival i into hole i of the list while there are holes (`fill` of them),
+/// then after the used slots, from `base` on.
 template <class Real>
 struct UnpackOne {
   const std::uint64_t* in;
@@ -88,20 +93,22 @@ struct UnpackOne {
   Real *x, *y, *cx, *cy;  ///< cx, cy null without compensation
   std::uint64_t* id;
   int* dest;
-  std::size_t base;
+  const std::uint32_t* holes;
+  std::size_t fill, base;
   int rank;
   DRIFT_INLINE void operator()(std::size_t i) const {
     Real px, py, pcx = 0, pcy = 0;
     std::uint64_t pid;
     rec.get(in, i, &px, &py, &pcx, &pcy, &pid);
-    x[base + i] = px;
-    y[base + i] = py;
+    const std::size_t j = i < fill ? std::size_t(holes[i]) : base + (i - fill);
+    x[j] = px;
+    y[j] = py;
     if (cx) {
-      cx[base + i] = pcx;
-      cy[base + i] = pcy;
+      cx[j] = pcx;
+      cy[j] = pcy;
     }
-    id[base + i] = pid;
-    dest[base + i] = rank;
+    id[j] = pid;
+    dest[j] = rank;
   }
 };
 
@@ -188,6 +195,9 @@ class Migrator {
       ScopedPhase t(timers, Phase::resort);
       s.remove_holes();
     }
+    // The arrivals fill the holes this exchange's leavers left (when the holes stay: with
+    // compaction they are gone), so a store that receives as many as it sends stays dense.
+    const std::size_t holes = compact ? 0 : nl;
     {
       ScopedPhase t(timers, Phase::mpi);
       nr = send_and_receive();
@@ -201,7 +211,7 @@ class Migrator {
     }
     {
       ScopedPhase t(timers, Phase::unpack);
-      append(s, nr);
+      append(s, nr, std::min(nr, holes));
     }
     ++stats_.exchanges;
     stats_.sent += std::int64_t(nl);
@@ -240,12 +250,15 @@ class Migrator {
       }
       send = send_buffer(nl, keys);
       dev_offsets_.resize(size_ + 1);
+      fit_buffer(hole_list_, nl);
+      holes_ = raw(hole_list_);
       TraceSpan t("pack: gather the leavers");
       // Not waited for here: the copy of the offsets below waits for it.
       thrust::for_each(Backend::policy_nosync(), thrust::counting_iterator<std::size_t>(0),
                        thrust::counting_iterator<std::size_t>(nl),
                        detail::PackSorted<Real>{sorted, nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
-                                                raw(s.id), raw(s.dest), rec_, send, raw(dev_offsets_)});
+                                                raw(s.id), raw(s.dest), rec_, send, raw(dev_offsets_),
+                                                raw(hole_list_)});
     } else if (nl) {
       TraceSpan t("pack: scan, sort and gather the leavers");
       for (auto* v : {&leaver_idx_, &leaver_dest_, &leaver_idx_alt_, &leaver_dest_alt_}) {
@@ -263,6 +276,7 @@ class Migrator {
                                            raw(leaver_idx_alt_), nl, owner_bits_);
       const std::uint32_t* idx = raw(alt ? leaver_idx_alt_ : leaver_idx_);
       const std::uint32_t* owner = raw(alt ? leaver_dest_alt_ : leaver_dest_);
+      holes_ = idx;  // the leavers' slots in the order they were packed, as PackSorted lists them
       send = send_buffer(nl, keys);
       thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0),
                        thrust::counting_iterator<std::size_t>(nl),
@@ -371,14 +385,16 @@ class Migrator {
     return nr;
   }
 
-  /// Appends the nr arrivals in recv_ after the store's used slots.
-  void append(ParticleStore<Real, Backend>& s, std::size_t nr) {
+  /// Writes the nr arrivals in recv_ into the first `fill` holes of this exchange's list
+  /// (holes_), then after the store's used slots.
+  void append(ParticleStore<Real, Backend>& s, std::size_t nr, std::size_t fill) {
     if (!nr) return;
     const std::size_t base = s.slots();
-    {
-      TraceSpan t("unpack: room in the store", nr * s.bytes_per_slot());
-      s.resize(base + nr, rank_);
+    if (nr > fill) {
+      TraceSpan t("unpack: room in the store", (nr - fill) * s.bytes_per_slot());
+      s.resize(base + nr - fill, rank_);
     }
+    s.holes -= std::int64_t(fill);
     TraceSpan t("unpack: write the arrivals");
     // Not waited for: what reads the store next runs after it on the same stream, and the
     // next exchange waits for it before it receives into recv_ again (settle()).
@@ -386,7 +402,7 @@ class Migrator {
     thrust::for_each(Backend::policy_nosync(), thrust::counting_iterator<std::size_t>(0),
                      thrust::counting_iterator<std::size_t>(nr),
                      detail::UnpackOne<Real>{raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
-                                             raw(s.id), raw(s.dest), base, rank_});
+                                             raw(s.id), raw(s.dest), holes_, fill, base, rank_});
   }
 
   /// Waits for what the last exchange left running: its unpack, which reads recv_, and
@@ -405,7 +421,7 @@ class Migrator {
   std::size_t buffer_bytes() const {
     return (keys_.capacity() + keys_alt_.capacity()) * sizeof(std::uint64_t) +
            (leaver_idx_.capacity() + leaver_dest_.capacity() + leaver_idx_alt_.capacity() +
-            leaver_dest_alt_.capacity() + dev_offsets_.capacity()) * sizeof(int) +
+            leaver_dest_alt_.capacity() + hole_list_.capacity() + dev_offsets_.capacity()) * sizeof(int) +
            (send_.capacity() + recv_.capacity()) * sizeof(Word) + send_host_.bytes() +
            recv_host_buffer_.bytes() + (node_ ? node_->buffer_bytes() : 0);
   }
@@ -457,6 +473,8 @@ class Migrator {
   int owner_bits_ = 1;    ///< bits of the largest rank (at least 1)
   vec<std::uint64_t> keys_ = vec<std::uint64_t>(4096), keys_alt_;
   vec<std::uint32_t> leaver_idx_, leaver_dest_, leaver_idx_alt_, leaver_dest_alt_;  ///< the scan's way
+  vec<std::uint32_t> hole_list_;  ///< the collected way's list of the holes its leavers left
+  const std::uint32_t* holes_ = nullptr;  ///< this exchange's holes, in packing order (either way's list)
   vec<int> dev_offsets_;
   vec<Word> send_, recv_;  ///< records of rec_.words() words
   typename Backend::HostBuffer send_host_, recv_host_buffer_;
