@@ -219,8 +219,8 @@ TEST(Migration, IntervalModeKeepsHolesUntilTheResort) {
   // Slow enough that the holes stay below the live count (which would re-sort earlier); a
   // blob, whose ranks send more than they receive, so that arrivals do not fill every hole.
   const Scene s = scene(kCrossing, {"memory.defrag=interval", "memory.sort_interval=10", "time.dt=0.01",
-                                    "particles.distribution=gaussian", "particles.mean=[0.45,0.55]",
-                                    "particles.sigma=0.1"});
+                                    "particles.distribution=gaussian", "particles.mean=[0.5,0.5]",
+                                    "particles.sigma=0.25"});
   auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
   long long holes = 0, total = 0;
   e->advance(9);
