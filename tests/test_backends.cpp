@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -152,11 +153,12 @@ TEST(Trigonometry, UpToSignIsSincospiTimesACommonSignOnEveryBackend) {
   expect_up_to_sign_is_sincospi_with_a_common_sign<float>(BackendKind::cuda);
 }
 
-// The advance collects its leavers' keys in slot order on every backend (the exchange
-// then sorts them by owner only): the keys are the selected indices in increasing order,
-// each with its owner; with less room, the first ones. Sizes cover one partial tile, many
-// tiles (the CUDA look-back across thousands of blocks) and a selection in every index.
-TEST(Backends, TransformSelectWritesTheSelectionsInIndexOrder) {
+// The advance's leaver collection: the keys are the selected indices, each with its owner,
+// and the count is of all of them; in increasing order where the backend says so
+// (selects_in_order: OpenMP, whose exchange then sorts by owner only), and with less room
+// the first ones there. Sizes cover one partial block, thousands of blocks and a selection
+// in every index.
+TEST(Backends, TransformSelectWritesEverySelectionWithItsOwner) {
   std::vector<BackendKind> backends{BackendKind::omp};
   if (gpu_visible()) backends.push_back(BackendKind::cuda);
   for (const BackendKind b : backends)
@@ -166,13 +168,20 @@ TEST(Backends, TransformSelectWritesTheSelectionsInIndexOrder) {
         const std::uint64_t h = (std::uint64_t(i) + 1) * 0x9E3779B97F4A7C15ull;
         if ((h >> 40) % every == 0) want.push_back((std::uint64_t((i / 7) % 5) << 32) | i);
       }
+      const bool in_order = b == BackendKind::omp;
       std::size_t selected = 0;
-      const std::vector<std::uint64_t> keys = backend_transform_select(b, n, every, 5, want.size() + 10, &selected);
+      std::vector<std::uint64_t> keys = backend_transform_select(b, n, every, 5, want.size() + 10, &selected);
       EXPECT_EQ(selected, want.size());
-      EXPECT_EQ(keys, want) << (b == BackendKind::cuda ? "cuda" : "omp") << ", n = " << n;
+      if (!in_order) std::sort(keys.begin(), keys.end(), [](std::uint64_t a, std::uint64_t c) {
+        return std::uint32_t(a) < std::uint32_t(c);
+      });
+      EXPECT_EQ(keys, want) << (in_order ? "omp" : "cuda") << ", n = " << n;
       const std::vector<std::uint64_t> first = backend_transform_select(b, n, every, 5, want.size() / 3, &selected);
       EXPECT_EQ(selected, want.size()) << "the count is of all of them, room or not";
-      EXPECT_EQ(first, std::vector<std::uint64_t>(want.begin(), want.begin() + std::ptrdiff_t(want.size() / 3)));
+      ASSERT_EQ(first.size(), want.size() / 3);
+      if (in_order) {
+        EXPECT_EQ(first, std::vector<std::uint64_t>(want.begin(), want.begin() + std::ptrdiff_t(want.size() / 3)));
+      }
     }
 }
 

@@ -279,11 +279,12 @@ TEST(Migration, CollectedLeaversPackLikeAScanOfTheStore) {
   Migrator<double, OmpBackend> collect(MPI_COMM_WORLD, false), scan(MPI_COMM_WORLD, false);
   for (int round = 0; round < 2; ++round) {
     std::size_t room = 0;
-    std::uint64_t* keys = collect.leaver_keys(&room);
+    int shift = 32;
+    std::uint64_t* keys = collect.leaver_keys(a.slots(), &room, &shift);
     const int* dest = raw(a.dest);
     const std::size_t leavers = OmpBackend::transform_select(
         a.slots(), [&](std::size_t i) { return dest[i] != rank && dest[i] != kHole ? dest[i] : -1; }, keys,
-        room);
+        room, shift);
     collect.exchange(a, false, t, std::int64_t(leavers),
                      leavers <= room ? LeaverKeys::collected : LeaverKeys::overflowed);
     scan.exchange(b, false, t);
@@ -354,7 +355,8 @@ TEST(Migration, KeysRoomFollowsTheStepsExchangesOnly) {
   PhaseTimers t;
   Migrator<double, OmpBackend> m(MPI_COMM_WORLD, false);
   std::size_t room0 = 0;
-  m.leaver_keys(&room0);
+  int shift = 32;
+  m.leaver_keys(a.slots(), &room0, &shift);
   // Marks `count` live particles of a as leaving for the next rank; returns how many.
   const auto leave = [&](std::size_t count) {
     std::size_t marked = 0;
@@ -367,7 +369,7 @@ TEST(Migration, KeysRoomFollowsTheStepsExchangesOnly) {
   };
   const auto room = [&] {
     std::size_t r = 0;
-    m.leaver_keys(&r);
+    m.leaver_keys(a.slots(), &r, &shift);
     return r;
   };
   const long long before = a.live();

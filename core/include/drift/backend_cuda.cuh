@@ -16,9 +16,7 @@
 #include <cub/block/block_scan.cuh>
 #include <cub/device/device_histogram.cuh>
 #include <cub/device/device_radix_sort.cuh>
-#include <cub/agent/single_pass_scan_operators.cuh>
 #include <cub/util_allocator.cuh>
-#include <cuda/std/functional>
 
 #include "drift/buffer_policy.hpp"
 #include "drift/error.hpp"
@@ -114,12 +112,12 @@ constexpr int kCountThreads = 256;
 
 /// One thread per index: f(i) returns a destination (>= 0) to select i, or -1. Each block
 /// that selects any places its selections with a scan and one atomic on *total, and writes
-/// each as (destination << 32 | i) while there is room (`cap`); *total counts them all. A
-/// block that selects none (all of them on one rank) leaves after one barrier.
+/// each as (destination << shift | i) while there is room (`cap`); *total counts them all.
+/// A block that selects none (all of them on one rank) leaves after one barrier.
 template <class F>
 __global__ void __launch_bounds__(kCountThreads)
     transform_select_kernel(std::size_t n, F f, std::uint64_t* keys, std::size_t cap,
-                            unsigned long long* total) {
+                            unsigned long long* total, int shift) {
   using Scan = cub::BlockScan<int, kCountThreads>;
   __shared__ typename Scan::TempStorage tmp;
   __shared__ unsigned long long base;
@@ -130,53 +128,7 @@ __global__ void __launch_bounds__(kCountThreads)
   Scan(tmp).ExclusiveSum(d >= 0 ? 1 : 0, pos, count);
   if (threadIdx.x == 0 && count) base = atomicAdd(total, (unsigned long long)count);
   __syncthreads();
-  if (d >= 0 && base + pos < cap) keys[base + pos] = (std::uint64_t(d) << 32) | std::uint32_t(i);
-}
-
-/// The tiles' running counts of selections for transform_select_ordered_kernel.
-using SelectTiles = cub::ScanTileState<unsigned int>;
-
-__global__ inline void init_select_tiles(SelectTiles tiles, int count, unsigned int* ticket) {
-  tiles.InitializeStatus(count);
-  if (blockIdx.x == 0 && threadIdx.x == 0) *ticket = 0;
-}
-
-/// transform_select_kernel writing the selections in index order: each block takes the
-/// next tile of indices (a ticket, so that every tile before it is already running),
-/// scans its selections and finds how many the tiles before it made by CUB's decoupled
-/// look-back (the first warp; ScanTileState), as CUB's DeviceSelect does. Indices must
-/// fit 32 bits. Every block, one that selects none too, reports its count, so the
-/// look-back of a tile never walks far.
-template <class F>
-__global__ void __launch_bounds__(kCountThreads)
-    transform_select_ordered_kernel(std::size_t n, F f, std::uint64_t* keys, std::size_t cap,
-                                    unsigned long long* total, SelectTiles tiles, unsigned int* ticket) {
-  using Scan = cub::BlockScan<unsigned int, kCountThreads>;
-  using Prefix = cub::TilePrefixCallbackOp<unsigned int, ::cuda::std::plus<unsigned int>, SelectTiles>;
-  __shared__ typename Scan::TempStorage scan_tmp;
-  __shared__ typename Prefix::TempStorage prefix_tmp;
-  __shared__ unsigned int tile_s, base;
-  if (threadIdx.x == 0) tile_s = atomicAdd(ticket, 1u);
-  __syncthreads();
-  const unsigned int tile = tile_s;
-  const std::size_t i = std::size_t(tile) * kCountThreads + threadIdx.x;
-  const int d = i < n ? f(i) : -1;
-  const unsigned int selected = d >= 0 ? 1u : 0u;
-  unsigned int pos = 0, count = 0;
-  if (__syncthreads_or(selected)) Scan(scan_tmp).ExclusiveSum(selected, pos, count);
-  if (tile == 0) {
-    if (threadIdx.x == 0) {
-      tiles.SetInclusive(0, count);
-      base = 0;
-    }
-  } else if (threadIdx.x < 32) {
-    Prefix prefix(tiles, prefix_tmp, ::cuda::std::plus<unsigned int>{}, int(tile));
-    const unsigned int before = prefix(count);
-    if (threadIdx.x == 0) base = before;
-  }
-  __syncthreads();
-  if (selected && std::size_t(base) + pos < cap) keys[std::size_t(base) + pos] = (std::uint64_t(d) << 32) | std::uint32_t(i);
-  if (threadIdx.x == 0 && count) atomicAdd(total, (unsigned long long)count);
+  if (d >= 0 && base + pos < cap) keys[base + pos] = (std::uint64_t(d) << shift) | std::uint64_t(i);
 }
 
 /// Scratch memory for Thrust's algorithms from CUB's caching allocator: a step calls a
@@ -307,40 +259,32 @@ struct CudaBackend {
 
   /// Runs f(i) for every i in [0, n); f returns a destination (>= 0) to select i, or -1.
   /// Returns how many were selected and writes the first `cap` of them to `keys` as
-  /// (destination << 32 | i), in increasing i (keys may be null when cap is 0; with keys,
-  /// n must fit 32 bits): one thread per index, so a heavy f (the advance) keeps its
-  /// registers and occupancy.
+  /// (destination << shift | i) (i < 2^shift, shift <= 32), in no particular order
+  /// (selects_in_order; keys may be null when cap is 0): one thread per index, so a heavy
+  /// f (the advance) keeps its registers and occupancy.
   template <class F>
-  static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap) {
+  static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap,
+                                      int shift = 32) {
     using namespace cuda_detail;
-    static unsigned long long* counters = [] {  // the total, then the ordered kernel's ticket
+    static unsigned long long* total = [] {
       unsigned long long* p = nullptr;
-      cuda_check(cudaMalloc(&p, 2 * sizeof(unsigned long long)), "cudaMalloc (counter)");
+      cuda_check(cudaMalloc(&p, sizeof(unsigned long long)), "cudaMalloc (counter)");
       return p;
     }();
     unsigned long long host = 0;
-    cuda_check(cudaMemsetAsync(counters, 0, sizeof host), "cudaMemsetAsync");
-    const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
-    if (n && cap) {
-      const int tiles = int(blocks);
-      std::size_t bytes = 0;
-      SelectTiles::AllocationSize(tiles, bytes);
-      char* tmp = scratch().allocate(std::ptrdiff_t(bytes));
-      SelectTiles state;
-      state.Init(tiles, tmp, bytes);
-      auto* ticket = reinterpret_cast<unsigned int*>(counters + 1);
-      init_select_tiles<<<unsigned((tiles + 31 + kCountThreads - 1) / kCountThreads), kCountThreads>>>(state, tiles,
-                                                                                                      ticket);
-      transform_select_ordered_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, keys, cap, counters, state, ticket);
-      cuda_check(cudaGetLastError(), "advance kernel launch");
-      scratch().deallocate(tmp, bytes);  // stream-ordered: whoever reuses it runs after the kernel
-    } else if (n) {
-      transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, keys, cap, counters);
+    cuda_check(cudaMemsetAsync(total, 0, sizeof host), "cudaMemsetAsync");
+    if (n) {
+      const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
+      transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, keys, cap, total, shift);
       cuda_check(cudaGetLastError(), "advance kernel launch");
     }
-    cuda_check(cudaMemcpy(&host, counters, sizeof host, cudaMemcpyDeviceToHost), "advance kernel");
+    cuda_check(cudaMemcpy(&host, total, sizeof host, cudaMemcpyDeviceToHost), "advance kernel");
     return std::size_t(host);
   }
+  /// transform_select's keys come in no particular order: the blocks place theirs by an
+  /// atomic. (Ordering them by CUB's decoupled look-back in the advance kernel made the
+  /// advance 2.1 x slower on an H200: docs/BENCHMARKS.md.)
+  static constexpr bool selects_in_order = false;
 
   /// Sorts keys[0, n) stably by their bits [begin_bit, end_bit) (the bits from end_bit up
   /// must be zero) with CUB's radix sort, one pass per 8 bits rather than 8 for a whole

@@ -107,11 +107,13 @@ struct OmpBackend {
 
   /// Runs f(i) for every i in [0, n); f returns a destination (>= 0) to select i, or -1.
   /// Returns how many were selected and writes the first `cap` of them to `keys` as
-  /// (destination << 32 | i), in increasing i (each thread's static range of blocks in
-  /// turn; keys may be null when cap is 0). f must not depend on the order of the i: a
-  /// block's calls run as one SIMD loop.
+  /// (destination << shift | i) (i < 2^shift, shift <= 32), in increasing i (each thread's
+  /// static range of blocks in turn; keys may be null when cap is 0). f must not depend
+  /// on the order of the i: a block's calls run as one SIMD loop.
   template <class F>
-  static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap) {
+  static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap,
+                                      int shift = 32) {
+    static_assert(selects_in_order);
     const std::int64_t blocks = std::int64_t((n + kSelectBlock - 1) / kSelectBlock);
     const auto run_block = [&](std::int64_t b, int* d) {
       const std::size_t first = std::size_t(b) * kSelectBlock;
@@ -151,7 +153,7 @@ struct OmpBackend {
         if (largest < 0) continue;
         for (int j = 0; j < m; ++j)
           if (d[j] >= 0) {
-            if (cap) mine.push_back((std::uint64_t(d[j]) << 32) | std::uint32_t(first + std::uint64_t(j)));
+            if (cap) mine.push_back((std::uint64_t(d[j]) << shift) | (first + std::uint64_t(j)));
             ++count;
           }
       }
@@ -166,6 +168,9 @@ struct OmpBackend {
       }
     return total;
   }
+
+  /// transform_select writes its keys in increasing index.
+  static constexpr bool selects_in_order = true;
 
   /// No library histogram on the host (the CUDA backend has CUB's).
   static constexpr bool has_library_histogram = false;

@@ -70,14 +70,15 @@ struct PackSorted {
   std::uint64_t* out;
   int* offsets;
   std::uint32_t* holes;
+  int shift;  ///< keys are (owner << shift | slot)
   DRIFT_INLINE void operator()(std::size_t k) const {
     const std::uint64_t key = keys[k];
-    const std::uint32_t i = std::uint32_t(key);
-    const int d = int(key >> 32);
+    const std::uint32_t i = std::uint32_t(key & ((std::uint64_t(1) << shift) - 1));
+    const int d = int(key >> shift);
     rec.put(out, k, x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]);
     dest[i] = kHole;
     holes[k] = i;
-    const int before = k == 0 ? -1 : int(keys[k - 1] >> 32);
+    const int before = k == 0 ? -1 : int(keys[k - 1] >> shift);
     for (int r = before + 1; r <= d; ++r) offsets[r] = int(k);
     if (k + 1 == n)
       for (int r = d + 1; r <= ranks; ++r) offsets[r] = int(n);
@@ -165,10 +166,15 @@ class Migrator {
   Migrator(const Migrator&) = delete;
   Migrator& operator=(const Migrator&) = delete;
 
-  /// Room for the advance to collect the leavers into (Backend::transform_select): keys
-  /// (owner << 32 | slot), `*room` of them. It grows with the leavers seen.
-  std::uint64_t* leaver_keys(std::size_t* room) {
+  /// Room for the advance over a store of `slots` slots to collect the leavers into
+  /// (Backend::transform_select): keys (owner << *shift | slot), `*room` of them. It grows
+  /// with the leavers seen. The shift is the slots' bits, so that the sort of the keys
+  /// passes over as few bits as the store and the ranks need.
+  std::uint64_t* leaver_keys(std::size_t slots, std::size_t* room, int* shift) {
+    key_shift_ = 1;
+    while (key_shift_ < 32 && (std::size_t(1) << key_shift_) < slots) ++key_shift_;
     *room = keys_.size();
+    *shift = key_shift_;
     return raw(keys_);
   }
 
@@ -238,15 +244,16 @@ class Migrator {
                                : std::size_t(thrust::count_if(pol, d, d + n, detail::IsLeaver{rank_}));
     Word* send = nullptr;
     if (nl && keys == LeaverKeys::collected && leavers >= 0 && nl <= keys_.size()) {
-      // The advance collects the keys in slot order (Backend::transform_select), so a
-      // stable sort by owner, the key's bits from 32 up to the last rank's width (one
-      // radix pass for up to 256 ranks), orders them by owner and, within an owner, by
-      // slot: the order of the scan below, so both ways give the same runs.
+      // Sorted keys order the leavers by owner and, within an owner, by slot: the order
+      // of the scan below, so both ways give the same runs. Owners take the key's bits
+      // from 32 up to the last rank's width; keys the advance collected in slot order
+      // (Backend::selects_in_order) need only those bits sorted (stably), the others all.
       if (keys_alt_.size() < nl) keys_alt_.resize(keys_.size());  // room for keys_ in full
       const std::uint64_t* sorted = nullptr;
       {
         TraceSpan t("pack: sort the collected keys");
-        sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, 32, 32 + owner_bits_);
+        sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, Backend::selects_in_order ? key_shift_ : 0,
+                                    key_shift_ + owner_bits_);
       }
       send = send_buffer(nl, keys);
       dev_offsets_.resize(size_ + 1);
@@ -258,7 +265,7 @@ class Migrator {
                        thrust::counting_iterator<std::size_t>(nl),
                        detail::PackSorted<Real>{sorted, nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
                                                 raw(s.id), raw(s.dest), rec_, send, raw(dev_offsets_),
-                                                raw(hole_list_)});
+                                                raw(hole_list_), key_shift_});
     } else if (nl) {
       TraceSpan t("pack: scan, sort and gather the leavers");
       for (auto* v : {&leaver_idx_, &leaver_dest_, &leaver_idx_alt_, &leaver_dest_alt_}) {
@@ -471,6 +478,7 @@ class Migrator {
   bool gpu_aware_;
   MPI_Datatype type_[2];  ///< one record without and one with compensation
   int owner_bits_ = 1;    ///< bits of the largest rank (at least 1)
+  int key_shift_ = 32;    ///< the advance's keys are (owner << key_shift_ | slot)
   vec<std::uint64_t> keys_ = vec<std::uint64_t>(4096), keys_alt_;
   vec<std::uint32_t> leaver_idx_, leaver_dest_, leaver_idx_alt_, leaver_dest_alt_;  ///< the scan's way
   vec<std::uint32_t> hole_list_;  ///< the collected way's list of the holes its leavers left

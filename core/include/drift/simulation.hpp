@@ -583,9 +583,10 @@ class Simulation final : public Engine {
       // The leavers' (owner, slot) keys go straight to the exchange's buffer; slots must fit
       // 32 bits. A lone rank has no leavers and needs no keys (nor their ordering).
       std::size_t room = 0;
-      std::uint64_t* keys = migrator_->leaver_keys(&room);
+      int shift = 32;
+      std::uint64_t* keys = migrator_->leaver_keys(n, &room, &shift);
       if (n > std::size_t(UINT32_MAX) || size_ == 1) room = 0;
-      leavers = Backend::transform_select(n, kernel, keys, room);
+      leavers = Backend::transform_select(n, kernel, keys, room, shift);
       keys_collected_ = leavers <= room;
     };
     bool ok = FieldTypes::visit<Real>(scene_.field_type, scene_.field, [&](auto field) {
