@@ -3,7 +3,7 @@
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
 #   parts: tests baseline omp vortex uniform histogram balance rotation step profile accuracy io crossing
-#          mps nodecopy fig19 weights stall comm balancetrace
+#          mps nodecopy fig19 weights stall comm balancetrace share
 #   (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
@@ -317,6 +317,25 @@ if mps_start; then
       --set migration.node_copy=$nc --set output.progress_seconds=0
     grep 'drift trace' /tmp/drift-run.log > "$OUT/balancetrace-1e8-$nc.log"
     cp /tmp/drift-run/balance.csv "$OUT/balancetrace-1e8-$nc.csv" 2>/dev/null
+  done
+  mps_stop
+fi
+fi
+if want share; then
+# What 1 % crossing a step costs (docs/BENCHMARKS.md): 4 ranks under MPS at 4.2M and 25M a rank,
+# with dt = 0.0025 (about 1 % crossing) against the same ranks at dt = 1e-9 (nothing crosses) and
+# against one rank of all; and the same with each rank held to a quarter of the SMs.
+if mps_start; then
+  S=(--backend cuda --set time.steps=1200 --set memory.defrag=auto --set output.progress_seconds=0)
+  for round in 1 2; do
+    for per in 4194304 25000000; do
+      case_ "share-np1-$((4 * per))-round$round" 1 $U "${S[@]}" --set particles.count=$((4 * per)) --set time.dt=0.0025
+      for dt in 0.0025 1e-9; do
+        case_ "share-np4-$per-dt$dt-round$round" 4 $U "${S[@]}" --set particles.count=$((4 * per)) --set time.dt=$dt
+        CUDA_MPS_ACTIVE_THREAD_PERCENTAGE=25 case_ "share-np4-$per-dt$dt-sm25-round$round" 4 $U "${S[@]}" \
+          --set particles.count=$((4 * per)) --set time.dt=$dt
+      done
+    done
   done
   mps_stop
 fi
