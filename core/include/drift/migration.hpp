@@ -55,7 +55,7 @@ struct PackOne {
   }
 };
 
-/// Packs the leaver of sorted key k (owner << 32 | slot), marks its slot a hole (and
+/// Packs the leaver of sorted key k (owner << shift | slot), marks its slot a hole (and
 /// lists it as hole k), and writes the offsets of the owners' runs (the first key of
 /// each owner; `ranks` + 1 entries).
 template <class Real>
@@ -246,8 +246,9 @@ class Migrator {
     if (nl && keys == LeaverKeys::collected && leavers >= 0 && nl <= keys_.size()) {
       // Sorted keys order the leavers by owner and, within an owner, by slot: the order
       // of the scan below, so both ways give the same runs. Owners take the key's bits
-      // from 32 up to the last rank's width; keys the advance collected in slot order
-      // (Backend::selects_in_order) need only those bits sorted (stably), the others all.
+      // from key_shift_ up to the last rank's width; keys the advance collected in slot
+      // order (Backend::selects_in_order) need only those bits sorted (stably), the others
+      // all of theirs.
       if (keys_alt_.size() < nl) keys_alt_.resize(keys_.size());  // room for keys_ in full
       const std::uint64_t* sorted = nullptr;
       {
