@@ -292,14 +292,10 @@ struct CudaBackend {
   static const std::uint64_t* sort_keys(std::uint64_t* keys, std::uint64_t* alt, std::size_t n, int begin_bit,
                                         int end_bit) {
     cub::DoubleBuffer<std::uint64_t> buf(keys, alt);
-    std::size_t bytes = 0;
     const auto num = static_cast<std::int64_t>(n);
-    cuda_check(cub::DeviceRadixSort::SortKeys(nullptr, bytes, buf, num, begin_bit, end_bit),
-               "cub::DeviceRadixSort");
-    char* tmp = scratch().allocate(std::ptrdiff_t(bytes));
-    const cudaError_t e = cub::DeviceRadixSort::SortKeys(tmp, bytes, buf, num, begin_bit, end_bit);
-    scratch().deallocate(tmp, bytes);  // stream-ordered: whoever reuses it runs after the sort
-    cuda_check(e, "cub::DeviceRadixSort");
+    with_scratch("cub::DeviceRadixSort", [&](void* tmp, std::size_t& bytes) {
+      return cub::DeviceRadixSort::SortKeys(tmp, bytes, buf, num, begin_bit, end_bit);
+    });
     return buf.Current();
   }
 
@@ -310,14 +306,24 @@ struct CudaBackend {
   static bool sort_pairs(std::uint32_t* keys, std::uint32_t* keys_alt, std::uint32_t* vals,
                          std::uint32_t* vals_alt, std::size_t n, int end_bit) {
     cub::DoubleBuffer<std::uint32_t> k(keys, keys_alt), v(vals, vals_alt);
-    std::size_t bytes = 0;
     const auto num = static_cast<std::int64_t>(n);
-    cuda_check(cub::DeviceRadixSort::SortPairs(nullptr, bytes, k, v, num, 0, end_bit), "cub::DeviceRadixSort");
-    char* tmp = scratch().allocate(std::ptrdiff_t(bytes));
-    const cudaError_t e = cub::DeviceRadixSort::SortPairs(tmp, bytes, k, v, num, 0, end_bit);
-    scratch().deallocate(tmp, bytes);  // stream-ordered, as in sort_keys
-    cuda_check(e, "cub::DeviceRadixSort");
+    with_scratch("cub::DeviceRadixSort", [&](void* tmp, std::size_t& bytes) {
+      return cub::DeviceRadixSort::SortPairs(tmp, bytes, k, v, num, 0, end_bit);
+    });
     return k.Current() != keys;
+  }
+
+  /// Runs a CUB device algorithm `run(temp, bytes)` twice, as CUB asks: once with no
+  /// temporary storage to learn its size, then with that much from scratch(). The
+  /// scratch goes back at once: stream-ordered, whoever reuses it runs after `run`.
+  template <class Run>
+  static void with_scratch(const char* what, Run run) {
+    std::size_t bytes = 0;
+    cuda_check(run(nullptr, bytes), what);
+    char* tmp = scratch().allocate(std::ptrdiff_t(bytes));
+    const cudaError_t e = run(tmp, bytes);
+    scratch().deallocate(tmp, bytes);
+    cuda_check(e, what);
   }
 
   /// CUB's DeviceHistogram::HistogramEven: `cells` equal cells over [lo, hi) (bench reference).

@@ -181,10 +181,7 @@ struct OmpBackend {
   /// Sorts keys[0, n) stably by their bits [begin_bit, end_bit) (the bits from end_bit up
   /// must be zero); `alt` is unused. Returns `keys`.
   static const std::uint64_t* sort_keys(std::uint64_t* keys, std::uint64_t*, std::size_t n, int begin_bit, int) {
-    if (begin_bit == 0)
-      thrust::sort(policy(), keys, keys + n);
-    else
-      thrust::stable_sort(policy(), keys, keys + n, detail::HighBitsLess{begin_bit});
+    thrust::stable_sort(policy(), keys, keys + n, detail::HighBitsLess{begin_bit});
     return keys;
   }
   /// Sorts the pairs (keys[i], vals[i]), i < n, by key, stably (keys' bits from `end_bit` up

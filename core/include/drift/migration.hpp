@@ -169,11 +169,12 @@ class Migrator {
   /// Room for the advance over a store of `slots` slots to collect the leavers into
   /// (Backend::transform_select): keys (owner << *shift | slot), `*room` of them. It grows
   /// with the leavers seen. The shift is the slots' bits, so that the sort of the keys
-  /// passes over as few bits as the store and the ranks need.
+  /// passes over as few bits as the store and the ranks need; slots must fit 32 bits (no
+  /// room for a larger store: its exchanges scan it).
   std::uint64_t* leaver_keys(std::size_t slots, std::size_t* room, int* shift) {
     key_shift_ = 1;
     while (key_shift_ < 32 && (std::size_t(1) << key_shift_) < slots) ++key_shift_;
-    *room = keys_.size();
+    *room = slots > std::size_t(UINT32_MAX) ? 0 : keys_.size();
     *shift = key_shift_;
     return raw(keys_);
   }

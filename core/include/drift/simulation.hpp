@@ -580,12 +580,10 @@ class Simulation final : public Engine {
       Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
       const K kernel{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
                      integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_};
-      // The leavers' (owner, slot) keys go straight to the exchange's buffer; slots must fit
-      // 32 bits. A lone rank has no leavers and needs no keys (nor their ordering).
+      // The leavers' (owner, slot) keys go straight to the exchange's buffer.
       std::size_t room = 0;
       int shift = 32;
       std::uint64_t* keys = migrator_->leaver_keys(n, &room, &shift);
-      if (n > std::size_t(UINT32_MAX) || size_ == 1) room = 0;
       leavers = Backend::transform_select(n, kernel, keys, room, shift);
       keys_collected_ = leavers <= room;
     };
