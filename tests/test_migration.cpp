@@ -192,6 +192,91 @@ TEST(Migration, CompensatedPositionsSurviveHolesAndResorts) {
   }
 }
 
+// An exchange completed behind the next advance (migration.overlap) gives the same run
+// as one completed before it: the same particles in the same slots of the same ranks,
+// the same exchanges and the same load records, whatever the memory scheme, fusion,
+// precision or balance schedule, in runs of one advance() call and of several.
+TEST(Migration, OverlappedExchangesGiveTheSameRun) {
+  const std::vector<std::vector<std::string>> cases = {
+      {},
+      {"memory.defrag=interval", "memory.sort_interval=6"},
+      {"memory.defrag=compact"},
+      {"migration.exchange_every=4"},
+      {"precision=float32", "compensation=kahan", "memory.defrag=interval", "memory.sort_interval=5"},
+      {"particles.distribution=gaussian", "particles.sigma=0.1", "balance.mode=every", "balance.every=5"},
+      // A blob that jumps subdomains: arrivals beyond the holes, stores that grow.
+      {"particles.distribution=gaussian", "particles.sigma=0.05", "field.u=2.3", "field.v=-1.7", "time.dt=0.37"}};
+  for (const auto& sets : cases) {
+    for (const std::vector<std::int64_t>& calls : {std::vector<std::int64_t>{37}, {5, 1, 31}}) {
+      std::string what;
+      for (const auto& v : sets) what += v + " ";
+      what += calls.size() == 1 ? "(one call)" : "(three calls)";
+      auto with = [&](const char* overlap) {
+        // A fixed re-sort interval unless the case sets one: the auto model's re-sorts follow
+        // measured times, which differ from run to run (and move the holes).
+        std::vector<std::string> all = {"memory.defrag=interval", "memory.sort_interval=9"};
+        all.insert(all.end(), sets.begin(), sets.end());
+        all.push_back(std::string("migration.overlap=") + overlap);
+        auto e = make_engine(scene(kCrossing, all), BackendKind::omp, MPI_COMM_WORLD);
+        for (std::int64_t n : calls) e->advance(n);
+        return e;
+      };
+      auto on = with("on"), off = with("off");
+      EXPECT_TRUE(on->migration_stats().overlap) << what;
+      EXPECT_FALSE(off->migration_stats().overlap) << what;
+      // Exchanges completed behind an advance: with nothing else due all the steps' but
+      // those before a re-sort (every 9th step) and the end of a call.
+      EXPECT_GT(on->migration_stats().overlapped, 0) << what;
+      if (sets.empty()) {
+        EXPECT_GE(on->migration_stats().overlapped, 37 - 37 / 9 - std::int64_t(calls.size())) << what;
+      }
+      EXPECT_EQ(off->migration_stats().overlapped, 0) << what;
+      const ParticleState a = on->local_state(), b = off->local_state();
+      EXPECT_EQ(a.id, b.id) << what;  // slot for slot
+      EXPECT_EQ(a.x, b.x) << what;
+      EXPECT_EQ(a.y, b.y) << what;
+      EXPECT_EQ(a.cx, b.cx) << what;
+      EXPECT_EQ(on->local_slots(), off->local_slots()) << what;
+      EXPECT_EQ(on->step(), 37) << what;
+      EXPECT_EQ(on->migration_stats().exchanges, off->migration_stats().exchanges) << what;
+      EXPECT_EQ(on->migration_stats().sent, off->migration_stats().sent) << what;
+      EXPECT_EQ(on->migration_stats().received, off->migration_stats().received) << what;
+      const auto &la = on->load_history(), &lb = off->load_history();
+      ASSERT_EQ(la.size(), lb.size()) << what;
+      for (std::size_t i = 0; i < la.size(); ++i) {
+        EXPECT_EQ(la[i].step, lb[i].step) << what << " record " << i;
+        EXPECT_EQ(la[i].max, lb[i].max) << what << " record " << i;
+        EXPECT_EQ(la[i].min, lb[i].min) << what << " record " << i;
+        EXPECT_EQ(la[i].balanced, lb[i].balanced) << what << " record " << i;
+      }
+      EXPECT_EQ(on->grid().xcuts(), off->grid().xcuts()) << what;
+      EXPECT_EQ(on->grid().ycuts(), off->grid().ycuts()) << what;
+      const auto [n, h] = census(*on);
+      EXPECT_EQ(n, 3000) << what;
+      EXPECT_EQ(h, expected_checksum(3000)) << what;
+      SCOPED_TRACE(what);
+      if (on->step() % on->scene().exchange_every == 0) expect_owned(*on);  // owners hold after exchanges
+    }
+  }
+}
+
+// A trigger that reads each step's load cannot wait for an exchange in flight.
+TEST(Migration, OverlapRefusesLoadTriggers) {
+  for (const char* mode : {"auto", "threshold"}) {
+    try {
+      scene(kCrossing, {"migration.overlap=on", std::string("balance.mode=") + mode});
+      ADD_FAILURE() << mode << ": accepted";
+    } catch (const Error& e) {
+      EXPECT_EQ(std::string(e.what()), std::string("test: key 'migration.overlap' = \"on\" needs balance.mode = "
+                                                   "\"every\" or \"off\" (the ") +
+                                           mode + " trigger reads each step's load before the next step starts)");
+    }
+  }
+  // auto: on for a device backend with such a trigger only; never on the host.
+  auto e = make_engine(scene(kCrossing, {"balance.mode=auto"}), BackendKind::omp, MPI_COMM_WORLD);
+  EXPECT_FALSE(e->migration_stats().overlap);
+}
+
 // The re-sort model weighs time only; the holes are removed as well once they outnumber
 // the live particles, so a store never holds much more than twice its particles. A blob
 // that jumps from rank to rank leaves holes its rank's arrivals cannot fill.

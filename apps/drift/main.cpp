@@ -216,9 +216,11 @@ int run(MPI_Comm comm, const RunArgs& a) {
   const auto start = Clock::now();
   try {
     while (engine->step() < scene.steps && code == 0) {
-      // Up to the next exchange (its steps run fused in one launch) or the next output.
+      // Up to the next output, and at most 128 exchanges: the progress line between calls.
+      // (Within a call the engine fuses each exchange's steps into one launch and may
+      // complete an exchange behind the next advance: migration.overlap.)
       const std::int64_t s = engine->step();
-      std::int64_t next = std::min(scene.steps, next_multiple(s, scene.exchange_every));
+      std::int64_t next = std::min(scene.steps, next_multiple(s, 128 * std::int64_t(scene.exchange_every)));
       if (scene.h5_every > 0) next = std::min(next, next_multiple(s, scene.h5_every));
       if (scene.viz_every > 0) next = std::min(next, next_multiple(s, scene.viz_every));
       if (scene.pvtu_every > 0) next = std::min(next, next_multiple(s, scene.pvtu_every));

@@ -137,10 +137,12 @@ std::string summary_json(const Engine& e, double wall, double setup, std::int64_
                     {"messages", migsum[2]},
                     {"node_copies", migsum[3]},
                     {"node_handle_exchanges", ms.handle_exchanges},
+                    {"exchanges_overlapped", ms.overlapped},
                     {"buffer_bytes_max", held_max[0]},
                     {"buffer_bytes_peak_max", held_max[1]},
                     {"gpu_aware_mpi", ms.gpu_aware},
-                    {"node_copy", ms.node_copy}};
+                    {"node_copy", ms.node_copy},
+                    {"overlap", ms.overlap}};
   j["load"] = {{"max", lmax},
                {"min", lmin},
                {"mean", double(lsum) / P},

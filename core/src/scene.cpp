@@ -38,6 +38,7 @@ const char* to_string(GpuAwareMpi g) {
 const char* to_string(NodeCopy c) {
   return c == NodeCopy::auto_ ? "auto" : c == NodeCopy::on ? "on" : "off";
 }
+const char* to_string(Overlap o) { return o == Overlap::auto_ ? "auto" : o == Overlap::on ? "on" : "off"; }
 
 const char* to_string(BalanceMode m) {
   return m == BalanceMode::off         ? "off"
@@ -308,6 +309,15 @@ const std::vector<KeyRule>& rules() {
           },
           [](const Scene& s) { return to_string(s.node_copy); }),
       choice(
+          "migration.overlap", {"auto", "on", "off"},
+          "complete each step's exchange behind the next step's advance of the particles that stay, then "
+          "advance the arrivals (on), exchange before the next step (off), or overlap with the CUDA backend "
+          "when balance.mode is \"off\" or \"every\" (auto); the results are the same",
+          [](Scene& s, const std::string& v) {
+            s.overlap = v == "on" ? Overlap::on : v == "off" ? Overlap::off : Overlap::auto_;
+          },
+          [](const Scene& s) { return to_string(s.overlap); }),
+      choice(
           "memory.defrag", {"compact", "interval", "auto"}, "how holes left by leavers are removed",
           [](Scene& s, const std::string& v) {
             s.defrag = v == "interval" ? DefragMode::interval
@@ -510,6 +520,10 @@ Scene parse_scene(const std::string& text, const std::string& source,
     throw Error(source + ": key 'balance.weight' = \"time\" needs balance.mode = \"every\" or \"off\" (the " +
                 to_string(s.balance.mode) +
                 " trigger judges particle counts, which a work balance leaves unequal)");
+  if (s.overlap == Overlap::on &&
+      (s.balance.mode == BalanceMode::threshold || s.balance.mode == BalanceMode::auto_))
+    throw Error(source + ": key 'migration.overlap' = \"on\" needs balance.mode = \"every\" or \"off\" (the " +
+                to_string(s.balance.mode) + " trigger reads each step's load before the next step starts)");
   s.initial.box_lo_x = s.lo_x;
   s.initial.box_lo_y = s.lo_y;
   s.initial.box_hi_x = s.hi_x;

@@ -21,6 +21,7 @@
 #include "drift/buffer_policy.hpp"
 #include "drift/error.hpp"
 #include "drift/histogram.hpp"
+#include "drift/select.hpp"
 
 namespace drift {
 
@@ -112,11 +113,12 @@ constexpr int kCountThreads = 256;
 
 /// One thread per index: f(i) returns a destination (>= 0) to select i, or -1. Each block
 /// that selects any places its selections with a scan and one atomic on *total, and writes
-/// each as (destination << shift | i) while there is room (`cap`); *total counts them all.
-/// A block that selects none (all of them on one rank) leaves after one barrier.
-template <class F>
+/// each as (destination << shift | slot(i)) while there is room (`cap` in all); *total
+/// counts them all. A block that selects none (all of them on one rank) leaves after one
+/// barrier.
+template <class F, class Slot>
 __global__ void __launch_bounds__(kCountThreads)
-    transform_select_kernel(std::size_t n, F f, std::uint64_t* keys, std::size_t cap,
+    transform_select_kernel(std::size_t n, F f, Slot slot, std::uint64_t* keys, std::size_t cap,
                             unsigned long long* total, int shift) {
   using Scan = cub::BlockScan<int, kCountThreads>;
   __shared__ typename Scan::TempStorage tmp;
@@ -128,7 +130,7 @@ __global__ void __launch_bounds__(kCountThreads)
   Scan(tmp).ExclusiveSum(d >= 0 ? 1 : 0, pos, count);
   if (threadIdx.x == 0 && count) base = atomicAdd(total, (unsigned long long)count);
   __syncthreads();
-  if (d >= 0 && base + pos < cap) keys[base + pos] = (std::uint64_t(d) << shift) | std::uint64_t(i);
+  if (d >= 0 && base + pos < cap) keys[base + pos] = (std::uint64_t(d) << shift) | std::uint64_t(slot(i));
 }
 
 /// Scratch memory for Thrust's algorithms from CUB's caching allocator: a step calls a
@@ -166,6 +168,66 @@ struct CudaBackend {
   /// copy that follows on the same (default) stream reads.
   static auto policy_nosync() { return thrust::cuda::par_nosync(scratch()); }
   static constexpr bool memory_is_host = false;
+
+  /// The selections' count (select_begin .. selected), in device memory.
+  static unsigned long long* select_total() {
+    static unsigned long long* total = [] {
+      unsigned long long* p = nullptr;
+      cuda_check(cudaMalloc(&p, sizeof(unsigned long long)), "cudaMalloc (counter)");
+      return p;
+    }();
+    return total;
+  }
+
+  /// A point in the work queued so far (a CUDA event on the default stream): wait() blocks
+  /// the host until the work before the last record() has finished, and not for what was
+  /// queued after it.
+  class Marker {
+   public:
+    Marker() = default;
+    Marker(const Marker&) = delete;
+    Marker& operator=(const Marker&) = delete;
+    ~Marker() {
+      if (ev_) cudaEventDestroy(ev_);
+    }
+    void record() {
+      if (!ev_) cuda_check(cudaEventCreateWithFlags(&ev_, cudaEventDisableTiming), "cudaEventCreate");
+      cuda_check(cudaEventRecord(ev_, 0), "cudaEventRecord");
+    }
+    void wait() {
+      if (ev_) cuda_check(cudaEventSynchronize(ev_), "cudaEventSynchronize");
+    }
+
+   private:
+    cudaEvent_t ev_ = nullptr;
+  };
+
+  /// The copies of an exchange run on a stream of their own (non-blocking: beside the
+  /// kernels of the default stream, such as the advance that an exchange completes behind).
+  static cudaStream_t copy_stream() {
+    static cudaStream_t s = [] {
+      cudaStream_t c = nullptr;
+      cuda_check(cudaStreamCreateWithFlags(&c, cudaStreamNonBlocking), "cudaStreamCreate (copies)");
+      return c;
+    }();
+    return s;
+  }
+  /// Queues a copy (host or device memory, either way) on the copy stream.
+  static void copy_beside(void* dst, const void* src, std::size_t bytes) {
+    if (bytes) cuda_check(cudaMemcpyAsync(dst, src, bytes, cudaMemcpyDefault, copy_stream()), "cudaMemcpyAsync");
+  }
+  /// Blocks the host until the copy stream's copies have finished.
+  static void wait_beside() { cuda_check(cudaStreamSynchronize(copy_stream()), "copies"); }
+  /// Makes what the default stream queues from now on wait for the copy stream's copies.
+  static void after_beside() {
+    static cudaEvent_t ev = [] {
+      cudaEvent_t e = nullptr;
+      cuda_check(cudaEventCreateWithFlags(&e, cudaEventDisableTiming), "cudaEventCreate");
+      return e;
+    }();
+    cuda_check(cudaEventRecord(ev, copy_stream()), "cudaEventRecord");
+    cuda_check(cudaStreamWaitEvent(0, ev, 0), "cudaStreamWaitEvent");
+  }
 
   /// Pinned (page-locked) host staging buffer for MPI: one D->H and one H->D copy per exchange.
   class HostBuffer {
@@ -213,12 +275,14 @@ struct CudaBackend {
       return false;
     }
     static void close(const Mapping& m) { (void)cudaIpcCloseMemHandle(m); }
+    /// On the copy stream: the default stream's unpack waits for it (after_beside).
     static void copy_async(void* dst, const Mapping& m, std::size_t offset, std::size_t bytes) {
       if (bytes)
-        cuda_check(cudaMemcpyAsync(dst, static_cast<const char*>(m) + offset, bytes, cudaMemcpyDefault, 0),
+        cuda_check(cudaMemcpyAsync(dst, static_cast<const char*>(m) + offset, bytes, cudaMemcpyDefault,
+                                   copy_stream()),
                    "cudaMemcpyAsync (node peer)");
     }
-    static void wait() { cuda_check(cudaStreamSynchronize(0), "node peer copies"); }
+    static void wait() { cuda_check(cudaStreamSynchronize(copy_stream()), "node peer copies"); }
   };
 
   static void copy_to_host(void* dst, const void* src, std::size_t bytes) {
@@ -226,6 +290,11 @@ struct CudaBackend {
   }
   static void copy_to_device(void* dst, const void* src, std::size_t bytes) {
     if (bytes) cuda_check(cudaMemcpy(dst, src, bytes, cudaMemcpyHostToDevice), "cudaMemcpy H->D");
+  }
+  /// Queues a copy from the device to pinned host memory behind the default stream's work
+  /// (a Marker recorded after it says when it is there).
+  static void copy_to_host_async(void* dst, const void* src, std::size_t bytes) {
+    if (bytes) cuda_check(cudaMemcpyAsync(dst, src, bytes, cudaMemcpyDeviceToHost, 0), "cudaMemcpyAsync D->H");
   }
   /// Counts the bin map over particles [0, n) into device counts[0, nbins) (overwritten).
   /// privatized: shared-memory block histograms (global atomics past kPrivatizedMaxBins);
@@ -265,20 +334,29 @@ struct CudaBackend {
   template <class F>
   static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap,
                                       int shift = 32) {
+    select_begin();
+    select(n, f, keys, cap, shift);
+    return selected();
+  }
+  /// transform_select in parts (select.hpp), none of which waits for the device:
+  /// select_begin() starts a selection, each select() queues a launch whose keys
+  /// (destination << shift | slot(i)) follow the earlier launches' (`cap` in all), and
+  /// selected() waits for all that was queued before it and returns the count.
+  static void select_begin() {
+    cuda_check(cudaMemsetAsync(select_total(), 0, sizeof(unsigned long long)), "cudaMemsetAsync");
+  }
+  template <class F, class Slot = SlotIsIndex>
+  static void select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap, int shift,
+                     Slot slot = {}) {
     using namespace cuda_detail;
-    static unsigned long long* total = [] {
-      unsigned long long* p = nullptr;
-      cuda_check(cudaMalloc(&p, sizeof(unsigned long long)), "cudaMalloc (counter)");
-      return p;
-    }();
+    if (!n) return;
+    const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
+    transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total(), shift);
+    cuda_check(cudaGetLastError(), "advance kernel launch");
+  }
+  static std::size_t selected() {
     unsigned long long host = 0;
-    cuda_check(cudaMemsetAsync(total, 0, sizeof host), "cudaMemsetAsync");
-    if (n) {
-      const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
-      transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, keys, cap, total, shift);
-      cuda_check(cudaGetLastError(), "advance kernel launch");
-    }
-    cuda_check(cudaMemcpy(&host, total, sizeof host, cudaMemcpyDeviceToHost), "advance kernel");
+    cuda_check(cudaMemcpy(&host, select_total(), sizeof host, cudaMemcpyDeviceToHost), "advance kernel");
     return std::size_t(host);
   }
   /// transform_select's keys come in no particular order: the blocks place theirs by an

@@ -24,6 +24,7 @@
 #include <thrust/system/omp/vector.h>
 
 #include "drift/histogram.hpp"
+#include "drift/select.hpp"
 
 namespace drift {
 
@@ -71,6 +72,25 @@ struct OmpBackend {
   static void copy_to_device(void* dst, const void* src, std::size_t bytes) {
     if (bytes) std::memcpy(dst, src, bytes);
   }
+  static void copy_to_host_async(void* dst, const void* src, std::size_t bytes) { copy_to_host(dst, src, bytes); }
+  /// Copies beside the kernels (CudaBackend::copy_beside): on the host, done when it returns.
+  static void copy_beside(void* dst, const void* src, std::size_t bytes) {
+    if (bytes) std::memcpy(dst, src, bytes);
+  }
+  static void wait_beside() {}
+  static void after_beside() {}
+  /// A point in the queued work (CudaBackend::Marker): on the host all work is done when
+  /// it returns.
+  class Marker {
+   public:
+    void record() {}
+    void wait() {}
+  };
+  /// The selections' count (select_begin .. selected).
+  static std::size_t& select_total() {
+    static std::size_t total = 0;
+    return total;
+  }
   /// Counts the bin map over particles [0, n) into counts[0, nbins) (overwritten).
   /// privatized: one array per thread, merged at the end; reduction: an OpenMP array
   /// reduction over all bins at once; atomic: one atomic increment per count.
@@ -113,12 +133,24 @@ struct OmpBackend {
   template <class F>
   static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap,
                                       int shift = 32) {
+    select_begin();
+    select(n, f, keys, cap, shift);
+    return selected();
+  }
+  /// transform_select in parts (select.hpp): select_begin() starts a selection, each
+  /// select() appends the keys (destination << shift | slot(i)) of its launch after the
+  /// earlier launches' (`cap` in all), and selected() returns the count. On the host each
+  /// part has finished when it returns.
+  static void select_begin() { select_total() = 0; }
+  template <class F, class Slot = SlotIsIndex>
+  static void select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap, int shift,
+                     Slot slot = {}) {
     static_assert(selects_in_order);
     const std::int64_t blocks = std::int64_t((n + kSelectBlock - 1) / kSelectBlock);
     const auto run_block = [&](std::int64_t b, int* d) {
       const std::size_t first = std::size_t(b) * kSelectBlock;
       const int m = int(std::min(kSelectBlock, n - first));
-      if constexpr (detail::has_block<F>::value) {
+      if constexpr (detail::has_block<F>::value && std::is_same_v<Slot, SlotIsIndex>) {
         f.block(first, m, d);
       } else {
 #pragma omp simd
@@ -131,6 +163,8 @@ struct OmpBackend {
 #else
     const std::size_t threads = 1;
 #endif
+    const std::size_t start = select_total();
+    const bool room = cap > start;
     std::vector<std::vector<std::uint64_t>> parts(threads);
     std::vector<std::size_t> counts(threads, 0);
 #pragma omp parallel
@@ -146,28 +180,32 @@ struct OmpBackend {
 #pragma omp for schedule(static)
       for (std::int64_t b = 0; b < blocks; ++b) {
         const int m = run_block(b, d);
-        const std::uint64_t first = std::uint64_t(b) * kSelectBlock;
+        const std::size_t first = std::size_t(b) * kSelectBlock;
         int largest = -1;  // most blocks select nothing: one vectorised pass says so
 #pragma omp simd reduction(max : largest)
         for (int j = 0; j < m; ++j) largest = d[j] > largest ? d[j] : largest;
         if (largest < 0) continue;
         for (int j = 0; j < m; ++j)
           if (d[j] >= 0) {
-            if (cap) mine.push_back((std::uint64_t(d[j]) << shift) | (first + std::uint64_t(j)));
+            if (room) mine.push_back((std::uint64_t(d[j]) << shift) | std::uint64_t(slot(first + std::size_t(j))));
             ++count;
           }
       }
       counts[me] = count;
     }
-    std::size_t total = 0;
-    if (!cap) return std::accumulate(counts.begin(), counts.end(), std::size_t(0));
+    std::size_t total = start;
+    if (!room) {
+      select_total() = start + std::accumulate(counts.begin(), counts.end(), std::size_t(0));
+      return;
+    }
     for (const auto& part : parts)
       for (std::uint64_t k : part) {
         if (total < cap) keys[total] = k;
         ++total;
       }
-    return total;
+    select_total() = total;
   }
+  static std::size_t selected() { return select_total(); }
 
   /// transform_select writes its keys in increasing index.
   static constexpr bool selects_in_order = true;

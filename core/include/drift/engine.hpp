@@ -42,10 +42,12 @@ struct MigrationStats {
   std::int64_t messages = 0;     ///< point-to-point MPI messages this rank sent
   std::int64_t node_copies = 0;  ///< runs this rank copied from node peers' device buffers
   std::int64_t handle_exchanges = 0;  ///< exchanges in which the node's buffer handles travelled
+  std::int64_t overlapped = 0;        ///< exchanges completed behind the next advance (migration.overlap)
   std::int64_t buffer_bytes = 0;       ///< memory the exchange holds after the last one
   std::int64_t buffer_bytes_peak = 0;  ///< the most it held after any exchange
   bool gpu_aware = false;        ///< device buffers handed to MPI directly
   bool node_copy = false;        ///< the ranks of this node copy each other's buffers (CUDA IPC)
+  bool overlap = false;          ///< the steps' exchanges complete behind the next advance
 };
 
 /// The load after one step (one allreduce): the counts' spread over the ranks.

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <vector>
 
@@ -85,23 +86,21 @@ struct PackSorted {
   }
 };
 
-/// Writes arrival i into hole i of the list while there are holes (`fill` of them),
-/// then after the used slots, from `base` on.
-template <class Real>
+/// Writes arrival i into its slot (Arrivals).
+template <class Real, class Slots>
 struct UnpackOne {
   const std::uint64_t* in;
   PackedRecord<Real> rec;
   Real *x, *y, *cx, *cy;  ///< cx, cy null without compensation
   std::uint64_t* id;
   int* dest;
-  const std::uint32_t* holes;
-  std::size_t fill, base;
+  Slots slots;
   int rank;
   DRIFT_INLINE void operator()(std::size_t i) const {
     Real px, py, pcx = 0, pcy = 0;
     std::uint64_t pid;
     rec.get(in, i, &px, &py, &pcx, &pcy, &pid);
-    const std::size_t j = i < fill ? std::size_t(holes[i]) : base + (i - fill);
+    const std::size_t j = slots(i);
     x[j] = px;
     y[j] = py;
     if (cx) {
@@ -120,6 +119,16 @@ struct UnpackOne {
 /// (`overflowed`); or anything else (`other`: the initial exchange, a balance, a restart).
 /// The room for the keys follows the steps' exchanges only.
 enum class LeaverKeys { other, collected, overflowed };
+
+/// Where an exchange's arrivals went: arrival i into hole i of the list while there are
+/// holes (`fill` of them), then into the slots from `base` on. A slot map for select.hpp
+/// (AtSlots): the advance of the arrivals of an exchange that completed behind the
+/// advance of the particles that stayed.
+struct Arrivals {
+  std::size_t count = 0, fill = 0, base = 0;
+  const std::uint32_t* holes = nullptr;
+  DRIFT_INLINE std::size_t operator()(std::size_t i) const { return i < fill ? std::size_t(holes[i]) : base + (i - fill); }
+};
 
 /// Buffers and the communicator of the exchange, reused from step to step.
 template <class Real, class Backend>
@@ -142,6 +151,7 @@ class Migrator {
     send_info_.resize(kInfo * std::size_t(size_));
     recv_info_.resize(kInfo * std::size_t(size_));
     offsets_.resize(size_ + 1);
+    offsets_host_ = static_cast<int*>(offsets_pinned_.reserve(sizeof(int) * (size_ + 1)));
     while ((1 << owner_bits_) < size_) ++owner_bits_;
     stats_.gpu_aware = gpu_aware && !Backend::memory_is_host;
     if constexpr (has_peer_memory<Backend>) {
@@ -176,7 +186,16 @@ class Migrator {
     while (key_shift_ < 32 && (std::size_t(1) << key_shift_) < slots) ++key_shift_;
     *room = slots > std::size_t(UINT32_MAX) ? 0 : keys_.size();
     *shift = key_shift_;
+    keys_in_order_ = Backend::selects_in_order;
     return raw(keys_);
+  }
+  /// The room (in all, as leaver_keys gave it) for the keys of a second launch of the same
+  /// selection, the advance of the arrivals, after that of the particles that stayed: 0
+  /// when the store has outgrown the keys' slot bits (its exchange scans the store). The
+  /// keys are then no longer in slot order.
+  std::size_t arrival_room(std::size_t slots) {
+    keys_in_order_ = false;
+    return slots > (std::size_t(1) << key_shift_) ? 0 : keys_.size();
   }
 
   /// Sends every particle whose dest is another rank to that rank and appends the
@@ -185,26 +204,51 @@ class Migrator {
   /// number of leavers already known (counted by the advance), saving a pass; with
   /// LeaverKeys::collected the advance also left their keys in leaver_keys(), so the
   /// exchange sorts those and packs, with no pass over the store at all.
+  /// begin() then complete().
   void exchange(ParticleStore<Real, Backend>& s, bool compact, PhaseTimers& timers, std::int64_t leavers = -1,
                 LeaverKeys keys = LeaverKeys::other) {
-    std::size_t nl = 0, nr = 0;
+    begin(s, compact, timers, leavers, keys);
+    complete(s, timers);
+  }
+
+  /// The exchange's first half, on this rank alone: packs the leavers and makes their
+  /// slots holes (and removes the holes with `compact`). The owners' counts come to the
+  /// host behind the packing, and nothing here waits for them: the caller may queue an
+  /// advance of the particles that stay before complete() (which must come before any
+  /// other use of the store).
+  void begin(ParticleStore<Real, Backend>& s, bool compact, PhaseTimers& timers, std::int64_t leavers = -1,
+             LeaverKeys keys = LeaverKeys::other) {
     rec_ = Record{s.compensated};
-    Word* send = nullptr;
     {
       ScopedPhase t(timers, Phase::pack);
-      send = pack(s, leavers, keys, &nl);
+      send_ptr_ = pack(s, leavers, keys, &nl_);
     }
-    {
-      ScopedPhase t(timers, Phase::transfer);
-      stage_sends(send);
-    }
+    compact_ = compact;
     if (compact) {
       ScopedPhase t(timers, Phase::resort);
       s.remove_holes();
     }
-    // The arrivals fill the holes this exchange's leavers left (when the holes stay: with
-    // compaction they are gone), so a store that receives as many as it sends stays dense.
-    const std::size_t holes = compact ? 0 : nl;
+  }
+
+  /// The exchange's second half (collective): the counts, the runs by node copies or MPI,
+  /// and the arrivals' unpack, queued and not waited for. The arrivals fill the holes this
+  /// exchange's leavers left (when the holes stay: with compaction they are gone), so a
+  /// store that receives as many as it sends stays dense. Returns where they went.
+  /// `behind_advance`: an advance was queued since begin() (counted in the stats).
+  Arrivals complete(ParticleStore<Real, Backend>& s, PhaseTimers& timers, bool behind_advance = false) {
+    if (behind_advance) ++stats_.overlapped;
+    {
+      ScopedPhase t(timers, Phase::pack);
+      TraceSpan w("pack: wait for the owners' counts");
+      packed_.wait();
+      std::memcpy(offsets_.data(), offsets_host_, sizeof(int) * (size_ + 1));
+    }
+    {
+      ScopedPhase t(timers, Phase::transfer);
+      stage_sends(send_ptr_);
+    }
+    const std::size_t holes = compact_ ? 0 : nl_;
+    std::size_t nr = 0;
     {
       ScopedPhase t(timers, Phase::mpi);
       nr = send_and_receive();
@@ -212,20 +256,25 @@ class Migrator {
     if (recv_host_) {
       ScopedPhase t(timers, Phase::transfer);
       for_each_remote_run(recv_offsets_, [&](int a, int b) {
-        Backend::copy_to_device(raw(recv_) + words(a), recv_host_ + words(a),
-                                std::size_t(b - a) * rec_.bytes());
+        Backend::copy_beside(raw(recv_) + words(a), recv_host_ + words(a), std::size_t(b - a) * rec_.bytes());
       });
+      Backend::after_beside();
     }
+    Arrivals a;
     {
       ScopedPhase t(timers, Phase::unpack);
-      append(s, nr, std::min(nr, holes));
+      a = append(s, nr, std::min(nr, holes));
     }
     ++stats_.exchanges;
-    stats_.sent += std::int64_t(nl);
+    stats_.sent += std::int64_t(nl_);
     stats_.received += std::int64_t(nr);
     stats_.buffer_bytes = std::int64_t(buffer_bytes());
     stats_.buffer_bytes_peak = std::max(stats_.buffer_bytes_peak, stats_.buffer_bytes);
+    return a;
   }
+
+  /// Says in the stats whether the steps' exchanges complete behind the next advance.
+  void set_overlap(bool on) { stats_.overlap = on; }
 
   const MigrationStats& stats() const { return stats_; }
 
@@ -248,13 +297,13 @@ class Migrator {
       // Sorted keys order the leavers by owner and, within an owner, by slot: the order
       // of the scan below, so both ways give the same runs. Owners take the key's bits
       // from key_shift_ up to the last rank's width; keys the advance collected in slot
-      // order (Backend::selects_in_order) need only those bits sorted (stably), the others
-      // all of theirs.
+      // order (one launch of a Backend::selects_in_order) need only those bits sorted
+      // (stably), the others all of theirs.
       if (keys_alt_.size() < nl) keys_alt_.resize(keys_.size());  // room for keys_ in full
       const std::uint64_t* sorted = nullptr;
       {
         TraceSpan t("pack: sort the collected keys");
-        sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, Backend::selects_in_order ? key_shift_ : 0,
+        sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, keys_in_order_ ? key_shift_ : 0,
                                     key_shift_ + owner_bits_);
       }
       send = send_buffer(nl, keys);
@@ -298,11 +347,13 @@ class Migrator {
     } else {
       send = send_buffer(0, keys);  // node copies count every exchange
     }
-    // The owners' offsets to the host: this copy waits for the packing kernel too.
-    if (nl)
-      Backend::copy_to_host(offsets_.data(), raw(dev_offsets_), sizeof(int) * (size_ + 1));
-    else
-      std::fill(offsets_.begin(), offsets_.end(), 0);
+    // The owners' offsets to the host behind the packing kernel; complete() waits for them.
+    if (nl) {
+      Backend::copy_to_host_async(offsets_host_, raw(dev_offsets_), sizeof(int) * (size_ + 1));
+      packed_.record();
+    } else {
+      std::fill(offsets_host_, offsets_host_ + size_ + 1, 0);
+    }
     s.holes += std::int64_t(nl);
     // Room for twice this exchange's leavers next time (the advance collects into it),
     // after the exchanges of steps only: a balance's, the initial one or a restart's move
@@ -326,9 +377,12 @@ class Migrator {
     if (!gpu_aware_ && end) {
       TraceSpan t("transfer: stage the sends", end * rec_.bytes());
       Word* h = static_cast<Word*>(send_host_.reserve(end * rec_.bytes()));
+      // Beside the default stream, where an advance may run now (complete() waited for
+      // the packing).
       for_each_remote_run(offsets_, [&](int a, int b) {
-        Backend::copy_to_host(h + words(a), send + words(a), std::size_t(b - a) * rec_.bytes());
+        Backend::copy_beside(h + words(a), send + words(a), std::size_t(b - a) * rec_.bytes());
       });
+      Backend::wait_beside();
       send_stage_ = h;
     }
   }
@@ -368,6 +422,7 @@ class Migrator {
     Word* recv_ptr = recv_host_ ? recv_host_ : raw(recv_);
     const MPI_Datatype type = type_[rec_.compensated ? 1 : 0];
     requests_.clear();
+    bool copies = false;
     for (int r = 0; r < size_; ++r) {
       const int c = recv_count(r);
       if (!c) continue;
@@ -375,6 +430,7 @@ class Migrator {
         node_->copy_from(r, words(recv_info_[kInfo * std::size_t(r) + 1]), words(c),
                          raw(recv_) + words(recv_offsets_[r]));
         ++stats_.node_copies;
+        copies = true;
       } else {
         requests_.emplace_back();
         MPI_Irecv(recv_ptr + words(recv_offsets_[r]), c, type, r, kTag, comm_, &requests_.back());
@@ -390,37 +446,41 @@ class Migrator {
       TraceSpan t("mpi: messages (waitall)");
       MPI_Waitall(int(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE);
     }
-    // The node copies are not waited for: the unpack after them runs on the same stream.
+    // The node copies are not waited for: the unpack after them waits for them on the device.
+    if (copies) Backend::after_beside();
     return nr;
   }
 
   /// Writes the nr arrivals in recv_ into the first `fill` holes of this exchange's list
   /// (holes_), then after the store's used slots.
-  void append(ParticleStore<Real, Backend>& s, std::size_t nr, std::size_t fill) {
-    if (!nr) return;
-    const std::size_t base = s.slots();
+  Arrivals append(ParticleStore<Real, Backend>& s, std::size_t nr, std::size_t fill) {
+    Arrivals a{nr, fill, s.slots(), holes_};
+    if (!nr) return a;
     if (nr > fill) {
       TraceSpan t("unpack: room in the store", (nr - fill) * s.bytes_per_slot());
-      s.resize(base + nr - fill, rank_);
+      s.resize(a.base + nr - fill, rank_);
     }
     s.holes -= std::int64_t(fill);
     TraceSpan t("unpack: write the arrivals");
     // Not waited for: what reads the store next runs after it on the same stream, and the
     // next exchange waits for it before it receives into recv_ again (settle()).
-    unpack_pending_ = true;
     thrust::for_each(Backend::policy_nosync(), thrust::counting_iterator<std::size_t>(0),
                      thrust::counting_iterator<std::size_t>(nr),
-                     detail::UnpackOne<Real>{raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
-                                             raw(s.id), raw(s.dest), holes_, fill, base, rank_});
+                     detail::UnpackOne<Real, Arrivals>{raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
+                                                       raw(s.id), raw(s.dest), a, rank_});
+    unpacked_.record();
+    unpack_pending_ = true;
+    return a;
   }
 
-  /// Waits for what the last exchange left running: its unpack, which reads recv_, and
-  /// its node copies, which read the peers' buffers (NodePeers::finish(), before the
-  /// counts, so that no peer reuses a buffer that is still read).
+  /// Waits for what the last exchange left running: its unpack, which reads recv_ (and
+  /// follows the copies into it), and its node copies, which read the peers' buffers
+  /// (NodePeers::finish(), before the counts, so that no peer reuses a buffer that is
+  /// still read). Not for what was queued after them (an advance).
   void settle() {
     if (unpack_pending_) {
       TraceSpan t("unpack: wait for the last exchange's");
-      Backend::synchronize();
+      unpacked_.wait();
       unpack_pending_ = false;
     }
     if (node_) node_->finish();
@@ -495,6 +555,13 @@ class Migrator {
   Record rec_{};  ///< this exchange's record layout
   std::vector<MPI_Request> requests_;
   bool unpack_pending_ = false;  ///< the last unpack was launched and not waited for
+  typename Backend::Marker packed_, unpacked_;  ///< after the owners' counts' copy; after the unpack
+  typename Backend::HostBuffer offsets_pinned_;  ///< holds offsets_host_ (pinned: copied into behind the packing)
+  int* offsets_host_ = nullptr;                  ///< the owners' offsets as the packing wrote them
+  Word* send_ptr_ = nullptr;  ///< the buffer begin() packed into
+  std::size_t nl_ = 0;        ///< begin()'s leavers
+  bool compact_ = false;      ///< begin() removed the holes
+  bool keys_in_order_ = false;  ///< the collected keys are in slot order (one launch of an in-order backend)
   MigrationStats stats_;
 };
 

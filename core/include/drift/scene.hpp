@@ -23,6 +23,9 @@ enum class Compensation { off, kahan };
 enum class GpuAwareMpi { auto_, on, off };
 /// Whether the ranks of one node copy each other's exchange buffers device to device.
 enum class NodeCopy { auto_, on, off };
+/// Whether a step's exchange completes behind the next step's advance of the particles
+/// that stay (whose arrivals are advanced after it).
+enum class Overlap { auto_, on, off };
 
 struct Scene {
   std::string source;  ///< file the scene came from (for messages)
@@ -47,6 +50,7 @@ struct Scene {
   int exchange_every = 1;
   GpuAwareMpi gpu_aware = GpuAwareMpi::auto_;
   NodeCopy node_copy = NodeCopy::auto_;
+  Overlap overlap = Overlap::auto_;
 
   DefragMode defrag = DefragMode::auto_;
   int sort_interval = 100;
@@ -101,6 +105,7 @@ const char* to_string(Distribution d);
 const char* to_string(DefragMode m);
 const char* to_string(GpuAwareMpi g);
 const char* to_string(NodeCopy c);
+const char* to_string(Overlap o);
 const char* to_string(BalanceMode m);
 const char* to_string(HistogramMethod m);
 const char* to_string(BalanceWeight w);

@@ -24,6 +24,7 @@
 #include "drift/integrators.hpp"
 #include "drift/migration.hpp"
 #include "drift/particles.hpp"
+#include "drift/select.hpp"
 #include "drift/slice_grid.hpp"
 
 namespace drift {
@@ -245,6 +246,12 @@ class Simulation final : public Engine {
     MPI_Comm_size(comm_, &size_);
     upload_grid();
     migrator_ = std::make_unique<Migrator<Real, Backend>>(comm_, gpu_aware, scene.node_copy);
+    // Overlap needs triggers that do not read the load of the step before the next starts.
+    const bool load_free = scene.balance.mode == BalanceMode::off || scene.balance.mode == BalanceMode::every;
+    overlap_ = scene.overlap == Overlap::on || (scene.overlap == Overlap::auto_ && !Backend::memory_is_host && load_free);
+    if (overlap_ && !load_free)
+      throw Error("migration.overlap = \"on\" needs balance.mode = \"every\" or \"off\"", 2);
+    migrator_->set_overlap(overlap_);
     balancer_ = std::make_unique<SliceGridBalancer<Real, Backend>>(comm_, grid_);
     domain_ =
         Domain<Real>{Real(scene.lo_x), Real(scene.lo_y), Real(scene.hi_x), Real(scene.hi_y), scene.boundary};
@@ -267,6 +274,7 @@ class Simulation final : public Engine {
       advance_block(m);
       n -= m;
     }
+    if (in_flight_) land();  // the store is whole between calls
   }
 
   std::int64_t step() const override { return step_; }
@@ -559,11 +567,12 @@ class Simulation final : public Engine {
   }
 
   /// Launches `m` fused steps over all slots; returns the leavers (particles now owned
-  /// by another rank).
+  /// by another rank). With an exchange in flight (overlap) it completes behind this
+  /// advance, whose launch skips its leavers' slots (holes now), and its arrivals are
+  /// advanced after it, their leavers joining the same keys: the same particles in the
+  /// same slots as an exchange before the launch gives, so the same exchange follows.
   std::size_t integrate(int m) {
-    ScopedPhase t(timers_, Phase::integrate);
     work_particle_steps_ += double(store_.live()) * m;
-    const std::size_t n = store_.slots();
     std::size_t leavers = 0;
     const auto launch = [&](auto field, auto integrator, auto kind) {
       using F = decltype(field);
@@ -576,16 +585,38 @@ class Simulation final : public Engine {
         table.t[k] = scene_.t0 + double(step_ + k) * scene_.dt;
         table.step[k] = make_stages<Real, Kind>(field, table.t[k], scene_.dt);
       }
-      Real* cx = store_.compensated ? raw(store_.cx) : nullptr;
-      Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
-      const K kernel{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
-                     integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_};
+      const auto kernel = [&] {  // the store's arrays now (the arrivals may move them)
+        Real* cx = store_.compensated ? raw(store_.cx) : nullptr;
+        Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
+        return K{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
+                 integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_};
+      };
       // The leavers' (owner, slot) keys go straight to the exchange's buffer.
       std::size_t room = 0;
       int shift = 32;
-      std::uint64_t* keys = migrator_->leaver_keys(n, &room, &shift);
-      leavers = Backend::transform_select(n, kernel, keys, room, shift);
-      keys_collected_ = leavers <= room;
+      std::uint64_t* keys = migrator_->leaver_keys(store_.slots(), &room, &shift);
+      bool collected = true;
+      {
+        ScopedPhase t(timers_, Phase::integrate);
+        Backend::select_begin();
+        Backend::select(store_.slots(), kernel(), keys, room, shift);
+        work_seconds_ += t.stop();
+      }
+      if (in_flight_) {
+        const Arrivals a = complete_in_flight();
+        if (a.count) {
+          ScopedPhase t(timers_, Phase::integrate);
+          work_particle_steps_ += double(a.count) * m;
+          const std::size_t arrival_room = migrator_->arrival_room(store_.slots());
+          collected = arrival_room > 0 || room == 0;
+          Backend::select(a.count, AtSlots<K, Arrivals>{kernel(), a}, keys, arrival_room, shift, a);
+          work_seconds_ += t.stop();
+        }
+      }
+      ScopedPhase t(timers_, Phase::integrate);
+      leavers = Backend::selected();
+      keys_collected_ = collected && leavers <= room;
+      work_seconds_ += t.stop();
     };
     bool ok = FieldTypes::visit<Real>(scene_.field_type, scene_.field, [&](auto field) {
       IntegratorTypes::visit(scene_.integrator, scene_.integrator_params, [&](auto integrator) {
@@ -602,33 +633,70 @@ class Simulation final : public Engine {
       });
     });
     if (!ok) throw Error("unknown field '" + scene_.field_type + "'");
-    work_seconds_ += t.stop();
     return leavers;
   }
 
   /// `m` steps in one launch, then the exchange when one is due, the re-sort when the
-  /// model says so, the load measurement and the balance trigger.
+  /// model says so, the load measurement and the balance trigger (land()). With overlap
+  /// the exchange is only begun here and stays in flight into the next block, unless a
+  /// re-sort may be due or a balance is: those need the store whole.
   void advance_block(int m) {
     const auto start = std::chrono::steady_clock::now();
+    if (in_flight_) flight_seconds_ = std::chrono::duration<double>(start - flight_start_).count();
     const std::size_t leavers = integrate(m);
     step_ += m;
-    if (step_ % scene_.exchange_every == 0)
-      migrator_->exchange(store_, scene_.defrag == DefragMode::compact, timers_, std::int64_t(leavers),
-                          keys_collected_ ? LeaverKeys::collected : LeaverKeys::overflowed);
+    const bool exchange = step_ % scene_.exchange_every == 0;
+    if (exchange)
+      migrator_->begin(store_, scene_.defrag == DefragMode::compact, timers_, std::int64_t(leavers),
+                       keys_collected_ ? LeaverKeys::collected : LeaverKeys::overflowed);
+    in_flight_ = exchange;
+    flight_start_ = start;
+    flight_m_ = m;
+    bool resort_may_be_due = false;
     if (scene_.defrag != DefragMode::compact) {
       const double block =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / m;
       for (int k = 0; k < m; ++k) resort_.record_step(block);
-      // The cost model weighs time only: holes also cost memory, so the store is re-sorted
-      // as well once they outnumber the live particles (at most twice the slots needed).
-      if (resort_.due() || store_.holes > store_.live()) {
-        ScopedPhase t(timers_, Phase::resort);
-        store_.remove_holes();
-        resort_.record_sort(t.stop());
-      }
+      // The holes now include the leavers', and the live count leaves out the arrivals: a
+      // re-sort that the exchange's end makes due is due now too.
+      resort_may_be_due = resort_.due() || store_.holes > store_.live();
     }
-    LoadRecord load =
-        measure_load(false, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    const bool balance_at_step = scene_.balance.mode == BalanceMode::every &&
+                                 step_ / scene_.balance.every != (step_ - m) / scene_.balance.every;
+    if (!(overlap_ && exchange) || resort_may_be_due || balance_at_step) land();
+  }
+
+  /// The exchange in flight completed behind the advance that integrate() launched (no
+  /// re-sort or balance can be due: advance_block() would have landed the block); its
+  /// block's load is recorded.
+  Arrivals complete_in_flight() {
+    const Arrivals a = migrator_->complete(store_, timers_, true);
+    in_flight_ = false;
+    finish_block(flight_m_, flight_seconds_);
+    return a;
+  }
+
+  /// Ends the last block: completes its exchange if in flight, re-sorts when due, records
+  /// its load and balances when the trigger says so.
+  void land() {
+    if (in_flight_) {
+      migrator_->complete(store_, timers_);
+      in_flight_ = false;
+    }
+    // The cost model weighs time only: holes also cost memory, so the store is re-sorted
+    // as well once they outnumber the live particles (at most twice the slots needed).
+    if (scene_.defrag != DefragMode::compact && (resort_.due() || store_.holes > store_.live())) {
+      ScopedPhase t(timers_, Phase::resort);
+      store_.remove_holes();
+      resort_.record_sort(t.stop());
+    }
+    finish_block(flight_m_, std::chrono::duration<double>(std::chrono::steady_clock::now() - flight_start_).count());
+  }
+
+  /// The load after a block of `m` steps that took `seconds`, and the balance its trigger
+  /// asks for.
+  void finish_block(int m, double seconds) {
+    LoadRecord load = measure_load(false, seconds);
     if (balance_due(load, m)) {
       const double step_seconds = load.step_seconds;
       const auto b0 = std::chrono::steady_clock::now();
@@ -657,6 +725,11 @@ class Simulation final : public Engine {
   std::int64_t step_ = 0;
   double work_seconds_ = 0, work_particle_steps_ = 0;  ///< the advance since the last balance (weight = time)
   bool keys_collected_ = false;  ///< the last advance put every leaver's key in the migrator's buffer
+  bool overlap_ = false;         ///< steps' exchanges complete behind the next advance (migration.overlap)
+  bool in_flight_ = false;       ///< the last block's exchange was begun and not completed
+  std::chrono::steady_clock::time_point flight_start_{};  ///< when the last block started
+  int flight_m_ = 0;             ///< the last block's steps
+  double flight_seconds_ = 0;    ///< the last block's time, start to the next block's start
   std::uint64_t total_ = 0;
   std::vector<LoadRecord> load_;
   AutoBalanceRule auto_rule_;

@@ -1,0 +1,29 @@
+// What the backends' selections (Backend::select, Backend::transform_select) need beside
+// the kernel: which slot an index's key names. A selection runs f(i) for every index i of
+// a launch and keeps, for each i where f returns an owner d >= 0, the key
+// (d << shift | slot(i)). One selection may span several launches (select_begin(), then
+// select() as often as needed, then selected()): the advance of the particles that stay
+// and then that of the arrivals of an exchange that completed behind it.
+#pragma once
+
+#include <cstddef>
+
+#include "drift/macros.hpp"
+
+namespace drift {
+
+/// The slot of index i is i: a launch over the store's slots [0, n).
+struct SlotIsIndex {
+  DRIFT_INLINE std::size_t operator()(std::size_t i) const { return i; }
+};
+
+/// A kernel run over other slots than [0, n): index i runs k(slot(i)) (Backend::select is
+/// given the same `slot`, so that the key names the slot).
+template <class K, class Slot>
+struct AtSlots {
+  K k;
+  Slot slot;
+  DRIFT_INLINE int operator()(std::size_t i) const { return k(slot(i)); }
+};
+
+}  // namespace drift
