@@ -154,10 +154,12 @@ TEST(Trigonometry, UpToSignIsSincospiTimesACommonSignOnEveryBackend) {
 }
 
 // The advance's leaver collection: the keys are the selected indices, each with its owner,
-// and the count is of all of them; in increasing order where the backend says so
-// (selects_in_order: OpenMP, whose exchange then sorts by owner only), and with less room
-// the first ones there. Sizes cover one partial block, thousands of blocks and a selection
-// in every index.
+// and the count is of all of them; in increasing order within runs of 2^b indices, b the
+// backend's select_ordered_bits (OpenMP: the whole launch, whose exchange then sorts by
+// owner only; CUDA: each block of 256, so its exchange's sort skips the slot's lowest 8
+// bits), which a stable sort over the bits from b up puts in full order; and with less
+// room, on OpenMP, the first ones there. Sizes cover one partial block, thousands of blocks
+// and a selection in every index.
 TEST(Backends, TransformSelectWritesEverySelectionWithItsOwner) {
   std::vector<BackendKind> backends{BackendKind::omp};
   if (gpu_visible()) backends.push_back(BackendKind::cuda);
@@ -172,10 +174,17 @@ TEST(Backends, TransformSelectWritesEverySelectionWithItsOwner) {
       std::size_t selected = 0;
       std::vector<std::uint64_t> keys = backend_transform_select(b, n, every, 5, want.size() + 10, &selected);
       EXPECT_EQ(selected, want.size());
-      if (!in_order) std::sort(keys.begin(), keys.end(), [](std::uint64_t a, std::uint64_t c) {
-        return std::uint32_t(a) < std::uint32_t(c);
-      });
-      EXPECT_EQ(keys, want) << (in_order ? "omp" : "cuda") << ", n = " << n;
+      const int ordered_bits = in_order ? 32 : 8;  // OmpBackend's and CudaBackend's select_ordered_bits
+      std::vector<std::uint64_t> by_high = keys, by_all = keys, want_by_all = want;
+      std::stable_sort(by_high.begin(), by_high.end(),
+                       [&](std::uint64_t a, std::uint64_t c) { return (a >> ordered_bits) < (c >> ordered_bits); });
+      std::sort(by_all.begin(), by_all.end());
+      std::sort(want_by_all.begin(), want_by_all.end());
+      EXPECT_EQ(by_all, want_by_all) << (in_order ? "omp" : "cuda") << ", n = " << n;
+      EXPECT_EQ(by_high, want_by_all) << "in order within runs of 2^" << ordered_bits << " indices, n = " << n;
+      if (in_order) {
+        EXPECT_EQ(keys, want) << "omp: in increasing index, n = " << n;
+      }
       const std::vector<std::uint64_t> first = backend_transform_select(b, n, every, 5, want.size() / 3, &selected);
       EXPECT_EQ(selected, want.size()) << "the count is of all of them, room or not";
       ASSERT_EQ(first.size(), want.size() / 3);

@@ -169,11 +169,11 @@ struct CudaBackend {
   static auto policy_nosync() { return thrust::cuda::par_nosync(scratch()); }
   static constexpr bool memory_is_host = false;
 
-  /// The selections' count (select_begin .. selected), in device memory.
+  /// The counts of a selection's two parts (select_begin .. selected), in device memory.
   static unsigned long long* select_total() {
     static unsigned long long* total = [] {
       unsigned long long* p = nullptr;
-      cuda_check(cudaMalloc(&p, sizeof(unsigned long long)), "cudaMalloc (counter)");
+      cuda_check(cudaMalloc(&p, 2 * sizeof(unsigned long long)), "cudaMalloc (counter)");
       return p;
     }();
     return total;
@@ -328,8 +328,8 @@ struct CudaBackend {
 
   /// Runs f(i) for every i in [0, n); f returns a destination (>= 0) to select i, or -1.
   /// Returns how many were selected and writes the first `cap` of them to `keys` as
-  /// (destination << shift | i) (i < 2^shift, shift <= 32), in no particular order
-  /// (selects_in_order; keys may be null when cap is 0): one thread per index, so a heavy
+  /// (destination << shift | i) (i < 2^shift, shift <= 32), in slot order only within
+  /// blocks (select_ordered_bits; keys may be null when cap is 0): one thread per index, so a heavy
   /// f (the advance) keeps its registers and occupancy.
   template <class F>
   static std::size_t transform_select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap,
@@ -338,31 +338,37 @@ struct CudaBackend {
     select(n, f, keys, cap, shift);
     return selected();
   }
-  /// transform_select in parts (select.hpp), none of which waits for the device:
-  /// select_begin() starts a selection, each select() queues a launch whose keys
-  /// (destination << shift | slot(i)) follow the earlier launches' (`cap` in all), and
-  /// selected() waits for all that was queued before it and returns the count.
+  /// transform_select in launches (select.hpp), none of which waits for the device:
+  /// select_begin() starts a selection of two parts, each select() queues a launch whose
+  /// keys (destination << shift | slot(i)) go to part `part` after that part's earlier
+  /// launches' (`cap` in all), and selected() waits for all that was queued before it and
+  /// returns part 0's count (and part 1's in *other).
   static void select_begin() {
-    cuda_check(cudaMemsetAsync(select_total(), 0, sizeof(unsigned long long)), "cudaMemsetAsync");
+    cuda_check(cudaMemsetAsync(select_total(), 0, 2 * sizeof(unsigned long long)), "cudaMemsetAsync");
   }
   template <class F, class Slot = SlotIsIndex>
   static void select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap, int shift,
-                     Slot slot = {}) {
+                     Slot slot = {}, int part = 0) {
     using namespace cuda_detail;
     if (!n) return;
     const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
-    transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total(), shift);
+    transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part,
+                                                                  shift);
     cuda_check(cudaGetLastError(), "advance kernel launch");
   }
-  static std::size_t selected() {
-    unsigned long long host = 0;
-    cuda_check(cudaMemcpy(&host, select_total(), sizeof host, cudaMemcpyDeviceToHost), "advance kernel");
-    return std::size_t(host);
+  static std::size_t selected(std::size_t* other = nullptr) {
+    unsigned long long host[2] = {0, 0};
+    cuda_check(cudaMemcpy(host, select_total(), sizeof host, cudaMemcpyDeviceToHost), "advance kernel");
+    if (other) *other = std::size_t(host[1]);
+    return std::size_t(host[0]);
   }
-  /// transform_select's keys come in no particular order: the blocks place theirs by an
-  /// atomic. (Ordering them by CUB's decoupled look-back in the advance kernel made the
-  /// advance 2.1 x slower on an H200: docs/BENCHMARKS.md.)
-  static constexpr bool selects_in_order = false;
+  /// A launch's keys come in slot order within each block of 2^8 = kCountThreads indices
+  /// (a block scan), and the blocks in no particular order (each places its keys by an
+  /// atomic), so sorting the keys of a launch over the slots needs none of the slot's
+  /// lowest 8 bits. (Ordering the blocks too by CUB's decoupled look-back in the advance
+  /// kernel made the advance 2.1 x slower on an H200: docs/BENCHMARKS.md.)
+  static constexpr int select_ordered_bits = 8;
+  static_assert((1 << select_ordered_bits) == cuda_detail::kCountThreads);
 
   /// Sorts keys[0, n) stably by their bits [begin_bit, end_bit) (the bits from end_bit up
   /// must be zero) with CUB's radix sort, one pass per 8 bits rather than 8 for a whole

@@ -86,9 +86,9 @@ struct OmpBackend {
     void record() {}
     void wait() {}
   };
-  /// The selections' count (select_begin .. selected).
-  static std::size_t& select_total() {
-    static std::size_t total = 0;
+  /// The counts of a selection's two parts (select_begin .. selected).
+  static std::size_t* select_total() {
+    static std::size_t total[2] = {0, 0};
     return total;
   }
   /// Counts the bin map over particles [0, n) into counts[0, nbins) (overwritten).
@@ -137,15 +137,15 @@ struct OmpBackend {
     select(n, f, keys, cap, shift);
     return selected();
   }
-  /// transform_select in parts (select.hpp): select_begin() starts a selection, each
-  /// select() appends the keys (destination << shift | slot(i)) of its launch after the
-  /// earlier launches' (`cap` in all), and selected() returns the count. On the host each
-  /// part has finished when it returns.
-  static void select_begin() { select_total() = 0; }
+  /// transform_select in launches (select.hpp): select_begin() starts a selection of two
+  /// parts, each select() appends the keys (destination << shift | slot(i)) of its launch
+  /// to part `part`, after that part's earlier launches' (`cap` in all), and selected()
+  /// returns part 0's count (and part 1's in *other). On the host each launch has finished
+  /// when it returns.
+  static void select_begin() { select_total()[0] = select_total()[1] = 0; }
   template <class F, class Slot = SlotIsIndex>
   static void select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap, int shift,
-                     Slot slot = {}) {
-    static_assert(selects_in_order);
+                     Slot slot = {}, int part = 0) {
     const std::int64_t blocks = std::int64_t((n + kSelectBlock - 1) / kSelectBlock);
     const auto run_block = [&](std::int64_t b, int* d) {
       const std::size_t first = std::size_t(b) * kSelectBlock;
@@ -163,7 +163,8 @@ struct OmpBackend {
 #else
     const std::size_t threads = 1;
 #endif
-    const std::size_t start = select_total();
+    std::size_t& part_total = select_total()[part];
+    const std::size_t start = part_total;
     const bool room = cap > start;
     std::vector<std::vector<std::uint64_t>> parts(threads);
     std::vector<std::size_t> counts(threads, 0);
@@ -195,20 +196,24 @@ struct OmpBackend {
     }
     std::size_t total = start;
     if (!room) {
-      select_total() = start + std::accumulate(counts.begin(), counts.end(), std::size_t(0));
+      part_total = start + std::accumulate(counts.begin(), counts.end(), std::size_t(0));
       return;
     }
-    for (const auto& part : parts)
-      for (std::uint64_t k : part) {
+    for (const auto& mine : parts)
+      for (std::uint64_t k : mine) {
         if (total < cap) keys[total] = k;
         ++total;
       }
-    select_total() = total;
+    part_total = total;
   }
-  static std::size_t selected() { return select_total(); }
+  static std::size_t selected(std::size_t* other = nullptr) {
+    if (other) *other = select_total()[1];
+    return select_total()[0];
+  }
 
-  /// transform_select writes its keys in increasing index.
-  static constexpr bool selects_in_order = true;
+  /// A launch writes its keys in increasing index: in slot order over any store whose
+  /// slots fit the keys' 32 bits (CudaBackend::select_ordered_bits).
+  static constexpr int select_ordered_bits = 32;
 
   /// No library histogram on the host (the CUDA backend has CUB's).
   static constexpr bool has_library_histogram = false;

@@ -186,16 +186,29 @@ class Migrator {
     while (key_shift_ < 32 && (std::size_t(1) << key_shift_) < slots) ++key_shift_;
     *room = slots > std::size_t(UINT32_MAX) ? 0 : keys_.size();
     *shift = key_shift_;
-    keys_in_order_ = Backend::selects_in_order;
+    keys_in_order_ = true;
     return raw(keys_);
   }
-  /// The room (in all, as leaver_keys gave it) for the keys of a second launch of the same
-  /// selection, the advance of the arrivals, after that of the particles that stayed: 0
-  /// when the store has outgrown the keys' slot bits (its exchange scans the store). The
-  /// keys are then no longer in slot order.
-  std::size_t arrival_room(std::size_t slots) {
+  /// Room for the keys of the advance of `n` arrivals (the second part of the selection
+  /// whose first leaver_keys() gave), with the same shift: `*room` of them, n, or 0 when the
+  /// store, now of `slots` slots, has outgrown the keys' slot bits (its exchange then scans
+  /// the store).
+  std::uint64_t* arrival_keys(std::size_t n, std::size_t slots, std::size_t* room) {
+    fit_buffer(arrival_keys_, n);
+    *room = slots > (std::size_t(1) << key_shift_) ? 0 : n;
+    return raw(arrival_keys_);
+  }
+  /// Puts the `again` keys of arrival_keys() after the first `first` of leaver_keys()
+  /// (rarely any: arrivals that leave at once), so the exchange sorts them all, over every
+  /// bit (no longer in slot order). Returns false when they do not fit the room: the keys
+  /// are then overflowed.
+  bool join_arrival_keys(std::size_t first, std::size_t again) {
+    if (!again) return true;
+    if (first + again > keys_.size()) return false;
+    thrust::copy(Backend::policy_nosync(), arrival_keys_.begin(), arrival_keys_.begin() + std::ptrdiff_t(again),
+                 keys_.begin() + std::ptrdiff_t(first));
     keys_in_order_ = false;
-    return slots > (std::size_t(1) << key_shift_) ? 0 : keys_.size();
+    return true;
   }
 
   /// Sends every particle whose dest is another rank to that rank and appends the
@@ -296,15 +309,16 @@ class Migrator {
     if (nl && keys == LeaverKeys::collected && leavers >= 0 && nl <= keys_.size()) {
       // Sorted keys order the leavers by owner and, within an owner, by slot: the order
       // of the scan below, so both ways give the same runs. Owners take the key's bits
-      // from key_shift_ up to the last rank's width; keys the advance collected in slot
-      // order (one launch of a Backend::selects_in_order) need only those bits sorted
-      // (stably), the others all of theirs.
+      // from key_shift_ up to the last rank's width. One launch's keys come in slot order
+      // within runs of 2^Backend::select_ordered_bits slots (the whole launch on OpenMP, a
+      // block on CUDA), so a stable sort needs none of the slot bits below that; keys
+      // joined from a second launch need all of theirs sorted.
       if (keys_alt_.size() < nl) keys_alt_.resize(keys_.size());  // room for keys_ in full
       const std::uint64_t* sorted = nullptr;
       {
         TraceSpan t("pack: sort the collected keys");
-        sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, keys_in_order_ ? key_shift_ : 0,
-                                    key_shift_ + owner_bits_);
+        const int begin_bit = keys_in_order_ ? std::min(key_shift_, Backend::select_ordered_bits) : 0;
+        sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, begin_bit, key_shift_ + owner_bits_);
       }
       send = send_buffer(nl, keys);
       dev_offsets_.resize(size_ + 1);
@@ -488,7 +502,7 @@ class Migrator {
 
   /// Device and pinned host memory the exchange holds now.
   std::size_t buffer_bytes() const {
-    return (keys_.capacity() + keys_alt_.capacity()) * sizeof(std::uint64_t) +
+    return (keys_.capacity() + keys_alt_.capacity() + arrival_keys_.capacity()) * sizeof(std::uint64_t) +
            (leaver_idx_.capacity() + leaver_dest_.capacity() + leaver_idx_alt_.capacity() +
             leaver_dest_alt_.capacity() + hole_list_.capacity() + dev_offsets_.capacity()) * sizeof(int) +
            (send_.capacity() + recv_.capacity()) * sizeof(Word) + send_host_.bytes() +
@@ -542,6 +556,7 @@ class Migrator {
   int owner_bits_ = 1;    ///< bits of the largest rank (at least 1)
   int key_shift_ = 32;    ///< the advance's keys are (owner << key_shift_ | slot)
   vec<std::uint64_t> keys_ = vec<std::uint64_t>(4096), keys_alt_;
+  vec<std::uint64_t> arrival_keys_;  ///< the arrivals' advance's keys (arrival_keys)
   vec<std::uint32_t> leaver_idx_, leaver_dest_, leaver_idx_alt_, leaver_dest_alt_;  ///< the scan's way
   vec<std::uint32_t> hole_list_;  ///< the collected way's list of the holes its leavers left
   const std::uint32_t* holes_ = nullptr;  ///< this exchange's holes, in packing order (either way's list)

@@ -1,9 +1,10 @@
 // What the backends' selections (Backend::select, Backend::transform_select) need beside
 // the kernel: which slot an index's key names. A selection runs f(i) for every index i of
 // a launch and keeps, for each i where f returns an owner d >= 0, the key
-// (d << shift | slot(i)). One selection may span several launches (select_begin(), then
-// select() as often as needed, then selected()): the advance of the particles that stay
-// and then that of the arrivals of an exchange that completed behind it.
+// (d << shift | slot(i)). One selection may span several launches in two parts
+// (select_begin(), then select() as often as needed, then selected(), which waits once for
+// both parts' counts): the advance of the particles that stayed, and in the second part
+// the advance of the arrivals of an exchange that completed behind it.
 #pragma once
 
 #include <cstddef>

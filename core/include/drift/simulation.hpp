@@ -595,7 +595,7 @@ class Simulation final : public Engine {
       std::size_t room = 0;
       int shift = 32;
       std::uint64_t* keys = migrator_->leaver_keys(store_.slots(), &room, &shift);
-      bool collected = true;
+      std::size_t arrival_room = 0;
       {
         ScopedPhase t(timers_, Phase::integrate);
         Backend::select_begin();
@@ -607,15 +607,18 @@ class Simulation final : public Engine {
         if (a.count) {
           ScopedPhase t(timers_, Phase::integrate);
           work_particle_steps_ += double(a.count) * m;
-          const std::size_t arrival_room = migrator_->arrival_room(store_.slots());
-          collected = arrival_room > 0 || room == 0;
-          Backend::select(a.count, AtSlots<K, Arrivals>{kernel(), a}, keys, arrival_room, shift, a);
+          // The second part of the selection: in the same slot order within its own runs
+          // only, so its keys join the first part's only when there are any.
+          std::uint64_t* again_keys = migrator_->arrival_keys(a.count, store_.slots(), &arrival_room);
+          Backend::select(a.count, AtSlots<K, Arrivals>{kernel(), a}, again_keys, arrival_room, shift, a, 1);
           work_seconds_ += t.stop();
         }
       }
       ScopedPhase t(timers_, Phase::integrate);
-      leavers = Backend::selected();
-      keys_collected_ = collected && leavers <= room;
+      std::size_t again = 0;
+      const std::size_t stayed = Backend::selected(&again);
+      leavers = stayed + again;
+      keys_collected_ = stayed <= room && again <= arrival_room && migrator_->join_arrival_keys(stayed, again);
       work_seconds_ += t.stop();
     };
     bool ok = FieldTypes::visit<Real>(scene_.field_type, scene_.field, [&](auto field) {
