@@ -190,15 +190,18 @@ struct CudaBackend {
     ~Marker() {
       if (ev_) cudaEventDestroy(ev_);
     }
-    void record() {
-      if (!ev_) cuda_check(cudaEventCreateWithFlags(&ev_, cudaEventDisableTiming), "cudaEventCreate");
-      cuda_check(cudaEventRecord(ev_, 0), "cudaEventRecord");
-    }
+    void record() { record_on(0); }
+    /// The same on the pack stream.
+    void record_after_pack() { record_on(pack_stream()); }
     void wait() {
       if (ev_) cuda_check(cudaEventSynchronize(ev_), "cudaEventSynchronize");
     }
 
    private:
+    void record_on(cudaStream_t stream) {
+      if (!ev_) cuda_check(cudaEventCreateWithFlags(&ev_, cudaEventDisableTiming), "cudaEventCreate");
+      cuda_check(cudaEventRecord(ev_, stream), "cudaEventRecord");
+    }
     cudaEvent_t ev_ = nullptr;
   };
 
@@ -218,6 +221,35 @@ struct CudaBackend {
   }
   /// Blocks the host until the copy stream's copies have finished.
   static void wait_beside() { cuda_check(cudaStreamSynchronize(copy_stream()), "copies"); }
+  /// The exchange's packing (the keys' sort, the gather, the owners' counts to the host)
+  /// runs on a stream of its own, non-blocking and of the highest priority: beside the
+  /// next advance, whose blocks wait while the packing's are scheduled.
+  static cudaStream_t pack_stream() {
+    static cudaStream_t s = [] {
+      int least = 0, greatest = 0;
+      cuda_check(cudaDeviceGetStreamPriorityRange(&least, &greatest), "cudaDeviceGetStreamPriorityRange");
+      cudaStream_t c = nullptr;
+      cuda_check(cudaStreamCreateWithPriority(&c, cudaStreamNonBlocking, greatest), "cudaStreamCreate (pack)");
+      return c;
+    }();
+    return s;
+  }
+  /// Thrust on the pack stream, not waited for.
+  static auto pack_policy() { return thrust::cuda::par_nosync(scratch()).on(pack_stream()); }
+  /// The pack stream's work from now on waits for what the default stream queued so far.
+  static void pack_after_main() { stream_waits(pack_stream(), 0); }
+  /// The default stream's work from now on waits for what the pack stream queued so far.
+  static void main_after_pack() { stream_waits(0, pack_stream()); }
+  /// `waiter` waits (on the device) for what `first` queued so far.
+  static void stream_waits(cudaStream_t waiter, cudaStream_t first) {
+    static cudaEvent_t ev = [] {
+      cudaEvent_t e = nullptr;
+      cuda_check(cudaEventCreateWithFlags(&e, cudaEventDisableTiming), "cudaEventCreate");
+      return e;
+    }();
+    cuda_check(cudaEventRecord(ev, first), "cudaEventRecord");
+    cuda_check(cudaStreamWaitEvent(waiter, ev, 0), "cudaStreamWaitEvent");
+  }
   /// Makes what the default stream queues from now on wait for the copy stream's copies.
   static void after_beside() {
     static cudaEvent_t ev = [] {
@@ -291,10 +323,11 @@ struct CudaBackend {
   static void copy_to_device(void* dst, const void* src, std::size_t bytes) {
     if (bytes) cuda_check(cudaMemcpy(dst, src, bytes, cudaMemcpyHostToDevice), "cudaMemcpy H->D");
   }
-  /// Queues a copy from the device to pinned host memory behind the default stream's work
-  /// (a Marker recorded after it says when it is there).
+  /// Queues a copy from the device to pinned host memory on the pack stream (a Marker
+  /// recorded after it there says when it has arrived).
   static void copy_to_host_async(void* dst, const void* src, std::size_t bytes) {
-    if (bytes) cuda_check(cudaMemcpyAsync(dst, src, bytes, cudaMemcpyDeviceToHost, 0), "cudaMemcpyAsync D->H");
+    if (bytes)
+      cuda_check(cudaMemcpyAsync(dst, src, bytes, cudaMemcpyDeviceToHost, pack_stream()), "cudaMemcpyAsync D->H");
   }
   /// Counts the bin map over particles [0, n) into device counts[0, nbins) (overwritten).
   /// privatized: shared-memory block histograms (global atomics past kPrivatizedMaxBins);
@@ -372,14 +405,18 @@ struct CudaBackend {
 
   /// Sorts keys[0, n) stably by their bits [begin_bit, end_bit) (the bits from end_bit up
   /// must be zero) with CUB's radix sort, one pass per 8 bits rather than 8 for a whole
-  /// 64-bit key; `alt` is room for n more. Returns where the sorted keys are: `keys` or `alt`.
+  /// 64-bit key; `alt` is room for n more. Returns where the sorted keys are: `keys` or
+  /// `alt`. On the pack stream, not waited for.
   static const std::uint64_t* sort_keys(std::uint64_t* keys, std::uint64_t* alt, std::size_t n, int begin_bit,
                                         int end_bit) {
     cub::DoubleBuffer<std::uint64_t> buf(keys, alt);
     const auto num = static_cast<std::int64_t>(n);
-    with_scratch("cub::DeviceRadixSort", [&](void* tmp, std::size_t& bytes) {
-      return cub::DeviceRadixSort::SortKeys(tmp, bytes, buf, num, begin_bit, end_bit);
-    });
+    with_scratch(
+        "cub::DeviceRadixSort",
+        [&](void* tmp, std::size_t& bytes) {
+          return cub::DeviceRadixSort::SortKeys(tmp, bytes, buf, num, begin_bit, end_bit, pack_stream());
+        },
+        pack_stream());
     return buf.Current();
   }
 
@@ -397,16 +434,19 @@ struct CudaBackend {
     return k.Current() != keys;
   }
 
-  /// Runs a CUB device algorithm `run(temp, bytes)` twice, as CUB asks: once with no
-  /// temporary storage to learn its size, then with that much from scratch(). The
-  /// scratch goes back at once: stream-ordered, whoever reuses it runs after `run`.
+  /// Runs a CUB device algorithm `run(temp, bytes)` on `stream` twice, as CUB asks: once
+  /// with no temporary storage to learn its size, then with that much from the scratch
+  /// cache. The scratch goes back at once, tied to the stream: whoever reuses it on that
+  /// stream runs after `run`, and on another only once `run` is done (CUB's allocator
+  /// waits for the stream's event).
   template <class Run>
-  static void with_scratch(const char* what, Run run) {
+  static void with_scratch(const char* what, Run run, cudaStream_t stream = 0) {
     std::size_t bytes = 0;
     cuda_check(run(nullptr, bytes), what);
-    char* tmp = scratch().allocate(std::ptrdiff_t(bytes));
+    void* tmp = nullptr;
+    cuda_check(cuda_detail::ScratchAllocator::cache().DeviceAllocate(&tmp, bytes, stream), "device scratch allocation");
     const cudaError_t e = run(tmp, bytes);
-    scratch().deallocate(tmp, bytes);
+    cuda_detail::ScratchAllocator::cache().DeviceFree(tmp);
     cuda_check(e, what);
   }
 

@@ -79,11 +79,16 @@ struct OmpBackend {
   }
   static void wait_beside() {}
   static void after_beside() {}
+  /// The pack's own queue (CudaBackend::pack_stream): the host's work is in order anyway.
+  static auto pack_policy() { return policy(); }
+  static void pack_after_main() {}
+  static void main_after_pack() {}
   /// A point in the queued work (CudaBackend::Marker): on the host all work is done when
   /// it returns.
   class Marker {
    public:
     void record() {}
+    void record_after_pack() {}
     void wait() {}
   };
   /// The counts of a selection's two parts (select_begin .. selected).

@@ -184,10 +184,10 @@ class Migrator {
   std::uint64_t* leaver_keys(std::size_t slots, std::size_t* room, int* shift) {
     key_shift_ = 1;
     while (key_shift_ < 32 && (std::size_t(1) << key_shift_) < slots) ++key_shift_;
-    *room = slots > std::size_t(UINT32_MAX) ? 0 : keys_.size();
+    *room = slots > std::size_t(UINT32_MAX) ? 0 : keys_[cur_].size();
     *shift = key_shift_;
     keys_in_order_ = true;
-    return raw(keys_);
+    return raw(keys_[cur_]);
   }
   /// Room for the keys of the advance of `n` arrivals (the second part of the selection
   /// whose first leaver_keys() gave), with the same shift: `*room` of them, n, or 0 when the
@@ -204,9 +204,10 @@ class Migrator {
   /// are then overflowed.
   bool join_arrival_keys(std::size_t first, std::size_t again) {
     if (!again) return true;
-    if (first + again > keys_.size()) return false;
+    vec<std::uint64_t>& keys = keys_[cur_];
+    if (first + again > keys.size()) return false;
     thrust::copy(Backend::policy_nosync(), arrival_keys_.begin(), arrival_keys_.begin() + std::ptrdiff_t(again),
-                 keys_.begin() + std::ptrdiff_t(first));
+                 keys.begin() + std::ptrdiff_t(first));
     keys_in_order_ = false;
     return true;
   }
@@ -239,6 +240,7 @@ class Migrator {
     compact_ = compact;
     if (compact) {
       ScopedPhase t(timers, Phase::resort);
+      Backend::main_after_pack();  // the gather read the leavers' slots first
       s.remove_holes();
     }
   }
@@ -276,6 +278,9 @@ class Migrator {
     Arrivals a;
     {
       ScopedPhase t(timers, Phase::unpack);
+      // The arrivals take the leavers' slots once the gather has read them, and their
+      // list.
+      Backend::main_after_pack();
       a = append(s, nr, std::min(nr, holes));
     }
     ++stats_.exchanges;
@@ -306,31 +311,39 @@ class Migrator {
                                ? std::size_t(leavers)
                                : std::size_t(thrust::count_if(pol, d, d + n, detail::IsLeaver{rank_}));
     Word* send = nullptr;
-    if (nl && keys == LeaverKeys::collected && leavers >= 0 && nl <= keys_.size()) {
+    if (nl && keys == LeaverKeys::collected && leavers >= 0 && nl <= keys_[cur_].size()) {
       // Sorted keys order the leavers by owner and, within an owner, by slot: the order
       // of the scan below, so both ways give the same runs. Owners take the key's bits
       // from key_shift_ up to the last rank's width. One launch's keys come in slot order
       // within runs of 2^Backend::select_ordered_bits slots (the whole launch on OpenMP, a
       // block on CUDA), so a stable sort needs none of the slot bits below that; keys
       // joined from a second launch need all of theirs sorted.
-      if (keys_alt_.size() < nl) keys_alt_.resize(keys_.size());  // room for keys_ in full
-      const std::uint64_t* sorted = nullptr;
-      {
-        TraceSpan t("pack: sort the collected keys");
-        const int begin_bit = keys_in_order_ ? std::min(key_shift_, Backend::select_ordered_bits) : 0;
-        sorted = Backend::sort_keys(raw(keys_), raw(keys_alt_), nl, begin_bit, key_shift_ + owner_bits_);
-      }
+      //
+      // On the pack stream: the next advance may run beside it. It stores no particle
+      // whose owner is another rank (AdvanceKernel::owned_only), so it leaves the leavers'
+      // slots alone while they are gathered, and it collects its keys into the other
+      // buffer (keys_[cur_ ^ 1]).
+      vec<std::uint64_t>& collected = keys_[cur_];
+      if (keys_alt_.size() < nl) keys_alt_.resize(collected.size());  // room for the keys in full
       send = send_buffer(nl, keys);
       dev_offsets_.resize(size_ + 1);
       fit_buffer(hole_list_, nl);
       holes_ = raw(hole_list_);
+      Backend::pack_after_main();  // the keys, the store and the buffers as the default stream left them
+      const std::uint64_t* sorted = nullptr;
+      {
+        TraceSpan t("pack: sort the collected keys");
+        const int begin_bit = keys_in_order_ ? std::min(key_shift_, Backend::select_ordered_bits) : 0;
+        sorted = Backend::sort_keys(raw(collected), raw(keys_alt_), nl, begin_bit, key_shift_ + owner_bits_);
+      }
       TraceSpan t("pack: gather the leavers");
-      // Not waited for here: the copy of the offsets below waits for it.
-      thrust::for_each(Backend::policy_nosync(), thrust::counting_iterator<std::size_t>(0),
+      // Not waited for here: complete() waits for the copy of the offsets after it.
+      thrust::for_each(Backend::pack_policy(), thrust::counting_iterator<std::size_t>(0),
                        thrust::counting_iterator<std::size_t>(nl),
                        detail::PackSorted<Real>{sorted, nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
                                                 raw(s.id), raw(s.dest), rec_, send, raw(dev_offsets_),
                                                 raw(hole_list_), key_shift_});
+      sorting_ = true;
     } else if (nl) {
       TraceSpan t("pack: scan, sort and gather the leavers");
       for (auto* v : {&leaver_idx_, &leaver_dest_, &leaver_idx_alt_, &leaver_dest_alt_}) {
@@ -361,21 +374,28 @@ class Migrator {
     } else {
       send = send_buffer(0, keys);  // node copies count every exchange
     }
-    // The owners' offsets to the host behind the packing kernel; complete() waits for them.
+    // The owners' offsets to the host behind the packing, on the pack stream; complete()
+    // waits for them.
     if (nl) {
+      Backend::pack_after_main();
       Backend::copy_to_host_async(offsets_host_, raw(dev_offsets_), sizeof(int) * (size_ + 1));
-      packed_.record();
+      packed_.record_after_pack();
     } else {
       std::fill(offsets_host_, offsets_host_ + size_ + 1, 0);
     }
     s.holes += std::int64_t(nl);
+    // The keys being sorted stay where they are; the next advance collects into the other
+    // buffer.
+    if (sorting_) cur_ ^= 1;
+    sorting_ = false;
     // Room for twice this exchange's leavers next time (the advance collects into it),
     // after the exchanges of steps only: a balance's, the initial one or a restart's move
     // many more particles than the steps after them do.
-    if (keys != LeaverKeys::other && (keys_.size() < 2 * nl || buffer_oversized(keys_.capacity(), 2 * nl))) {
+    vec<std::uint64_t>& next = keys_[cur_];
+    if (keys != LeaverKeys::other && (next.size() < 2 * nl || buffer_oversized(next.capacity(), 2 * nl))) {
       TraceSpan t("pack: room for the next keys", 2 * nl * sizeof(std::uint64_t));
-      fit_buffer(keys_, 2 * nl);
-      if (buffer_oversized(keys_alt_.capacity(), keys_.size())) vec<std::uint64_t>().swap(keys_alt_);
+      fit_buffer(next, 2 * nl);
+      if (buffer_oversized(keys_alt_.capacity(), next.size())) vec<std::uint64_t>().swap(keys_alt_);
     }
     *nl_out = nl;
     return send;
@@ -502,7 +522,8 @@ class Migrator {
 
   /// Device and pinned host memory the exchange holds now.
   std::size_t buffer_bytes() const {
-    return (keys_.capacity() + keys_alt_.capacity() + arrival_keys_.capacity()) * sizeof(std::uint64_t) +
+    return (keys_[0].capacity() + keys_[1].capacity() + keys_alt_.capacity() + arrival_keys_.capacity()) *
+               sizeof(std::uint64_t) +
            (leaver_idx_.capacity() + leaver_dest_.capacity() + leaver_idx_alt_.capacity() +
             leaver_dest_alt_.capacity() + hole_list_.capacity() + dev_offsets_.capacity()) * sizeof(int) +
            (send_.capacity() + recv_.capacity()) * sizeof(Word) + send_host_.bytes() +
@@ -555,7 +576,11 @@ class Migrator {
   MPI_Datatype type_[2];  ///< one record without and one with compensation
   int owner_bits_ = 1;    ///< bits of the largest rank (at least 1)
   int key_shift_ = 32;    ///< the advance's keys are (owner << key_shift_ | slot)
-  vec<std::uint64_t> keys_ = vec<std::uint64_t>(4096), keys_alt_;
+  /// The advance's keys, two buffers: the exchange sorts one while the next advance
+  /// collects into the other (keys_[cur_]).
+  vec<std::uint64_t> keys_[2] = {vec<std::uint64_t>(4096), vec<std::uint64_t>(4096)}, keys_alt_;
+  int cur_ = 0;
+  bool sorting_ = false;  ///< this pack sorts keys_[cur_]
   vec<std::uint64_t> arrival_keys_;  ///< the arrivals' advance's keys (arrival_keys)
   vec<std::uint32_t> leaver_idx_, leaver_dest_, leaver_idx_alt_, leaver_dest_alt_;  ///< the scan's way
   vec<std::uint32_t> hole_list_;  ///< the collected way's list of the holes its leavers left

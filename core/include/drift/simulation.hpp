@@ -73,6 +73,14 @@ struct AdvanceKernel {
   SliceGridView grid;
   Real dt;
   int rank;
+  /// Right after an exchange, when every live particle is this rank's: a slot whose owner
+  /// is another rank is then a leaver of that exchange, whose gather may run beside this
+  /// launch (Migrator::begin), and is neither stored nor relabelled, as a hole is not.
+  /// Otherwise (between exchanges, exchange_every > 1) only holes are.
+  bool owned_only = false;
+
+  /// Whether slot i, whose owner was `before`, is left alone (not stored, not relabelled).
+  DRIFT_INLINE bool skipped(int before) const { return owned_only ? before != rank : before == kHole; }
 
   /// The step with stages s from time t at p; the boundary rule read at run time (Rule =
   /// AnyBoundary) or fixed (BoundaryIs<B>; domain.hpp).
@@ -109,15 +117,14 @@ struct AdvanceKernel {
     return relabel_as(i, before, grid.owner(double(p.x), double(p.y)));
   }
   DRIFT_INLINE int relabel_as(std::size_t i, int before, int d) const {
-    const bool hole = before == kHole;
-    const int now = hole ? kHole : d;
-    if (now != before) dest[i] = now;
-    return hole || d == rank ? -1 : d;
+    if (skipped(before)) return -1;
+    if (d != before) dest[i] = d;
+    return d == rank ? -1 : d;
   }
 
   DRIFT_INLINE int operator()(std::size_t i) const {
     const int before = dest[i];
-    const bool hole = before == kHole;
+    const bool hole = skipped(before);
     Vec2<Real> p{x[i], y[i]};
     if (cx) {
       Vec2<Real> c{cx[i], cy[i]};
@@ -162,7 +169,7 @@ struct AdvanceKernel {
           const std::size_t i = first + std::size_t(j);
           Vec2<Real> c{cx[i], cy[i]};
           const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, c, rule);
-          const bool hole = dest[i] == kHole;
+          const bool hole = self.skipped(dest[i]);
           x[i] = hole ? x[i] : p.x;
           y[i] = hole ? y[i] : p.y;
           cx[i] = hole ? cx[i] : c.x;
@@ -173,7 +180,7 @@ struct AdvanceKernel {
         for (int j = 0; j < m; ++j) {
           const std::size_t i = first + std::size_t(j);
           const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, rule);
-          const bool hole = dest[i] == kHole;
+          const bool hole = self.skipped(dest[i]);
           x[i] = hole ? x[i] : p.x;
           y[i] = hole ? y[i] : p.y;
         }
@@ -573,6 +580,10 @@ class Simulation final : public Engine {
   /// same slots as an exchange before the launch gives, so the same exchange follows.
   std::size_t integrate(int m) {
     work_particle_steps_ += double(store_.live()) * m;
+    // Every block that starts at a multiple of exchange_every follows an exchange (or the
+    // start); one after a restart elsewhere, or after a block cut at kMaxFusedSteps, does
+    // not claim it.
+    const bool after_exchange = step_ % scene_.exchange_every == 0;
     std::size_t leavers = 0;
     const auto launch = [&](auto field, auto integrator, auto kind) {
       using F = decltype(field);
@@ -589,7 +600,8 @@ class Simulation final : public Engine {
         Real* cx = store_.compensated ? raw(store_.cx) : nullptr;
         Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
         return K{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
-                 integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_};
+                 integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_,
+                 after_exchange};
       };
       // The leavers' (owner, slot) keys go straight to the exchange's buffer.
       std::size_t room = 0;
