@@ -3,7 +3,7 @@
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
 #   parts: tests baseline omp vortex uniform histogram balance rotation step profile accuracy io crossing
-#          mps nodecopy fig19 weights stall comm balancetrace share
+#          mps nodecopy fig19 weights stall comm balancetrace share overlap
 #   (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
@@ -334,6 +334,26 @@ if mps_start; then
         case_ "share-np4-$per-dt$dt-round$round" 4 $U "${S[@]}" --set particles.count=$((4 * per)) --set time.dt=$dt
         CUDA_MPS_ACTIVE_THREAD_PERCENTAGE=25 case_ "share-np4-$per-dt$dt-sm25-round$round" 4 $U "${S[@]}" \
           --set particles.count=$((4 * per)) --set time.dt=$dt
+      done
+    done
+  done
+  mps_stop
+fi
+fi
+if want overlap; then
+# The exchange completed behind the next advance (migration.overlap) against overlap off, with and
+# without crossing, 4 ranks under MPS at 4.2M and 25M a rank, with all SMs and a quarter each.
+if mps_start; then
+  S=(--backend cuda --set time.steps=1200 --set memory.defrag=auto --set output.progress_seconds=0)
+  for round in 1 2; do
+    for per in 4194304 25000000; do
+      for dt in 0.0025 1e-9; do
+        for ov in on off; do
+          for sm in 100 25; do
+            CUDA_MPS_ACTIVE_THREAD_PERCENTAGE=$sm case_ "overlap-$ov-$per-dt$dt-sm$sm-round$round" 4 $U "${S[@]}" \
+              --set particles.count=$((4 * per)) --set time.dt=$dt --set migration.overlap=$ov
+          done
+        done
       done
     done
   done
