@@ -575,9 +575,10 @@ class Simulation final : public Engine {
 
   /// Launches `m` fused steps over all slots; returns the leavers (particles now owned
   /// by another rank). With an exchange in flight (overlap) it completes behind this
-  /// advance, whose launch skips its leavers' slots (holes now), and its arrivals are
-  /// advanced after it, their leavers joining the same keys: the same particles in the
-  /// same slots as an exchange before the launch gives, so the same exchange follows.
+  /// advance, whose launch leaves its leavers' slots alone (their owner is another rank,
+  /// or the gather beside it has made them holes), and its arrivals are advanced after
+  /// it, their leavers joining the same keys: the same particles in the same slots as an
+  /// exchange before the launch gives, so the same exchange follows.
   std::size_t integrate(int m) {
     work_particle_steps_ += double(store_.live()) * m;
     // Every block that starts at a multiple of exchange_every follows an exchange (or the
