@@ -270,7 +270,18 @@ TEST(Migration, OverlapRefusesLoadTriggers) {
       EXPECT_EQ(std::string(e.what()), std::string("test: key 'migration.overlap' = \"on\" needs balance.mode = "
                                                    "\"every\" or \"off\" (the ") +
                                            mode + " trigger reads each step's load before the next step starts)");
+      EXPECT_EQ(e.exit_code(), 2);
     }
+  }
+  // A scene put together in code rather than parsed meets the same rule in the engine.
+  Scene s = scene(kCrossing, {"migration.overlap=on"});
+  s.balance.mode = BalanceMode::auto_;
+  try {
+    make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+    ADD_FAILURE() << "the engine accepted overlap with the auto trigger";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), "migration.overlap = \"on\" needs balance.mode = \"every\" or \"off\"");
+    EXPECT_EQ(e.exit_code(), 2);
   }
   // auto: on for a device backend with such a trigger only; never on the host.
   auto e = make_engine(scene(kCrossing, {"balance.mode=auto"}), BackendKind::omp, MPI_COMM_WORLD);

@@ -240,7 +240,8 @@ struct CudaBackend {
   static void pack_after_main() { stream_waits(pack_stream(), 0); }
   /// The default stream's work from now on waits for what the pack stream queued so far.
   static void main_after_pack() { stream_waits(0, pack_stream()); }
-  /// `waiter` waits (on the device) for what `first` queued so far.
+  /// `waiter` waits (on the device) for what `first` queued so far. One event serves every
+  /// call: a wait takes the event as its last record left it.
   static void stream_waits(cudaStream_t waiter, cudaStream_t first) {
     static cudaEvent_t ev = [] {
       cudaEvent_t e = nullptr;
@@ -251,15 +252,7 @@ struct CudaBackend {
     cuda_check(cudaStreamWaitEvent(waiter, ev, 0), "cudaStreamWaitEvent");
   }
   /// Makes what the default stream queues from now on wait for the copy stream's copies.
-  static void after_beside() {
-    static cudaEvent_t ev = [] {
-      cudaEvent_t e = nullptr;
-      cuda_check(cudaEventCreateWithFlags(&e, cudaEventDisableTiming), "cudaEventCreate");
-      return e;
-    }();
-    cuda_check(cudaEventRecord(ev, copy_stream()), "cudaEventRecord");
-    cuda_check(cudaStreamWaitEvent(0, ev, 0), "cudaStreamWaitEvent");
-  }
+  static void after_beside() { stream_waits(0, copy_stream()); }
 
   /// Pinned (page-locked) host staging buffer for MPI: one D->H and one H->D copy per exchange.
   class HostBuffer {

@@ -371,13 +371,13 @@ class Migrator {
       dev_offsets_.resize(size_ + 1);
       thrust::lower_bound(pol, owner, owner + nl, thrust::counting_iterator<std::uint32_t>(0),
                           thrust::counting_iterator<std::uint32_t>(std::uint32_t(size_) + 1), dev_offsets_.begin());
+      Backend::pack_after_main();  // the offsets' copy below follows the scan on the pack stream
     } else {
       send = send_buffer(0, keys);  // node copies count every exchange
     }
     // The owners' offsets to the host behind the packing, on the pack stream; complete()
     // waits for them.
     if (nl) {
-      Backend::pack_after_main();
       Backend::copy_to_host_async(offsets_host_, raw(dev_offsets_), sizeof(int) * (size_ + 1));
       packed_.record_after_pack();
     } else {

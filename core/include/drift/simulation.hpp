@@ -252,12 +252,14 @@ class Simulation final : public Engine {
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &size_);
     upload_grid();
-    migrator_ = std::make_unique<Migrator<Real, Backend>>(comm_, gpu_aware, scene.node_copy);
     // Overlap needs triggers that do not read the load of the step before the next starts.
     const bool load_free = scene.balance.mode == BalanceMode::off || scene.balance.mode == BalanceMode::every;
     overlap_ = scene.overlap == Overlap::on || (scene.overlap == Overlap::auto_ && !Backend::memory_is_host && load_free);
-    if (overlap_ && !load_free)
+    if (overlap_ && !load_free) {
+      MPI_Comm_free(&comm_);  // no destructor runs for a constructor that throws
       throw Error("migration.overlap = \"on\" needs balance.mode = \"every\" or \"off\"", 2);
+    }
+    migrator_ = std::make_unique<Migrator<Real, Backend>>(comm_, gpu_aware, scene.node_copy);
     migrator_->set_overlap(overlap_);
     balancer_ = std::make_unique<SliceGridBalancer<Real, Backend>>(comm_, grid_);
     domain_ =
