@@ -230,12 +230,18 @@ class Migrator {
   /// host behind the packing, and nothing here waits for them: the caller may queue an
   /// advance of the particles that stay before complete() (which must come before any
   /// other use of the store).
+  ///
+  /// `defer`: the sort and gather of collected keys are only prepared here (the buffers,
+  /// the holes' count, the next advance's key buffer) and launched by launch_pack(), which
+  /// the caller calls once it has queued the next advance: the host's part of launching
+  /// them then runs beside that advance instead of before it. complete() launches them if
+  /// the caller did not. Not with `compact` (its compaction follows the gather at once).
   void begin(ParticleStore<Real, Backend>& s, bool compact, PhaseTimers& timers, std::int64_t leavers = -1,
-             LeaverKeys keys = LeaverKeys::other) {
+             LeaverKeys keys = LeaverKeys::other, bool defer = false) {
     rec_ = Record{s.compensated};
     {
       ScopedPhase t(timers, Phase::pack);
-      send_ptr_ = pack(s, leavers, keys, &nl_);
+      send_ptr_ = pack(s, leavers, keys, &nl_, defer && !compact);
     }
     compact_ = compact;
     if (compact) {
@@ -254,6 +260,7 @@ class Migrator {
     if (behind_advance) ++stats_.overlapped;
     {
       ScopedPhase t(timers, Phase::pack);
+      launch_pack(s);
       TraceSpan w("pack: wait for the owners' counts");
       packed_.wait();
       std::memcpy(offsets_.data(), offsets_host_, sizeof(int) * (size_ + 1));
@@ -291,6 +298,15 @@ class Migrator {
     return a;
   }
 
+  /// Launches the sort and gather that begin() deferred (nothing when none is pending), on
+  /// the pack stream: after what the default stream had queued when begin() ran, and
+  /// beside what it queued since.
+  void launch_pack(ParticleStore<Real, Backend>& s) {
+    if (!deferred_.pending) return;
+    deferred_.pending = false;
+    launch_sorted(s, deferred_);
+  }
+
   /// Says in the stats whether the steps' exchanges complete behind the next advance.
   void set_overlap(bool on) { stats_.overlap = on; }
 
@@ -302,7 +318,8 @@ class Migrator {
 
   /// Packs the leavers into the send buffer by owner, then slot (writing *nl and the
   /// owners' offsets in offsets_), and makes their slots holes.
-  Word* pack(ParticleStore<Real, Backend>& s, std::int64_t leavers, LeaverKeys keys, std::size_t* nl_out) {
+  Word* pack(ParticleStore<Real, Backend>& s, std::int64_t leavers, LeaverKeys keys, std::size_t* nl_out,
+             bool defer) {
     const auto pol = Backend::policy();
     const std::size_t n = s.slots();
     auto d = s.dest.begin();
@@ -324,25 +341,28 @@ class Migrator {
       // slots alone while they are gathered, and it collects its keys into the other
       // buffer (keys_[cur_ ^ 1]).
       vec<std::uint64_t>& collected = keys_[cur_];
-      if (keys_alt_.size() < nl) keys_alt_.resize(collected.size());  // room for the keys in full
+      // Room for the keys in full; a room left oversized by a larger exchange goes back
+      // (the last sort that used it is done: complete() waited for it).
+      if (buffer_oversized(keys_alt_.capacity(), collected.size())) vec<std::uint64_t>().swap(keys_alt_);
+      if (keys_alt_.size() < nl) keys_alt_.resize(collected.size());
       send = send_buffer(nl, keys);
       dev_offsets_.resize(size_ + 1);
       fit_buffer(hole_list_, nl);
       holes_ = raw(hole_list_);
       Backend::pack_after_main();  // the keys, the store and the buffers as the default stream left them
-      const std::uint64_t* sorted = nullptr;
-      {
-        TraceSpan t("pack: sort the collected keys");
-        const int begin_bit = keys_in_order_ ? std::min(key_shift_, Backend::select_ordered_bits) : 0;
-        sorted = Backend::sort_keys(raw(collected), raw(keys_alt_), nl, begin_bit, key_shift_ + owner_bits_);
+      // What the launch needs, taken now: the next advance's leaver_keys() resets them.
+      SortedPack p;
+      p.keys = raw(collected);
+      p.nl = nl;
+      p.begin_bit = keys_in_order_ ? std::min(key_shift_, Backend::select_ordered_bits) : 0;
+      p.shift = key_shift_;
+      p.send = send;
+      if (defer) {
+        p.pending = true;
+        deferred_ = p;
+      } else {
+        launch_sorted(s, p);
       }
-      TraceSpan t("pack: gather the leavers");
-      // Not waited for here: complete() waits for the copy of the offsets after it.
-      thrust::for_each(Backend::pack_policy(), thrust::counting_iterator<std::size_t>(0),
-                       thrust::counting_iterator<std::size_t>(nl),
-                       detail::PackSorted<Real>{sorted, nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
-                                                raw(s.id), raw(s.dest), rec_, send, raw(dev_offsets_),
-                                                raw(hole_list_), key_shift_});
       sorting_ = true;
     } else if (nl) {
       TraceSpan t("pack: scan, sort and gather the leavers");
@@ -376,11 +396,10 @@ class Migrator {
       send = send_buffer(0, keys);  // node copies count every exchange
     }
     // The owners' offsets to the host behind the packing, on the pack stream; complete()
-    // waits for them.
-    if (nl) {
-      Backend::copy_to_host_async(offsets_host_, raw(dev_offsets_), sizeof(int) * (size_ + 1));
-      packed_.record_after_pack();
-    } else {
+    // waits for them (the sorted way queues their copy with its launch).
+    if (nl && !sorting_) {
+      copy_offsets();
+    } else if (!nl) {
       std::fill(offsets_host_, offsets_host_ + size_ + 1, 0);
     }
     s.holes += std::int64_t(nl);
@@ -395,10 +414,44 @@ class Migrator {
     if (keys != LeaverKeys::other && (next.size() < 2 * nl || buffer_oversized(next.capacity(), 2 * nl))) {
       TraceSpan t("pack: room for the next keys", 2 * nl * sizeof(std::uint64_t));
       fit_buffer(next, 2 * nl);
-      if (buffer_oversized(keys_alt_.capacity(), next.size())) vec<std::uint64_t>().swap(keys_alt_);
     }
     *nl_out = nl;
     return send;
+  }
+
+  /// A sort and gather of collected keys, as pack() prepared it.
+  struct SortedPack {
+    bool pending = false;  ///< deferred by begin() and not launched yet
+    std::uint64_t* keys = nullptr;
+    std::size_t nl = 0;
+    int begin_bit = 0, shift = 32;  ///< the sort's first bit; keys are (owner << shift | slot)
+    Word* send = nullptr;
+  };
+
+  /// Queues, on the pack stream: the sort of the collected keys by owner and slot, the
+  /// gather of their particles into the send buffer (their slots become holes, listed in
+  /// hole_list_), and the owners' offsets' copy to the host. Not waited for: complete()
+  /// waits for the copy.
+  void launch_sorted(ParticleStore<Real, Backend>& s, const SortedPack& p) {
+    const std::uint64_t* sorted = nullptr;
+    {
+      TraceSpan t("pack: sort the collected keys");
+      sorted = Backend::sort_keys(p.keys, raw(keys_alt_), p.nl, p.begin_bit, p.shift + owner_bits_);
+    }
+    {
+      TraceSpan t("pack: gather the leavers");
+      thrust::for_each(Backend::pack_policy(), thrust::counting_iterator<std::size_t>(0),
+                       thrust::counting_iterator<std::size_t>(p.nl),
+                       detail::PackSorted<Real>{sorted, p.nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
+                                                raw(s.id), raw(s.dest), rec_, p.send, raw(dev_offsets_),
+                                                raw(hole_list_), p.shift});
+    }
+    copy_offsets();
+  }
+  /// The owners' offsets (dev_offsets_) to the host behind the packing, on the pack stream.
+  void copy_offsets() {
+    Backend::copy_to_host_async(offsets_host_, raw(dev_offsets_), sizeof(int) * (size_ + 1));
+    packed_.record_after_pack();
   }
 
   /// The runs for ranks reached through MPI into pinned host memory unless MPI takes
@@ -602,6 +655,7 @@ class Migrator {
   std::size_t nl_ = 0;        ///< begin()'s leavers
   bool compact_ = false;      ///< begin() removed the holes
   bool keys_in_order_ = false;  ///< the collected keys are in slot order (one launch of an in-order backend)
+  SortedPack deferred_;  ///< the sort and gather begin() left to launch_pack()
   MigrationStats stats_;
 };
 

@@ -618,6 +618,11 @@ class Simulation final : public Engine {
         work_seconds_ += t.stop();
       }
       if (in_flight_) {
+        // The last exchange's sort and gather, beside this advance (begin() deferred them).
+        {
+          ScopedPhase t(timers_, Phase::pack);
+          migrator_->launch_pack(store_);
+        }
         const Arrivals a = complete_in_flight();
         if (a.count) {
           ScopedPhase t(timers_, Phase::integrate);
@@ -666,7 +671,7 @@ class Simulation final : public Engine {
     const bool exchange = step_ % scene_.exchange_every == 0;
     if (exchange)
       migrator_->begin(store_, scene_.defrag == DefragMode::compact, timers_, std::int64_t(leavers),
-                       keys_collected_ ? LeaverKeys::collected : LeaverKeys::overflowed);
+                       keys_collected_ ? LeaverKeys::collected : LeaverKeys::overflowed, overlap_);
     in_flight_ = exchange;
     flight_start_ = start;
     flight_m_ = m;
