@@ -62,16 +62,6 @@ class SliceGridBalancer {
     return SliceGrid(px, old.py(), xcuts, old.ycuts());
   }
 
-  /// Counts a level of balance_grid's y pass may take (px (py - 1) cells, summed over all
-  /// ranks) for it to be used: beyond them the two passes' y pass, whose counts stay in a
-  /// column ((py - 1) cells, summed over py ranks), costs less than the migration saved.
-  static constexpr std::int64_t kOneMigrationCounts = 8192;
-  /// Whether a balance of counts on grid `g` takes balance_grid (one migration) rather than
-  /// balance_columns, a migration and balance_rows (two): the same grid either way.
-  static bool one_migration(const SliceGrid& g, const BalanceOptions& o) {
-    return std::int64_t(g.px()) * (g.py() - 1) * o.cells <= kOneMigrationCounts;
-  }
-
   /// Both passes with one migration after them, for particles that all count once: the
   /// x-cuts as balance_columns, then the y-cuts of every new column from the y histograms
   /// of the particles that fall in it wherever they are now, summed over all ranks (not

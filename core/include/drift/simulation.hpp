@@ -409,10 +409,6 @@ class Simulation final : public Engine {
       balance_with(weight_of(measured_relative_cost()));
       return;
     }
-    if (!balancer_->one_migration(grid_, scene_.balance)) {
-      balance_with(1);
-      return;
-    }
     // Every particle counts once: both passes' cuts, then one migration.
     adopt(balancer_->balance_grid(store_, grid_, scene_.domain(), scene_.balance, timers_));
     work_seconds_ = 0;
