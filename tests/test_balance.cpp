@@ -94,23 +94,6 @@ TEST(Balance, CutsAreDeterministic) {
   EXPECT_TRUE(a->grid() == b->grid());
 }
 
-// A balance of counts cuts both axes before it moves anything (one migration); one with an
-// even weight on every rank cuts the rows after the particles are in their columns (two).
-// Both must give the same grid, and every particle must end at its owner.
-TEST(Balance, OneMigrationGivesTheSameGridAsTwo) {
-  for (const char* blob : {"particles.mean=[0.3, 0.7]", "particles.mean=[0.8, 0.2]"}) {
-    auto once = make_engine(scene(kBlob, {blob}), BackendKind::omp, MPI_COMM_WORLD);
-    auto twice = make_engine(scene(kBlob, {blob}), BackendKind::omp, MPI_COMM_WORLD);
-    once->rebalance();
-    twice->rebalance_weighted(1.0);
-    EXPECT_TRUE(once->grid() == twice->grid()) << blob;
-    expect_conserved_and_owned(*once, 100000);
-    expect_conserved_and_owned(*twice, 100000);
-    long long counts[2] = {once->local_count(), twice->local_count()};
-    EXPECT_EQ(counts[0], counts[1]) << blob;
-  }
-}
-
 TEST(Balance, EveryHistogramMethodGivesTheSameCuts) {
   auto a = make_engine(scene(kBlob, {"balance.histogram=privatized"}), BackendKind::omp, MPI_COMM_WORLD);
   a->rebalance();

@@ -62,41 +62,6 @@ class SliceGridBalancer {
     return SliceGrid(px, old.py(), xcuts, old.ycuts());
   }
 
-  /// Both passes with one migration after them, for particles that all count once: the
-  /// x-cuts as balance_columns, then the y-cuts of every new column from the y histograms
-  /// of the particles that fall in it wherever they are now, summed over all ranks (not
-  /// only the column's, which would need the particles in their columns first). The same
-  /// grid as balance_columns, a migration and balance_rows (collective).
-  SliceGrid balance_grid(const ParticleStore<Real, Backend>& s, const SliceGrid& old, const Box& d,
-                         const BalanceOptions& o, PhaseTimers& timers) {
-    const SliceGrid columns = balance_columns(s, old, d, o, 1, timers);
-    const int px = columns.px(), py = columns.py();
-    if (py == 1) return columns;
-    weight_ = 1;
-    const auto sum_all = [this](std::vector<std::uint64_t>& v) { sum_over_all(v); };
-    std::vector<std::uint64_t> everything = {std::uint64_t(s.live())};
-    {
-      ScopedPhase t(timers, Phase::balance_reduce);
-      sum_all(everything);
-    }
-    const double tol = tolerance_count(o, everything[0], old.size());
-    // Each new column's particles: one cell over each column, [cut, next cut) as the
-    // owner's search places them (the last column holds the domain's edge).
-    const std::vector<double>& xcuts = columns.xcuts();
-    std::vector<std::uint64_t> totals;
-    {
-      ScopedPhase t(timers, Phase::balance_histogram);
-      totals = count(s, 0, {d.lo_x, d.hi_x}, {0, px}, std::vector<double>(xcuts.begin(), xcuts.end() - 1),
-                     std::vector<double>(xcuts.begin() + 1, xcuts.end()), d.hi_x, 1, o.histogram);
-    }
-    {
-      ScopedPhase t(timers, Phase::balance_reduce);
-      sum_all(totals);
-    }
-    const std::vector<double> ycuts = search(s, 1, xcuts, totals, py, d.lo_y, d.hi_y, o, tol, sum_all, timers);
-    return SliceGrid(px, py, xcuts, ycuts);
-  }
-
   /// New y-cuts inside every column giving each rank of the column an equal share; the
   /// particles must be in their columns already (collective). `weight` as above.
   SliceGrid balance_rows(const ParticleStore<Real, Backend>& s, const SliceGrid& old, const Box& d,

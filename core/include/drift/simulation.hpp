@@ -405,14 +405,10 @@ class Simulation final : public Engine {
   }
 
   void rebalance() override {
-    if (scene_.balance.weight == BalanceWeight::time) {
+    if (scene_.balance.weight == BalanceWeight::time)
       balance_with(weight_of(measured_relative_cost()));
-      return;
-    }
-    // Every particle counts once: both passes' cuts, then one migration.
-    adopt(balancer_->balance_grid(store_, grid_, scene_.domain(), scene_.balance, timers_));
-    work_seconds_ = 0;
-    work_particle_steps_ = 0;
+    else
+      balance_with(1);
   }
   void rebalance_weighted(double relative_cost) override { balance_with(weight_of(relative_cost)); }
   const std::vector<LoadRecord>& load_history() const override { return load_; }
@@ -449,8 +445,7 @@ class Simulation final : public Engine {
   }
 
   /// One balance: columns first, then the rows inside the columns once the particles are
-  /// in them; each of this rank's particles counts `weight` times (a weight of this rank's
-  /// own: where a particle is when the rows are cut decides what it counts).
+  /// in them; each of this rank's particles counts `weight` times.
   void balance_with(std::uint64_t weight) {
     adopt(balancer_->balance_columns(store_, grid_, scene_.domain(), scene_.balance, weight, timers_));
     adopt(balancer_->balance_rows(store_, grid_, scene_.domain(), scene_.balance, weight, timers_));
