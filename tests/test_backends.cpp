@@ -8,10 +8,12 @@
 #include <cstdint>
 #include <limits>
 #include <random>
+#include <tuple>
 #include <utility>
 #include <vector>
 
 #include "drift/benchmarks.hpp"
+#include "drift/error.hpp"
 #include "helpers.hpp"
 
 namespace drift::test {
@@ -192,6 +194,32 @@ TEST(Backends, TransformSelectWritesEverySelectionWithItsOwner) {
         EXPECT_EQ(first, std::vector<std::uint64_t>(want.begin(), want.begin() + std::ptrdiff_t(want.size() / 3)));
       }
     }
+}
+
+// The exchange's sort of the leavers' keys: stable by the bits [begin, end) on each backend,
+// ties in their first order. On OpenMP a range of up to 12 bits (the owners, keys in slot
+// order) goes by a counting pass and a wider one by a merge sort: both are covered.
+TEST(Backends, SortKeysIsStableOverItsBits) {
+  std::vector<BackendKind> backends{BackendKind::omp};
+  if (gpu_visible()) backends.push_back(BackendKind::cuda);
+  for (const BackendKind b : backends)
+    for (const auto& [n, begin, end] : {std::tuple<std::size_t, int, int>{20000, 22, 24}, {100000, 20, 32},
+                                        {3, 5, 6}, {0, 8, 10}, {50000, 5, 30}, {70000, 0, 40}}) {
+      std::vector<std::uint64_t> keys(n);
+      std::uint64_t h = 0x2545F4914F6CDD1Dull;
+      for (auto& k : keys) {
+        h ^= h << 13;
+        h ^= h >> 7;
+        h ^= h << 17;
+        k = end == 64 ? h : h & ((std::uint64_t(1) << end) - 1);
+      }
+      std::vector<std::uint64_t> want = keys;
+      std::stable_sort(want.begin(), want.end(),
+                       [begin = begin](std::uint64_t a, std::uint64_t c) { return (a >> begin) < (c >> begin); });
+      EXPECT_EQ(backend_sort_keys(b, keys, begin, end), want)
+          << (b == BackendKind::omp ? "omp" : "cuda") << ", n = " << n << ", bits [" << begin << ", " << end << ")";
+    }
+  EXPECT_THROW(backend_sort_keys(BackendKind::omp, {1, 2}, 10, 5), Error);
 }
 
 // The same scene on both backends. Not bitwise: nvcc contracts a*b+c into FMAs and

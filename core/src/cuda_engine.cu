@@ -69,4 +69,9 @@ std::vector<std::uint64_t> cuda_transform_select(std::size_t n, std::uint32_t ev
   return transform_select_on<CudaBackend>(n, every, owners, cap, selected);
 }
 
+std::vector<std::uint64_t> cuda_sort_keys(const std::vector<std::uint64_t>& keys, int begin_bit, int end_bit) {
+  require_device();
+  return sort_keys_on<CudaBackend>(keys, begin_bit, end_bit);
+}
+
 }  // namespace drift

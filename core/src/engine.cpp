@@ -16,6 +16,7 @@ template <class Real>
 void omp_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c, Sincospi kind);
 std::vector<std::uint64_t> omp_transform_select(std::size_t n, std::uint32_t every, int owners, std::size_t cap,
                                                 std::size_t* selected);
+std::vector<std::uint64_t> omp_sort_keys(const std::vector<std::uint64_t>& keys, int begin_bit, int end_bit);
 #ifdef DRIFT_HAVE_CUDA
 std::vector<HistogramTiming> cuda_histogram_bench(std::size_t n, int cells, int reps);
 double cuda_copy_bandwidth(std::size_t bytes, int reps);
@@ -23,6 +24,7 @@ template <class Real>
 void cuda_sincospi(const std::vector<Real>& x, std::vector<Real>* s, std::vector<Real>* c, Sincospi kind);
 std::vector<std::uint64_t> cuda_transform_select(std::size_t n, std::uint32_t every, int owners, std::size_t cap,
                                                  std::size_t* selected);
+std::vector<std::uint64_t> cuda_sort_keys(const std::vector<std::uint64_t>& keys, int begin_bit, int end_bit);
 #endif
 
 std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm, const EngineState* restart);
@@ -152,6 +154,20 @@ std::vector<std::uint64_t> backend_transform_select(BackendKind backend, std::si
 #endif
   }
   return omp_transform_select(n, every, owners, cap, selected);
+}
+
+std::vector<std::uint64_t> backend_sort_keys(BackendKind backend, const std::vector<std::uint64_t>& keys,
+                                             int begin_bit, int end_bit) {
+  if (begin_bit < 0 || end_bit > 64 || begin_bit > end_bit)
+    throw Error("sort_keys probe: bits must satisfy 0 <= begin_bit <= end_bit <= 64", 2);
+  if (resolve_backend(backend) == BackendKind::cuda) {
+#ifdef DRIFT_HAVE_CUDA
+    return cuda_sort_keys(keys, begin_bit, end_bit);
+#else
+    no_cuda_backend();
+#endif
+  }
+  return omp_sort_keys(keys, begin_bit, end_bit);
 }
 
 }  // namespace drift

@@ -63,4 +63,8 @@ std::vector<std::uint64_t> omp_transform_select(std::size_t n, std::uint32_t eve
   return transform_select_on<OmpBackend>(n, every, owners, cap, selected);
 }
 
+std::vector<std::uint64_t> omp_sort_keys(const std::vector<std::uint64_t>& keys, int begin_bit, int end_bit) {
+  return sort_keys_on<OmpBackend>(keys, begin_bit, end_bit);
+}
+
 }  // namespace drift

@@ -227,10 +227,22 @@ struct OmpBackend {
 
   static std::string device_name();
   /// Sorts keys[0, n) stably by their bits [begin_bit, end_bit) (the bits from end_bit up
-  /// must be zero); `alt` is unused. Returns `keys`.
-  static const std::uint64_t* sort_keys(std::uint64_t* keys, std::uint64_t*, std::size_t n, int begin_bit, int) {
-    thrust::stable_sort(policy(), keys, keys + n, detail::HighBitsLess{begin_bit});
-    return keys;
+  /// must be zero); `alt` is room for n more. Returns where the sorted keys are: a range
+  /// of up to kCountingSortBits bits (an exchange's owners) by one counting pass into
+  /// `alt`, a wider one by a merge sort in place (`keys`).
+  static constexpr int kCountingSortBits = 12;
+  static const std::uint64_t* sort_keys(std::uint64_t* keys, std::uint64_t* alt, std::size_t n, int begin_bit,
+                                        int end_bit) {
+    if (end_bit - begin_bit > kCountingSortBits || !alt) {
+      thrust::stable_sort(policy(), keys, keys + n, detail::HighBitsLess{begin_bit});
+      return keys;
+    }
+    const std::uint64_t digits = std::uint64_t(1) << (end_bit - begin_bit);
+    std::vector<std::size_t> start(std::size_t(digits) + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) ++start[std::size_t(keys[i] >> begin_bit) + 1];
+    for (std::size_t b = 1; b <= digits; ++b) start[b] += start[b - 1];
+    for (std::size_t i = 0; i < n; ++i) alt[start[std::size_t(keys[i] >> begin_bit)]++] = keys[i];
+    return alt;
   }
   /// Sorts the pairs (keys[i], vals[i]), i < n, by key, stably (keys' bits from `end_bit` up
   /// must be zero); `keys_alt` and `vals_alt` are unused. Returns false: the sorted pairs

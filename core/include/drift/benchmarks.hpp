@@ -43,4 +43,10 @@ void backend_sincospi(BackendKind backend, const std::vector<Real>& x, std::vect
 std::vector<std::uint64_t> backend_transform_select(BackendKind backend, std::size_t n, std::uint32_t every,
                                                     int owners, std::size_t cap, std::size_t* selected);
 
+/// `keys` sorted stably by their bits [begin_bit, end_bit) with Backend::sort_keys (the
+/// exchange's sort of the leavers' keys; bits from end_bit up must be zero). Tests check
+/// the order on each backend.
+std::vector<std::uint64_t> backend_sort_keys(BackendKind backend, const std::vector<std::uint64_t>& keys,
+                                             int begin_bit, int end_bit);
+
 }  // namespace drift

@@ -140,6 +140,20 @@ std::vector<std::uint64_t> transform_select_on(std::size_t n, std::uint32_t ever
   return out;
 }
 
+/// Backend::sort_keys of `keys` (benchmarks.hpp: backend_sort_keys).
+template <class Backend>
+std::vector<std::uint64_t> sort_keys_on(const std::vector<std::uint64_t>& keys, int begin_bit, int end_bit) {
+  typename Backend::template vector<std::uint64_t> d(keys.begin(), keys.end()), alt(std::max<std::size_t>(keys.size(), 1));
+  using thrust::raw_pointer_cast;
+  const std::uint64_t* sorted = Backend::sort_keys(raw_pointer_cast(d.data()), raw_pointer_cast(alt.data()),
+                                                   keys.size(), begin_bit, end_bit);
+  Backend::synchronize();
+  const bool in_alt = sorted == raw_pointer_cast(alt.data());
+  std::vector<std::uint64_t> out(keys.size());
+  thrust::copy((in_alt ? alt : d).begin(), (in_alt ? alt : d).begin() + std::ptrdiff_t(keys.size()), out.begin());
+  return out;
+}
+
 /// sincospi or sincospi_up_to_sign of every x on the backend (benchmarks.hpp:
 /// backend_sincospi).
 template <class Backend, class Real>
