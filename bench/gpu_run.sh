@@ -3,7 +3,7 @@
 # the test suite on the CUDA build, the baselines, and drift's own runs.
 #   bench/gpu_run.sh BUILD_DIR OUT_DIR [PART...]
 #   parts: tests baseline omp vortex uniform histogram balance rotation step profile accuracy io crossing
-#          mps nodecopy fig19 weights stall comm balancetrace share overlap
+#          mps nodecopy fig19 weights stall comm balancetrace share overlap kernels
 #   (default: tests baseline vortex uniform)
 set -uo pipefail
 B=${1:-build-gpu}/bin
@@ -359,6 +359,24 @@ if mps_start; then
   done
   mps_stop
 fi
+fi
+if want kernels; then
+# The crossing step kernel by kernel (docs/BENCHMARKS.md): ncu's time of every kernel of a few
+# steps on rank 0 of 2 ranks (1 x 2, time-sliced: each kernel alone on the GPU), 4.2M and 25M a
+# rank, about 1 % crossing (dt = 0.0025) and none (dt = 1e-9); and one rank of each size with the
+# GPU to itself, the advance-only rate of a rank with a GPU of its own.
+K="$U --backend cuda --set memory.defrag=auto --set output.progress_seconds=0 --set time.steps=150"
+for per in 4194304 25000000; do
+  case_ "kernels-np1-$per" 1 $U --backend cuda --set memory.defrag=auto --set output.progress_seconds=0 \
+    --set time.steps=1200 --set particles.count=$per --set time.dt=0.0025
+  for dt in 0.0025 1e-9; do
+    skip=400; [ $dt = 1e-9 ] && skip=60  # past the start; a step without crossing has one kernel
+    mpirun --bind-to none -np 2 sh -c "if [ \$OMPI_COMM_WORLD_RANK = 0 ]; then exec ncu --launch-skip $skip \
+      --launch-count 30 --metrics gpu__time_duration.sum --csv $B/drift run $K --set particles.count=$((2 * per)) \
+      --set time.dt=$dt --out /tmp/ncu-run0; else exec $B/drift run $K --set particles.count=$((2 * per)) \
+      --set time.dt=$dt --out /tmp/ncu-run1; fi" > "$OUT/kernels-np2-$per-dt$dt.csv" 2> /tmp/ncu.err || tail -3 /tmp/ncu.err
+  done
+done
 fi
 # Everything in one archive (the runner brings back a few files only).
 tar -czf /tmp/drift-gpu-results.tgz -C "$OUT" . && rm -rf "${OUT:?}"/* && mv /tmp/drift-gpu-results.tgz "$OUT/"
