@@ -81,9 +81,11 @@ struct Domain {
 #if defined(__CUDA_ARCH__)
     if (v >= lo && v < hi) return v;  // most particles: no division on the device
 #endif
-    // The rest without branches (selects), so that loops over particles vectorise on the host.
+    // The rest without branches (selects), so that loops over particles vectorise on the host,
+    // by the period's reciprocal (one division a launch, not one a particle: on the host
+    // every particle computes the image, which the select then drops for those inside).
     const Real len = hi - lo;
-    const Real w = v - len * std::floor((v - lo) / len);
+    const Real w = v - len * std::floor((v - lo) * (Real(1) / len));
     // Roundoff can land exactly on hi (or a hair below lo): keep the half-open interval.
     const Real image = w >= hi || w < lo ? lo : w;
     return v >= lo && v < hi ? v : image;
