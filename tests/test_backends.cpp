@@ -211,7 +211,7 @@ TEST(Backends, SortKeysIsStableOverItsBits) {
         h ^= h << 13;
         h ^= h >> 7;
         h ^= h << 17;
-        k = end == 64 ? h : h & ((std::uint64_t(1) << end) - 1);
+        k = h & ((std::uint64_t(1) << end) - 1);
       }
       std::vector<std::uint64_t> want = keys;
       std::stable_sort(want.begin(), want.end(),

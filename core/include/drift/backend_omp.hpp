@@ -233,7 +233,7 @@ struct OmpBackend {
   static constexpr int kCountingSortBits = 12;
   static const std::uint64_t* sort_keys(std::uint64_t* keys, std::uint64_t* alt, std::size_t n, int begin_bit,
                                         int end_bit) {
-    if (end_bit - begin_bit > kCountingSortBits || !alt) {
+    if (end_bit - begin_bit > kCountingSortBits) {
       thrust::stable_sort(policy(), keys, keys + n, detail::HighBitsLess{begin_bit});
       return keys;
     }

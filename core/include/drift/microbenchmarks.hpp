@@ -148,9 +148,9 @@ std::vector<std::uint64_t> sort_keys_on(const std::vector<std::uint64_t>& keys, 
   const std::uint64_t* sorted = Backend::sort_keys(raw_pointer_cast(d.data()), raw_pointer_cast(alt.data()),
                                                    keys.size(), begin_bit, end_bit);
   Backend::synchronize();
-  const bool in_alt = sorted == raw_pointer_cast(alt.data());
+  const auto& result = sorted == raw_pointer_cast(alt.data()) ? alt : d;
   std::vector<std::uint64_t> out(keys.size());
-  thrust::copy((in_alt ? alt : d).begin(), (in_alt ? alt : d).begin() + std::ptrdiff_t(keys.size()), out.begin());
+  thrust::copy(result.begin(), result.begin() + std::ptrdiff_t(keys.size()), out.begin());
   return out;
 }
 
