@@ -219,7 +219,13 @@ TEST(Backends, SortKeysIsStableOverItsBits) {
       EXPECT_EQ(backend_sort_keys(b, keys, begin, end), want)
           << (b == BackendKind::omp ? "omp" : "cuda") << ", n = " << n << ", bits [" << begin << ", " << end << ")";
     }
-  EXPECT_THROW(backend_sort_keys(BackendKind::omp, {1, 2}, 10, 5), Error);
+  try {
+    backend_sort_keys(BackendKind::omp, {1, 2}, 10, 5);
+    ADD_FAILURE() << "a bit range with begin after end was accepted";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "sort_keys probe: bits must satisfy 0 <= begin_bit <= end_bit <= 64");
+    EXPECT_EQ(e.exit_code(), 2);
+  }
 }
 
 // The same scene on both backends. Not bitwise: nvcc contracts a*b+c into FMAs and
