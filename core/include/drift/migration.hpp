@@ -61,6 +61,7 @@ struct PackOne {
 /// each owner; `ranks` + 1 entries).
 template <class Real>
 struct PackSorted {
+  static constexpr std::size_t kPrefetch = 8;
   const std::uint64_t* keys;
   std::size_t n;
   int ranks;
@@ -76,6 +77,17 @@ struct PackSorted {
     const std::uint64_t key = keys[k];
     const std::uint32_t i = std::uint32_t(key & ((std::uint64_t(1) << shift) - 1));
     const int d = int(key >> shift);
+#if !defined(__CUDA_ARCH__)
+    // On the host one thread gathers many leavers, each from other cache lines of four
+    // arrays: the lines of the one kPrefetch ahead are asked for now.
+    if (k + kPrefetch < n) {
+      const std::uint32_t j = std::uint32_t(keys[k + kPrefetch] & ((std::uint64_t(1) << shift) - 1));
+      __builtin_prefetch(x + j);
+      __builtin_prefetch(y + j);
+      __builtin_prefetch(id + j);
+      __builtin_prefetch(dest + j, 1);
+    }
+#endif
     rec.put(out, k, x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]);
     dest[i] = kHole;
     holes[k] = i;
@@ -256,7 +268,11 @@ class Migrator {
   /// exchange's leavers left (when the holes stay: with compaction they are gone), so a
   /// store that receives as many as it sends stays dense. Returns where they went.
   /// `behind_advance`: an advance was queued since begin() (counted in the stats).
-  Arrivals complete(ParticleStore<Real, Backend>& s, PhaseTimers& timers, bool behind_advance = false) {
+  /// `by_caller`: the store makes room for the arrivals, and the caller writes them in a
+  /// launch of its own (unpacker(), then unpacked()) instead of the unpack's: the advance
+  /// of the arrivals writes each one and advances it in one kernel.
+  Arrivals complete(ParticleStore<Real, Backend>& s, PhaseTimers& timers, bool behind_advance = false,
+                    bool by_caller = false) {
     if (behind_advance) ++stats_.overlapped;
     {
       ScopedPhase t(timers, Phase::pack);
@@ -288,7 +304,7 @@ class Migrator {
       // The arrivals take the leavers' slots once the gather has read them, and their
       // list.
       Backend::main_after_pack();
-      a = append(s, nr, std::min(nr, holes));
+      a = append(s, nr, std::min(nr, holes), !by_caller);
     }
     ++stats_.exchanges;
     stats_.sent += std::int64_t(nl_);
@@ -296,6 +312,20 @@ class Migrator {
     stats_.buffer_bytes = std::int64_t(buffer_bytes());
     stats_.buffer_bytes_peak = std::max(stats_.buffer_bytes_peak, stats_.buffer_bytes);
     return a;
+  }
+
+  /// What writes arrival i of `a` (the last complete()'s, in recv_) into its slot of `s`,
+  /// for a launch of the caller's own (complete(..., by_caller)); the store's arrays as
+  /// they are now, with room for the arrivals.
+  detail::UnpackOne<Real, Arrivals> unpacker(ParticleStore<Real, Backend>& s, const Arrivals& a) {
+    return {raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), raw(s.dest), a, rank_};
+  }
+  /// The caller's launch that writes the arrivals (unpacker()) is queued on the default
+  /// stream: the next exchange waits for it before it receives into recv_ again.
+  void unpacked() {
+    unpacked_.record();
+    unpack_pending_ = true;
+    left_to_caller_ = 0;
   }
 
   /// Launches the sort and gather that begin() deferred (nothing when none is pending), on
@@ -539,8 +569,9 @@ class Migrator {
   }
 
   /// Writes the nr arrivals in recv_ into the first `fill` holes of this exchange's list
-  /// (holes_), then after the store's used slots.
-  Arrivals append(ParticleStore<Real, Backend>& s, std::size_t nr, std::size_t fill) {
+  /// (holes_), then after the store's used slots; or, without `launch`, only makes room
+  /// for them (the caller writes them: unpacker()).
+  Arrivals append(ParticleStore<Real, Backend>& s, std::size_t nr, std::size_t fill, bool launch = true) {
     Arrivals a{nr, fill, s.slots(), holes_};
     if (!nr) return a;
     if (nr > fill) {
@@ -548,15 +579,16 @@ class Migrator {
       s.resize(a.base + nr - fill, rank_);
     }
     s.holes -= std::int64_t(fill);
+    if (!launch) {
+      left_to_caller_ = nr;
+      return a;
+    }
     TraceSpan t("unpack: write the arrivals");
     // Not waited for: what reads the store next runs after it on the same stream, and the
     // next exchange waits for it before it receives into recv_ again (settle()).
     thrust::for_each(Backend::policy_nosync(), thrust::counting_iterator<std::size_t>(0),
-                     thrust::counting_iterator<std::size_t>(nr),
-                     detail::UnpackOne<Real, Arrivals>{raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
-                                                       raw(s.id), raw(s.dest), a, rank_});
-    unpacked_.record();
-    unpack_pending_ = true;
+                     thrust::counting_iterator<std::size_t>(nr), unpacker(s, a));
+    unpacked();
     return a;
   }
 
@@ -565,6 +597,9 @@ class Migrator {
   /// (NodePeers::finish(), before the counts, so that no peer reuses a buffer that is
   /// still read). Not for what was queued after them (an advance).
   void settle() {
+    if (left_to_caller_)
+      throw Error("internal: " + std::to_string(left_to_caller_) +
+                  " arrivals of the last exchange were left to the caller to write and never written");
     if (unpack_pending_) {
       TraceSpan t("unpack: wait for the last exchange's");
       unpacked_.wait();
@@ -648,6 +683,7 @@ class Migrator {
   Record rec_{};  ///< this exchange's record layout
   std::vector<MPI_Request> requests_;
   bool unpack_pending_ = false;  ///< the last unpack was launched and not waited for
+  std::size_t left_to_caller_ = 0;  ///< arrivals complete(..., by_caller) left to the caller, not yet written
   typename Backend::Marker packed_, unpacked_;  ///< after the owners' counts' copy; after the unpack
   typename Backend::HostBuffer offsets_pinned_;  ///< holds offsets_host_ (pinned: copied into behind the packing)
   int* offsets_host_ = nullptr;                  ///< the owners' offsets as the packing wrote them

@@ -27,4 +27,18 @@ struct AtSlots {
   DRIFT_INLINE int operator()(std::size_t i) const { return k(slot(i)); }
 };
 
+/// The same over slots that a first step fills: index i runs unpack(i), which writes what
+/// goes into slot(i) (an arrival of an exchange), then k(slot(i)) in the same thread, which
+/// reads it back from the cache instead of a second launch reading it from memory.
+template <class Unpack, class K, class Slot>
+struct UnpackThenAdvance {
+  Unpack unpack;
+  K k;
+  Slot slot;
+  DRIFT_INLINE int operator()(std::size_t i) const {
+    unpack(i);
+    return k(slot(i));
+  }
+};
+
 }  // namespace drift

@@ -629,8 +629,12 @@ class Simulation final : public Engine {
           work_particle_steps_ += double(a.count) * m;
           // The second part of the selection: in the same slot order within its own runs
           // only, so its keys join the first part's only when there are any.
+          // Each arrival is written into its slot and advanced by the same thread.
           std::uint64_t* again_keys = migrator_->arrival_keys(a.count, store_.slots(), &arrival_room);
-          Backend::select(a.count, AtSlots<K, Arrivals>{kernel(), a}, again_keys, arrival_room, shift, a, 1);
+          using U = decltype(migrator_->unpacker(store_, a));
+          Backend::select(a.count, UnpackThenAdvance<U, K, Arrivals>{migrator_->unpacker(store_, a), kernel(), a},
+                          again_keys, arrival_room, shift, a, 1);
+          migrator_->unpacked();
           work_seconds_ += t.stop();
         }
       }
@@ -693,7 +697,7 @@ class Simulation final : public Engine {
   /// re-sort or balance can be due: advance_block() would have landed the block); its
   /// block's load is recorded.
   Arrivals complete_in_flight() {
-    const Arrivals a = migrator_->complete(store_, timers_, true);
+    const Arrivals a = migrator_->complete(store_, timers_, true, true);
     in_flight_ = false;
     finish_block(flight_m_, flight_seconds_);
     return a;
