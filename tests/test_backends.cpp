@@ -158,10 +158,11 @@ TEST(Trigonometry, UpToSignIsSincospiTimesACommonSignOnEveryBackend) {
 // The advance's leaver collection: the keys are the selected indices, each with its owner,
 // and the count is of all of them; in increasing order within runs of 2^b indices, b the
 // backend's select_ordered_bits (OpenMP: the whole launch, whose exchange then sorts by
-// owner only; CUDA: each block of 256, so its exchange's sort skips the slot's lowest 8
-// bits), which a stable sort over the bits from b up puts in full order; and with less
-// room, on OpenMP, the first ones there. Sizes cover one partial block, thousands of blocks
-// and a selection in every index.
+// owner only; CUDA: each warp of 32, so its exchange's sort skips the slot's lowest 5
+// bits), which a stable sort over the bits from b up puts in full order; with less room,
+// on OpenMP, the first ones there; and with no room (a count only, which CUDA takes per
+// block) the same count. Sizes cover one partial block, thousands of blocks and a
+// selection in every index.
 TEST(Backends, TransformSelectWritesEverySelectionWithItsOwner) {
   std::vector<BackendKind> backends{BackendKind::omp};
   if (gpu_visible()) backends.push_back(BackendKind::cuda);
@@ -176,7 +177,7 @@ TEST(Backends, TransformSelectWritesEverySelectionWithItsOwner) {
       std::size_t selected = 0;
       std::vector<std::uint64_t> keys = backend_transform_select(b, n, every, 5, want.size() + 10, &selected);
       EXPECT_EQ(selected, want.size());
-      const int ordered_bits = in_order ? 32 : 8;  // OmpBackend's and CudaBackend's select_ordered_bits
+      const int ordered_bits = in_order ? 32 : 5;  // OmpBackend's and CudaBackend's select_ordered_bits
       std::vector<std::uint64_t> by_high = keys, by_all = keys, want_by_all = want;
       std::stable_sort(by_high.begin(), by_high.end(),
                        [&](std::uint64_t a, std::uint64_t c) { return (a >> ordered_bits) < (c >> ordered_bits); });
@@ -193,6 +194,8 @@ TEST(Backends, TransformSelectWritesEverySelectionWithItsOwner) {
       if (in_order) {
         EXPECT_EQ(first, std::vector<std::uint64_t>(want.begin(), want.begin() + std::ptrdiff_t(want.size() / 3)));
       }
+      EXPECT_TRUE(backend_transform_select(b, n, every, 5, 0, &selected).empty());
+      EXPECT_EQ(selected, want.size()) << "a count with no room for keys, n = " << n;
     }
 }
 

@@ -13,7 +13,6 @@
 #include <thrust/system/cuda/execution_policy.h>
 #include <thrust/system/cuda/vector.h>
 #include <cub/block/block_reduce.cuh>
-#include <cub/block/block_scan.cuh>
 #include <cub/device/device_histogram.cuh>
 #include <cub/device/device_radix_sort.cuh>
 #include <cub/util_allocator.cuh>
@@ -111,26 +110,32 @@ inline int grid_blocks(std::size_t n, int threads, int per_sm) {
 
 constexpr int kCountThreads = 256;
 
-/// One thread per index: f(i) returns a destination (>= 0) to select i, or -1. Each block
-/// that selects any places its selections with a scan and one atomic on *total, and writes
-/// each as (destination << shift | slot(i)) while there is room (`cap` in all); *total
-/// counts them all. A block that selects none (all of them on one rank) leaves after one
-/// barrier.
+/// One thread per index: f(i) returns a destination (>= 0) to select i, or -1. Each warp
+/// that selects any places its selections with one atomic on *total (a ballot gives each
+/// lane its place within the warp, so no barrier stops the block), and writes each as
+/// (destination << shift | slot(i)) while there is room (`cap` in all); *total counts them
+/// all. A selection with no room for keys (cap 0: a count, such as a relabelling, where
+/// most indices may be selected) counts per block, with one barrier and one atomic.
 template <class F, class Slot>
 __global__ void __launch_bounds__(kCountThreads)
     transform_select_kernel(std::size_t n, F f, Slot slot, std::uint64_t* keys, std::size_t cap,
                             unsigned long long* total, int shift) {
-  using Scan = cub::BlockScan<int, kCountThreads>;
-  __shared__ typename Scan::TempStorage tmp;
-  __shared__ unsigned long long base;
   const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;
   const int d = i < n ? f(i) : -1;
-  if (!__syncthreads_or(d >= 0)) return;  // the same answer for the whole block
-  int pos = 0, count = 0;
-  Scan(tmp).ExclusiveSum(d >= 0 ? 1 : 0, pos, count);
-  if (threadIdx.x == 0 && count) base = atomicAdd(total, (unsigned long long)count);
-  __syncthreads();
-  if (d >= 0 && base + pos < cap) keys[base + pos] = (std::uint64_t(d) << shift) | std::uint64_t(slot(i));
+  if (cap == 0) {  // the same for the whole launch
+    const int count = __syncthreads_count(d >= 0);
+    if (threadIdx.x == 0 && count) atomicAdd(total, (unsigned long long)count);
+    return;
+  }
+  const unsigned mask = __ballot_sync(0xffffffffu, d >= 0);
+  if (!mask) return;  // the same answer for the whole warp
+  const unsigned lane = threadIdx.x % 32;
+  const unsigned leader = unsigned(__ffs(int(mask))) - 1;
+  unsigned long long base = 0;
+  if (lane == leader) base = atomicAdd(total, (unsigned long long)__popc(mask));
+  base = __shfl_sync(0xffffffffu, base, int(leader));
+  const unsigned long long pos = base + unsigned(__popc(mask & ((1u << lane) - 1u)));
+  if (d >= 0 && pos < cap) keys[pos] = (std::uint64_t(d) << shift) | std::uint64_t(slot(i));
 }
 
 /// Scratch memory for Thrust's algorithms from CUB's caching allocator: a step calls a
@@ -388,13 +393,14 @@ struct CudaBackend {
     if (other) *other = std::size_t(host[1]);
     return std::size_t(host[0]);
   }
-  /// A launch's keys come in slot order within each block of 2^8 = kCountThreads indices
-  /// (a block scan), and the blocks in no particular order (each places its keys by an
-  /// atomic), so sorting the keys of a launch over the slots needs none of the slot's
-  /// lowest 8 bits. (Ordering the blocks too by CUB's decoupled look-back in the advance
-  /// kernel made the advance 2.1 x slower on an H200: docs/BENCHMARKS.md.)
-  static constexpr int select_ordered_bits = 8;
-  static_assert((1 << select_ordered_bits) == cuda_detail::kCountThreads);
+  /// A launch's keys come in slot order within each warp of 2^5 = 32 indices (a ballot),
+  /// and the warps in no particular order (each places its keys by an atomic), so sorting
+  /// the keys of a launch over the slots needs none of the slot's lowest 5 bits. (Placing
+  /// them per block of 256 by a block scan, which ordered 8 bits, made the advance of a step
+  /// where 1 % leave 1.27 x slower than one where none do; ordering the blocks too by CUB's
+  /// decoupled look-back made it 2.1 x slower on an H200: docs/BENCHMARKS.md.)
+  static constexpr int select_ordered_bits = 5;
+  static_assert((1 << select_ordered_bits) == 32);
 
   /// Sorts keys[0, n) stably by their bits [begin_bit, end_bit) (the bits from end_bit up
   /// must be zero) with CUB's radix sort, one pass per 8 bits rather than 8 for a whole

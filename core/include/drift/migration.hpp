@@ -363,7 +363,7 @@ class Migrator {
       // of the scan below, so both ways give the same runs. Owners take the key's bits
       // from key_shift_ up to the last rank's width. One launch's keys come in slot order
       // within runs of 2^Backend::select_ordered_bits slots (the whole launch on OpenMP, a
-      // block on CUDA), so a stable sort needs none of the slot bits below that; keys
+      // warp on CUDA), so a stable sort needs none of the slot bits below that; keys
       // joined from a second launch need all of theirs sorted.
       //
       // On the pack stream: the next advance may run beside it. It stores no particle
