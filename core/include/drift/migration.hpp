@@ -108,11 +108,22 @@ struct UnpackOne {
   int* dest;
   Slots slots;
   int rank;
+  std::size_t n = 0;  ///< the arrivals' count (how far ahead the host may prefetch)
   DRIFT_INLINE void operator()(std::size_t i) const {
     Real px, py, pcx = 0, pcy = 0;
     std::uint64_t pid;
     rec.get(in, i, &px, &py, &pcx, &pcy, &pid);
     const std::size_t j = slots(i);
+#if !defined(__CUDA_ARCH__)
+    // As in PackSorted: the slots the arrival kPrefetch ahead goes to are asked for now.
+    if (i + PackSorted<Real>::kPrefetch < n) {
+      const std::size_t l = slots(i + PackSorted<Real>::kPrefetch);
+      __builtin_prefetch(x + l, 1);
+      __builtin_prefetch(y + l, 1);
+      __builtin_prefetch(id + l, 1);
+      __builtin_prefetch(dest + l, 1);
+    }
+#endif
     x[j] = px;
     y[j] = py;
     if (cx) {
@@ -318,7 +329,7 @@ class Migrator {
   /// for a launch of the caller's own (complete(..., by_caller)); the store's arrays as
   /// they are now, with room for the arrivals.
   detail::UnpackOne<Real, Arrivals> unpacker(ParticleStore<Real, Backend>& s, const Arrivals& a) {
-    return {raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), raw(s.dest), a, rank_};
+    return {raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), raw(s.dest), a, rank_, a.count};
   }
   /// The caller's launch that writes the arrivals (unpacker()) is queued on the default
   /// stream: the next exchange waits for it before it receives into recv_ again.
