@@ -395,10 +395,10 @@ struct CudaBackend {
   }
   /// A launch's keys come in slot order within each warp of 2^5 = 32 indices (a ballot),
   /// and the warps in no particular order (each places its keys by an atomic), so sorting
-  /// the keys of a launch over the slots needs none of the slot's lowest 5 bits. (Placing
-  /// them per block of 256 by a block scan, which ordered 8 bits, made the advance of a step
-  /// where 1 % leave 1.27 x slower than one where none do; ordering the blocks too by CUB's
-  /// decoupled look-back made it 2.1 x slower on an H200: docs/BENCHMARKS.md.)
+  /// the keys of a launch over the slots needs none of the slot's lowest 5 bits. (With 1 %
+  /// leaving, the advance is 1.06-1.09 x slower than with none on an H100; placing them per
+  /// block of 256 by a block scan, which ordered 8 bits, made it 1.12-1.16 x, and ordering
+  /// the blocks too by CUB's decoupled look-back 2.1 x on an H200: docs/BENCHMARKS.md.)
   static constexpr int select_ordered_bits = 5;
   static_assert((1 << select_ordered_bits) == 32);
 

@@ -145,8 +145,8 @@ enum class LeaverKeys { other, collected, overflowed };
 
 /// Where an exchange's arrivals went: arrival i into hole i of the list while there are
 /// holes (`fill` of them), then into the slots from `base` on. A slot map for select.hpp
-/// (AtSlots): the advance of the arrivals of an exchange that completed behind the
-/// advance of the particles that stayed.
+/// (UnpackThenAdvance): the arrivals of an exchange that completed behind the advance of
+/// the particles that stayed, written and advanced in one launch.
 struct Arrivals {
   std::size_t count = 0, fill = 0, base = 0;
   const std::uint32_t* holes = nullptr;

@@ -18,18 +18,11 @@ struct SlotIsIndex {
   DRIFT_INLINE std::size_t operator()(std::size_t i) const { return i; }
 };
 
-/// A kernel run over other slots than [0, n): index i runs k(slot(i)) (Backend::select is
-/// given the same `slot`, so that the key names the slot).
-template <class K, class Slot>
-struct AtSlots {
-  K k;
-  Slot slot;
-  DRIFT_INLINE int operator()(std::size_t i) const { return k(slot(i)); }
-};
-
-/// The same over slots that a first step fills: index i runs unpack(i), which writes what
-/// goes into slot(i) (an arrival of an exchange), then k(slot(i)) in the same thread, which
-/// reads it back from the cache instead of a second launch reading it from memory.
+/// A kernel run over other slots than [0, n) that a first step fills: index i runs
+/// unpack(i), which writes what goes into slot(i) (an arrival of an exchange), then
+/// k(slot(i)) in the same thread, which reads it back from the cache instead of a second
+/// launch reading it from memory (Backend::select is given the same `slot`, so that the
+/// key names the slot).
 template <class Unpack, class K, class Slot>
 struct UnpackThenAdvance {
   Unpack unpack;
