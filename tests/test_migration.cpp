@@ -439,6 +439,53 @@ TEST(Migration, ArrivalsFillTheHolesTheirLeaversLeft) {
   }
 }
 
+// complete(..., by_caller) makes room for the arrivals and leaves their writing to the
+// caller's own launch (the advance of the arrivals: Migrator::unpacker, then unpacked()):
+// run over every arrival, that gives the store a plain exchange gives. An exchange after
+// one whose arrivals were never written is refused with an internal error (every rank
+// receives in this test, so every rank refuses before the counts' collective).
+TEST(Migration, ArrivalsLeftToTheCallerAreWrittenByItsLaunch) {
+  const int rank = world_rank(), size = world_size();
+  if (size == 1) GTEST_SKIP() << "one rank receives nothing";
+  using Store = ParticleStore<double, OmpBackend>;
+  Store a;
+  fill_store(a, 5000 + 11 * std::size_t(rank), rank, size);
+  Store b = a;
+  PhaseTimers t;
+  Migrator<double, OmpBackend> caller(MPI_COMM_WORLD, false), plain(MPI_COMM_WORLD, false);
+  caller.begin(a, false, t);
+  const Arrivals arrived = caller.complete(a, t, false, true);
+  ASSERT_GT(arrived.count, 0u);
+  const auto unpack = caller.unpacker(a, arrived);
+  for (std::size_t i = 0; i < arrived.count; ++i) unpack(i);
+  caller.unpacked();
+  plain.exchange(b, false, t);
+  expect_same_store(a, b, 0);
+  caller.exchange(a, false, t);  // written: the next exchange runs
+  plain.exchange(b, false, t);
+  expect_same_store(a, b, 1);
+
+  std::size_t marked = 0;  // each rank sends some to the next, so each receives some
+  for (std::size_t i = 0; i < a.slots(); ++i)
+    if (a.dest[i] == rank && i % 7 == 0) {
+      a.dest[i] = (rank + 1) % size;
+      ++marked;
+    }
+  ASSERT_GT(marked, 0u);
+  caller.begin(a, false, t);
+  const Arrivals unwritten = caller.complete(a, t, false, true);
+  ASSERT_GT(unwritten.count, 0u);
+  caller.begin(a, false, t);
+  try {
+    caller.complete(a, t);
+    ADD_FAILURE() << "an exchange after unwritten arrivals ran";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), "internal: " + std::to_string(unwritten.count) +
+                                         " arrivals of the last exchange were left to the caller to write and never "
+                                         "written");
+  }
+}
+
 // The room for the advance's keys follows the steps' exchanges: it grows to twice the
 // leavers of a step whose advance overflowed it, and an exchange of another kind (the
 // initial one, a balance's, a restart's), however large, leaves it as it is.
