@@ -15,6 +15,7 @@ mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 export LD_LIBRARY_PATH="$2/lib:$1/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 . "$(dirname "$0")/mps.sh"
+. "$(dirname "$0")/ncu.sh"
 nvidia-smi --query-gpu=name --format=csv,noheader > "$OUT/device.txt"
 U=data/scenes/uniform.toml
 common=(--backend cuda --set memory.defrag=auto --set output.progress_seconds=0)
@@ -61,12 +62,8 @@ if [ "${KERNELS:-0}" = 1 ]; then
     for dt in ${DTS:-0.0025}; do
       skip=400; [ "$dt" = 1e-9 ] && skip=60  # past the start; a step without crossing has one kernel
       for side in A B; do
-        bin=$(side_bin $side)
-        K="$U ${common[*]} --set time.steps=150 --set particles.count=$((2 * per)) --set time.dt=$dt"
-        mpirun --bind-to none -np 2 sh -c "if [ \$OMPI_COMM_WORLD_RANK = 0 ]; then exec ncu --launch-skip $skip \
-          --launch-count 30 --metrics gpu__time_duration.sum --csv $bin/drift run $K --out /tmp/ncu-ab0; \
-          else exec $bin/drift run $K --out /tmp/ncu-ab1; fi" > "$OUT/kernels-$side-$per-dt$dt.csv" 2> /tmp/ncu.err ||
-          tail -3 /tmp/ncu.err
+        ncu_rank0 "$OUT/kernels-$side-$per-dt$dt.csv" $skip "$(side_bin $side)/drift" run $U "${common[@]}" \
+          --set time.steps=150 --set particles.count=$((2 * per)) --set time.dt="$dt"
       done
     done
   done

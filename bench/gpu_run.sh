@@ -12,6 +12,7 @@ shift 2 || true
 parts=${*:-tests baseline vortex uniform}
 want() { [[ " $parts " == *" $1 "* ]]; }
 . "$(dirname "$0")/mps.sh"
+. "$(dirname "$0")/ncu.sh"
 mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/device.txt"
@@ -371,10 +372,8 @@ for per in 4194304 25000000; do
     --set time.steps=1200 --set particles.count=$per --set time.dt=0.0025
   for dt in 0.0025 1e-9; do
     skip=400; [ $dt = 1e-9 ] && skip=60  # past the start; a step without crossing has one kernel
-    mpirun --bind-to none -np 2 sh -c "if [ \$OMPI_COMM_WORLD_RANK = 0 ]; then exec ncu --launch-skip $skip \
-      --launch-count 30 --metrics gpu__time_duration.sum --csv $B/drift run $K --set particles.count=$((2 * per)) \
-      --set time.dt=$dt --out /tmp/ncu-run0; else exec $B/drift run $K --set particles.count=$((2 * per)) \
-      --set time.dt=$dt --out /tmp/ncu-run1; fi" > "$OUT/kernels-np2-$per-dt$dt.csv" 2> /tmp/ncu.err || tail -3 /tmp/ncu.err
+    ncu_rank0 "$OUT/kernels-np2-$per-dt$dt.csv" $skip "$B/drift" run $K --set particles.count=$((2 * per)) \
+      --set time.dt=$dt
   done
 done
 fi

@@ -56,12 +56,15 @@ struct PackOne {
   }
 };
 
+/// How many leavers or arrivals ahead the host's gather and unpack ask for the slots'
+/// cache lines: one thread walks many of them, each on other lines of four arrays.
+inline constexpr std::size_t kHostPrefetch = 8;
+
 /// Packs the leaver of sorted key k (owner << shift | slot), marks its slot a hole (and
 /// lists it as hole k), and writes the offsets of the owners' runs (the first key of
 /// each owner; `ranks` + 1 entries).
 template <class Real>
 struct PackSorted {
-  static constexpr std::size_t kPrefetch = 8;
   const std::uint64_t* keys;
   std::size_t n;
   int ranks;
@@ -78,10 +81,8 @@ struct PackSorted {
     const std::uint32_t i = std::uint32_t(key & ((std::uint64_t(1) << shift) - 1));
     const int d = int(key >> shift);
 #if !defined(__CUDA_ARCH__)
-    // On the host one thread gathers many leavers, each from other cache lines of four
-    // arrays: the lines of the one kPrefetch ahead are asked for now.
-    if (k + kPrefetch < n) {
-      const std::uint32_t j = std::uint32_t(keys[k + kPrefetch] & ((std::uint64_t(1) << shift) - 1));
+    if (k + kHostPrefetch < n) {
+      const std::uint32_t j = std::uint32_t(keys[k + kHostPrefetch] & ((std::uint64_t(1) << shift) - 1));
       __builtin_prefetch(x + j);
       __builtin_prefetch(y + j);
       __builtin_prefetch(id + j);
@@ -98,7 +99,7 @@ struct PackSorted {
   }
 };
 
-/// Writes arrival i into its slot (Arrivals).
+/// Writes arrival i into its slot (Slots: Arrivals, which holds their count).
 template <class Real, class Slots>
 struct UnpackOne {
   const std::uint64_t* in;
@@ -108,16 +109,14 @@ struct UnpackOne {
   int* dest;
   Slots slots;
   int rank;
-  std::size_t n = 0;  ///< the arrivals' count (how far ahead the host may prefetch)
   DRIFT_INLINE void operator()(std::size_t i) const {
     Real px, py, pcx = 0, pcy = 0;
     std::uint64_t pid;
     rec.get(in, i, &px, &py, &pcx, &pcy, &pid);
     const std::size_t j = slots(i);
 #if !defined(__CUDA_ARCH__)
-    // As in PackSorted: the slots the arrival kPrefetch ahead goes to are asked for now.
-    if (i + PackSorted<Real>::kPrefetch < n) {
-      const std::size_t l = slots(i + PackSorted<Real>::kPrefetch);
+    if (i + kHostPrefetch < slots.count) {
+      const std::size_t l = slots(i + kHostPrefetch);
       __builtin_prefetch(x + l, 1);
       __builtin_prefetch(y + l, 1);
       __builtin_prefetch(id + l, 1);
@@ -329,7 +328,7 @@ class Migrator {
   /// for a launch of the caller's own (complete(..., by_caller)); the store's arrays as
   /// they are now, with room for the arrivals.
   detail::UnpackOne<Real, Arrivals> unpacker(ParticleStore<Real, Backend>& s, const Arrivals& a) {
-    return {raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), raw(s.dest), a, rank_, a.count};
+    return {raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), raw(s.dest), a, rank_};
   }
   /// The caller's launch that writes the arrivals (unpacker()) is queued on the default
   /// stream: the next exchange waits for it before it receives into recv_ again.

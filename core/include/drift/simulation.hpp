@@ -631,8 +631,8 @@ class Simulation final : public Engine {
           // only, so its keys join the first part's only when there are any.
           // Each arrival is written into its slot and advanced by the same thread.
           std::uint64_t* again_keys = migrator_->arrival_keys(a.count, store_.slots(), &arrival_room);
-          using U = decltype(migrator_->unpacker(store_, a));
-          Backend::select(a.count, UnpackThenAdvance<U, K, Arrivals>{migrator_->unpacker(store_, a), kernel(), a},
+          const auto unpack = migrator_->unpacker(store_, a);
+          Backend::select(a.count, UnpackThenAdvance<decltype(unpack), K, Arrivals>{unpack, kernel(), a},
                           again_keys, arrival_room, shift, a, 1);
           migrator_->unpacked();
           work_seconds_ += t.stop();
