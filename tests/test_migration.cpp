@@ -619,6 +619,63 @@ TEST(Migration, NodeCopiesDeliverWhatMpiDoes) {
   }
 }
 
+// One-off exchanges larger than the node-copy send buffers go in rounds through them
+// (NodePeers::begin()) instead of replacing them: with a window of 128 records, the
+// first such exchange replaces the empty buffers by windows, the later ones replace
+// none (no handles travel) and still deliver what MPI does, with and without
+// compensation, compaction or a step's exchange between them.
+TEST(Migration, OneOffExchangesGoThroughTheNodeBuffersInRounds) {
+  const int rank = world_rank(), size = world_size();
+  if (size == 1) GTEST_SKIP() << "one rank sends nothing";
+  for (const bool comp : {false, true}) {
+    ParticleStore<double, CrossMemoryBackend> a;
+    ParticleStore<double, OmpBackend> b;
+    a.compensated = b.compensated = comp;
+    fill_store(a, 4000 + 23 * std::size_t(rank), rank, size);
+    fill_store(b, 4000 + 23 * std::size_t(rank), rank, size);
+    if (comp)
+      for (std::size_t i = 0; i < a.slots(); ++i) {
+        a.cx[i] = b.cx[i] = 1e-17 * double(i % 13);
+        a.cy[i] = b.cy[i] = -1e-17 * double(i % 7);
+      }
+    const std::size_t window = 128 * PackedRecord<double>{comp}.bytes();
+    PhaseTimers t;
+    Migrator<double, CrossMemoryBackend> nodes(MPI_COMM_WORLD, false, NodeCopy::auto_, window);
+    Migrator<double, OmpBackend> mpi(MPI_COMM_WORLD, false, NodeCopy::off);
+    if (!nodes.stats().node_copy) GTEST_SKIP() << "this kernel does not let ranks read each other";
+    MigrationStats first{};
+    for (int round = 0; round < 6; ++round) {
+      // Rounds 0, 1, 3 and 5 move many particles (one-off exchanges); round 2 is a step's
+      // exchange of more than a window; round 4 sends nothing.
+      const int percent[] = {70, 50, 10, 90, 0, 40};
+      for (std::size_t i = 0; i < a.slots(); ++i) {
+        if (a.dest[i] == kHole) continue;
+        const std::uint64_t h = mix64(i * 104729 + std::uint64_t(round * 1000 + rank));
+        if (int(h % 100) < percent[round]) a.dest[i] = b.dest[i] = int((h >> 32) % std::uint64_t(size));
+      }
+      const LeaverKeys keys = round == 2 ? LeaverKeys::overflowed : LeaverKeys::other;
+      const bool compact = round == 3;
+      nodes.exchange(a, compact, t, -1, keys);
+      mpi.exchange(b, compact, t, -1, keys);
+      expect_same_store(a, b, round);
+      if (comp)
+        for (std::size_t i = 0; i < a.slots(); ++i) {
+          ASSERT_EQ(a.cx[i], b.cx[i]) << "slot " << i << ", round " << round;
+          ASSERT_EQ(a.cy[i], b.cy[i]) << "slot " << i << ", round " << round;
+        }
+      if (round == 1) first = nodes.stats();
+    }
+    const MigrationStats& last = nodes.stats();
+    EXPECT_EQ(last.messages, 0) << "one node: nothing goes through MPI";
+    EXPECT_EQ(first.window_exchanges, 2) << "the first two exchanges went in rounds";
+    EXPECT_EQ(last.window_exchanges, 4) << "every one-off exchange that moved particles went in rounds";
+    // The windows the first exchange made carry the later ones: round 2 (a step's) grows
+    // its own buffer, and no one-off exchange replaces one.
+    EXPECT_EQ(first.handle_exchanges, 1);
+    EXPECT_EQ(last.handle_exchanges, 2);
+  }
+}
+
 /// CrossMemoryBackend as if its memory were a device's with an MPI that is not CUDA-aware:
 /// what goes through MPI is staged in HostBuffers, whose reservations are counted.
 struct StagedBackend : CrossMemoryBackend {
@@ -717,8 +774,10 @@ TEST(Migration, BuffersShrinkBackAfterABigExchange) {
       const bool leaves = round == 0 || mix64(i * 31 + std::uint64_t(round)) % 100 == 0;  // all, then 1 %
       if (leaves) a.dest[i] = b.dest[i] = (rank + 1 + int(i % std::size_t(size - 1))) % size;
     }
-    if (copies) nodes.exchange(a, round % 2 == 1, t);
-    mpi.exchange(b, round % 2 == 1, t);
+    // The big exchange is a one-off (as a balance's); the few-leaver ones are steps'.
+    const LeaverKeys keys = round == 0 ? LeaverKeys::other : LeaverKeys::overflowed;
+    if (copies) nodes.exchange(a, round % 2 == 1, t, -1, keys);
+    mpi.exchange(b, round % 2 == 1, t, -1, keys);
     if (copies) expect_same_store(a, b, round);
     if (round == 0) {
       EXPECT_GT(std::size_t(mpi.stats().buffer_bytes), n * PackedRecord<double>{false}.bytes());

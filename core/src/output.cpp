@@ -137,6 +137,7 @@ std::string summary_json(const Engine& e, double wall, double setup, std::int64_
                     {"messages", migsum[2]},
                     {"node_copies", migsum[3]},
                     {"node_handle_exchanges", ms.handle_exchanges},
+                    {"node_window_exchanges", ms.window_exchanges},
                     {"exchanges_overlapped", ms.overlapped},
                     {"buffer_bytes_max", held_max[0]},
                     {"buffer_bytes_peak_max", held_max[1]},

@@ -21,6 +21,10 @@ constexpr bool buffer_oversized(std::size_t have, std::size_t need) {
   return have > kBufferSpare * std::max(need, kBufferFloor);
 }
 
+/// The least room (bytes) a node-copy send buffer keeps to carry a larger one-off exchange
+/// in rounds through it rather than be replaced (NodePeers::begin()).
+constexpr std::size_t kNodeWindowBytes = std::size_t(256) << 20;
+
 /// Makes `v` (a vector of the backend) at least `need` long: it grows when shorter, keeping
 /// its elements, and is replaced by one of exactly `need` (its elements dropped) when
 /// oversized.
@@ -28,6 +32,14 @@ template <class V>
 void fit_buffer(V& v, std::size_t need) {
   if (buffer_oversized(v.capacity(), need)) V().swap(v);
   if (v.size() < need) v.resize(need);
+}
+
+/// fit_buffer() for a buffer whose elements need not be kept: one with too little room is
+/// replaced rather than grown, so that nothing is copied into the new one.
+template <class V>
+void fit_scratch(V& v, std::size_t need) {
+  if (v.capacity() < need) V().swap(v);
+  fit_buffer(v, need);
 }
 
 }  // namespace drift

@@ -42,6 +42,7 @@ struct MigrationStats {
   std::int64_t messages = 0;     ///< point-to-point MPI messages this rank sent
   std::int64_t node_copies = 0;  ///< runs this rank copied from node peers' device buffers
   std::int64_t handle_exchanges = 0;  ///< exchanges in which the node's buffer handles travelled
+  std::int64_t window_exchanges = 0;  ///< one-off exchanges whose node copies went in rounds through windows
   std::int64_t overlapped = 0;        ///< exchanges completed behind the next advance (migration.overlap)
   std::int64_t buffer_bytes = 0;       ///< memory the exchange holds after the last one
   std::int64_t buffer_bytes_peak = 0;  ///< the most it held after any exchange

@@ -165,7 +165,10 @@ class Migrator {
   /// buffers to MPI; `node_copy` says whether the ranks of one node copy each other's
   /// buffers device to device (NodePeers) instead: `auto` when MPI is not CUDA-aware
   /// and every rank of the node can map its peers' memory, `on` requires it.
-  Migrator(MPI_Comm comm, bool gpu_aware, NodeCopy node_copy = NodeCopy::auto_)
+  /// `node_window_bytes`: the least room a node-copy send buffer must have to carry a
+  /// larger one-off exchange in rounds instead of being replaced (NodePeers::begin()).
+  Migrator(MPI_Comm comm, bool gpu_aware, NodeCopy node_copy = NodeCopy::auto_,
+           std::size_t node_window_bytes = kNodeWindowBytes)
       : comm_(comm), gpu_aware_(gpu_aware || Backend::memory_is_host) {
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &size_);
@@ -178,7 +181,8 @@ class Migrator {
     stats_.gpu_aware = gpu_aware && !Backend::memory_is_host;
     if constexpr (has_peer_memory<Backend>) {
       if (node_copy == NodeCopy::on || (node_copy == NodeCopy::auto_ && !gpu_aware)) {
-        node_ = std::make_unique<NodePeers<Word, Backend>>(comm_, node_copy == NodeCopy::on);
+        node_ = std::make_unique<NodePeers<Word, Backend>>(comm_, node_copy == NodeCopy::on,
+                                                           node_window_bytes / sizeof(Word));
         if (!node_->enabled()) node_.reset();
       }
     } else if (node_copy == NodeCopy::on) {
@@ -216,7 +220,7 @@ class Migrator {
   /// store, now of `slots` slots, has outgrown the keys' slot bits (its exchange then scans
   /// the store).
   std::uint64_t* arrival_keys(std::size_t n, std::size_t slots, std::size_t* room) {
-    fit_buffer(arrival_keys_, n);
+    fit_scratch(arrival_keys_, n);
     *room = slots > (std::size_t(1) << key_shift_) ? 0 : n;
     return raw(arrival_keys_);
   }
@@ -354,7 +358,9 @@ class Migrator {
 
  private:
   static constexpr int kTag = 7101;
-  static constexpr int kInfo = 3;  ///< ints a pair's counts exchange carries: count, offset, changed
+  /// Ints a pair's counts exchange carries: count, offset, changed, and the sender's
+  /// NodePeers::window_info().
+  static constexpr int kInfo = 4;
 
   /// Packs the leavers into the send buffer by owner, then slot (writing *nl and the
   /// owners' offsets in offsets_), and makes their slots holes.
@@ -387,7 +393,7 @@ class Migrator {
       if (keys_alt_.size() < nl) keys_alt_.resize(collected.size());
       send = send_buffer(nl, keys);
       dev_offsets_.resize(size_ + 1);
-      fit_buffer(hole_list_, nl);
+      fit_scratch(hole_list_, nl);
       holes_ = raw(hole_list_);
       Backend::pack_after_main();  // the keys, the store and the buffers as the default stream left them
       // What the launch needs, taken now: the next advance's leaver_keys() resets them.
@@ -406,23 +412,34 @@ class Migrator {
       sorting_ = true;
     } else if (nl) {
       TraceSpan t("pack: scan, sort and gather the leavers");
-      for (auto* v : {&leaver_idx_, &leaver_dest_, &leaver_idx_alt_, &leaver_dest_alt_}) {
-        fit_buffer(*v, nl);
-        v->resize(nl);
+      {
+        TraceSpan r("pack: room for the leavers' slots", 4 * nl * sizeof(std::uint32_t));
+        for (auto* v : {&leaver_idx_, &leaver_dest_, &leaver_idx_alt_, &leaver_dest_alt_}) {
+          fit_scratch(*v, nl);
+          v->resize(nl);
+        }
       }
-      thrust::copy_if(pol, thrust::counting_iterator<std::uint32_t>(0),
-                      thrust::counting_iterator<std::uint32_t>(std::uint32_t(n)), d, leaver_idx_.begin(),
-                      detail::IsLeaver{rank_});
-      thrust::gather(pol, leaver_idx_.begin(), leaver_idx_.end(), d, leaver_dest_.begin());
+      {
+        TraceSpan f("pack: find the leavers");
+        thrust::copy_if(pol, thrust::counting_iterator<std::uint32_t>(0),
+                        thrust::counting_iterator<std::uint32_t>(std::uint32_t(n)), d, leaver_idx_.begin(),
+                        detail::IsLeaver{rank_});
+        thrust::gather(pol, leaver_idx_.begin(), leaver_idx_.end(), d, leaver_dest_.begin());
+      }
       // Stable: the leavers are in storage order and keep it within a destination, so the
       // runs are reproducible (and the order the collected keys give). Owners are below
       // 2^owner_bits_: one radix pass for up to 256 ranks.
-      const bool alt = Backend::sort_pairs(raw(leaver_dest_), raw(leaver_dest_alt_), raw(leaver_idx_),
-                                           raw(leaver_idx_alt_), nl, owner_bits_);
+      bool alt = false;
+      {
+        TraceSpan o("pack: sort the leavers by owner");
+        alt = Backend::sort_pairs(raw(leaver_dest_), raw(leaver_dest_alt_), raw(leaver_idx_), raw(leaver_idx_alt_),
+                                  nl, owner_bits_);
+      }
       const std::uint32_t* idx = raw(alt ? leaver_idx_alt_ : leaver_idx_);
       const std::uint32_t* owner = raw(alt ? leaver_dest_alt_ : leaver_dest_);
       holes_ = idx;  // the leavers' slots in the order they were packed, as PackSorted lists them
       send = send_buffer(nl, keys);
+      TraceSpan g("pack: gather the leavers into the buffer", nl * rec_.bytes());
       thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0),
                        thrust::counting_iterator<std::size_t>(nl),
                        detail::PackOne<Real>{idx, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), rec_, send});
@@ -453,7 +470,7 @@ class Migrator {
     vec<std::uint64_t>& next = keys_[cur_];
     if (keys != LeaverKeys::other && (next.size() < 2 * nl || buffer_oversized(next.capacity(), 2 * nl))) {
       TraceSpan t("pack: room for the next keys", 2 * nl * sizeof(std::uint64_t));
-      fit_buffer(next, 2 * nl);
+      fit_scratch(next, 2 * nl);
     }
     *nl_out = nl;
     return send;
@@ -517,13 +534,16 @@ class Migrator {
   /// The collective part: counts and offsets to every rank, then the runs, by node copies
   /// into recv_ or by MPI (into recv_host_ when staged). Returns how many arrived.
   std::size_t send_and_receive() {
-    // Each pair's count and, for node copies, where the run starts in the sender's buffer
-    // and whether the sender replaced its buffer (then the node's handles travel).
+    // Each pair's count and, for node copies, where the run starts in the sender's sends,
+    // whether the sender replaced its buffer (then the node's handles travel) and whether
+    // its sends go in rounds.
     const int changed = node_ && node_->changed() ? 1 : 0;
+    const int window = node_ ? node_->window_info() : 0;
     for (int r = 0; r < size_; ++r) {
       send_info_[kInfo * std::size_t(r)] = offsets_[r + 1] - offsets_[r];
       send_info_[kInfo * std::size_t(r) + 1] = offsets_[r];
       send_info_[kInfo * std::size_t(r) + 2] = changed;
+      send_info_[kInfo * std::size_t(r) + 3] = window;
     }
     settle();
     {
@@ -531,9 +551,12 @@ class Migrator {
       MPI_Alltoall(send_info_.data(), kInfo, MPI_INT, recv_info_.data(), kInfo, MPI_INT, comm_);
     }
     bool any_changed = false;
+    int rounds = 0;  // the same on every rank of the node: each told every rank its window
     for (int r = 0; r < size_; ++r) {
       recv_offsets_[r + 1] = recv_offsets_[r] + recv_count(r);
       any_changed = any_changed || recv_info_[kInfo * std::size_t(r) + 2] != 0;
+      if (node_ && node_->same_node(r))
+        rounds = std::max(rounds, NodePeers<Word, Backend>::rounds_of(recv_info_[kInfo * std::size_t(r) + 3]));
     }
     const std::size_t nr = std::size_t(recv_offsets_[size_]);
     if (node_ && node_->publish(any_changed)) ++stats_.handle_exchanges;  // any_changed: the same on every rank
@@ -541,7 +564,7 @@ class Migrator {
       TraceSpan t("mpi: room for the arrivals", nr * rec_.bytes());
       // Kept from exchange to exchange (buffer_policy.hpp): a resize to each exchange's
       // size would fill the new tail first.
-      fit_buffer(recv_, words(nr));
+      fit_scratch(recv_, words(nr));
       const std::size_t end = remote_end(recv_offsets_);  // as for the sends
       recv_host_ =
           !gpu_aware_ && end ? static_cast<Word*>(recv_host_buffer_.reserve(end * rec_.bytes())) : nullptr;
@@ -555,7 +578,7 @@ class Migrator {
       if (!c) continue;
       if (by_node_copy(r)) {
         node_->copy_from(r, words(recv_info_[kInfo * std::size_t(r) + 1]), words(c),
-                         raw(recv_) + words(recv_offsets_[r]));
+                         raw(recv_) + words(recv_offsets_[r]), recv_info_[kInfo * std::size_t(r) + 3]);
         ++stats_.node_copies;
         copies = true;
       } else {
@@ -569,6 +592,10 @@ class Migrator {
         MPI_Isend(send_stage_ + words(offsets_[r]), send_count(r), type, r, kTag, comm_, &requests_.back());
         ++stats_.messages;
       }
+    if (node_) {
+      node_->rounds(rounds);  // collective over the node
+      if (rounds) ++stats_.window_exchanges;
+    }
     {
       TraceSpan t("mpi: messages (waitall)");
       MPI_Waitall(int(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE);
@@ -641,7 +668,7 @@ class Migrator {
   /// (with room to spare for the steps' exchanges, none for the others').
   Word* send_buffer(std::size_t n, LeaverKeys keys) {
     if (node_) return node_->begin(words(n), keys == LeaverKeys::other);
-    fit_buffer(send_, words(n));
+    fit_scratch(send_, words(n));
     return raw(send_);
   }
 

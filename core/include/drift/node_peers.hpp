@@ -13,6 +13,17 @@
 // unmap a buffer when they learn of its replacement, in the exchange that replaced it
 // (freeing memory another process still maps is undefined behaviour in CUDA).
 //
+// Replacing a buffer costs every peer that mapped it: unmapping the old one and mapping
+// the new one take milliseconds a GB. A one-off exchange (a balance's, the initial one, a
+// restart's) that does not fit its buffer therefore replaces none that is large enough
+// to serve as a window: its sends are packed into a staging buffer of this rank's own,
+// and after the counts they go through the larger of the rank's two send buffers in
+// rounds (rounds()): the sender copies the next window of its sends in, the receivers
+// copy their parts out, with a node barrier between the two. After the counts of
+// exchange k neither buffer is read any more, so either may be the window; the last
+// round ends with a barrier after the receivers' copies, so that the next exchange may
+// pack into it again.
+//
 // The handles travel only in exchanges where some rank replaced a buffer (the exchange
 // tells every rank whether any did, changed()); otherwise each rank's sends are in the
 // buffer it last published for that slot. The copies are queued on the stream the
@@ -22,6 +33,7 @@
 
 #include <mpi.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <exception>
@@ -85,7 +97,9 @@ class NodePeers {
   /// Collective over `comm`. Maps one buffer of every other rank of this node as a probe;
   /// node copies are on only when every rank of the node could map all of them. With
   /// `required`, a failure throws drift::Error (exit code 2) on every rank of the node.
-  NodePeers(MPI_Comm comm, bool required) {
+  /// `window`: the fewest elements a send buffer must hold to carry a larger one-off
+  /// exchange in rounds (begin()).
+  NodePeers(MPI_Comm comm, bool required, std::size_t window) : window_(std::max<std::size_t>(window, 1)) {
     int size = 0;
     MPI_Comm_size(comm, &size);
     MPI_Comm_split_type(comm, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &node_);
@@ -164,10 +178,19 @@ class NodePeers {
     return enabled_ && p != MPI_UNDEFINED && p != me_;
   }
 
-  /// Starts an exchange: room for `n` elements in this exchange's send buffer (null when
-  /// n is 0 and the buffer was never needed). A buffer too small or oversized
-  /// (buffer_policy.hpp) is replaced: by one of n and a half elements, so that the next
-  /// exchanges' sizes fit it too, or of n exactly with `exact` (a one-off exchange).
+  /// Whether `rank` (of the communicator given to the constructor) is a rank of this node,
+  /// this one included.
+  bool same_node(int rank) const { return node_rank_[std::size_t(rank)] != MPI_UNDEFINED; }
+
+  /// Starts an exchange of `n` elements: where to pack them (null when n is 0 and no
+  /// buffer was ever needed). A step's exchange packs into this exchange's send buffer,
+  /// which is replaced when too small or oversized (buffer_policy.hpp) by one of n and a
+  /// half elements, so that the next exchanges' sizes fit it too. A one-off exchange
+  /// (`exact`) that does not fit that buffer is packed into the staging buffer and sent
+  /// in rounds through the larger of the two send buffers (see the top of this file);
+  /// only when both hold fewer than min(n, window) elements is this exchange's buffer
+  /// replaced, by one of that many (no rounds when that is n). A one-off exchange gives
+  /// no buffer back.
   T* begin(std::size_t n, bool exact = false) {
     ++exchange_;
     // Buffers replaced two exchanges ago are mapped by nobody now.
@@ -176,18 +199,40 @@ class NodePeers {
       retired_.erase(retired_.begin());
     }
     const int s = int(exchange_ % 2);
-    auto& buf = slot_[s];
-    if (n > buf.size() || buffer_oversized(buf.size(), n)) {
-      const std::size_t room = std::max<std::size_t>(exact ? n : n + n / 2, 1);
-      TraceSpan t("node copies: a new send buffer", room * sizeof(T));
-      if (buf.size()) retired_.push_back({std::move(buf), exchange_});
-      buf = vec<T>(room);
-      if (!PM::export_handle(raw(buf), &handle_[s]))
-        throw Error("node copies: cannot export the exchange buffer to the node's other ranks", 3);
-      generation_[s] = ++generations_;
+    n_ = n;
+    use_ = s;
+    staged_ = false;
+    if (exact && n > slot_[s].size()) {
+      const int larger = slot_[1 - s].size() > slot_[s].size() ? 1 - s : s;
+      if (slot_[larger].size() < std::min(n, window_))
+        replace(s, std::min(n, window_));
+      else
+        use_ = larger;
+      if (use_ != s || n > slot_[use_].size()) {
+        staged_ = true;
+        if (stage_.size() < n) {
+          TraceSpan t("node copies: a new staging buffer", n * sizeof(T));
+          vec<T>().swap(stage_);  // its elements need not be kept
+          stage_ = vec<T>(n);
+        }
+        return raw(stage_);
+      }
+    } else if (n > slot_[s].size() || (!exact && buffer_oversized(slot_[s].size(), n))) {
+      replace(s, std::max<std::size_t>(n + n / 2, 1));
     }
-    return buf.size() ? raw(buf) : nullptr;
+    if (!exact && buffer_oversized(stage_.size(), n)) vec<T>().swap(stage_);  // the steps stage nothing
+    return slot_[s].size() ? raw(slot_[s]) : nullptr;
   }
+
+  /// What the counts tell every rank of this exchange's sends (the same to each): 0 when
+  /// they are in this exchange's send buffer, else (rounds << 1 | the window's slot).
+  int window_info() const {
+    if (!staged_) return 0;
+    const std::size_t w = slot_[use_].size();
+    return int(((n_ + w - 1) / w) << 1) | use_;
+  }
+  /// The rounds an exchange whose ranks told `info` (window_info()) takes.
+  static int rounds_of(int info) { return info >> 1; }
 
   /// Waits for the copies of the last exchange: every rank calls it before the counts of
   /// the next (see the top of this file).
@@ -232,28 +277,57 @@ class NodePeers {
     return true;
   }
 
-  /// Queues a copy of `count` elements at `offset` of `rank`'s published buffer to `dst`
-  /// (device memory), on the stream the unpack runs on; finish() completes it.
-  void copy_from(int rank, std::size_t offset, std::size_t count, T* dst) {
+  /// Queues a copy of `count` elements at `offset` of `rank`'s sends to `dst` (device
+  /// memory), on the stream the unpack runs on; finish() completes it. `info` is what that
+  /// rank's window_info() told: sends in rounds are copied by rounds().
+  void copy_from(int rank, std::size_t offset, std::size_t count, T* dst, int info = 0) {
     const int p = node_rank_[std::size_t(rank)];
-    const int s = int(exchange_ % 2);
-    const Record& r = published_[std::size_t(p)][std::size_t(s)];
-    if (!r.valid) throw Error("node copies: a node peer sent particles without a published buffer", 3);
-    Mapping& m = cache_[std::size_t(p)][std::size_t(s)];
-    if (!m.open) {
-      TraceSpan t("node copies: map a peer's buffer", std::size_t(r.bytes));
-      if (!PM::open(r.handle, &m.map))
-        throw Error("node copies: cannot map a node peer's exchange buffer", 3);
-      m.open = true;
-      m.generation = r.generation;
+    if (info) {
+      const int w = info & 1;
+      const Map& m = mapped(p, w);  // mapped now: nothing of the rounds waits for it
+      windowed_.push_back({&m, published_[std::size_t(p)][std::size_t(w)].bytes / sizeof(T), offset, count, dst});
+      return;
     }
-    PM::copy_async(dst, m.map, offset * sizeof(T), count * sizeof(T));
+    PM::copy_async(dst, mapped(p, int(exchange_ % 2)), offset * sizeof(T), count * sizeof(T));
     pending_ = true;
+  }
+
+  /// Collective over the node, after copy_from() of every run, with the same `total` on
+  /// every rank (the most rounds any rank's window_info() asked for): the sends of the
+  /// ranks that staged them, window by window (see the top of this file). Returns when
+  /// every rank has copied its parts out of every window: nothing is left pending.
+  void rounds(int total) {
+    if (total <= 0) return;
+    TraceSpan t("node copies: rounds through the windows", n_ * sizeof(T));
+    const std::size_t own = staged_ ? slot_[use_].size() : 0;
+    for (int r = 0; r < total; ++r) {
+      const std::size_t at = std::size_t(r) * own;
+      if (r > 0) {
+        PM::wait();
+        MPI_Barrier(node_);  // nobody reads the last round's windows any more
+      }
+      if (staged_ && at < n_) {
+        Backend::copy_beside(raw(slot_[use_]), raw(stage_) + at, std::min(own, n_ - at) * sizeof(T));
+        Backend::wait_beside();
+      }
+      MPI_Barrier(node_);  // this round's windows are filled
+      for (const Windowed& c : windowed_) {
+        const std::size_t lo = std::max(c.offset, std::size_t(r) * c.window);
+        const std::size_t hi = std::min(c.offset + c.count, std::size_t(r + 1) * c.window);
+        if (lo < hi)
+          PM::copy_async(c.dst + (lo - c.offset), *c.map, (lo - std::size_t(r) * c.window) * sizeof(T),
+                         (hi - lo) * sizeof(T));
+      }
+    }
+    PM::wait();
+    MPI_Barrier(node_);  // the windows may be packed into again
+    windowed_.clear();
+    pending_ = false;
   }
 
   /// Device memory held in send buffers, the retired ones included.
   std::size_t buffer_bytes() const {
-    std::size_t n = slot_[0].capacity() + slot_[1].capacity();
+    std::size_t n = slot_[0].capacity() + slot_[1].capacity() + stage_.capacity();
     for (const auto& r : retired_) n += r.buffer.capacity();
     return n * sizeof(T);
   }
@@ -262,9 +336,46 @@ class NodePeers {
   struct Record {
     Handle handle;
     std::uint64_t generation;
-    std::uint64_t bytes;  ///< the buffer's size (for the trace)
+    std::uint64_t bytes;  ///< the buffer's size (a window's, in rounds)
     int valid;
   };
+  /// A run to copy in rounds: `count` elements at `offset` of a peer's sends, through its
+  /// window of `window` elements.
+  struct Windowed {
+    const Map* map;
+    std::size_t window, offset, count;
+    T* dst;
+  };
+
+  /// Replaces this rank's send buffer in `slot` by a new one of `room` elements, exported.
+  void replace(int slot, std::size_t room) {
+    TraceSpan t("node copies: a new send buffer", room * sizeof(T));
+    auto& buf = slot_[slot];
+    if (buf.size()) retired_.push_back({std::move(buf), exchange_});
+    buf = vec<T>(room);
+    if (!PM::export_handle(raw(buf), &handle_[slot]))
+      throw Error("node copies: cannot export the exchange buffer to the node's other ranks", 3);
+    generation_[slot] = ++generations_;
+  }
+
+  /// Node rank p's buffer of `slot` as last published, mapped into this process (mapped
+  /// now if it was not).
+  const Map& mapped(int p, int slot) {
+    const Record& r = published_[std::size_t(p)][std::size_t(slot)];
+    if (!r.valid) throw Error("node copies: a node peer sent particles without a published buffer", 3);
+    Mapping& m = cache_[std::size_t(p)][std::size_t(slot)];
+    if (m.open && m.generation != r.generation) {
+      PM::close(m.map);
+      m = Mapping{};
+    }
+    if (!m.open) {
+      TraceSpan t("node copies: map a peer's buffer", std::size_t(r.bytes));
+      if (!PM::open(r.handle, &m.map)) throw Error("node copies: cannot map a node peer's exchange buffer", 3);
+      m.open = true;
+      m.generation = r.generation;
+    }
+    return m.map;
+  }
   struct Mapping {
     Map map{};
     bool open = false;
@@ -280,7 +391,13 @@ class NodePeers {
   bool enabled_ = false;
   std::vector<int> node_rank_;  ///< rank of comm -> rank of the node, or MPI_UNDEFINED
   std::uint64_t exchange_ = 0, generations_ = 0;
+  std::size_t window_;  ///< the fewest elements a window holds (begin())
   vec<T> slot_[2];
+  vec<T> stage_;  ///< a one-off exchange's sends, when they go in rounds (not exported)
+  int use_ = 0;  ///< the slot this exchange's sends go through
+  bool staged_ = false;  ///< this exchange's sends are in stage_ (rounds)
+  std::size_t n_ = 0;  ///< this exchange's elements
+  std::vector<Windowed> windowed_;  ///< this exchange's runs to copy in rounds
   Handle handle_[2]{};
   std::uint64_t generation_[2] = {0, 0};
   std::vector<Retired> retired_;
