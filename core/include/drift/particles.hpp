@@ -41,26 +41,65 @@ struct PackedRecord {
   DRIFT_INLINE int words() const { return int((reals() * sizeof(Real) + 7) / 8) + 1; }
   std::size_t bytes() const { return std::size_t(words()) * sizeof(Word); }
 
-  /// Writes particle k of a buffer of records.
+  /// Writes particle k of a buffer of records. Word by word, as the reals' bytes lie in
+  /// memory (float32 pairs share a word, the first in its low half): a copy of a
+  /// run-time length would become a byte loop through local memory on the device.
   DRIFT_INLINE void put(Word* buf, std::size_t k, Real x, Real y, Real cx, Real cy, std::uint64_t id) const {
     Word* r = buf + k * std::size_t(words());
-    const Real v[4] = {x, y, cx, cy};
-    std::memcpy(r, v, std::size_t(reals()) * sizeof(Real));
+    if constexpr (sizeof(Real) == sizeof(Word)) {
+      r[0] = bits(x);
+      r[1] = bits(y);
+      if (compensated) {
+        r[2] = bits(cx);
+        r[3] = bits(cy);
+      }
+    } else {
+      r[0] = pair(x, y);
+      if (compensated) r[1] = pair(cx, cy);
+    }
     r[words() - 1] = id;
   }
   /// Reads particle k (cx, cy untouched unless compensated).
   DRIFT_INLINE void get(const Word* buf, std::size_t k, Real* x, Real* y, Real* cx, Real* cy,
                         std::uint64_t* id) const {
     const Word* r = buf + k * std::size_t(words());
-    Real v[4];
-    std::memcpy(v, r, std::size_t(reals()) * sizeof(Real));
-    *x = v[0];
-    *y = v[1];
-    if (compensated) {
-      *cx = v[2];
-      *cy = v[3];
+    if constexpr (sizeof(Real) == sizeof(Word)) {
+      *x = real(r[0]);
+      *y = real(r[1]);
+      if (compensated) {
+        *cx = real(r[2]);
+        *cy = real(r[3]);
+      }
+    } else {
+      unpair(r[0], x, y);
+      if (compensated) unpair(r[1], cx, cy);
     }
     *id = r[words() - 1];
+  }
+
+ private:
+  static_assert(sizeof(Real) == sizeof(Word) || 2 * sizeof(Real) == sizeof(Word), "float32 or float64 reals");
+  using Half = std::uint32_t;
+  DRIFT_INLINE static Word bits(Real v) {
+    Word w;
+    std::memcpy(&w, &v, sizeof(Word));
+    return w;
+  }
+  DRIFT_INLINE static Real real(Word w) {
+    Real v;
+    std::memcpy(&v, &w, sizeof(Real));
+    return v;
+  }
+  DRIFT_INLINE static Word pair(Real a, Real b) {
+    Half ha, hb;
+    std::memcpy(&ha, &a, sizeof(Half));
+    std::memcpy(&hb, &b, sizeof(Half));
+    return Word(ha) | (Word(hb) << 32);
+  }
+  DRIFT_INLINE static void unpair(Word w, Real* a, Real* b) {
+    const Half ha = Half(w), hb = Half(w >> 32);
+    std::memcpy(a, &ha, sizeof(Real));
+    std::memcpy(b, &hb, sizeof(Real));
   }
 };
 
