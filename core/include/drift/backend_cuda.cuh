@@ -20,6 +20,7 @@
 #include "drift/buffer_policy.hpp"
 #include "drift/error.hpp"
 #include "drift/histogram.hpp"
+#include "drift/no_init.hpp"
 #include "drift/select.hpp"
 
 namespace drift {
@@ -167,6 +168,9 @@ struct CudaBackend {
   }
   template <class T>
   using vector = thrust::cuda::vector<T>;
+  /// A vector whose new elements are left unset (NoInit): for buffers written before read.
+  template <class T>
+  using buffer = thrust::cuda::vector<T, NoInit<thrust::cuda::allocator<T>>>;
   /// Thrust's CUDA system with cached scratch memory (cuda_detail::ScratchAllocator).
   static auto policy() { return thrust::cuda::par(scratch()); }
   /// policy() without the wait at the end of each algorithm: for a kernel whose results a

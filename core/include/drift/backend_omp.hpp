@@ -24,6 +24,7 @@
 #include <thrust/system/omp/vector.h>
 
 #include "drift/histogram.hpp"
+#include "drift/no_init.hpp"
 #include "drift/select.hpp"
 
 namespace drift {
@@ -47,6 +48,9 @@ struct OmpBackend {
   static constexpr const char* name = "omp";
   template <class T>
   using vector = thrust::omp::vector<T>;
+  /// A vector whose new elements are left unset (NoInit): for buffers written before read.
+  template <class T>
+  using buffer = thrust::omp::vector<T, NoInit<thrust::omp::allocator<T>>>;
   static auto policy() { return thrust::omp::par; }
   /// The same: the host's algorithms end when they return.
   static auto policy_nosync() { return thrust::omp::par; }

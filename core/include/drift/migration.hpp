@@ -42,7 +42,7 @@ struct IsLeaver {
   DRIFT_INLINE bool operator()(int d) const { return d != rank && d != kHole; }
 };
 
-/// Packs slot idx[k] into record k (the scan's way).
+/// Packs slot idx[k] into record k - first of `out` (the scan's way).
 template <class Real>
 struct PackOne {
   const std::uint32_t* idx;
@@ -50,9 +50,10 @@ struct PackOne {
   const std::uint64_t* id;
   PackedRecord<Real> rec;
   std::uint64_t* out;
+  std::size_t first = 0;
   DRIFT_INLINE void operator()(std::size_t k) const {
     const std::uint32_t i = idx[k];
-    rec.put(out, k, x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]);
+    rec.put(out, k - first, x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]);
   }
 };
 
@@ -158,6 +159,9 @@ class Migrator {
  public:
   template <class T>
   using vec = typename Backend::template vector<T>;
+  /// The exchange's own buffers, written before they are read: no fill when they grow.
+  template <class T>
+  using buf = typename Backend::template buffer<T>;
   using Word = std::uint64_t;
   using Record = PackedRecord<Real>;
 
@@ -230,7 +234,7 @@ class Migrator {
   /// are then overflowed.
   bool join_arrival_keys(std::size_t first, std::size_t again) {
     if (!again) return true;
-    vec<std::uint64_t>& keys = keys_[cur_];
+    buf<std::uint64_t>& keys = keys_[cur_];
     if (first + again > keys.size()) return false;
     thrust::copy(Backend::policy_nosync(), arrival_keys_.begin(), arrival_keys_.begin() + std::ptrdiff_t(again),
                  keys.begin() + std::ptrdiff_t(first));
@@ -267,7 +271,7 @@ class Migrator {
     rec_ = Record{s.compensated};
     {
       ScopedPhase t(timers, Phase::pack);
-      send_ptr_ = pack(s, leavers, keys, &nl_, defer && !compact);
+      send_ptr_ = pack(s, leavers, keys, &nl_, defer && !compact, !compact);
     }
     compact_ = compact;
     if (compact) {
@@ -303,7 +307,7 @@ class Migrator {
     std::size_t nr = 0;
     {
       ScopedPhase t(timers, Phase::mpi);
-      nr = send_and_receive();
+      nr = send_and_receive(s, holes);
     }
     if (recv_host_) {
       ScopedPhase t(timers, Phase::transfer);
@@ -318,7 +322,10 @@ class Migrator {
       // The arrivals take the leavers' slots once the gather has read them, and their
       // list.
       Backend::main_after_pack();
-      a = append(s, nr, std::min(nr, holes), !by_caller);
+      if (!room_made_) room_ = make_room(s, nr, std::min(nr, holes));
+      room_made_ = false;
+      a = room_;
+      write_arrivals(s, a, !by_caller);
     }
     ++stats_.exchanges;
     stats_.sent += std::int64_t(nl_);
@@ -363,9 +370,13 @@ class Migrator {
   static constexpr int kInfo = 4;
 
   /// Packs the leavers into the send buffer by owner, then slot (writing *nl and the
-  /// owners' offsets in offsets_), and makes their slots holes.
+  /// owners' offsets in offsets_), and makes their slots holes. With `late`, a one-off
+  /// exchange whose every run goes by node copies leaves the gather to its rounds
+  /// (late_gather_, send_and_receive()): the counts travel first, and the receivers make
+  /// room while the senders gather. Not when the store changes before complete()
+  /// (compaction).
   Word* pack(ParticleStore<Real, Backend>& s, std::int64_t leavers, LeaverKeys keys, std::size_t* nl_out,
-             bool defer) {
+             bool defer, bool late) {
     const auto pol = Backend::policy();
     const std::size_t n = s.slots();
     auto d = s.dest.begin();
@@ -386,10 +397,11 @@ class Migrator {
       // whose owner is another rank (AdvanceKernel::owned_only), so it leaves the leavers'
       // slots alone while they are gathered, and it collects its keys into the other
       // buffer (keys_[cur_ ^ 1]).
-      vec<std::uint64_t>& collected = keys_[cur_];
+      late_gather_ = nullptr;
+      buf<std::uint64_t>& collected = keys_[cur_];
       // Room for the keys in full; a room left oversized by a larger exchange goes back
       // (the last sort that used it is done: complete() waited for it).
-      if (buffer_oversized(keys_alt_.capacity(), collected.size())) vec<std::uint64_t>().swap(keys_alt_);
+      if (buffer_oversized(keys_alt_.capacity(), collected.size())) buf<std::uint64_t>().swap(keys_alt_);
       if (keys_alt_.size() < nl) keys_alt_.resize(collected.size());
       send = send_buffer(nl, keys);
       dev_offsets_.resize(size_ + 1);
@@ -438,11 +450,15 @@ class Migrator {
       const std::uint32_t* idx = raw(alt ? leaver_idx_alt_ : leaver_idx_);
       const std::uint32_t* owner = raw(alt ? leaver_dest_alt_ : leaver_dest_);
       holes_ = idx;  // the leavers' slots in the order they were packed, as PackSorted lists them
-      send = send_buffer(nl, keys);
-      TraceSpan g("pack: gather the leavers into the buffer", nl * rec_.bytes());
-      thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0),
-                       thrust::counting_iterator<std::size_t>(nl),
-                       detail::PackOne<Real>{idx, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), rec_, send});
+      late_gather_ = late && keys == LeaverKeys::other && node_ && node_->all_local() ? idx : nullptr;
+      if (late_gather_) {
+        send = node_->begin(words(nl), true, std::size_t(rec_.words()), true);
+      } else {
+        send = send_buffer(nl, keys);
+        TraceSpan g("pack: gather the leavers into the buffer", nl * rec_.bytes());
+        thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0), thrust::counting_iterator<std::size_t>(nl),
+                         detail::PackOne<Real>{idx, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), rec_, send});
+      }
       thrust::fill(pol, thrust::make_permutation_iterator(d, idx), thrust::make_permutation_iterator(d, idx + nl),
                    kHole);
       dev_offsets_.resize(size_ + 1);
@@ -450,6 +466,7 @@ class Migrator {
                           thrust::counting_iterator<std::uint32_t>(std::uint32_t(size_) + 1), dev_offsets_.begin());
       Backend::pack_after_main();  // the offsets' copy below follows the scan on the pack stream
     } else {
+      late_gather_ = nullptr;
       send = send_buffer(0, keys);  // node copies count every exchange
     }
     // The owners' offsets to the host behind the packing, on the pack stream; complete()
@@ -467,7 +484,7 @@ class Migrator {
     // Room for twice this exchange's leavers next time (the advance collects into it),
     // after the exchanges of steps only: a balance's, the initial one or a restart's move
     // many more particles than the steps after them do.
-    vec<std::uint64_t>& next = keys_[cur_];
+    buf<std::uint64_t>& next = keys_[cur_];
     if (keys != LeaverKeys::other && (next.size() < 2 * nl || buffer_oversized(next.capacity(), 2 * nl))) {
       TraceSpan t("pack: room for the next keys", 2 * nl * sizeof(std::uint64_t));
       fit_scratch(next, 2 * nl);
@@ -533,7 +550,7 @@ class Migrator {
 
   /// The collective part: counts and offsets to every rank, then the runs, by node copies
   /// into recv_ or by MPI (into recv_host_ when staged). Returns how many arrived.
-  std::size_t send_and_receive() {
+  std::size_t send_and_receive(ParticleStore<Real, Backend>& s, std::size_t holes) {
     // Each pair's count and, for node copies, where the run starts in the sender's sends,
     // whether the sender replaced its buffer (then the node's handles travel) and whether
     // its sends go in rounds.
@@ -569,6 +586,12 @@ class Migrator {
       recv_host_ =
           !gpu_aware_ && end ? static_cast<Word*>(recv_host_buffer_.reserve(end * rec_.bytes())) : nullptr;
     }
+    // An exchange in rounds grows the store now: beside the senders' gathers of their
+    // first windows (pack()'s `late`) instead of after them.
+    if (rounds > 0) {
+      room_ = make_room(s, nr, std::min(nr, holes));
+      room_made_ = true;
+    }
     Word* recv_ptr = recv_host_ ? recv_host_ : raw(recv_);
     const MPI_Datatype type = type_[rec_.compensated ? 1 : 0];
     requests_.clear();
@@ -593,7 +616,15 @@ class Migrator {
         ++stats_.messages;
       }
     if (node_) {
-      node_->rounds(rounds);  // collective over the node
+      // Collective over the node. The gather reads the store as it is now (it may have
+      // grown since the pack).
+      const std::size_t rw = std::size_t(rec_.words());
+      node_->rounds(rounds, [&](Word* window, std::size_t first, std::size_t count) {
+        thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(first / rw),
+                         thrust::counting_iterator<std::size_t>((first + count) / rw),
+                         detail::PackOne<Real>{late_gather_, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id),
+                                               rec_, window, first / rw});
+      });
       if (rounds) ++stats_.window_exchanges;
     }
     {
@@ -605,10 +636,9 @@ class Migrator {
     return nr;
   }
 
-  /// Writes the nr arrivals in recv_ into the first `fill` holes of this exchange's list
-  /// (holes_), then after the store's used slots; or, without `launch`, only makes room
-  /// for them (the caller writes them: unpacker()).
-  Arrivals append(ParticleStore<Real, Backend>& s, std::size_t nr, std::size_t fill, bool launch = true) {
+  /// Room in the store for the nr arrivals: the first `fill` holes of this exchange's list
+  /// (holes_), then slots after the store's used ones. Returns where they go.
+  Arrivals make_room(ParticleStore<Real, Backend>& s, std::size_t nr, std::size_t fill) {
     Arrivals a{nr, fill, s.slots(), holes_};
     if (!nr) return a;
     if (nr > fill) {
@@ -616,17 +646,22 @@ class Migrator {
       s.resize(a.base + nr - fill, rank_);
     }
     s.holes -= std::int64_t(fill);
+    return a;
+  }
+  /// Writes the arrivals in recv_ where make_room() put them; or, without `launch`, leaves
+  /// that to the caller (unpacker()).
+  void write_arrivals(ParticleStore<Real, Backend>& s, const Arrivals& a, bool launch) {
+    if (!a.count) return;
     if (!launch) {
-      left_to_caller_ = nr;
-      return a;
+      left_to_caller_ = a.count;
+      return;
     }
     TraceSpan t("unpack: write the arrivals");
     // Not waited for: what reads the store next runs after it on the same stream, and the
     // next exchange waits for it before it receives into recv_ again (settle()).
     thrust::for_each(Backend::policy_nosync(), thrust::counting_iterator<std::size_t>(0),
-                     thrust::counting_iterator<std::size_t>(nr), unpacker(s, a));
+                     thrust::counting_iterator<std::size_t>(a.count), unpacker(s, a));
     unpacked();
-    return a;
   }
 
   /// Waits for what the last exchange left running: its unpack, which reads recv_ (and
@@ -667,7 +702,7 @@ class Migrator {
   /// The buffer the `n` leavers are packed into: the node copies' exported one when on
   /// (with room to spare for the steps' exchanges, none for the others').
   Word* send_buffer(std::size_t n, LeaverKeys keys) {
-    if (node_) return node_->begin(words(n), keys == LeaverKeys::other);
+    if (node_) return node_->begin(words(n), keys == LeaverKeys::other, std::size_t(rec_.words()));
     fit_scratch(send_, words(n));
     return raw(send_);
   }
@@ -703,15 +738,15 @@ class Migrator {
   int key_shift_ = 32;    ///< the advance's keys are (owner << key_shift_ | slot)
   /// The advance's keys, two buffers: the exchange sorts one while the next advance
   /// collects into the other (keys_[cur_]).
-  vec<std::uint64_t> keys_[2] = {vec<std::uint64_t>(4096), vec<std::uint64_t>(4096)}, keys_alt_;
+  buf<std::uint64_t> keys_[2] = {buf<std::uint64_t>(4096), buf<std::uint64_t>(4096)}, keys_alt_;
   int cur_ = 0;
   bool sorting_ = false;  ///< this pack sorts keys_[cur_]
-  vec<std::uint64_t> arrival_keys_;  ///< the arrivals' advance's keys (arrival_keys)
-  vec<std::uint32_t> leaver_idx_, leaver_dest_, leaver_idx_alt_, leaver_dest_alt_;  ///< the scan's way
-  vec<std::uint32_t> hole_list_;  ///< the collected way's list of the holes its leavers left
+  buf<std::uint64_t> arrival_keys_;  ///< the arrivals' advance's keys (arrival_keys)
+  buf<std::uint32_t> leaver_idx_, leaver_dest_, leaver_idx_alt_, leaver_dest_alt_;  ///< the scan's way
+  buf<std::uint32_t> hole_list_;  ///< the collected way's list of the holes its leavers left
   const std::uint32_t* holes_ = nullptr;  ///< this exchange's holes, in packing order (either way's list)
-  vec<int> dev_offsets_;
-  vec<Word> send_, recv_;  ///< records of rec_.words() words
+  buf<int> dev_offsets_;
+  buf<Word> send_, recv_;  ///< records of rec_.words() words
   typename Backend::HostBuffer send_host_, recv_host_buffer_;
   Word* recv_host_ = nullptr;  ///< this exchange's staged arrivals (null: none, or MPI takes device memory)
   std::vector<int> send_info_, recv_info_, offsets_, recv_offsets_;  ///< info: kInfo ints a rank
@@ -729,6 +764,11 @@ class Migrator {
   bool compact_ = false;      ///< begin() removed the holes
   bool keys_in_order_ = false;  ///< the collected keys are in slot order (one launch of an in-order backend)
   SortedPack deferred_;  ///< the sort and gather begin() left to launch_pack()
+  /// The leavers' slots in packing order when this exchange's gather is left to its rounds
+  /// (pack()'s `late`); null otherwise.
+  const std::uint32_t* late_gather_ = nullptr;
+  Arrivals room_{};          ///< where this exchange's arrivals go (make_room())
+  bool room_made_ = false;   ///< send_and_receive() made room_ already
   MigrationStats stats_;
 };
 

@@ -92,6 +92,8 @@ class NodePeers {
   using Map = typename PM::Mapping;
   template <class U>
   using vec = typename Backend::template vector<U>;
+  template <class U>
+  using buf = typename Backend::template buffer<U>;  ///< written before read: no fill
 
  public:
   /// Collective over `comm`. Maps one buffer of every other rank of this node as a probe;
@@ -116,6 +118,7 @@ class NodePeers {
       MPI_Group_free(&world);
       MPI_Group_free(&node);
     }
+    all_local_ = peers_ == size;
     cache_.assign(std::size_t(peers_), std::vector<Mapping>(2));
     published_.assign(std::size_t(peers_), std::vector<Record>(2));
     if (peers_ == 1) return;  // nobody to copy from
@@ -162,8 +165,8 @@ class NodePeers {
     } else {
       // The run is failing and the peers may never arrive: keep the buffers mapped
       // elsewhere alive until the process exits rather than free them under a peer.
-      for (auto& s : slot_) (void)new vec<T>(std::move(s));
-      for (auto& r : retired_) (void)new vec<T>(std::move(r.buffer));
+      for (auto& s : slot_) (void)new buf<T>(std::move(s));
+      for (auto& r : retired_) (void)new buf<T>(std::move(r.buffer));
     }
     MPI_Comm_free(&node_);
   }
@@ -178,6 +181,8 @@ class NodePeers {
     return enabled_ && p != MPI_UNDEFINED && p != me_;
   }
 
+  /// Whether every rank of the communicator is on this node (then nothing goes through MPI).
+  bool all_local() const { return enabled_ && all_local_; }
   /// Whether `rank` (of the communicator given to the constructor) is a rank of this node,
   /// this one included.
   bool same_node(int rank) const { return node_rank_[std::size_t(rank)] != MPI_UNDEFINED; }
@@ -191,8 +196,15 @@ class NodePeers {
   /// only when both hold fewer than min(n, window) elements is this exchange's buffer
   /// replaced, by one of that many (no rounds when that is n). A one-off exchange gives
   /// no buffer back.
-  T* begin(std::size_t n, bool exact = false) {
+  ///
+  /// `align`: the elements of one record (the same on every rank); windows hold whole
+  /// records. `gather`: a one-off exchange whose sends are not packed yet (null is
+  /// returned): they always go in rounds, written into each window by the caller's
+  /// gather (rounds()), with no staging buffer.
+  T* begin(std::size_t n, bool exact = false, std::size_t align = 1, bool gather = false) {
     ++exchange_;
+    align_ = std::max<std::size_t>(align, 1);
+    gather_ = gather && exact && n > 0;
     // Buffers replaced two exchanges ago are mapped by nobody now.
     while (!retired_.empty() && retired_.front().at + 2 <= exchange_) {
       TraceSpan t("node copies: free a replaced send buffer");
@@ -202,25 +214,29 @@ class NodePeers {
     n_ = n;
     use_ = s;
     staged_ = false;
-    if (exact && n > slot_[s].size()) {
+    if (gather_ || (exact && n > slot_[s].size())) {
       const int larger = slot_[1 - s].size() > slot_[s].size() ? 1 - s : s;
-      if (slot_[larger].size() < std::min(n, window_))
-        replace(s, std::min(n, window_));
+      if (windowed(slot_[larger].size()) < std::min(n, windowed(window_)))
+        replace(s, std::max(std::min(n, windowed(window_)), align_));
       else
         use_ = larger;
+      if (gather_) {
+        staged_ = true;  // in rounds, each window gathered by the caller
+        return nullptr;
+      }
       if (use_ != s || n > slot_[use_].size()) {
         staged_ = true;
         if (stage_.size() < n) {
           TraceSpan t("node copies: a new staging buffer", n * sizeof(T));
-          vec<T>().swap(stage_);  // its elements need not be kept
-          stage_ = vec<T>(n);
+          buf<T>().swap(stage_);  // its elements need not be kept
+          stage_ = buf<T>(n);
         }
         return raw(stage_);
       }
     } else if (n > slot_[s].size() || (!exact && buffer_oversized(slot_[s].size(), n))) {
       replace(s, std::max<std::size_t>(n + n / 2, 1));
     }
-    if (!exact && buffer_oversized(stage_.size(), n)) vec<T>().swap(stage_);  // the steps stage nothing
+    if (!exact && buffer_oversized(stage_.size(), n)) buf<T>().swap(stage_);  // the steps stage nothing
     return slot_[s].size() ? raw(slot_[s]) : nullptr;
   }
 
@@ -228,7 +244,7 @@ class NodePeers {
   /// they are in this exchange's send buffer, else (rounds << 1 | the window's slot).
   int window_info() const {
     if (!staged_) return 0;
-    const std::size_t w = slot_[use_].size();
+    const std::size_t w = windowed(slot_[use_].size());
     return int(((n_ + w - 1) / w) << 1) | use_;
   }
   /// The rounds an exchange whose ranks told `info` (window_info()) takes.
@@ -285,7 +301,8 @@ class NodePeers {
     if (info) {
       const int w = info & 1;
       const Map& m = mapped(p, w);  // mapped now: nothing of the rounds waits for it
-      windowed_.push_back({&m, published_[std::size_t(p)][std::size_t(w)].bytes / sizeof(T), offset, count, dst});
+      windowed_.push_back(
+          {&m, windowed(std::size_t(published_[std::size_t(p)][std::size_t(w)].bytes / sizeof(T))), offset, count, dst});
       return;
     }
     PM::copy_async(dst, mapped(p, int(exchange_ % 2)), offset * sizeof(T), count * sizeof(T));
@@ -294,12 +311,16 @@ class NodePeers {
 
   /// Collective over the node, after copy_from() of every run, with the same `total` on
   /// every rank (the most rounds any rank's window_info() asked for): the sends of the
-  /// ranks that staged them, window by window (see the top of this file). Returns when
-  /// every rank has copied its parts out of every window: nothing is left pending.
-  void rounds(int total) {
+  /// ranks that staged them, window by window (see the top of this file). With begin()'s
+  /// `gather`, `gather(window, first, count)` writes elements [first, first + count) of
+  /// this rank's sends (whole records) into the window and returns once they are there;
+  /// otherwise they are copied from the staging buffer. Returns when every rank has copied
+  /// its parts out of every window: nothing is left pending.
+  template <class Gather>
+  void rounds(int total, Gather&& gather) {
     if (total <= 0) return;
     TraceSpan t("node copies: rounds through the windows", n_ * sizeof(T));
-    const std::size_t own = staged_ ? slot_[use_].size() : 0;
+    const std::size_t own = staged_ ? windowed(slot_[use_].size()) : 0;
     for (int r = 0; r < total; ++r) {
       const std::size_t at = std::size_t(r) * own;
       if (r > 0) {
@@ -307,8 +328,13 @@ class NodePeers {
         MPI_Barrier(node_);  // nobody reads the last round's windows any more
       }
       if (staged_ && at < n_) {
-        Backend::copy_beside(raw(slot_[use_]), raw(stage_) + at, std::min(own, n_ - at) * sizeof(T));
-        Backend::wait_beside();
+        if (gather_) {
+          TraceSpan g("node copies: gather a window", std::min(own, n_ - at) * sizeof(T));
+          gather(raw(slot_[use_]), at, std::min(own, n_ - at));
+        } else {
+          Backend::copy_beside(raw(slot_[use_]), raw(stage_) + at, std::min(own, n_ - at) * sizeof(T));
+          Backend::wait_beside();
+        }
       }
       MPI_Barrier(node_);  // this round's windows are filled
       for (const Windowed& c : windowed_) {
@@ -347,13 +373,16 @@ class NodePeers {
     T* dst;
   };
 
+  /// The elements of a window of a buffer of `n`: whole records.
+  std::size_t windowed(std::size_t n) const { return n / align_ * align_; }
+
   /// Replaces this rank's send buffer in `slot` by a new one of `room` elements, exported.
   void replace(int slot, std::size_t room) {
     TraceSpan t("node copies: a new send buffer", room * sizeof(T));
-    auto& buf = slot_[slot];
-    if (buf.size()) retired_.push_back({std::move(buf), exchange_});
-    buf = vec<T>(room);
-    if (!PM::export_handle(raw(buf), &handle_[slot]))
+    auto& b = slot_[slot];
+    if (b.size()) retired_.push_back({std::move(b), exchange_});
+    b = buf<T>(room);
+    if (!PM::export_handle(raw(b), &handle_[slot]))
       throw Error("node copies: cannot export the exchange buffer to the node's other ranks", 3);
     generation_[slot] = ++generations_;
   }
@@ -382,20 +411,23 @@ class NodePeers {
     std::uint64_t generation = 0;
   };
   struct Retired {
-    vec<T> buffer;
+    buf<T> buffer;
     std::uint64_t at;
   };
 
   MPI_Comm node_ = MPI_COMM_NULL;
   int me_ = 0, peers_ = 1;
   bool enabled_ = false;
+  bool all_local_ = false;  ///< the communicator is this node
   std::vector<int> node_rank_;  ///< rank of comm -> rank of the node, or MPI_UNDEFINED
   std::uint64_t exchange_ = 0, generations_ = 0;
   std::size_t window_;  ///< the fewest elements a window holds (begin())
-  vec<T> slot_[2];
-  vec<T> stage_;  ///< a one-off exchange's sends, when they go in rounds (not exported)
+  buf<T> slot_[2];
+  buf<T> stage_;  ///< a one-off exchange's sends, when they go in rounds (not exported)
   int use_ = 0;  ///< the slot this exchange's sends go through
-  bool staged_ = false;  ///< this exchange's sends are in stage_ (rounds)
+  bool staged_ = false;  ///< this exchange's sends go in rounds (from stage_, or gathered: gather_)
+  bool gather_ = false;  ///< the caller gathers this exchange's sends into each window (rounds())
+  std::size_t align_ = 1;  ///< the elements of one record in this exchange
   std::size_t n_ = 0;  ///< this exchange's elements
   std::vector<Windowed> windowed_;  ///< this exchange's runs to copy in rounds
   Handle handle_[2]{};
