@@ -22,7 +22,9 @@
 // copy their parts out, with a node barrier between the two. After the counts of
 // exchange k neither buffer is read any more, so either may be the window; the last
 // round ends with a barrier after the receivers' copies, so that the next exchange may
-// pack into it again.
+// pack into it again. A caller that has not packed yet (begin()'s `gather`) writes each
+// window itself in its round instead: no staging buffer, and the counts go out before the
+// packing.
 //
 // The handles travel only in exchanges where some rank replaced a buffer (the exchange
 // tells every rank whether any did, changed()); otherwise each rank's sends are in the
