@@ -560,6 +560,13 @@ struct CrossMemoryBackend : OmpBackend {
     static void copy_async(void* dst, const Mapping& m, std::size_t offset, std::size_t bytes) {
       if (bytes && !read(m, dst, offset, bytes)) throw Error("process_vm_readv failed", 3);
     }
+    /// The peer's bytes read into `scratch` (another process's memory is not addressable here).
+    static const void* view(const Mapping& m, std::size_t offset, std::size_t bytes,
+                            std::vector<unsigned char>& scratch) {
+      scratch.resize(bytes);
+      copy_async(scratch.data(), m, offset, bytes);
+      return scratch.data();
+    }
     static void wait() {}
   };
 };

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <thrust/fill.h>
 #include <thrust/for_each.h>
@@ -315,6 +316,10 @@ struct CudaBackend {
         cuda_check(cudaMemcpyAsync(dst, static_cast<const char*>(m) + offset, bytes, cudaMemcpyDefault,
                                    copy_stream()),
                    "cudaMemcpyAsync (node peer)");
+    }
+    /// The mapping is device memory of this process's address space: kernels read it there.
+    static const void* view(const Mapping& m, std::size_t offset, std::size_t, std::vector<unsigned char>&) {
+      return static_cast<const char*>(m) + offset;
     }
     static void wait() { cuda_check(cudaStreamSynchronize(copy_stream()), "node peer copies"); }
   };

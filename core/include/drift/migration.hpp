@@ -100,7 +100,8 @@ struct PackSorted {
   }
 };
 
-/// Writes arrival i into its slot (Slots: Arrivals, which holds their count).
+/// Writes arrival i (record i - first of `in`) into its slot (Slots: Arrivals, which
+/// holds their count).
 template <class Real, class Slots>
 struct UnpackOne {
   const std::uint64_t* in;
@@ -110,10 +111,11 @@ struct UnpackOne {
   int* dest;
   Slots slots;
   int rank;
+  std::size_t first = 0;
   DRIFT_INLINE void operator()(std::size_t i) const {
     Real px, py, pcx = 0, pcy = 0;
     std::uint64_t pid;
-    rec.get(in, i, &px, &py, &pcx, &pcy, &pid);
+    rec.get(in, i - first, &px, &py, &pcx, &pcy, &pid);
     const std::size_t j = slots(i);
 #if !defined(__CUDA_ARCH__)
     if (i + kHostPrefetch < slots.count) {
@@ -307,7 +309,7 @@ class Migrator {
     std::size_t nr = 0;
     {
       ScopedPhase t(timers, Phase::mpi);
-      nr = send_and_receive(s, holes);
+      nr = send_and_receive(s, holes, !by_caller);
     }
     if (recv_host_) {
       ScopedPhase t(timers, Phase::transfer);
@@ -325,7 +327,11 @@ class Migrator {
       if (!room_made_) room_ = make_room(s, nr, std::min(nr, holes));
       room_made_ = false;
       a = room_;
-      write_arrivals(s, a, !by_caller);
+      // The rounds wrote the arrivals past the holes straight from the peers' windows.
+      Arrivals rest = a;
+      if (direct_) rest.count = a.fill;
+      write_arrivals(s, rest, !by_caller);
+      direct_ = false;
     }
     ++stats_.exchanges;
     stats_.sent += std::int64_t(nl_);
@@ -550,7 +556,9 @@ class Migrator {
 
   /// The collective part: counts and offsets to every rank, then the runs, by node copies
   /// into recv_ or by MPI (into recv_host_ when staged). Returns how many arrived.
-  std::size_t send_and_receive(ParticleStore<Real, Backend>& s, std::size_t holes) {
+  /// `direct_ok`: the exchange writes its arrivals itself, so the rounds may write those
+  /// past the holes straight from the peers' windows (direct_).
+  std::size_t send_and_receive(ParticleStore<Real, Backend>& s, std::size_t holes, bool direct_ok) {
     // Each pair's count and, for node copies, where the run starts in the sender's sends,
     // whether the sender replaced its buffer (then the node's handles travel) and whether
     // its sends go in rounds.
@@ -567,21 +575,28 @@ class Migrator {
       TraceSpan t("mpi: counts (alltoall)");
       MPI_Alltoall(send_info_.data(), kInfo, MPI_INT, recv_info_.data(), kInfo, MPI_INT, comm_);
     }
-    bool any_changed = false;
+    bool any_changed = false, all_windowed = true;
     int rounds = 0;  // the same on every rank of the node: each told every rank its window
     for (int r = 0; r < size_; ++r) {
       recv_offsets_[r + 1] = recv_offsets_[r] + recv_count(r);
       any_changed = any_changed || recv_info_[kInfo * std::size_t(r) + 2] != 0;
       if (node_ && node_->same_node(r))
         rounds = std::max(rounds, NodePeers<Word, Backend>::rounds_of(recv_info_[kInfo * std::size_t(r) + 3]));
+      if (recv_count(r) && recv_info_[kInfo * std::size_t(r) + 3] == 0) all_windowed = false;
     }
     const std::size_t nr = std::size_t(recv_offsets_[size_]);
+    // Every arrival comes in rounds from a rank of this node: those past the holes need no
+    // arrivals' buffer, the rounds write them into the store from the peers' windows (the
+    // holes are the leavers' slots, which this rank's own rounds may not have gathered
+    // yet: their arrivals wait in recv_).
+    direct_ = direct_ok && rounds > 0 && all_windowed && node_->all_local();
+    const std::size_t fill = std::min(nr, holes);
     if (node_ && node_->publish(any_changed)) ++stats_.handle_exchanges;  // any_changed: the same on every rank
     {
-      TraceSpan t("mpi: room for the arrivals", nr * rec_.bytes());
-      // Kept from exchange to exchange (buffer_policy.hpp): a resize to each exchange's
-      // size would fill the new tail first.
-      fit_scratch(recv_, words(nr));
+      const std::size_t buffered = direct_ ? fill : nr;
+      TraceSpan t("mpi: room for the arrivals", buffered * rec_.bytes());
+      // Kept from exchange to exchange (buffer_policy.hpp).
+      fit_scratch(recv_, words(buffered));
       const std::size_t end = remote_end(recv_offsets_);  // as for the sends
       recv_host_ =
           !gpu_aware_ && end ? static_cast<Word*>(recv_host_buffer_.reserve(end * rec_.bytes())) : nullptr;
@@ -589,7 +604,7 @@ class Migrator {
     // An exchange in rounds grows the store now: beside the senders' gathers of their
     // first windows (pack()'s `late`) instead of after them.
     if (rounds > 0) {
-      room_ = make_room(s, nr, std::min(nr, holes));
+      room_ = make_room(s, nr, fill);
       room_made_ = true;
     }
     Word* recv_ptr = recv_host_ ? recv_host_ : raw(recv_);
@@ -600,8 +615,8 @@ class Migrator {
       const int c = recv_count(r);
       if (!c) continue;
       if (by_node_copy(r)) {
-        node_->copy_from(r, words(recv_info_[kInfo * std::size_t(r) + 1]), words(c),
-                         raw(recv_) + words(recv_offsets_[r]), recv_info_[kInfo * std::size_t(r) + 3]);
+        node_->copy_from(r, words(recv_info_[kInfo * std::size_t(r) + 1]), words(c), raw(recv_),
+                         words(recv_offsets_[r]), recv_info_[kInfo * std::size_t(r) + 3]);
         ++stats_.node_copies;
         copies = true;
       } else {
@@ -619,12 +634,21 @@ class Migrator {
       // Collective over the node. The gather reads the store as it is now (it may have
       // grown since the pack).
       const std::size_t rw = std::size_t(rec_.words());
-      node_->rounds(rounds, [&](Word* window, std::size_t first, std::size_t count) {
+      const auto gather = [&](Word* window, std::size_t first, std::size_t count) {
         thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(first / rw),
                          thrust::counting_iterator<std::size_t>((first + count) / rw),
                          detail::PackOne<Real>{late_gather_, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id),
                                                rec_, window, first / rw});
-      });
+      };
+      const auto unpack = [&](const Word* window, std::size_t at, std::size_t count) {
+        TraceSpan u("unpack: write arrivals from a window", count * sizeof(Word));
+        auto one = unpacker(s, room_);
+        one.in = window;
+        one.first = at / rw;
+        thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(at / rw),
+                         thrust::counting_iterator<std::size_t>((at + count) / rw), one);
+      };
+      node_->rounds(rounds, gather, direct_ ? words(fill) : SIZE_MAX, unpack);
       if (rounds) ++stats_.window_exchanges;
     }
     {
@@ -769,6 +793,7 @@ class Migrator {
   const std::uint32_t* late_gather_ = nullptr;
   Arrivals room_{};          ///< where this exchange's arrivals go (make_room())
   bool room_made_ = false;   ///< send_and_receive() made room_ already
+  bool direct_ = false;      ///< the rounds wrote the arrivals past the holes (send_and_receive())
   MigrationStats stats_;
 };
 

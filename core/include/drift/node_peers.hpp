@@ -60,6 +60,7 @@ struct NoPeerMemory {
   static bool open(const Handle&, Mapping*) { return false; }
   static void close(const Mapping&) {}
   static void copy_async(void*, const Mapping&, std::size_t, std::size_t) {}
+  static const void* view(const Mapping&, std::size_t, std::size_t, std::vector<unsigned char>&) { return nullptr; }
   static void wait() {}
 };
 template <class B, class = void>
@@ -80,6 +81,8 @@ struct PeerMemoryOf<B, std::void_t<typename B::PeerMemory>> {
 ///   bool open(const Handle&, Mapping*)
 ///   void close(const Mapping&)
 ///   void copy_async(void* dst, const Mapping&, std::size_t offset_bytes, std::size_t bytes)
+///   const void* view(const Mapping&, std::size_t offset_bytes, std::size_t bytes,
+///                    std::vector<unsigned char>& scratch)  // the bytes where kernels read them
 ///   void wait()                                      // completes the queued copies
 template <class Backend>
 inline constexpr bool has_peer_memory = detail::PeerMemoryOf<Backend>::available;
@@ -299,15 +302,20 @@ class NodePeers {
   /// memory), on the stream the unpack runs on; finish() completes it. `info` is what that
   /// rank's window_info() told: sends in rounds are copied by rounds().
   void copy_from(int rank, std::size_t offset, std::size_t count, T* dst, int info = 0) {
+    copy_from(rank, offset, count, dst, 0, info);
+  }
+  /// The same into dst + at. A run in rounds keeps `dst` and `at` apart: with rounds()'s
+  /// `direct_from`, its elements from there on are never copied into dst.
+  void copy_from(int rank, std::size_t offset, std::size_t count, T* dst, std::size_t at, int info) {
     const int p = node_rank_[std::size_t(rank)];
     if (info) {
       const int w = info & 1;
       const Map& m = mapped(p, w);  // mapped now: nothing of the rounds waits for it
-      windowed_.push_back(
-          {&m, windowed(std::size_t(published_[std::size_t(p)][std::size_t(w)].bytes / sizeof(T))), offset, count, dst});
+      windowed_.push_back({&m, windowed(std::size_t(published_[std::size_t(p)][std::size_t(w)].bytes / sizeof(T))),
+                           offset, count, dst, at});
       return;
     }
-    PM::copy_async(dst, mapped(p, int(exchange_ % 2)), offset * sizeof(T), count * sizeof(T));
+    PM::copy_async(dst + at, mapped(p, int(exchange_ % 2)), offset * sizeof(T), count * sizeof(T));
     pending_ = true;
   }
 
@@ -316,10 +324,13 @@ class NodePeers {
   /// ranks that staged them, window by window (see the top of this file). With begin()'s
   /// `gather`, `gather(window, first, count)` writes elements [first, first + count) of
   /// this rank's sends (whole records) into the window and returns once they are there;
-  /// otherwise they are copied from the staging buffer. Returns when every rank has copied
-  /// its parts out of every window: nothing is left pending.
-  template <class Gather>
-  void rounds(int total, Gather&& gather) {
+  /// otherwise they are copied from the staging buffer. The parts of the runs copy_from()
+  /// queued for dst + at with at at `direct_from` or beyond are not copied:
+  /// `unpack(src, at, count)` takes each straight from the window (src: where kernels
+  /// read it) and returns once it is done with it. Returns when every rank is done with
+  /// its parts of every window: nothing is left pending.
+  template <class Gather, class Unpack>
+  void rounds(int total, Gather&& gather, std::size_t direct_from, Unpack&& unpack) {
     if (total <= 0) return;
     TraceSpan t("node copies: rounds through the windows", n_ * sizeof(T));
     const std::size_t own = staged_ ? windowed(slot_[use_].size()) : 0;
@@ -342,9 +353,14 @@ class NodePeers {
       for (const Windowed& c : windowed_) {
         const std::size_t lo = std::max(c.offset, std::size_t(r) * c.window);
         const std::size_t hi = std::min(c.offset + c.count, std::size_t(r + 1) * c.window);
-        if (lo < hi)
-          PM::copy_async(c.dst + (lo - c.offset), *c.map, (lo - std::size_t(r) * c.window) * sizeof(T),
-                         (hi - lo) * sizeof(T));
+        if (lo >= hi) continue;
+        const std::size_t at = c.at + (lo - c.offset), from = (lo - std::size_t(r) * c.window) * sizeof(T);
+        const std::size_t copied = at >= direct_from ? 0 : std::min(hi - lo, direct_from - at);
+        if (copied) PM::copy_async(c.dst + at, *c.map, from, copied * sizeof(T));
+        if (copied < hi - lo) {
+          const std::size_t n = hi - lo - copied, bytes = n * sizeof(T);
+          unpack(static_cast<const T*>(PM::view(*c.map, from + copied * sizeof(T), bytes, view_)), at + copied, n);
+        }
       }
     }
     PM::wait();
@@ -368,11 +384,12 @@ class NodePeers {
     int valid;
   };
   /// A run to copy in rounds: `count` elements at `offset` of a peer's sends, through its
-  /// window of `window` elements.
+  /// window of `window` elements, to dst + at.
   struct Windowed {
     const Map* map;
     std::size_t window, offset, count;
     T* dst;
+    std::size_t at;
   };
 
   /// The elements of a window of a buffer of `n`: whole records.
@@ -432,6 +449,7 @@ class NodePeers {
   std::size_t align_ = 1;  ///< the elements of one record in this exchange
   std::size_t n_ = 0;  ///< this exchange's elements
   std::vector<Windowed> windowed_;  ///< this exchange's runs to copy in rounds
+  std::vector<unsigned char> view_;  ///< PM::view()'s room, where the peers' memory is not addressable
   Handle handle_[2]{};
   std::uint64_t generation_[2] = {0, 0};
   std::vector<Retired> retired_;
