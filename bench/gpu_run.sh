@@ -33,6 +33,7 @@ if want tests; then
   OMP_NUM_THREADS=8 "$B/test_backends" --gtest_brief=1
   OMP_NUM_THREADS=4 mpirun -np 2 "$B/test_backends" --gtest_brief=1
   for np in 1 2 3 4 6; do OMP_NUM_THREADS=2 mpirun -np $np "$B/test_migration" --gtest_brief=1 || echo "migration np$np FAILED"; done
+  for np in 1 2 4; do OMP_NUM_THREADS=2 mpirun -np $np "$B/test_node_copies" --gtest_brief=1 || echo "node copies np$np FAILED"; done
   for np in 1 4 6; do OMP_NUM_THREADS=2 mpirun -np $np "$B/test_balance" --gtest_brief=1 || echo "balance np$np FAILED"; done
   OMP_NUM_THREADS=4 mpirun -np 4 "$B/test_backends" --gtest_brief=1 || echo "backends np4 FAILED"
   "$B/test_cli" --gtest_brief=1

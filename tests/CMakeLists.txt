@@ -44,6 +44,9 @@ add_mpi_test(units test_units NP 1)
 drift_test(test_migration)
 add_mpi_test(migration test_migration NP 1 2 3 4 6)
 
+drift_test(test_node_copies)
+add_mpi_test(node_copies test_node_copies NP 1 2 3 4 6)
+
 drift_test(test_backends)
 add_mpi_test(backends test_backends NP 1 2 3)
 

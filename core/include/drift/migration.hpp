@@ -462,8 +462,7 @@ class Migrator {
       } else {
         send = send_buffer(nl, keys);
         TraceSpan g("pack: gather the leavers into the buffer", nl * rec_.bytes());
-        thrust::for_each(pol, thrust::counting_iterator<std::size_t>(0), thrust::counting_iterator<std::size_t>(nl),
-                         detail::PackOne<Real>{idx, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), rec_, send});
+        gather_leavers(s, idx, 0, nl, send);
       }
       thrust::fill(pol, thrust::make_permutation_iterator(d, idx), thrust::make_permutation_iterator(d, idx + nl),
                    kHole);
@@ -497,6 +496,15 @@ class Migrator {
     }
     *nl_out = nl;
     return send;
+  }
+
+  /// Packs the leavers of slots idx[first, last) into records [0, last - first) of `out`
+  /// (the scan's way), waited for.
+  void gather_leavers(ParticleStore<Real, Backend>& s, const std::uint32_t* idx, std::size_t first,
+                      std::size_t last, Word* out) {
+    thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(first),
+                     thrust::counting_iterator<std::size_t>(last),
+                     detail::PackOne<Real>{idx, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), rec_, out, first});
   }
 
   /// A sort and gather of collected keys, as pack() prepared it.
@@ -635,10 +643,7 @@ class Migrator {
       // grown since the pack).
       const std::size_t rw = std::size_t(rec_.words());
       const auto gather = [&](Word* window, std::size_t first, std::size_t count) {
-        thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(first / rw),
-                         thrust::counting_iterator<std::size_t>((first + count) / rw),
-                         detail::PackOne<Real>{late_gather_, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id),
-                                               rec_, window, first / rw});
+        gather_leavers(s, late_gather_, first / rw, (first + count) / rw, window);
       };
       const auto unpack = [&](const Word* window, std::size_t at, std::size_t count) {
         TraceSpan u("unpack: write arrivals from a window", count * sizeof(Word));

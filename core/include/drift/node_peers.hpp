@@ -233,8 +233,7 @@ class NodePeers {
         staged_ = true;
         if (stage_.size() < n) {
           TraceSpan t("node copies: a new staging buffer", n * sizeof(T));
-          buf<T>().swap(stage_);  // its elements need not be kept
-          stage_ = buf<T>(n);
+          fit_scratch(stage_, n);
         }
         return raw(stage_);
       }
@@ -298,14 +297,11 @@ class NodePeers {
     return true;
   }
 
-  /// Queues a copy of `count` elements at `offset` of `rank`'s sends to `dst` (device
+  /// Queues a copy of `count` elements at `offset` of `rank`'s sends to dst + at (device
   /// memory), on the stream the unpack runs on; finish() completes it. `info` is what that
-  /// rank's window_info() told: sends in rounds are copied by rounds().
-  void copy_from(int rank, std::size_t offset, std::size_t count, T* dst, int info = 0) {
-    copy_from(rank, offset, count, dst, 0, info);
-  }
-  /// The same into dst + at. A run in rounds keeps `dst` and `at` apart: with rounds()'s
-  /// `direct_from`, its elements from there on are never copied into dst.
+  /// rank's window_info() told: sends in rounds are copied by rounds(), which keeps `dst`
+  /// and `at` apart: with its `direct_from`, a run's elements from there on are never
+  /// copied into dst.
   void copy_from(int rank, std::size_t offset, std::size_t count, T* dst, std::size_t at, int info) {
     const int p = node_rank_[std::size_t(rank)];
     if (info) {
