@@ -3,6 +3,10 @@
 // and pathological inputs that must not hang or collapse a subdomain.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <string>
+#include <vector>
+
 #include <nlohmann/json.hpp>
 
 #include "drift/balance.hpp"
@@ -42,6 +46,33 @@ void expect_conserved_and_owned(const Engine& e, std::uint64_t n) {
   EXPECT_EQ(all, (long long)n);
   EXPECT_EQ(h_all, want);
   EXPECT_EQ(bad_all, 0);
+}
+
+// decomposition.x_cuts: the first grid has the given cuts, one column a rank, and each
+// rank holds the uniform particles of its column.
+TEST(Balance, GivenCutsMakeTheFirstGrid) {
+  const int w = world_size();
+  std::string cuts;
+  std::vector<double> want{0.0};
+  for (int i = 1; i < w; ++i) {
+    const double c = double(i) * i / (double(w) * w);  // narrower columns on the left
+    cuts += (i > 1 ? ", " : "") + std::to_string(c);
+    want.push_back(std::stod(std::to_string(c)));
+  }
+  want.push_back(1.0);
+  const std::uint64_t n = 200000;
+  auto e = make_engine(scene("[particles]\ncount = " + std::to_string(n) +
+                             "\ndistribution = \"uniform\"\n[decomposition]\nx_cuts = [" + cuts +
+                             "]\n[time]\ndt = 0.01\nsteps = 0\n"),
+                       BackendKind::omp, MPI_COMM_WORLD);
+  EXPECT_EQ(e->grid().px(), w);
+  EXPECT_EQ(e->grid().py(), 1);
+  EXPECT_EQ(e->grid().xcuts(), want);
+  const int c = e->grid().column_of(e->rank());
+  const double expected = double(n) * (want[c + 1] - want[c]);
+  // Binomial: within 6 standard deviations.
+  EXPECT_NEAR(double(e->local_count()), expected, 6 * std::sqrt(expected) + 1) << "column " << c;
+  expect_conserved_and_owned(*e, n);
 }
 
 TEST(Balance, OneBalanceEvensTheLoad) {

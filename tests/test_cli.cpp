@@ -321,6 +321,23 @@ TEST_F(Cli, DecompositionDoesNotMatchRanks) {
   expect_bad("--set decomposition.px=2 --set decomposition.py=2",
              "scene key 'decomposition.px' x 'decomposition.py' = 2 x 2 = 4 does not match the 1 MPI ranks");
 }
+TEST_F(Cli, BadDecompositionCuts) {
+  expect_bad("--set decomposition.x_cuts=[0.5,0.2]",
+             "key 'decomposition.x_cuts' must be an array of increasing finite numbers (got [0.5, 0.2])");
+  expect_bad("--set decomposition.y_cuts=0.5",
+             "key 'decomposition.y_cuts' must be an array of increasing finite numbers (got 0.5)");
+  expect_bad("--set decomposition.x_cuts=[1.5]",
+             "key 'decomposition.x_cuts' must lie strictly inside the domain on x (got 1.5)");
+  expect_bad("--set decomposition.y_cuts=[0.0]",
+             "key 'decomposition.y_cuts' must lie strictly inside the domain on y (got 0)");
+  expect_bad("--set decomposition.px=3 --set decomposition.x_cuts=[0.5]",
+             "key 'decomposition.px' = 3 does not match the 2 columns of 'decomposition.x_cuts'");
+  expect_bad("--set decomposition.x_cuts=[0.5]",
+             "scene key 'decomposition.x_cuts' (2 columns) does not divide the 1 MPI ranks");
+  expect_bad("--set decomposition.x_cuts=[0.5] --set decomposition.y_cuts=[0.5]",
+             "scene keys 'decomposition.x_cuts' (2 columns) and 'decomposition.y_cuts' (2 rows) make 4 cells, "
+             "which do not match the 1 MPI ranks");
+}
 TEST_F(Cli, NodeCopiesNeedDeviceBuffers) {
   expect_bad("--backend omp --set migration.node_copy=on",
              "migration.node_copy = \"on\" needs the CUDA backend (device buffers to copy)");

@@ -223,6 +223,35 @@ TEST(Domain, PeriodicWrapAndClosedClamp) {
   EXPECT_EQ(c.apply({1.0 + 1e-15, -1e-17}).y, 0.0);
 }
 
+TEST(SliceGrid, FirstGridTakesTheGivenCuts) {
+  const Box box{0, 0, 2, 1};
+  const SliceGrid g = first_grid(6, box, 0, 0, {0.5, 1.5}, {});
+  EXPECT_EQ(g.px(), 3);
+  EXPECT_EQ(g.py(), 2);
+  EXPECT_EQ(g.xcuts(), (std::vector<double>{0, 0.5, 1.5, 2}));
+  EXPECT_EQ(g.ycuts(), (std::vector<double>{0, 0.5, 1, 0, 0.5, 1, 0, 0.5, 1}));
+  const SliceGrid h = first_grid(4, box, 0, 0, {}, {0.9});
+  EXPECT_EQ(h.px(), 2);
+  EXPECT_EQ(h.xcuts(), (std::vector<double>{0, 1, 2}));
+  EXPECT_EQ(h.ycuts(), (std::vector<double>{0, 0.9, 1, 0, 0.9, 1}));
+  EXPECT_EQ(first_grid(4, box, 0, 0, {}, {}), SliceGrid(2, 2, box));  // no cuts: choose_layout's
+  try {
+    first_grid(4, box, 0, 0, {0.5, 1.5}, {});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "scene key 'decomposition.x_cuts' (3 columns) does not divide the 4 MPI ranks");
+    EXPECT_EQ(e.exit_code(), 2);
+  }
+  try {
+    first_grid(4, box, 0, 3, {1.0}, {});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(),
+                 "scene keys 'decomposition.x_cuts' (2 columns) and 'decomposition.py' = 3 make 6 cells, which "
+                 "do not match the 4 MPI ranks");
+  }
+}
+
 TEST(SliceGrid, BranchFreeSearchCountsLikeUpperBound) {
   // Every length up to 40 (the halvings depend on it), repeated values, and values on,
   // between, below and above the cuts.

@@ -72,6 +72,10 @@ std::string show(const toml::node& n) {
   std::ostringstream os;
   if (auto str = n.as_string()) {
     os << '"' << str->get() << '"';
+  } else if (auto a = n.as_array()) {
+    os << '[';
+    for (std::size_t i = 0; i < a->size(); ++i) os << (i ? ", " : "") << show(*a->get(i));
+    os << ']';
   } else if (auto f = n.as_floating_point()) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.10g", f->get());
@@ -209,6 +213,29 @@ KeyRule pair(std::string path, std::string doc, RefX rx, RefY ry) {
           }};
 }
 
+/// An array of finite numbers in increasing order (possibly empty).
+template <class Ref>
+KeyRule increasing(std::string path, std::string accepted, std::string doc, Ref ref) {
+  return {path, accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            auto a = n.as_array();
+            if (!a) throw BadValue{accepted};
+            std::vector<double> v;
+            for (const auto& e : *a) {
+              const double x = as_number(e);
+              if (!std::isfinite(x) || (!v.empty() && !(v.back() < x))) throw BadValue{accepted};
+              v.push_back(x);
+            }
+            ref(s) = std::move(v);
+          },
+          [=](toml::table& t, const Scene& s) {
+            Scene c = s;
+            toml::array a;
+            for (double x : ref(c)) a.push_back(x);
+            insert_path(t, path, std::move(a));
+          }};
+}
+
 #define REF(member)        \
   [](Scene & s) -> auto& { \
     return s.member;       \
@@ -291,6 +318,11 @@ const std::vector<KeyRule>& rules() {
       integer("decomposition.px", "an integer >= 0 (0 = automatic)", "columns of the slice grid", REF(px), 0,
               1 << 20),
       integer("decomposition.py", "an integer >= 0 (0 = automatic)", "rows per column", REF(py), 0, 1 << 20),
+      increasing("decomposition.x_cuts", "an array of increasing finite numbers",
+                 "the first grid's x-cuts between its columns (px - 1 of them; [] = equal columns)", REF(x_cuts)),
+      increasing("decomposition.y_cuts", "an array of increasing finite numbers",
+                 "the first grid's y-cuts between the rows of every column (py - 1 of them; [] = equal rows)",
+                 REF(y_cuts)),
       integer("migration.exchange_every", "an integer >= 1", "steps between particle exchanges",
               REF(exchange_every), 1, 1 << 30),
       choice(
@@ -513,6 +545,21 @@ Scene parse_scene(const std::string& text, const std::string& source,
     throw Error(source +
                 ": keys 'particles.region_lo' and 'particles.region_hi' must span a "
                 "non-empty rectangle inside the domain");
+  const auto cuts_inside = [&](const std::vector<double>& cuts, double lo, double hi, const char* key,
+                               const char* axis) {
+    for (double c : cuts)
+      if (!(lo < c && c < hi))
+        throw Error(source + ": key '" + key + "' must lie strictly inside the domain on " + axis + " (got " +
+                    show(toml::value<double>(c)) + ")");
+  };
+  cuts_inside(s.x_cuts, s.lo_x, s.hi_x, "decomposition.x_cuts", "x");
+  cuts_inside(s.y_cuts, s.lo_y, s.hi_y, "decomposition.y_cuts", "y");
+  if (!s.x_cuts.empty() && s.px > 0 && s.px != int(s.x_cuts.size()) + 1)
+    throw Error(source + ": key 'decomposition.px' = " + std::to_string(s.px) + " does not match the " +
+                std::to_string(s.x_cuts.size() + 1) + " columns of 'decomposition.x_cuts'");
+  if (!s.y_cuts.empty() && s.py > 0 && s.py != int(s.y_cuts.size()) + 1)
+    throw Error(source + ": key 'decomposition.py' = " + std::to_string(s.py) + " does not match the " +
+                std::to_string(s.y_cuts.size() + 1) + " rows of 'decomposition.y_cuts'");
   if (s.checkpoint_dir.empty())
     throw Error(source + ": key 'checkpoint.dir' must be a non-empty directory name (a string)");
   if (s.balance.weight == BalanceWeight::time &&

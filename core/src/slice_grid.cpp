@@ -1,5 +1,6 @@
 #include "drift/slice_grid.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -73,6 +74,33 @@ Layout choose_layout(int nranks, double aspect, int want_px, int want_py) {
     }
   }
   return best;
+}
+
+SliceGrid first_grid(int nranks, const Box& d, int want_px, int want_py, const std::vector<double>& x_cuts,
+                     const std::vector<double>& y_cuts) {
+  const int cut_px = x_cuts.empty() ? 0 : int(x_cuts.size()) + 1;
+  const int cut_py = y_cuts.empty() ? 0 : int(y_cuts.size()) + 1;
+  const std::string from_x = cut_px ? "'decomposition.x_cuts' (" + std::to_string(cut_px) + " columns)"
+                                    : "'decomposition.px' = " + std::to_string(want_px);
+  const std::string from_y = cut_py ? "'decomposition.y_cuts' (" + std::to_string(cut_py) + " rows)"
+                                    : "'decomposition.py' = " + std::to_string(want_py);
+  const int px = cut_px ? cut_px : want_px, py = cut_py ? cut_py : want_py;
+  if (cut_px || cut_py) {
+    const std::string ranks = " the " + std::to_string(nranks) + " MPI ranks";
+    if (px > 0 && py > 0 && px * py != nranks)
+      throw Error("scene keys " + from_x + " and " + from_y + " make " + std::to_string(px * py) +
+                  " cells, which do not match" + ranks);
+    if ((px > 0) != (py > 0) && nranks % (px > 0 ? px : py) != 0)
+      throw Error("scene key " + (px > 0 ? from_x : from_y) + " does not divide" + ranks);
+  }
+  const Layout l = choose_layout(nranks, (d.hi_x - d.lo_x) / (d.hi_y - d.lo_y), px, py);
+  std::vector<double> xc = linspace(d.lo_x, d.hi_x, l.px), col = linspace(d.lo_y, d.hi_y, l.py);
+  if (cut_px) std::copy(x_cuts.begin(), x_cuts.end(), xc.begin() + 1);
+  if (cut_py) std::copy(y_cuts.begin(), y_cuts.end(), col.begin() + 1);
+  std::vector<double> yc;
+  yc.reserve(std::size_t(l.px) * (l.py + 1));
+  for (int c = 0; c < l.px; ++c) yc.insert(yc.end(), col.begin(), col.end());
+  return SliceGrid(l.px, l.py, std::move(xc), std::move(yc));
 }
 
 }  // namespace drift

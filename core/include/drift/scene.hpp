@@ -47,6 +47,9 @@ struct Scene {
   std::int64_t steps = 800;
 
   int px = 0, py = 0;  ///< 0 = chosen from the rank count
+  /// decomposition.x_cuts / y_cuts: the first slice grid's interior cuts (x between the
+  /// columns, y between the rows of every column); empty = equal cells. They fix px / py.
+  std::vector<double> x_cuts, y_cuts;
   int exchange_every = 1;
   GpuAwareMpi gpu_aware = GpuAwareMpi::auto_;
   NodeCopy node_copy = NodeCopy::auto_;

@@ -434,8 +434,7 @@ class Simulation final : public Engine {
   static SliceGrid make_grid(const Scene& s, MPI_Comm comm) {
     int size = 1;
     MPI_Comm_size(comm, &size);
-    const Layout l = choose_layout(size, (s.hi_x - s.lo_x) / (s.hi_y - s.lo_y), s.px, s.py);
-    return SliceGrid(l.px, l.py, s.domain());
+    return first_grid(size, s.domain(), s.px, s.py, s.x_cuts, s.y_cuts);
   }
 
   void upload_grid() {

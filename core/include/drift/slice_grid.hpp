@@ -89,4 +89,12 @@ struct Layout {
 };
 Layout choose_layout(int nranks, double aspect, int want_px = 0, int want_py = 0);
 
+/// A run's first grid (decomposition.*): the layout of choose_layout, whose px is fixed
+/// by `x_cuts` (the px - 1 interior x-cuts, increasing, inside the box) when given and
+/// py by `y_cuts` (every column's py - 1 interior y-cuts); cells of equal size along an
+/// axis without cuts. A layout the cuts fix that does not fit nranks throws drift::Error
+/// naming the keys.
+SliceGrid first_grid(int nranks, const Box& domain, int want_px, int want_py, const std::vector<double>& x_cuts,
+                     const std::vector<double>& y_cuts);
+
 }  // namespace drift
