@@ -1,33 +1,35 @@
 #!/usr/bin/env bash
 # The crossing step for a rank that has the GPU nearly to itself, on one GPU:
-#   bench/strip_crossing.sh BUILD OUT_DIR
+#   bench/strip_crossing.sh OUT_DIR BUILD [BUILD...]
 # The uniform field (u = 1, v = 0) in the periodic unit box. "alone": one rank, nothing
 # crosses (the advance-only rate). "strip": two ranks under CUDA MPS, the first grid cut at
 # x = 1 - STRIP (decomposition.x_cuts) and dt = STRIP, so that every step rank 0 (a share
 # 1 - STRIP of the particles) sends the STRIP / (1 - STRIP) of its particles nearest its
 # right edge to rank 1 and gets all of rank 1's back across the periodic edge: rank 1's
 # kernels are a hundredth of rank 0's. The ratio strip / alone is the full step's rate at
-# that crossing over the advance-only rate. Settings (environment): PER (particles in all,
+# that crossing over the advance-only rate. Several builds run in turns, each labelled with
+# its folder's name. Settings (environment): PER (particles in all,
 # "4194304 25000000 100000000"), STEPS (400), ROUNDS (2), STRIP (0.01). With KERNELS=1 it
 # ends with ncu's full sections of rank 0's kernels in the strip (time-sliced, without
 # MPS) at the sizes in KPER ("25000000"): the advance, the arrivals' kernel, the sort and
-# the gather, two launches each past the start.
+# the gather, two launches each past the start, per build.
 set -uo pipefail
-BIN=$1/bin OUT=$2
+OUT=$1
+shift
 mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
-export LD_LIBRARY_PATH="$1/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+for b in "$@"; do [ -d "$b/lib" ] && export LD_LIBRARY_PATH="$b/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"; done
 . "$(dirname "$0")/mps.sh"
 nvidia-smi --query-gpu=name --format=csv,noheader > "$OUT/device.txt"
 STRIP=${STRIP:-0.01}
 cut=$(python3 -c "print(1 - $STRIP)")
 U=(data/scenes/uniform.toml --backend cuda --set field.v=0 --set time.dt="$STRIP" --set output.progress_seconds=0
    --set memory.defrag=auto)
-run() {  # label np extra...
-  local label=$1 np=$2
-  shift 2
+run() {  # build label np extra...
+  local bin=$1/bin label=$(basename "$1")-$2 np=$3
+  shift 3
   rm -rf /tmp/drift-strip
-  mpirun --bind-to none -np "$np" "$BIN/drift" run "${U[@]}" --out /tmp/drift-strip "$@" > /tmp/drift-strip.log 2>&1 ||
+  mpirun --bind-to none -np "$np" "$bin/drift" run "${U[@]}" --out /tmp/drift-strip "$@" > /tmp/drift-strip.log 2>&1 ||
     { echo "$label FAILED"; tail -3 /tmp/drift-strip.log; return; }
   printf '{"label":"%s","np":%d,"summary":%s}\n' "$label" "$np" "$(tr -d '\n' < /tmp/drift-strip/summary.json)" >> "$OUT/runs.jsonl"
   echo "$label: $(grep -o '"particle_steps_per_second": [0-9.e+]*' /tmp/drift-strip/summary.json)"
@@ -36,21 +38,23 @@ if [ "${ROUNDS:-2}" -gt 0 ]; then
   mps_start || exit 1
   for round in $(seq 1 "${ROUNDS:-2}"); do
     for n in ${PER:-4194304 25000000 100000000}; do
-      run "alone-round$round-$n" 1 --set particles.count="$n" --set time.steps="${STEPS:-400}"
-      run "strip-round$round-$n" 2 --set particles.count="$n" --set time.steps="${STEPS:-400}" \
-        --set "decomposition.x_cuts=[$cut]"
+      for b in "$@"; do
+        run "$b" "alone-round$round-$n" 1 --set particles.count="$n" --set time.steps="${STEPS:-400}"
+        run "$b" "strip-round$round-$n" 2 --set particles.count="$n" --set time.steps="${STEPS:-400}" \
+          --set "decomposition.x_cuts=[$cut]"
+      done
     done
   done
   mps_stop
 fi
 if [ "${KERNELS:-0}" = 1 ]; then
-  for n in ${KPER:-25000000}; do
+  for n in ${KPER:-25000000}; do for b in "$@"; do
     mpirun --bind-to none -np 2 sh -c '
       if [ "$OMPI_COMM_WORLD_RANK" = 0 ]; then
-        exec ncu --kernel-name-base demangled -k "regex:UnpackThenAdvance|SlotIsIndex|Onesweep|PackSorted" \
+        exec ncu --kernel-name-base demangled -k "regex:UnpackThenAdvance|ArriveThenAdvance|SlotIsIndex|Onesweep|PackSorted" \
           --launch-skip 200 --launch-count 10 --set full "$@" --out /tmp/ncu-strip0
-      else exec "$@" --out /tmp/ncu-strip1; fi' sh "$BIN/drift" run "${U[@]}" --set particles.count="$n" \
-      --set time.steps=120 --set "decomposition.x_cuts=[$cut]" > "$OUT/ncu-strip-$n.txt" 2> /tmp/ncu.err ||
-      { echo "ncu $n FAILED"; tail -3 /tmp/ncu.err; }
-  done
+      else exec "$@" --out /tmp/ncu-strip1; fi' sh "$b/bin/drift" run "${U[@]}" --set particles.count="$n" \
+      --set time.steps=120 --set "decomposition.x_cuts=[$cut]" > "$OUT/ncu-$(basename "$b")-$n.txt" 2> /tmp/ncu.err ||
+      { echo "ncu $b $n FAILED"; tail -3 /tmp/ncu.err; }
+  done; done
 fi

@@ -100,6 +100,13 @@ struct PackSorted {
   }
 };
 
+/// One arrival as its record holds it.
+template <class Real>
+struct Arrival {
+  Real x, y, cx, cy;  ///< cx, cy 0 without compensation
+  std::uint64_t id;
+};
+
 /// Writes arrival i (record i - first of `in`) into its slot (Slots: Arrivals, which
 /// holds their count).
 template <class Real, class Slots>
@@ -112,11 +119,10 @@ struct UnpackOne {
   Slots slots;
   int rank;
   std::size_t first = 0;
-  DRIFT_INLINE void operator()(std::size_t i) const {
-    Real px, py, pcx = 0, pcy = 0;
-    std::uint64_t pid;
-    rec.get(in, i - first, &px, &py, &pcx, &pcy, &pid);
-    const std::size_t j = slots(i);
+  /// Arrival i's record; on the host the slots a few arrivals ahead are prefetched too.
+  DRIFT_INLINE Arrival<Real> read(std::size_t i) const {
+    Arrival<Real> a{Real(0), Real(0), Real(0), Real(0), 0};
+    rec.get(in, i - first, &a.x, &a.y, &a.cx, &a.cy, &a.id);
 #if !defined(__CUDA_ARCH__)
     if (i + kHostPrefetch < slots.count) {
       const std::size_t l = slots(i + kHostPrefetch);
@@ -126,13 +132,18 @@ struct UnpackOne {
       __builtin_prefetch(dest + l, 1);
     }
 #endif
-    x[j] = px;
-    y[j] = py;
+    return a;
+  }
+  DRIFT_INLINE void operator()(std::size_t i) const {
+    const Arrival<Real> a = read(i);
+    const std::size_t j = slots(i);
+    x[j] = a.x;
+    y[j] = a.y;
     if (cx) {
-      cx[j] = pcx;
-      cy[j] = pcy;
+      cx[j] = a.cx;
+      cy[j] = a.cy;
     }
-    id[j] = pid;
+    id[j] = a.id;
     dest[j] = rank;
   }
 };
@@ -147,7 +158,7 @@ enum class LeaverKeys { other, collected, overflowed };
 
 /// Where an exchange's arrivals went: arrival i into hole i of the list while there are
 /// holes (`fill` of them), then into the slots from `base` on. A slot map for select.hpp
-/// (UnpackThenAdvance): the arrivals of an exchange that completed behind the advance of
+/// (ArriveThenAdvance): the arrivals of an exchange that completed behind the advance of
 /// the particles that stayed, written and advanced in one launch.
 struct Arrivals {
   std::size_t count = 0, fill = 0, base = 0;

@@ -18,19 +18,22 @@ struct SlotIsIndex {
   DRIFT_INLINE std::size_t operator()(std::size_t i) const { return i; }
 };
 
-/// A kernel run over other slots than [0, n) that a first step fills: index i runs
-/// unpack(i), which writes what goes into slot(i) (an arrival of an exchange), then
-/// k(slot(i)) in the same thread, which reads it back from the cache instead of a second
-/// launch reading it from memory (Backend::select is given the same `slot`, so that the
-/// key names the slot).
+/// A kernel run over other slots than [0, n) that a first step fills: index i reads
+/// arrival i of an exchange (unpack.read(i)), writes its id into slot(i) and has k advance
+/// it from the record's position straight into its slot (k.arrive), in the same thread:
+/// its position is stored once and never read back (Backend::select is given the same
+/// `slot`, so that the key names the slot). The same slots as unpack(i) followed by
+/// k(slot(i)).
 template <class Unpack, class K, class Slot>
-struct UnpackThenAdvance {
+struct ArriveThenAdvance {
   Unpack unpack;
   K k;
   Slot slot;
   DRIFT_INLINE int operator()(std::size_t i) const {
-    unpack(i);
-    return k(slot(i));
+    const auto a = unpack.read(i);
+    const std::size_t j = slot(i);
+    unpack.id[j] = a.id;
+    return k.arrive(j, a.x, a.y, a.cx, a.cy);
   }
 };
 

@@ -122,6 +122,26 @@ struct AdvanceKernel {
     return d == rank ? -1 : d;
   }
 
+  /// An arrival at (px, py) (compensation (pcx, pcy)) moved into slot i: what
+  /// operator() does for a slot that holds it and belongs to this rank, without reading
+  /// the slot (ArriveThenAdvance). Its owner is always stored: the slot held a leaver's.
+  DRIFT_INLINE int arrive(std::size_t i, Real px, Real py, Real pcx, Real pcy) const {
+    Vec2<Real> p{px, py};
+    if (cx) {
+      Vec2<Real> c{pcx, pcy};
+      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p, c);
+      cx[i] = c.x;
+      cy[i] = c.y;
+    } else {
+      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p);
+    }
+    x[i] = p.x;
+    y[i] = p.y;
+    const int d = grid.owner(double(p.x), double(p.y));
+    dest[i] = d;
+    return d == rank ? -1 : d;
+  }
+
   DRIFT_INLINE int operator()(std::size_t i) const {
     const int before = dest[i];
     const bool hole = skipped(before);
@@ -628,10 +648,10 @@ class Simulation final : public Engine {
           work_particle_steps_ += double(a.count) * m;
           // The second part of the selection: in the same slot order within its own runs
           // only, so its keys join the first part's only when there are any.
-          // Each arrival is written into its slot and advanced by the same thread.
+          // Each arrival goes from its record into its slot, advanced by the same thread.
           std::uint64_t* again_keys = migrator_->arrival_keys(a.count, store_.slots(), &arrival_room);
           const auto unpack = migrator_->unpacker(store_, a);
-          Backend::select(a.count, UnpackThenAdvance<decltype(unpack), K, Arrivals>{unpack, kernel(), a},
+          Backend::select(a.count, ArriveThenAdvance<decltype(unpack), K, Arrivals>{unpack, kernel(), a},
                           again_keys, arrival_room, shift, a, 1);
           migrator_->unpacked();
           work_seconds_ += t.stop();
