@@ -105,8 +105,10 @@ struct PackedRecord {
 
 template <class Real, class Backend>
 struct ParticleStore {
+  /// Arrays whose new elements are not filled when they grow (NoInit): every slot added
+  /// is written by whoever adds it (resize()).
   template <class T>
-  using vec = typename Backend::template vector<T>;
+  using vec = typename Backend::template buffer<T>;
 
   vec<Real> x, y;
   vec<std::uint64_t> id;
@@ -127,8 +129,8 @@ struct ParticleStore {
   std::int64_t live() const { return std::int64_t(slots()) - holes; }
 
   /// Sets the slot count, keeping the first min(old, n) slots. Slots beyond the old
-  /// count hold whatever they held (zeros in a store that grew), so whoever adds slots
-  /// writes them. The arrays grow by half again, or to n where that does not fit the
+  /// count hold whatever they held (anything, in a store that grew), so whoever adds
+  /// slots writes them. The arrays grow by half again, or to n where that does not fit the
   /// device; a failed allocation becomes a drift::Error naming the rank and the sizes
   /// instead of an abort.
   void resize(std::size_t n, int rank) {
