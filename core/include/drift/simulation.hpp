@@ -241,6 +241,7 @@ struct RelabelKernel {
 template <class Real>
 struct InitKernel {
   Real *x, *y;
+  Real *cx, *cy;  ///< compensation, set to 0; null without
   std::uint64_t* id;
   int* dest;
   InitialSpec spec;
@@ -253,6 +254,10 @@ struct InitKernel {
     const Vec2<Real> p = domain.apply(Vec2<Real>{Real(p0.x), Real(p0.y)});
     x[i] = p.x;
     y[i] = p.y;
+    if (cx) {
+      cx[i] = Real(0);
+      cy[i] = Real(0);
+    }
     id[i] = pid;
     dest[i] = grid.owner(double(p.x), double(p.y));
   }
@@ -511,8 +516,9 @@ class Simulation final : public Engine {
     store_.resize(std::size_t(last - first), rank_);
     thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
                      thrust::counting_iterator<std::size_t>(last - first),
-                     InitKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.id), raw(store_.dest),
-                                      scene_.initial, domain_, grid_view_, first});
+                     InitKernel<Real>{raw(store_.x), raw(store_.y), store_.compensated ? raw(store_.cx) : nullptr,
+                                      store_.compensated ? raw(store_.cy) : nullptr, raw(store_.id),
+                                      raw(store_.dest), scene_.initial, domain_, grid_view_, first});
     // Every particle goes straight to its owner, however far (multi-hop in one exchange).
     PhaseTimers setup;
     migrator_->exchange(store_, true, setup);
