@@ -8,8 +8,11 @@
 # right edge to rank 1 and gets all of rank 1's back across the periodic edge: rank 1's
 # kernels are a hundredth of rank 0's. The ratio strip / alone is the full step's rate at
 # that crossing over the advance-only rate. Several builds run in turns, each labelled with
-# its folder's name. Settings (environment): PER (particles in all,
-# "4194304 25000000 100000000"), STEPS (400), ROUNDS (2), STRIP (0.01). With KERNELS=1 it
+# its folder's name, and the strip with each memory.order in ORDERS ("slots"). Settings
+# (environment): PER (particles in all, "4194304 25000000 100000000"), STEPS (400),
+# ROUNDS (2), STRIP (0.01), ORDERS, SPLIT (unset: both ranks may use every SM; a
+# percentage: MPS holds rank 0, and the rank alone, to SPLIT % of the SMs and rank 1 to
+# the rest, so that rank 1's kernels need not wait for rank 0's advance to drain). With KERNELS=1 it
 # ends with ncu's full sections of rank 0's kernels in the strip (time-sliced, without
 # MPS) at the sizes in KPER ("25000000"): the advance, the arrivals' kernel, the sort and
 # the gather, two launches each past the start, per build.
@@ -26,10 +29,13 @@ cut=$(python3 -c "print(1 - $STRIP)")
 U=(data/scenes/uniform.toml --backend cuda --set field.v=0 --set time.dt="$STRIP" --set output.progress_seconds=0
    --set memory.defrag=auto)
 run() {  # build label np extra...
-  local bin=$1/bin label=$(basename "$1")-$2 np=$3
+  local bin=$1/bin label=$(basename "$1")${SPLIT:+-split$SPLIT}-$2 np=$3
   shift 3
   rm -rf /tmp/drift-strip
-  mpirun --bind-to none -np "$np" "$bin/drift" run "${U[@]}" --out /tmp/drift-strip "$@" > /tmp/drift-strip.log 2>&1 ||
+  local wrap=()
+  [ -n "${SPLIT:-}" ] && wrap=(sh -c 'p=$0; [ "$OMPI_COMM_WORLD_RANK" = 0 ] || p=$((100 - p))
+    CUDA_MPS_ACTIVE_THREAD_PERCENTAGE=$p exec "$@"' "$SPLIT")
+  mpirun --bind-to none -np "$np" "${wrap[@]}" "$bin/drift" run "${U[@]}" --out /tmp/drift-strip "$@" > /tmp/drift-strip.log 2>&1 ||
     { echo "$label FAILED"; tail -3 /tmp/drift-strip.log; return; }
   printf '{"label":"%s","np":%d,"summary":%s}\n' "$label" "$np" "$(tr -d '\n' < /tmp/drift-strip/summary.json)" >> "$OUT/runs.jsonl"
   echo "$label: $(grep -o '"particle_steps_per_second": [0-9.e+]*' /tmp/drift-strip/summary.json)"
@@ -40,21 +46,23 @@ if [ "${ROUNDS:-2}" -gt 0 ]; then
     for n in ${PER:-4194304 25000000 100000000}; do
       for b in "$@"; do
         run "$b" "alone-round$round-$n" 1 --set particles.count="$n" --set time.steps="${STEPS:-400}"
-        run "$b" "strip-round$round-$n" 2 --set particles.count="$n" --set time.steps="${STEPS:-400}" \
-          --set "decomposition.x_cuts=[$cut]"
+        for o in ${ORDERS:-slots}; do
+          run "$b" "$o-strip-round$round-$n" 2 --set particles.count="$n" --set time.steps="${STEPS:-400}" \
+            --set "decomposition.x_cuts=[$cut]" --set memory.order="$o"
+        done
       done
     done
   done
   mps_stop
 fi
 if [ "${KERNELS:-0}" = 1 ]; then
-  for n in ${KPER:-25000000}; do for b in "$@"; do
+  for n in ${KPER:-25000000}; do for b in "$@"; do for o in ${ORDERS:-slots}; do
     mpirun --bind-to none -np 2 sh -c '
       if [ "$OMPI_COMM_WORLD_RANK" = 0 ]; then
         exec ncu --kernel-name-base demangled -k "regex:UnpackThenAdvance|ArriveThenAdvance|SlotIsIndex|Onesweep|PackSorted" \
           --launch-skip 200 --launch-count 10 --set full "$@" --out /tmp/ncu-strip0
       else exec "$@" --out /tmp/ncu-strip1; fi' sh "$b/bin/drift" run "${U[@]}" --set particles.count="$n" \
-      --set time.steps=120 --set "decomposition.x_cuts=[$cut]" > "$OUT/ncu-$(basename "$b")-$n.txt" 2> /tmp/ncu.err ||
-      { echo "ncu $b $n FAILED"; tail -3 /tmp/ncu.err; }
-  done; done
+      --set time.steps=120 --set "decomposition.x_cuts=[$cut]" --set memory.order="$o" \
+      > "$OUT/ncu-$(basename "$b")-$o-$n.txt" 2> /tmp/ncu.err || { echo "ncu $b $o $n FAILED"; tail -3 /tmp/ncu.err; }
+  done; done; done
 fi

@@ -191,6 +191,71 @@ TEST(Migration, CompensatedPositionsSurviveHolesAndResorts) {
   }
 }
 
+/// Slots out of the cell order of sort_by_cell (CellKey, computed here on the host): the
+/// live particles' cells of the rank's subdomain, column by column, must not decrease.
+long long out_of_cell_order(const Engine& e) {
+  const ParticleState s = e.local_state();
+  const Box b = e.grid().subdomain(e.rank());
+  const auto cell = [&](std::size_t i) {
+    const auto at = [](double v, double lo, double hi) {
+      const double c = (v - lo) * (kOrderCells / (hi - lo));
+      return c < 0 ? 0 : c >= kOrderCells ? kOrderCells - 1 : int(c);
+    };
+    return std::int64_t(at(s.x[i], b.lo_x, b.hi_x)) * kOrderCells + at(s.y[i], b.lo_y, b.hi_y);
+  };
+  long long bad = 0;
+  for (std::size_t i = 1; i < s.size(); ++i) {
+    const auto a = cell(i - 1), c = cell(i);
+    bad += c < a;
+  }
+  return bad;
+}
+
+/// This rank's particles by id.
+ParticleState by_id(ParticleState s) {
+  std::vector<std::size_t> order(s.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return s.id[a] < s.id[b]; });
+  ParticleState o;
+  for (std::size_t i : order) {
+    o.id.push_back(s.id[i]);
+    o.x.push_back(s.x[i]);
+    o.y.push_back(s.y[i]);
+  }
+  return o;
+}
+
+// memory.order = "cells": the initial exchange and every re-sort leave the live particles
+// in the cell order of the rank's subdomain, without holes, and the run is the same,
+// particle for particle, as with the slots' order.
+TEST(Migration, CellOrderSortsTheSlotsAndKeepsTheRun) {
+  const auto with = [](const char* order) {
+    return make_engine(scene(kCrossing, {"memory.defrag=interval", "memory.sort_interval=6",
+                                         "particles.count=20000", std::string("memory.order=") + order}),
+                       BackendKind::omp, MPI_COMM_WORLD);
+  };
+  auto cells = with("cells"), slots = with("slots");
+  long long bad[3] = {out_of_cell_order(*cells), out_of_cell_order(*slots), 0}, all[3];
+  MPI_Allreduce(bad, all, 2, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  EXPECT_EQ(all[0], 0);
+  EXPECT_GT(all[1], 0);  // the check can fail: the slots' order is by id, not by cell
+  cells->advance(36);  // re-sorts after steps 6, 12, ..., 36
+  slots->advance(36);
+  EXPECT_EQ(cells->resort().sorts(), 6);
+  bad[2] = out_of_cell_order(*cells);
+  MPI_Allreduce(bad + 2, all + 2, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  EXPECT_EQ(all[2], 0);
+  EXPECT_EQ(cells->local_slots(), cells->local_count());  // no holes after a re-sort
+  const ParticleState a = by_id(cells->local_state()), b = by_id(slots->local_state());
+  EXPECT_EQ(a.id, b.id);
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.y, b.y);
+  const auto [n, h] = census(*cells);
+  EXPECT_EQ(n, 20000);
+  EXPECT_EQ(h, expected_checksum(20000));
+  expect_owned(*cells);
+}
+
 // An exchange completed behind the next advance (migration.overlap) gives the same run
 // as one completed before it: the same particles in the same slots of the same ranks,
 // the same exchanges and the same load records, whatever the memory scheme, fusion,

@@ -32,6 +32,7 @@ const char* to_string(Distribution d) {
 const char* to_string(DefragMode m) {
   return m == DefragMode::compact ? "compact" : m == DefragMode::interval ? "interval" : "auto";
 }
+const char* to_string(MemoryOrder o) { return o == MemoryOrder::cells ? "cells" : "slots"; }
 const char* to_string(GpuAwareMpi g) {
   return g == GpuAwareMpi::auto_ ? "auto" : g == GpuAwareMpi::on ? "on" : "off";
 }
@@ -357,6 +358,12 @@ const std::vector<KeyRule>& rules() {
                                        : DefragMode::compact;
           },
           [](const Scene& s) { return to_string(s.defrag); }),
+      choice(
+          "memory.order", {"slots", "cells"},
+          "the live particles' order after a re-sort and the initial exchange: as they were, or by cell of "
+          "the rank's subdomain",
+          [](Scene& s, const std::string& v) { s.order = v == "cells" ? MemoryOrder::cells : MemoryOrder::slots; },
+          [](const Scene& s) { return to_string(s.order); }),
       integer("memory.sort_interval", "an integer >= 1",
               "interval: steps between re-sorts; auto: the first interval", REF(sort_interval), 1, 1 << 30),
       choice(

@@ -23,6 +23,11 @@ namespace drift {
 
 enum class DefragMode { compact, interval, auto_ };
 
+/// The order a re-sort leaves the live particles in (memory.order): as they were
+/// (`slots`), or by cell of a grid over the rank's subdomain (`cells`: ParticleStore::
+/// sort_by_cell), so that the particles near an edge, which leave, lie in runs of slots.
+enum class MemoryOrder { slots, cells };
+
 /// The least-squares fit of Tsum(m) = A (1 + m) + B (m + m^2) to accumulated_seconds[m],
 /// the time of steps 0..m after a re-sort.
 struct ResortFit {

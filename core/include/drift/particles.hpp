@@ -9,11 +9,15 @@
 #include <cstring>
 #include <string>
 
+#include <thrust/for_each.h>
+#include <thrust/gather.h>
+#include <thrust/iterator/counting_iterator.h>
 #include <thrust/iterator/zip_iterator.h>
 #include <thrust/memory.h>
 #include <thrust/remove.h>
 #include <thrust/tuple.h>
 
+#include "drift/domain.hpp"
 #include "drift/error.hpp"
 #include "drift/macros.hpp"
 
@@ -103,6 +107,31 @@ struct PackedRecord {
   }
 };
 
+/// Cells a side of the grid over a rank's subdomain that ParticleStore::sort_by_cell
+/// orders by: 2^20 cells, keys of 21 bits with the holes' key.
+inline constexpr int kOrderCells = 1024;
+
+/// Slot i's place in the cell order (sort_by_cell): its cell, numbered column by column
+/// (x-major, each column from the bottom), or past every cell for a hole; and i.
+template <class Real>
+struct CellKey {
+  const Real *x, *y;
+  const int* dest;
+  std::uint32_t *key, *slot;
+  double x0, y0, per_x, per_y;  ///< the grid's corner and cells per unit length
+  int cells;                    ///< a side
+  DRIFT_INLINE static int clamp(double c, int n) { return c < 0 ? 0 : c >= double(n) ? n - 1 : int(c); }
+  DRIFT_INLINE void operator()(std::size_t i) const {
+    slot[i] = std::uint32_t(i);
+    if (dest[i] == kHole) {
+      key[i] = std::uint32_t(cells) * std::uint32_t(cells);
+      return;
+    }
+    const int ix = clamp((double(x[i]) - x0) * per_x, cells), iy = clamp((double(y[i]) - y0) * per_y, cells);
+    key[i] = std::uint32_t(ix) * std::uint32_t(cells) + std::uint32_t(iy);
+  }
+};
+
 template <class Real, class Backend>
 struct ParticleStore {
   /// Arrays whose new elements are not filled when they grow (NoInit): every slot added
@@ -174,6 +203,44 @@ struct ParticleStore {
       n = std::size_t(thrust::remove_if(Backend::policy(), first, first + slots(), IsHole{}) - first);
     }
     used_ = n;
+    holes = 0;
+  }
+
+  /// Removes every hole and orders the live particles by their cell of a kOrderCells x
+  /// kOrderCells grid over `box` (CellKey; stable within a cell; points outside go to the
+  /// nearest cell): particles near each other, and those near an edge of the box, which
+  /// are the ones that leave, then lie in runs of slots, so that their gather and the
+  /// arrivals written into their slots move whole sectors. Scratch: 16 bytes a slot for
+  /// the sort and one array of the store at a time.
+  void sort_by_cell(const Box& box) {
+    const std::size_t n = slots();
+    if (n == 0) return;
+    using Index = typename Backend::template buffer<std::uint32_t>;
+    Index key(n), key_alt(n), slot(n), slot_alt(n);
+    const int cells = kOrderCells;
+    thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+                     thrust::counting_iterator<std::size_t>(n),
+                     CellKey<Real>{raw(x), raw(y), raw(dest), raw(key), raw(slot), box.lo_x, box.lo_y,
+                                   cells / (box.hi_x - box.lo_x), cells / (box.hi_y - box.lo_y), cells});
+    int bits = 0;
+    while ((std::uint64_t(1) << bits) <= std::uint64_t(cells) * std::uint64_t(cells)) ++bits;
+    const bool in_alt = Backend::sort_pairs(raw(key), raw(key_alt), raw(slot), raw(slot_alt), n, bits);
+    const std::uint32_t* order = in_alt ? raw(slot_alt) : raw(slot);
+    const std::size_t live = std::size_t(this->live());
+    const auto permute = [&](auto& a) {
+      std::decay_t<decltype(a)> t(a.size());
+      thrust::gather(Backend::policy(), order, order + live, raw(a), raw(t));
+      a.swap(t);
+    };
+    permute(x);
+    permute(y);
+    permute(id);
+    permute(dest);
+    if (compensated) {
+      permute(cx);
+      permute(cy);
+    }
+    used_ = live;
     holes = 0;
   }
 

@@ -56,6 +56,7 @@ struct Scene {
   Overlap overlap = Overlap::auto_;
 
   DefragMode defrag = DefragMode::auto_;
+  MemoryOrder order = MemoryOrder::slots;
   int sort_interval = 100;
 
   BalanceOptions balance;
@@ -108,6 +109,7 @@ const char* to_string(Distribution d);
 const char* to_string(DefragMode m);
 const char* to_string(GpuAwareMpi g);
 const char* to_string(NodeCopy c);
+const char* to_string(MemoryOrder o);
 const char* to_string(Overlap o);
 const char* to_string(BalanceMode m);
 const char* to_string(HistogramMethod m);

@@ -508,6 +508,15 @@ class Simulation final : public Engine {
                         std::int64_t(leavers));
   }
 
+  /// The re-sort: the holes removed, and with memory.order = "cells" the live particles
+  /// ordered by cell of this rank's subdomain.
+  void reorder() {
+    if (scene_.order == MemoryOrder::cells)
+      store_.sort_by_cell(grid_.subdomain(rank_));
+    else
+      store_.remove_holes();
+  }
+
   void initialise() {
     store_.compensated = scene_.compensation == Compensation::kahan;
     const std::uint64_t n = scene_.initial.count;
@@ -522,6 +531,7 @@ class Simulation final : public Engine {
     // Every particle goes straight to its owner, however far (multi-hop in one exchange).
     PhaseTimers setup;
     migrator_->exchange(store_, true, setup);
+    if (scene_.order == MemoryOrder::cells) store_.sort_by_cell(grid_.subdomain(rank_));
     total_ = std::uint64_t(global_count());
     record_load(false);
   }
@@ -558,6 +568,7 @@ class Simulation final : public Engine {
         0);
     PhaseTimers setup;
     migrator_->exchange(store_, true, setup, std::int64_t(leavers));
+    if (scene_.order == MemoryOrder::cells) store_.sort_by_cell(grid_.subdomain(rank_));
     step_ = r.step;
     total_ = std::uint64_t(global_count());
     if (r.resort_interval > 0) resort_.restore(r.resort_interval);
@@ -739,7 +750,7 @@ class Simulation final : public Engine {
     // as well once they outnumber the live particles (at most twice the slots needed).
     if (scene_.defrag != DefragMode::compact && (resort_.due() || store_.holes > store_.live())) {
       ScopedPhase t(timers_, Phase::resort);
-      store_.remove_holes();
+      reorder();
       resort_.record_sort(t.stop());
     }
     finish_block(flight_m_, std::chrono::duration<double>(std::chrono::steady_clock::now() - flight_start_).count());
