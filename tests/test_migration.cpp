@@ -256,6 +256,44 @@ TEST(Migration, CellOrderSortsTheSlotsAndKeepsTheRun) {
   expect_owned(*cells);
 }
 
+/// The OpenMP backend, reporting `free` bytes of free memory (0: unknown).
+struct ShortOfMemory : OmpBackend {
+  static inline std::size_t free = 0;
+  static std::size_t free_memory() { return free; }
+};
+
+// Without room for its scratch, sort_by_cell only removes the holes (keeping the order, as
+// remove_holes does) and says so; with room it removes them too and orders the slots.
+TEST(Migration, CellOrderWithoutScratchOnlyRemovesHoles) {
+  const Box box{0, 0, 1, 1};
+  ParticleStore<double, ShortOfMemory> short_of;
+  ParticleStore<double, OmpBackend> kept, sorted;
+  fill_store(short_of, 5000, 0, 1);
+  fill_store(kept, 5000, 0, 1);
+  fill_store(sorted, 5000, 0, 1);
+  ASSERT_GT(kept.holes, 0);
+  ShortOfMemory::free = 1;
+  EXPECT_FALSE(short_of.sort_by_cell(box));
+  ShortOfMemory::free = 0;
+  kept.remove_holes();
+  expect_same_store(short_of, kept, 0);
+  EXPECT_TRUE(sorted.sort_by_cell(box));
+  EXPECT_EQ(sorted.holes, 0);
+  ASSERT_EQ(sorted.slots(), kept.slots());
+  std::multiset<std::uint64_t> a(sorted.id.begin(), sorted.id.begin() + std::ptrdiff_t(sorted.slots())),
+      b(kept.id.begin(), kept.id.begin() + std::ptrdiff_t(kept.slots()));
+  EXPECT_EQ(a, b);
+  long long bad = 0, moved = 0;
+  const auto cell = [&](std::size_t i) {
+    return std::int64_t(std::min(int(sorted.x[i] * kOrderCells), kOrderCells - 1)) * kOrderCells +
+           std::min(int(sorted.y[i] * kOrderCells), kOrderCells - 1);
+  };
+  for (std::size_t i = 1; i < sorted.slots(); ++i) bad += cell(i) < cell(i - 1);
+  for (std::size_t i = 0; i < sorted.slots(); ++i) moved += sorted.id[i] != kept.id[i];
+  EXPECT_EQ(bad, 0);
+  EXPECT_GT(moved, 0);
+}
+
 // An exchange completed behind the next advance (migration.overlap) gives the same run
 // as one completed before it: the same particles in the same slots of the same ranks,
 // the same exchanges and the same load records, whatever the memory scheme, fusion,

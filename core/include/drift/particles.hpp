@@ -211,10 +211,17 @@ struct ParticleStore {
   /// nearest cell): particles near each other, and those near an edge of the box, which
   /// are the ones that leave, then lie in runs of slots, so that their gather and the
   /// arrivals written into their slots move whole sectors. Scratch: 16 bytes a slot for
-  /// the sort and one array of the store at a time.
-  void sort_by_cell(const Box& box) {
+  /// the sort and one array of the store at a time. Where the backend reports less free
+  /// memory than that, it only removes the holes and returns false.
+  bool sort_by_cell(const Box& box) {
     const std::size_t n = slots();
-    if (n == 0) return;
+    if (n == 0) return true;
+    const std::size_t need = n * 4 * sizeof(std::uint32_t) + x.size() * sizeof(std::uint64_t);
+    const std::size_t free = Backend::free_memory();
+    if (free != 0 && need > free) {
+      remove_holes();
+      return false;
+    }
     using Index = typename Backend::template buffer<std::uint32_t>;
     Index key(n), key_alt(n), slot(n), slot_alt(n);
     const int cells = kOrderCells;
@@ -242,6 +249,7 @@ struct ParticleStore {
     }
     used_ = live;
     holes = 0;
+    return true;
   }
 
   struct IsHole {

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <memory>
 #include <numeric>
 
@@ -512,9 +513,19 @@ class Simulation final : public Engine {
   /// ordered by cell of this rank's subdomain.
   void reorder() {
     if (scene_.order == MemoryOrder::cells)
-      store_.sort_by_cell(grid_.subdomain(rank_));
+      order_by_cell();
     else
       store_.remove_holes();
+  }
+  /// memory.order = "cells": the store in cell order, or, where the device lacks the
+  /// sort's scratch, only without holes (said once per rank on stderr).
+  void order_by_cell() {
+    if (store_.sort_by_cell(grid_.subdomain(rank_)) || order_warned_) return;
+    order_warned_ = true;
+    std::fprintf(stderr,
+                 "drift: warning: rank %d: too little device memory to sort its %zu slots by cell "
+                 "(memory.order = \"cells\"); their order is kept while memory is short\n",
+                 rank_, store_.slots());
   }
 
   void initialise() {
@@ -531,7 +542,7 @@ class Simulation final : public Engine {
     // Every particle goes straight to its owner, however far (multi-hop in one exchange).
     PhaseTimers setup;
     migrator_->exchange(store_, true, setup);
-    if (scene_.order == MemoryOrder::cells) store_.sort_by_cell(grid_.subdomain(rank_));
+    if (scene_.order == MemoryOrder::cells) order_by_cell();
     total_ = std::uint64_t(global_count());
     record_load(false);
   }
@@ -568,7 +579,7 @@ class Simulation final : public Engine {
         0);
     PhaseTimers setup;
     migrator_->exchange(store_, true, setup, std::int64_t(leavers));
-    if (scene_.order == MemoryOrder::cells) store_.sort_by_cell(grid_.subdomain(rank_));
+    if (scene_.order == MemoryOrder::cells) order_by_cell();
     step_ = r.step;
     total_ = std::uint64_t(global_count());
     if (r.resort_interval > 0) resort_.restore(r.resort_interval);
@@ -783,6 +794,7 @@ class Simulation final : public Engine {
   std::unique_ptr<Migrator<Real, Backend>> migrator_;
   std::unique_ptr<SliceGridBalancer<Real, Backend>> balancer_;
   ResortScheduler resort_;
+  bool order_warned_ = false;  ///< the cell order's lack of memory was said
   PhaseTimers timers_;
   PhaseTimers balance_exchange_timers_;  ///< the exchanges inside balances
   std::int64_t step_ = 0;
