@@ -56,13 +56,10 @@ if [ "${ROUNDS:-2}" -gt 0 ]; then
   mps_stop
 fi
 if [ "${KERNELS:-0}" = 1 ]; then
+  . "$(dirname "$0")/ncu.sh"
   for n in ${KPER:-25000000}; do for b in "$@"; do for o in ${ORDERS:-slots}; do
-    mpirun --bind-to none -np 2 sh -c '
-      if [ "$OMPI_COMM_WORLD_RANK" = 0 ]; then
-        exec ncu --kernel-name-base demangled -k "regex:UnpackThenAdvance|ArriveThenAdvance|SlotIsIndex|Onesweep|PackSorted" \
-          --launch-skip 200 --launch-count 10 --set full "$@" --out /tmp/ncu-strip0
-      else exec "$@" --out /tmp/ncu-strip1; fi' sh "$b/bin/drift" run "${U[@]}" --set particles.count="$n" \
-      --set time.steps=120 --set "decomposition.x_cuts=[$cut]" --set memory.order="$o" \
-      > "$OUT/ncu-$(basename "$b")-$o-$n.txt" 2> /tmp/ncu.err || { echo "ncu $b $o $n FAILED"; tail -3 /tmp/ncu.err; }
+    NCU_OPTS="--kernel-name-base demangled -k regex:UnpackThenAdvance|ArriveThenAdvance|SlotIsIndex|Onesweep|PackSorted --launch-count 10 --set full" \
+      ncu_rank0 "$OUT/ncu-$(basename "$b")-$o-$n.txt" 200 "$b/bin/drift" run "${U[@]}" --set particles.count="$n" \
+      --set time.steps=120 --set "decomposition.x_cuts=[$cut]" --set memory.order="$o"
   done; done; done
 fi

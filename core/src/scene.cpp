@@ -552,21 +552,20 @@ Scene parse_scene(const std::string& text, const std::string& source,
     throw Error(source +
                 ": keys 'particles.region_lo' and 'particles.region_hi' must span a "
                 "non-empty rectangle inside the domain");
-  const auto cuts_inside = [&](const std::vector<double>& cuts, double lo, double hi, const char* key,
-                               const char* axis) {
+  // An axis's cuts: strictly inside the box, and as many cells as its count key says.
+  const auto check_cuts = [&](const std::vector<double>& cuts, double lo, double hi, const char* axis,
+                              const char* count_key, int count, const char* cells) {
+    const std::string key = std::string("decomposition.") + axis + "_cuts";
     for (double c : cuts)
       if (!(lo < c && c < hi))
         throw Error(source + ": key '" + key + "' must lie strictly inside the domain on " + axis + " (got " +
                     show(toml::value<double>(c)) + ")");
+    if (!cuts.empty() && count > 0 && count != int(cuts.size()) + 1)
+      throw Error(source + ": key '" + count_key + "' = " + std::to_string(count) + " does not match the " +
+                  std::to_string(cuts.size() + 1) + " " + cells + " of '" + key + "'");
   };
-  cuts_inside(s.x_cuts, s.lo_x, s.hi_x, "decomposition.x_cuts", "x");
-  cuts_inside(s.y_cuts, s.lo_y, s.hi_y, "decomposition.y_cuts", "y");
-  if (!s.x_cuts.empty() && s.px > 0 && s.px != int(s.x_cuts.size()) + 1)
-    throw Error(source + ": key 'decomposition.px' = " + std::to_string(s.px) + " does not match the " +
-                std::to_string(s.x_cuts.size() + 1) + " columns of 'decomposition.x_cuts'");
-  if (!s.y_cuts.empty() && s.py > 0 && s.py != int(s.y_cuts.size()) + 1)
-    throw Error(source + ": key 'decomposition.py' = " + std::to_string(s.py) + " does not match the " +
-                std::to_string(s.y_cuts.size() + 1) + " rows of 'decomposition.y_cuts'");
+  check_cuts(s.x_cuts, s.lo_x, s.hi_x, "x", "decomposition.px", s.px, "columns");
+  check_cuts(s.y_cuts, s.lo_y, s.hi_y, "y", "decomposition.py", s.py, "rows");
   if (s.checkpoint_dir.empty())
     throw Error(source + ": key 'checkpoint.dir' must be a non-empty directory name (a string)");
   if (s.balance.weight == BalanceWeight::time &&

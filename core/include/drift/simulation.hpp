@@ -16,6 +16,7 @@
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 
+#include "drift/advance_kernel.hpp"
 #include "drift/balancer.hpp"
 #include "drift/domain.hpp"
 #include "drift/engine.hpp"
@@ -29,240 +30,6 @@
 #include "drift/slice_grid.hpp"
 
 namespace drift {
-
-/// Steps fused into one launch at most (exchange_every > 1): the particle stays in
-/// registers between them.
-constexpr int kMaxFusedSteps = 16;
-
-/// The stages of up to kMaxFusedSteps consecutive steps, built on the host.
-template <class Slice>
-struct StepTable {
-  Stages<Slice> step[kMaxFusedSteps];
-  double t[kMaxFusedSteps];  ///< each step's start time
-  int count;
-};
-
-/// Whether field F has near slices (fields.hpp) and integrator I evaluates stages near an
-/// anchor; then `near_stages_reach` says which reach steps of dt allow, if any. (A function
-/// of its own: nvcc compiles a discarded `if constexpr` branch inside a generic lambda, so the
-/// call of `near_reach` cannot sit in the engine's lambda.)
-template <class F, class I>
-constexpr bool near_stages_possible = detail::has_near<F>::value&& uses_near_stages<I>::value;
-template <class F, class I>
-std::optional<Reach> near_stages_reach(const F& field, double dt, bool device) {
-  if constexpr (near_stages_possible<F, I>)
-    return field.near_reach(dt, device);
-  else
-    return std::nullopt;
-}
-
-/// `count` steps of one particle (integrate, apply the walls, each step), then the
-/// owner lookup. Returns the new owner of a particle that now belongs to another rank
-/// and -1 otherwise, so the launch collects the leavers as it goes
-/// (Backend::transform_select) and the exchange needs no pass over the store of its own.
-/// Holes are advanced too and not stored: one path for every slot, all loads of a slot
-/// issued together (the GPU waits for memory once, not twice).
-template <class Real, class Field, class Slice, class Integrator>
-struct AdvanceKernel {
-  Real *x, *y;
-  Real *cx, *cy;  ///< compensation of x and y (Kahan); null when the run does not compensate
-  int* dest;
-  Field field;
-  Integrator integrator;
-  StepTable<Slice> steps;
-  Domain<Real> domain;
-  SliceGridView grid;
-  Real dt;
-  int rank;
-  /// Right after an exchange, when every live particle is this rank's: a slot whose owner
-  /// is another rank is then a leaver of that exchange, whose gather may run beside this
-  /// launch (Migrator::begin), and is neither stored nor relabelled, as a hole is not.
-  /// Otherwise (between exchanges, exchange_every > 1) only holes are.
-  bool owned_only = false;
-
-  /// Whether slot i, whose owner was `before`, is left alone (not stored, not relabelled).
-  DRIFT_INLINE bool skipped(int before) const { return owned_only ? before != rank : before == kHole; }
-
-  /// The step with stages s from time t at p; the boundary rule read at run time (Rule =
-  /// AnyBoundary) or fixed (BoundaryIs<B>; domain.hpp).
-  template <class Rule = AnyBoundary>
-  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Rule rule = {}) const {
-    const Vec2<Real> d = integrator.increment(field, s, p, t, dt);
-    return domain.apply(Vec2<Real>{p.x + d.x, p.y + d.y}, rule);
-  }
-  /// The same with Kahan summation: c holds what the last additions lost, and is put back
-  /// first.
-  template <class Rule = AnyBoundary>
-  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Vec2<Real>& c,
-                               Rule rule = {}) const {
-    const Vec2<Real> d = integrator.increment(field, s, Vec2<Real>{p.x + c.x, p.y + c.y}, t, dt);
-    const Vec2<Real> u{d.x + c.x, d.y + c.y}, q{p.x + u.x, p.y + u.y};
-    c = {u.x - (q.x - p.x), u.y - (q.y - p.y)};
-    const Vec2<Real> r = domain.apply(q, rule);
-    // Wrapped (the remainder of the wrap joins c) or clamped by a wall (c goes). On the
-    // device the division only where that happened; on the host selects, which vectorise.
-#if defined(__CUDA_ARCH__)
-    if (r.x != q.x) c.x = domain.compensation_after(q.x, r.x, c.x, domain.lo_x, domain.hi_x, rule);
-    if (r.y != q.y) c.y = domain.compensation_after(q.y, r.y, c.y, domain.lo_y, domain.hi_y, rule);
-#else
-    const Real wx = domain.compensation_after(q.x, r.x, c.x, domain.lo_x, domain.hi_x, rule);
-    const Real wy = domain.compensation_after(q.y, r.y, c.y, domain.lo_y, domain.hi_y, rule);
-    c = {r.x != q.x ? wx : c.x, r.y != q.y ? wy : c.y};
-#endif
-    return r;
-  }
-  /// The owner lookup after the steps; the value transform_select collects. dest is
-  /// written only where it changes: most particles stay with their owner, and their
-  /// slots' 4 bytes are not stored again.
-  DRIFT_INLINE int relabel(std::size_t i, int before, Vec2<Real> p) const {
-    return relabel_as(i, before, grid.owner(double(p.x), double(p.y)));
-  }
-  DRIFT_INLINE int relabel_as(std::size_t i, int before, int d) const {
-    if (skipped(before)) return -1;
-    if (d != before) dest[i] = d;
-    return d == rank ? -1 : d;
-  }
-
-  /// An arrival at (px, py) (compensation (pcx, pcy)) moved into slot i: what
-  /// operator() does for a slot that holds it and belongs to this rank, without reading
-  /// the slot (ArriveThenAdvance). Its owner is always stored: the slot held a leaver's.
-  DRIFT_INLINE int arrive(std::size_t i, Real px, Real py, Real pcx, Real pcy) const {
-    Vec2<Real> p{px, py};
-    if (cx) {
-      Vec2<Real> c{pcx, pcy};
-      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p, c);
-      cx[i] = c.x;
-      cy[i] = c.y;
-    } else {
-      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p);
-    }
-    x[i] = p.x;
-    y[i] = p.y;
-    const int d = grid.owner(double(p.x), double(p.y));
-    dest[i] = d;
-    return d == rank ? -1 : d;
-  }
-
-  DRIFT_INLINE int operator()(std::size_t i) const {
-    const int before = dest[i];
-    const bool hole = skipped(before);
-    Vec2<Real> p{x[i], y[i]};
-    if (cx) {
-      Vec2<Real> c{cx[i], cy[i]};
-      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p, c);
-      if (!hole) {
-        cx[i] = c.x;
-        cy[i] = c.y;
-      }
-    } else {
-      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p);
-    }
-    if (!hole) {  // stored only where it moved: nothing of the start stays live
-      x[i] = p.x;
-      y[i] = p.y;
-    }
-    return relabel(i, before, p);
-  }
-
-  /// The same as operator() over slots [first, first + m), writing its values to out[0, m),
-  /// for the host (OmpBackend::transform_select): each step a loop over the slots with no
-  /// loop inside, which the compiler vectorises (the block stays in cache between the
-  /// steps), then the owner lookups.
-  void block(std::size_t first, int m, int* out) const {
-    if (domain.boundary == Boundary::periodic)
-      block_as(first, m, out, BoundaryIs<Boundary::periodic>{});
-    else
-      block_as(first, m, out, BoundaryIs<Boundary::closed>{});
-  }
-
- private:
-  template <class Rule>
-  void block_as(std::size_t first, int m, int* out, Rule rule) const {
-    const AdvanceKernel self = *this;  // a local copy: the stores below cannot alias it
-    Real *x = self.x, *y = self.y, *cx = self.cx, *cy = self.cy;
-    int* dest = self.dest;
-    for (int k = 0; k < self.steps.count; ++k) {
-      const Stages<Slice> s = self.steps.step[k];
-      const Real t = Real(self.steps.t[k]);
-      if (cx) {
-#pragma omp simd
-        for (int j = 0; j < m; ++j) {
-          const std::size_t i = first + std::size_t(j);
-          Vec2<Real> c{cx[i], cy[i]};
-          const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, c, rule);
-          const bool hole = self.skipped(dest[i]);
-          x[i] = hole ? x[i] : p.x;
-          y[i] = hole ? y[i] : p.y;
-          cx[i] = hole ? cx[i] : c.x;
-          cy[i] = hole ? cy[i] : c.y;
-        }
-      } else {
-#pragma omp simd
-        for (int j = 0; j < m; ++j) {
-          const std::size_t i = first + std::size_t(j);
-          const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, rule);
-          const bool hole = self.skipped(dest[i]);
-          x[i] = hole ? x[i] : p.x;
-          y[i] = hole ? y[i] : p.y;
-        }
-      }
-    }
-    if (self.grid.small()) {  // up to 4 ranks: the owner lookup vectorises too
-#pragma omp simd
-      for (int j = 0; j < m; ++j) {
-        const std::size_t i = first + std::size_t(j);
-        out[j] = self.relabel_as(i, dest[i], self.grid.owner_small(double(x[i]), double(y[i])));
-      }
-    } else {
-      for (int j = 0; j < m; ++j) {
-        const std::size_t i = first + std::size_t(j);
-        out[j] = self.relabel(i, dest[i], Vec2<Real>{x[i], y[i]});
-      }
-    }
-  }
-};
-
-/// Looks up every particle's owner in a new grid; returns the new owner of one that now
-/// belongs to another rank and -1 otherwise (Backend::transform_select counts them).
-template <class Real>
-struct RelabelKernel {
-  const Real *x, *y;
-  int* dest;
-  SliceGridView grid;
-  int rank;
-  DRIFT_INLINE int operator()(std::size_t i) const {
-    if (dest[i] == kHole) return -1;
-    const int d = grid.owner(double(x[i]), double(y[i]));
-    dest[i] = d;
-    return d != rank ? d : -1;
-  }
-};
-
-/// Creates particles [first, first + n) of the run from (seed, id).
-template <class Real>
-struct InitKernel {
-  Real *x, *y;
-  Real *cx, *cy;  ///< compensation, set to 0; null without
-  std::uint64_t* id;
-  int* dest;
-  InitialSpec spec;
-  Domain<Real> domain;
-  SliceGridView grid;
-  std::uint64_t first;
-  DRIFT_INLINE void operator()(std::size_t i) const {
-    const std::uint64_t pid = first + i;
-    const Vec2<double> p0 = initial_position(spec, pid);
-    const Vec2<Real> p = domain.apply(Vec2<Real>{Real(p0.x), Real(p0.y)});
-    x[i] = p.x;
-    y[i] = p.y;
-    if (cx) {
-      cx[i] = Real(0);
-      cy[i] = Real(0);
-    }
-    id[i] = pid;
-    dest[i] = grid.owner(double(p.x), double(p.y));
-  }
-};
 
 template <class Real, class Backend>
 class Simulation final : public Engine {
@@ -510,16 +277,10 @@ class Simulation final : public Engine {
   }
 
   /// The re-sort: the holes removed, and with memory.order = "cells" the live particles
-  /// ordered by cell of this rank's subdomain.
+  /// ordered by cell of this rank's subdomain; where the device lacks the sort's scratch,
+  /// only the holes removed (said once per rank on stderr).
   void reorder() {
-    if (scene_.order == MemoryOrder::cells)
-      order_by_cell();
-    else
-      store_.remove_holes();
-  }
-  /// memory.order = "cells": the store in cell order, or, where the device lacks the
-  /// sort's scratch, only without holes (said once per rank on stderr).
-  void order_by_cell() {
+    if (scene_.order != MemoryOrder::cells) return store_.remove_holes();
     if (store_.sort_by_cell(grid_.subdomain(rank_)) || order_warned_) return;
     order_warned_ = true;
     std::fprintf(stderr,
@@ -542,7 +303,7 @@ class Simulation final : public Engine {
     // Every particle goes straight to its owner, however far (multi-hop in one exchange).
     PhaseTimers setup;
     migrator_->exchange(store_, true, setup);
-    if (scene_.order == MemoryOrder::cells) order_by_cell();
+    reorder();  // no holes after a compacting exchange: the order only
     total_ = std::uint64_t(global_count());
     record_load(false);
   }
@@ -579,7 +340,7 @@ class Simulation final : public Engine {
         0);
     PhaseTimers setup;
     migrator_->exchange(store_, true, setup, std::int64_t(leavers));
-    if (scene_.order == MemoryOrder::cells) order_by_cell();
+    reorder();  // as after the initial exchange
     step_ = r.step;
     total_ = std::uint64_t(global_count());
     if (r.resort_interval > 0) resort_.restore(r.resort_interval);
