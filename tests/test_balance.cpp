@@ -92,6 +92,27 @@ TEST(Balance, OneBalanceEvensTheLoad) {
   expect_conserved_and_owned(*e, 100000);
 }
 
+// A balancing run on several ranks keeps room for 1.1 times the mean count on every rank
+// from the start, so that a balance's arrivals need no allocation; a run that does not
+// balance gives a rank the room of its first share only.
+TEST(Balance, BalancingRunsKeepRoomForTheMean) {
+  if (world_size() == 1) GTEST_SKIP() << "one rank has nothing to balance";
+  const double room = 1.1 * 100000.0 / world_size();
+  for (const char* mode : {"balance.mode=every", "balance.mode=off"}) {
+    auto e = make_engine(scene(kBlob, {mode}), BackendKind::omp, MPI_COMM_WORLD);
+    long long least = e->local_capacity(), all = 0;
+    MPI_Allreduce(&least, &all, 1, MPI_LONG_LONG, MPI_MIN, MPI_COMM_WORLD);
+    if (std::string(mode) == "balance.mode=every") {
+      EXPECT_GE(double(all), std::floor(room)) << mode;
+      e->rebalance();
+      EXPECT_GE(e->local_capacity(), e->local_slots());
+      expect_conserved_and_owned(*e, 100000);
+    } else {
+      EXPECT_LT(double(all), std::floor(room)) << mode;
+    }
+  }
+}
+
 // summary.json splits a balance's migration into the exchange's phases, kept apart from
 // the steps' own exchanges: they account for (at most) the migration's time.
 TEST(Balance, SummarySplitsTheMigrationIntoTheExchangePhases) {
@@ -123,6 +144,23 @@ TEST(Balance, CutsAreDeterministic) {
   a->rebalance();
   b->rebalance();
   EXPECT_TRUE(a->grid() == b->grid());
+}
+
+// A balance of counts cuts both axes before it moves anything (one migration); one with an
+// even weight on every rank cuts the rows after the particles are in their columns (two).
+// Both must give the same grid, and every particle must end at its owner.
+TEST(Balance, OneMigrationGivesTheSameGridAsTwo) {
+  for (const char* blob : {"particles.mean=[0.3, 0.7]", "particles.mean=[0.8, 0.2]"}) {
+    auto once = make_engine(scene(kBlob, {blob}), BackendKind::omp, MPI_COMM_WORLD);
+    auto twice = make_engine(scene(kBlob, {blob}), BackendKind::omp, MPI_COMM_WORLD);
+    once->rebalance();
+    twice->rebalance_weighted(1.0);
+    EXPECT_TRUE(once->grid() == twice->grid()) << blob;
+    expect_conserved_and_owned(*once, 100000);
+    expect_conserved_and_owned(*twice, 100000);
+    long long counts[2] = {once->local_count(), twice->local_count()};
+    EXPECT_EQ(counts[0], counts[1]) << blob;
+  }
 }
 
 TEST(Balance, EveryHistogramMethodGivesTheSameCuts) {

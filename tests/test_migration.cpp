@@ -294,6 +294,31 @@ TEST(Migration, CellOrderWithoutScratchOnlyRemovesHoles) {
   EXPECT_GT(moved, 0);
 }
 
+// reserve() gives the store room without changing its slots, and not where the device
+// reports too little memory; growing keeps the slots in use, with and without compensation.
+TEST(Migration, StoreRoomKeepsTheSlotsInUse) {
+  for (bool compensated : {false, true}) {
+    ParticleStore<double, ShortOfMemory> s, same;
+    s.compensated = same.compensated = compensated;
+    fill_store(s, 3000, 0, 1);
+    fill_store(same, 3000, 0, 1);
+    ShortOfMemory::free = 1;
+    EXPECT_FALSE(s.reserve(10000));
+    EXPECT_EQ(s.x.size(), 3000u);
+    ShortOfMemory::free = 0;
+    EXPECT_TRUE(s.reserve(10000));
+    EXPECT_TRUE(s.reserve(20));
+    EXPECT_EQ(s.x.size(), 10000u);
+    EXPECT_EQ(s.dest.size(), 10000u);
+    EXPECT_EQ(s.cx.size(), compensated ? 10000u : 0u);
+    expect_same_store(s, same, 0);
+    s.resize(40000, 0);  // past the room: grows again
+    EXPECT_EQ(s.slots(), 40000u);
+    s.resize(3000, 0);
+    expect_same_store(s, same, 1);
+  }
+}
+
 // An exchange completed behind the next advance (migration.overlap) gives the same run
 // as one completed before it: the same particles in the same slots of the same ranks,
 // the same exchanges and the same load records, whatever the memory scheme, fusion,

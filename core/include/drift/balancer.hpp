@@ -8,6 +8,10 @@
 //   rows     once the particles are in their new columns, the y-cuts of each
 //            column from y histograms summed over that column's ranks only;
 //            the columns' cuts are then shared along the rows.
+// On small grids a balance of counts takes both passes before moving anything
+// (balance_grid): the rows' histograms of each new column come from the particles
+// that fall in it wherever they are, summed over all ranks, so one migration
+// follows instead of two, to the same grid.
 // Cut decisions are made on the host (balance.cpp) from sums that every rank of
 // a communicator holds identically, so every rank computes the same cuts.
 #pragma once
@@ -15,6 +19,7 @@
 #include <mpi.h>
 
 #include <chrono>
+#include <cstdint>
 #include <vector>
 
 #include "drift/balance.hpp"
@@ -60,6 +65,51 @@ class SliceGridBalancer {
     const std::vector<double> xcuts =
         search(s, 0, {d.lo_x, d.hi_x}, total, px, d.lo_x, d.hi_x, o, tol, sum_all, timers);
     return SliceGrid(px, old.py(), xcuts, old.ycuts());
+  }
+
+  /// Counts a level of balance_grid's y pass may take (px (py - 1) cells, summed over all
+  /// ranks) for it to be used: beyond them the two passes' y pass, whose counts stay in a
+  /// column ((py - 1) cells, summed over py ranks), costs less than the migration saved.
+  static constexpr std::int64_t kOneMigrationCounts = 8192;
+  /// Whether a balance of counts on grid `g` takes balance_grid (one migration) rather than
+  /// balance_columns, a migration and balance_rows (two): the same grid either way.
+  static bool one_migration(const SliceGrid& g, const BalanceOptions& o) {
+    return std::int64_t(g.px()) * (g.py() - 1) * o.cells <= kOneMigrationCounts;
+  }
+
+  /// Both passes with one migration after them, for particles that all count once: the
+  /// x-cuts as balance_columns, then the y-cuts of every new column from the y histograms
+  /// of the particles that fall in it wherever they are now, summed over all ranks (not
+  /// only the column's, which would need the particles in their columns first). The same
+  /// grid as balance_columns, a migration and balance_rows (collective).
+  SliceGrid balance_grid(const ParticleStore<Real, Backend>& s, const SliceGrid& old, const Box& d,
+                         const BalanceOptions& o, PhaseTimers& timers) {
+    const int px = old.px(), py = old.py();
+    if (py == 1) return balance_columns(s, old, d, o, 1, timers);
+    weight_ = 1;
+    const auto sum_all = [this](std::vector<std::uint64_t>& v) { sum_over_all(v); };
+    std::vector<std::uint64_t> total = {std::uint64_t(s.live())};
+    {
+      ScopedPhase t(timers, Phase::balance_reduce);
+      sum_all(total);
+    }
+    const double tol = tolerance_count(o, total[0], old.size());
+    const std::vector<double> xcuts =
+        px == 1 ? old.xcuts() : search(s, 0, {d.lo_x, d.hi_x}, total, px, d.lo_x, d.hi_x, o, tol, sum_all, timers);
+    // Each new column's particles: one cell over each column, [cut, next cut) as the
+    // owner's search places them (the last column holds the domain's edge).
+    std::vector<std::uint64_t> totals;
+    {
+      ScopedPhase t(timers, Phase::balance_histogram);
+      totals = count(s, 0, {d.lo_x, d.hi_x}, {0, px}, std::vector<double>(xcuts.begin(), xcuts.end() - 1),
+                     std::vector<double>(xcuts.begin() + 1, xcuts.end()), d.hi_x, 1, o.histogram);
+    }
+    {
+      ScopedPhase t(timers, Phase::balance_reduce);
+      sum_all(totals);
+    }
+    const std::vector<double> ycuts = search(s, 1, xcuts, totals, py, d.lo_y, d.hi_y, o, tol, sum_all, timers);
+    return SliceGrid(px, py, xcuts, ycuts);
   }
 
   /// New y-cuts inside every column giving each rank of the column an equal share; the

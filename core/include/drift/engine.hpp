@@ -93,6 +93,8 @@ class Engine {
   virtual std::int64_t global_count() const = 0;
   /// Slots in use on this rank (live particles plus holes not yet removed).
   virtual std::int64_t local_slots() const = 0;
+  /// Slots this rank's store has room for before it must grow.
+  virtual std::int64_t local_capacity() const = 0;
 
   /// This rank's live particles, in storage order.
   virtual ParticleData local_particles() const = 0;

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <string>
 
+#include <thrust/copy.h>
 #include <thrust/for_each.h>
 #include <thrust/gather.h>
 #include <thrust/iterator/counting_iterator.h>
@@ -189,6 +190,29 @@ struct ParticleStore {
     used_ = n;
   }
 
+  /// Room for at least `room` slots from now on, where the backend reports that much free
+  /// memory (a hint: nothing happens otherwise, and resize() grows the store as usual);
+  /// the slots in use are kept. Returns whether the store has that room.
+  bool reserve(std::size_t room) {
+    const std::size_t have = x.size();
+    if (room <= have) return true;
+    const std::size_t free = Backend::free_memory();
+    if (free != 0 && (room - have) * bytes_per_slot() > free) return false;
+    try {
+      grow(x, room);
+      grow(y, room);
+      grow(id, room);
+      grow(dest, room);
+      if (compensated) {
+        grow(cx, room);
+        grow(cy, room);
+      }
+    } catch (const std::exception&) {
+      return false;  // what did grow keeps its slots; resize() grows the rest when needed
+    }
+    return true;
+  }
+
   /// Removes every hole, keeping the order of the live particles (a stable partition).
   void remove_holes() {
     if (holes == 0) return;
@@ -260,11 +284,14 @@ struct ParticleStore {
   };
 
  private:
-  /// Exactly `room` elements (Thrust's own growth would double the allocation).
+  /// Exactly `room` elements (Thrust's own growth would double the allocation), of which
+  /// only the slots in use are copied: the rest of the old capacity holds nothing.
   template <class V>
-  static void grow(V& v, std::size_t room) {
-    v.reserve(room);
-    v.resize(room);
+  void grow(V& v, std::size_t room) const {
+    V t(room);
+    const std::size_t keep = std::min(used_, v.size());
+    if (keep) thrust::copy(Backend::policy(), v.begin(), v.begin() + std::ptrdiff_t(keep), t.begin());
+    v.swap(t);
   }
   std::size_t used_ = 0;
 

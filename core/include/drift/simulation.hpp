@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <numeric>
@@ -83,6 +84,7 @@ class Simulation final : public Engine {
   double time() const override { return scene_.t0 + double(step_) * scene_.dt; }
   std::int64_t local_count() const override { return store_.live(); }
   std::int64_t local_slots() const override { return std::int64_t(store_.slots()); }
+  std::int64_t local_capacity() const override { return std::int64_t(store_.x.size()); }
   std::int64_t global_count() const override {
     long long mine = store_.live(), all = 0;
     MPI_Allreduce(&mine, &all, 1, MPI_LONG_LONG, MPI_SUM, comm_);
@@ -198,10 +200,18 @@ class Simulation final : public Engine {
   }
 
   void rebalance() override {
-    if (scene_.balance.weight == BalanceWeight::time)
+    if (scene_.balance.weight == BalanceWeight::time) {
       balance_with(weight_of(measured_relative_cost()));
-    else
+      return;
+    }
+    if (!balancer_->one_migration(grid_, scene_.balance)) {
       balance_with(1);
+      return;
+    }
+    // Every particle counts once: both passes' cuts, then one migration.
+    adopt(balancer_->balance_grid(store_, grid_, scene_.domain(), scene_.balance, timers_));
+    work_seconds_ = 0;
+    work_particle_steps_ = 0;
   }
   void rebalance_weighted(double relative_cost) override { balance_with(weight_of(relative_cost)); }
   const std::vector<LoadRecord>& load_history() const override { return load_; }
@@ -237,7 +247,8 @@ class Simulation final : public Engine {
   }
 
   /// One balance: columns first, then the rows inside the columns once the particles are
-  /// in them; each of this rank's particles counts `weight` times.
+  /// in them; each of this rank's particles counts `weight` times (a weight of this rank's
+  /// own: where a particle is when the rows are cut decides what it counts).
   void balance_with(std::uint64_t weight) {
     adopt(balancer_->balance_columns(store_, grid_, scene_.domain(), scene_.balance, weight, timers_));
     adopt(balancer_->balance_rows(store_, grid_, scene_.domain(), scene_.balance, weight, timers_));
@@ -289,11 +300,22 @@ class Simulation final : public Engine {
                  rank_, store_.slots());
   }
 
+  /// A balancing run on several ranks gives each rank room for kBalanceRoom times `mean`
+  /// particles from the start, where the device has it: a balance then leaves each rank
+  /// near the mean, and its arrivals fit without growing the store (a device allocation,
+  /// about 1 ms a GB) while the exchange waits.
+  static constexpr double kBalanceRoom = 1.1;
+  void reserve_for_balances(std::size_t mean) {
+    if (scene_.balance.mode == BalanceMode::off || size_ == 1) return;
+    store_.reserve(std::size_t(std::ceil(kBalanceRoom * double(mean))));
+  }
+
   void initialise() {
     store_.compensated = scene_.compensation == Compensation::kahan;
     const std::uint64_t n = scene_.initial.count;
     const std::uint64_t first = n * std::uint64_t(rank_) / std::uint64_t(size_);
     const std::uint64_t last = n * std::uint64_t(rank_ + 1) / std::uint64_t(size_);
+    reserve_for_balances(std::size_t(n / std::uint64_t(size_)));
     store_.resize(std::size_t(last - first), rank_);
     thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
                      thrust::counting_iterator<std::size_t>(last - first),
@@ -322,6 +344,7 @@ class Simulation final : public Engine {
       grid_ = SliceGrid(r.px, r.py, r.xcuts, r.ycuts);
       upload_grid();
     }
+    reserve_for_balances(n);
     store_.resize(n, rank_);
     const auto upload = [&](auto& dst, const std::vector<double>& src) {
       std::vector<Real> v(src.begin(), src.end());
