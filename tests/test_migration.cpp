@@ -573,8 +573,8 @@ TEST(Migration, ArrivalsLeftToTheCallerAreWrittenByItsLaunch) {
   caller.begin(a, false, t);
   const Arrivals unwritten = caller.complete(a, t, false, true);
   ASSERT_GT(unwritten.count, 0u);
-  caller.begin(a, false, t);
   try {
+    caller.begin(a, false, t);
     caller.complete(a, t);
     ADD_FAILURE() << "an exchange after unwritten arrivals ran";
   } catch (const Error& e) {

@@ -1,5 +1,5 @@
 // The exchange's per-particle kernels, written once for both backends: finding the
-// leavers (IsLeaver), packing them into records (PackOne, PackSorted), writing the
+// leavers (IsLeaver, OwnerBins, IsOwner), packing them into records (PackOne, PackSorted), writing the
 // arrivals into their slots (UnpackOne) and where those slots are (Arrivals). Migrator
 // (migration.hpp) launches them.
 #pragma once
@@ -17,6 +17,24 @@ namespace detail {
 struct IsLeaver {
   int rank;
   DRIFT_INLINE bool operator()(int d) const { return d != rank && d != kHole; }
+};
+
+/// The leavers' owners as a histogram's bin map (Backend::histogram): a leaver counts in
+/// the bin of its owner (an owner outside [0, ranks) in none, so that the total tells).
+struct OwnerBins {
+  const int* dest;
+  int rank, ranks;
+  template <class Emit>
+  DRIFT_INLINE void operator()(std::size_t i, Emit&& emit) const {
+    const int d = dest[i];
+    if (d != rank && d >= 0 && d < ranks) emit(d);
+  }
+};
+
+/// Whether a slot's owner is `owner`.
+struct IsOwner {
+  int owner;
+  DRIFT_INLINE bool operator()(int d) const { return d == owner; }
 };
 
 /// Packs slot idx[k] into record k - first of `out` (the scan's way).

@@ -26,6 +26,7 @@
 #include <thrust/sort.h>
 #include <thrust/transform.h>
 
+#include "drift/balance.hpp"
 #include "drift/buffer_policy.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
@@ -157,6 +158,7 @@ class Migrator {
   /// the caller did not. Not with `compact` (its compaction follows the gather at once).
   void begin(ParticleStore<Real, Backend>& s, bool compact, PhaseTimers& timers, std::int64_t leavers = -1,
              LeaverKeys keys = LeaverKeys::other, bool defer = false) {
+    refuse_unwritten();
     rec_ = Record{s.compensated};
     {
       ScopedPhase t(timers, Phase::pack);
@@ -317,31 +319,9 @@ class Migrator {
       sorting_ = true;
     } else if (nl) {
       TraceSpan t("pack: scan, sort and gather the leavers");
-      {
-        TraceSpan r("pack: room for the leavers' slots", 4 * nl * sizeof(std::uint32_t));
-        for (auto* v : {&leaver_idx_, &leaver_dest_, &leaver_idx_alt_, &leaver_dest_alt_}) {
-          fit_scratch(*v, nl);
-          v->resize(nl);
-        }
-      }
-      {
-        TraceSpan f("pack: find the leavers");
-        thrust::copy_if(pol, thrust::counting_iterator<std::uint32_t>(0),
-                        thrust::counting_iterator<std::uint32_t>(std::uint32_t(n)), d, leaver_idx_.begin(),
-                        detail::IsLeaver{rank_});
-        thrust::gather(pol, leaver_idx_.begin(), leaver_idx_.end(), d, leaver_dest_.begin());
-      }
-      // Stable: the leavers are in storage order and keep it within a destination, so the
-      // runs are reproducible (and the order the collected keys give). Owners are below
-      // 2^owner_bits_: one radix pass for up to 256 ranks.
-      bool alt = false;
-      {
-        TraceSpan o("pack: sort the leavers by owner");
-        alt = Backend::sort_pairs(raw(leaver_dest_), raw(leaver_dest_alt_), raw(leaver_idx_), raw(leaver_idx_alt_),
-                                  nl, owner_bits_);
-      }
-      const std::uint32_t* idx = raw(alt ? leaver_idx_alt_ : leaver_idx_);
-      const std::uint32_t* owner = raw(alt ? leaver_dest_alt_ : leaver_dest_);
+      // The leavers by owner, and by slot within an owner: the runs are reproducible (and
+      // in the order the collected keys give).
+      const std::uint32_t* idx = owners_by_scans(s, nl) ? raw(leaver_idx_) : owners_by_sort(s, nl);
       holes_ = idx;  // the leavers' slots in the order they were packed, as PackSorted lists them
       late_gather_ = late && keys == LeaverKeys::other && node_ && node_->all_local() ? idx : nullptr;
       if (late_gather_) {
@@ -353,9 +333,6 @@ class Migrator {
       }
       thrust::fill(pol, thrust::make_permutation_iterator(d, idx), thrust::make_permutation_iterator(d, idx + nl),
                    kHole);
-      dev_offsets_.resize(size_ + 1);
-      thrust::lower_bound(pol, owner, owner + nl, thrust::counting_iterator<std::uint32_t>(0),
-                          thrust::counting_iterator<std::uint32_t>(std::uint32_t(size_) + 1), dev_offsets_.begin());
       Backend::pack_after_main();  // the offsets' copy below follows the scan on the pack stream
     } else {
       late_gather_ = nullptr;
@@ -383,6 +360,88 @@ class Migrator {
     }
     *nl_out = nl;
     return send;
+  }
+
+  /// Owners a scan's pack takes one pass over the store each for (owners_by_scans());
+  /// beyond them it sorts.
+  static constexpr int kOwnerScans = 4;
+
+  /// The scan's way with few owners: the leavers counted by owner (a histogram of the
+  /// store's owners), then one pass over the store per owner writing that owner's slots,
+  /// in slot order, where its run begins in leaver_idx_; the owners' offsets go to
+  /// dev_offsets_. The same list as owners_by_sort() with a quarter of its room and no
+  /// sort. Returns false, doing nothing more, when the leavers have more than
+  /// kOwnerScans owners.
+  bool owners_by_scans(const ParticleStore<Real, Backend>& s, std::size_t nl) {
+    const std::size_t n = s.slots();
+    std::vector<unsigned long long> per(static_cast<std::size_t>(size_));
+    {
+      TraceSpan c("pack: count the leavers by owner");
+      owner_counts_.resize(std::size_t(size_));
+      Backend::histogram(n, detail::OwnerBins{raw(s.dest), rank_, size_}, size_, HistogramMethod::privatized,
+                         raw(owner_counts_));
+      Backend::copy_to_host(per.data(), raw(owner_counts_), per.size() * sizeof(unsigned long long));
+    }
+    std::vector<int> offsets(static_cast<std::size_t>(size_) + 1, 0);
+    int owners = 0;
+    for (int r = 0; r < size_; ++r) {
+      owners += per[std::size_t(r)] != 0;
+      offsets[std::size_t(r) + 1] = offsets[std::size_t(r)] + int(per[std::size_t(r)]);
+    }
+    if (std::size_t(offsets.back()) != nl)
+      throw Error("internal: rank " + std::to_string(rank_) + " counted " + std::to_string(offsets.back()) +
+                      " leavers by owner, " + std::to_string(nl) + " in all",
+                  3);
+    if (owners > kOwnerScans) return false;
+    {
+      TraceSpan r("pack: room for the leavers' slots", nl * sizeof(std::uint32_t));
+      fit_scratch(leaver_idx_, nl);
+      leaver_idx_.resize(nl);
+    }
+    TraceSpan f("pack: find the leavers, owner by owner");
+    const auto pol = Backend::policy();
+    for (int r = 0; r < size_; ++r)
+      if (per[std::size_t(r)])
+        thrust::copy_if(pol, thrust::counting_iterator<std::uint32_t>(0),
+                        thrust::counting_iterator<std::uint32_t>(std::uint32_t(n)), s.dest.begin(),
+                        leaver_idx_.begin() + offsets[std::size_t(r)], detail::IsOwner{r});
+    dev_offsets_.resize(size_ + 1);
+    Backend::copy_to_device(raw(dev_offsets_), offsets.data(), offsets.size() * sizeof(int));
+    return true;
+  }
+
+  /// The scan's way with many owners: the leavers' slots and owners listed, then sorted
+  /// by owner (stable: the slots keep their order within an owner; owners are below
+  /// 2^owner_bits_, one radix pass for up to 256 ranks); the owners' offsets go to
+  /// dev_offsets_. Returns the sorted slots.
+  const std::uint32_t* owners_by_sort(const ParticleStore<Real, Backend>& s, std::size_t nl) {
+    const auto pol = Backend::policy();
+    const std::size_t n = s.slots();
+    {
+      TraceSpan r("pack: room for the leavers' slots", 4 * nl * sizeof(std::uint32_t));
+      for (auto* v : {&leaver_idx_, &leaver_dest_, &leaver_idx_alt_, &leaver_dest_alt_}) {
+        fit_scratch(*v, nl);
+        v->resize(nl);
+      }
+    }
+    {
+      TraceSpan f("pack: find the leavers");
+      thrust::copy_if(pol, thrust::counting_iterator<std::uint32_t>(0),
+                      thrust::counting_iterator<std::uint32_t>(std::uint32_t(n)), s.dest.begin(), leaver_idx_.begin(),
+                      detail::IsLeaver{rank_});
+      thrust::gather(pol, leaver_idx_.begin(), leaver_idx_.end(), s.dest.begin(), leaver_dest_.begin());
+    }
+    bool alt = false;
+    {
+      TraceSpan o("pack: sort the leavers by owner");
+      alt = Backend::sort_pairs(raw(leaver_dest_), raw(leaver_dest_alt_), raw(leaver_idx_), raw(leaver_idx_alt_), nl,
+                                owner_bits_);
+    }
+    const std::uint32_t* owner = raw(alt ? leaver_dest_alt_ : leaver_dest_);
+    dev_offsets_.resize(size_ + 1);
+    thrust::lower_bound(pol, owner, owner + nl, thrust::counting_iterator<std::uint32_t>(0),
+                        thrust::counting_iterator<std::uint32_t>(std::uint32_t(size_) + 1), dev_offsets_.begin());
+    return raw(alt ? leaver_idx_alt_ : leaver_idx_);
   }
 
   /// Packs the leavers of slots idx[first, last) into records [0, last - first) of `out`
@@ -580,14 +639,20 @@ class Migrator {
     unpacked();
   }
 
+  /// Stops an exchange that follows arrivals left to the caller and never written (their
+  /// slots hold anything): before it reads the store.
+  void refuse_unwritten() const {
+    if (left_to_caller_)
+      throw Error("internal: " + std::to_string(left_to_caller_) +
+                  " arrivals of the last exchange were left to the caller to write and never written");
+  }
+
   /// Waits for what the last exchange left running: its unpack, which reads recv_ (and
   /// follows the copies into it), and its node copies, which read the peers' buffers
   /// (NodePeers::finish(), before the counts, so that no peer reuses a buffer that is
   /// still read). Not for what was queued after them (an advance).
   void settle() {
-    if (left_to_caller_)
-      throw Error("internal: " + std::to_string(left_to_caller_) +
-                  " arrivals of the last exchange were left to the caller to write and never written");
+    refuse_unwritten();
     if (unpack_pending_) {
       TraceSpan t("unpack: wait for the last exchange's");
       unpacked_.wait();
@@ -602,6 +667,7 @@ class Migrator {
                sizeof(std::uint64_t) +
            (leaver_idx_.capacity() + leaver_dest_.capacity() + leaver_idx_alt_.capacity() +
             leaver_dest_alt_.capacity() + hole_list_.capacity() + dev_offsets_.capacity()) * sizeof(int) +
+           owner_counts_.capacity() * sizeof(unsigned long long) +
            (send_.capacity() + recv_.capacity()) * sizeof(Word) + send_host_.bytes() +
            recv_host_buffer_.bytes() + (node_ ? node_->buffer_bytes() : 0);
   }
@@ -662,6 +728,7 @@ class Migrator {
   buf<std::uint32_t> hole_list_;  ///< the collected way's list of the holes its leavers left
   const std::uint32_t* holes_ = nullptr;  ///< this exchange's holes, in packing order (either way's list)
   buf<int> dev_offsets_;
+  buf<unsigned long long> owner_counts_;  ///< the scan's leavers by owner (owners_by_scans())
   buf<Word> send_, recv_;  ///< records of rec_.words() words
   typename Backend::HostBuffer send_host_, recv_host_buffer_;
   Word* recv_host_ = nullptr;  ///< this exchange's staged arrivals (null: none, or MPI takes device memory)
