@@ -25,7 +25,7 @@ mps_start || exit 1
 BAL=(data/scenes/vortex.toml --backend cuda --set particles.count=100000000 --set particles.mean=[0.3,0.7]
      --set particles.sigma=0.08 --set time.steps=3 --set balance.mode=every --set migration.node_copy=on
      --set output.progress_seconds=0)
-for round in 1 2 3; do
+for round in 1 2; do
   for side in B M P Q; do
     bin=build-base/bin; [ $side = M ] && bin=build-m1/bin; [ $side = P ] && bin=build-p/bin; [ $side = Q ] && bin=build-q/bin
     rm -rf /tmp/bal
@@ -35,7 +35,7 @@ for round in 1 2 3; do
   done
   echo "t=$(el)"; pack
 done
-SAME=(data/scenes/vortex.toml --backend cuda --set particles.count=1000000 --set time.steps=200 --set balance.mode=every --set balance.every=50 --set output.progress_seconds=0)
+SAME=(data/scenes/vortex.toml --backend cuda --set particles.count=1000000 --set time.steps=200 --set balance.mode=every --set balance.every=50 --set output.final_csv=final.csv --set output.progress_seconds=0)
 for side in B Q; do
   bin=build-base/bin; [ $side = Q ] && bin=build-q/bin
   rm -rf /tmp/same-$side; timeout 60 mpirun --bind-to none -np 4 $bin/drift run "${SAME[@]}" --out /tmp/same-$side > /tmp/same.log 2>&1 || { echo "same $side FAILED"; tail -3 /tmp/same.log; }
@@ -50,7 +50,7 @@ for scene in uniform vortex; do for o in slots cells; do
   timeout 90 mpirun --bind-to none -np 4 build-q/bin/drift run data/scenes/$scene.toml "${C[@]}" "${extra[@]}" --set memory.order=$o --out /tmp/r > /tmp/r.log 2>&1 || { echo "$scene $o FAILED"; tail -3 /tmp/r.log; continue; }
   printf '{"label":"%s","summary":%s}\n' "$scene-$o" "$(tr -d '\n' < /tmp/r/summary.json)" >> $R/orders.jsonl
   echo "$scene $o: $(grep -o '"particle_steps_per_second": [0-9.e+]*' /tmp/r/summary.json)"
-  [ $(el) -gt 520 ] && break 2
+  [ $(el) -gt 420 ] && break 2
 done; pack; done
 mps_stop
 echo "t=$(el) all done"; pack
