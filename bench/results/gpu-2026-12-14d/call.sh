@@ -15,11 +15,6 @@ for t in base m1 p q; do tar -xJf .carry/gpu-$t.tar.xz; done
 export LD_LIBRARY_PATH=$PWD/build-q/lib OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 for b in build-base build-m1 build-p build-q; do s=$(sed -n 's/^CMAKE_HOME_DIRECTORY:INTERNAL=//p' $b/CMakeCache.txt); [ -e "$s" ] || { mkdir -p "$(dirname "$s")"; ln -s "$PWD" "$s"; }; done
 nvidia-smi --query-gpu=name,memory.total,driver_version,clocks.max.sm --format=csv,noheader | tee $R/device.txt
-for t in test_node_copies:2 test_node_copies:4 test_migration:2 test_migration:4 test_balance:4; do
-  n=${t%%:*}; np=${t##*:}
-  timeout 100 mpirun --bind-to none -np $np build-q/bin/$n > $R/$n-np$np.log 2>&1; echo "$n np=$np rc=$? $(grep -c 'OK \]' $R/$n-np$np.log) ok"
-done
-echo "t=$(el) tests done"; pack
 . bench/mps.sh
 mps_start || exit 1
 BAL=(data/scenes/vortex.toml --backend cuda --set particles.count=100000000 --set particles.mean=[0.3,0.7]
@@ -43,6 +38,11 @@ for side in B Q; do
 done
 { cmp /tmp/same-B/final.csv /tmp/same-Q/final.csv && echo "B and Q: final.csv the same bytes"; } | tee $R/same.txt
 echo "t=$(el) same done"; pack
+for t in test_node_copies:2 test_node_copies:4 test_migration:2 test_migration:4 test_balance:4; do
+  n=${t%%:*}; np=${t##*:}
+  timeout 100 mpirun --bind-to none -np $np build-q/bin/$n > $R/$n-np$np.log 2>&1; echo "$n np=$np rc=$? $(grep -c 'OK \]' $R/$n-np$np.log) ok"
+done
+echo "t=$(el) tests done"; pack
 C=(--backend cuda --set memory.defrag=auto --set output.progress_seconds=0 --set particles.count=100000000 --set time.steps=300)
 for scene in uniform vortex; do for o in slots cells; do
   extra=(--set time.dt=0.0025); [ $scene = vortex ] && extra=(--set balance.mode=every --set balance.every=100)
@@ -50,7 +50,7 @@ for scene in uniform vortex; do for o in slots cells; do
   timeout 90 mpirun --bind-to none -np 4 build-q/bin/drift run data/scenes/$scene.toml "${C[@]}" "${extra[@]}" --set memory.order=$o --out /tmp/r > /tmp/r.log 2>&1 || { echo "$scene $o FAILED"; tail -3 /tmp/r.log; continue; }
   printf '{"label":"%s","summary":%s}\n' "$scene-$o" "$(tr -d '\n' < /tmp/r/summary.json)" >> $R/orders.jsonl
   echo "$scene $o: $(grep -o '"particle_steps_per_second": [0-9.e+]*' /tmp/r/summary.json)"
-  [ $(el) -gt 300 ] && break 2
+  [ $(el) -gt 330 ] && break 2
 done; pack; done
 mps_stop
 echo "t=$(el) all done"; pack
