@@ -50,7 +50,7 @@ for scene in uniform vortex; do for o in slots cells; do
   timeout 90 mpirun --bind-to none -np 4 build-q/bin/drift run data/scenes/$scene.toml "${C[@]}" "${extra[@]}" --set memory.order=$o --out /tmp/r > /tmp/r.log 2>&1 || { echo "$scene $o FAILED"; tail -3 /tmp/r.log; continue; }
   printf '{"label":"%s","summary":%s}\n' "$scene-$o" "$(tr -d '\n' < /tmp/r/summary.json)" >> $R/orders.jsonl
   echo "$scene $o: $(grep -o '"particle_steps_per_second": [0-9.e+]*' /tmp/r/summary.json)"
-  [ $(el) -gt 330 ] && break 2
+  [ $(el) -gt 240 ] && break 2
 done; pack; done
 mps_stop
 echo "t=$(el) all done"; pack
