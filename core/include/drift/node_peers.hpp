@@ -18,11 +18,11 @@
 // restart's) that does not fit its buffer therefore replaces none that is large enough
 // to serve as a window: its sends are packed into a staging buffer of this rank's own,
 // and after the counts they go through the larger of the rank's two send buffers in
-// rounds (rounds()), half the buffer a round: while the receivers copy their parts of
-// round r out of one half, the sender copies round r + 1 into the other, and a node
-// barrier ends each round. After the counts of exchange k neither buffer is read any
-// more, so either may be the window; the last round ends with a barrier after the
-// receivers' copies, so that the next exchange may pack into it again. A caller that has not packed yet (begin()'s `gather`) writes each
+// rounds (rounds()): the sender copies the next window of its sends in, the receivers
+// copy their parts out, with a node barrier between the two. After the counts of
+// exchange k neither buffer is read any more, so either may be the window; the last
+// round ends with a barrier after the receivers' copies, so that the next exchange may
+// pack into it again. A caller that has not packed yet (begin()'s `gather`) writes each
 // window itself in its round instead: no staging buffer, and the counts go out before the
 // packing.
 //
@@ -221,10 +221,8 @@ class NodePeers {
     staged_ = false;
     if (gather_ || (exact && n > slot_[s].size())) {
       const int larger = slot_[1 - s].size() > slot_[s].size() ? 1 - s : s;
-      // A window holds two halves (rounds()): at least two records.
-      const std::size_t want = std::max(std::min(n, windowed(window_)), 2 * align_);
-      if (windowed(slot_[larger].size()) < want)
-        replace(s, want);
+      if (windowed(slot_[larger].size()) < std::min(n, windowed(window_)))
+        replace(s, std::max(std::min(n, windowed(window_)), align_));
       else
         use_ = larger;
       if (gather_) {
@@ -250,7 +248,7 @@ class NodePeers {
   /// they are in this exchange's send buffer, else (rounds << 1 | the window's slot).
   int window_info() const {
     if (!staged_) return 0;
-    const std::size_t w = half(slot_[use_].size());
+    const std::size_t w = windowed(slot_[use_].size());
     return int(((n_ + w - 1) / w) << 1) | use_;
   }
   /// The rounds an exchange whose ranks told `info` (window_info()) takes.
@@ -309,8 +307,8 @@ class NodePeers {
     if (info) {
       const int w = info & 1;
       const Map& m = mapped(p, w);  // mapped now: nothing of the rounds waits for it
-      windowed_.push_back(
-          {&m, half(std::size_t(published_[std::size_t(p)][std::size_t(w)].bytes / sizeof(T))), offset, count, dst, at});
+      windowed_.push_back({&m, windowed(std::size_t(published_[std::size_t(p)][std::size_t(w)].bytes / sizeof(T))),
+                           offset, count, dst, at});
       return;
     }
     PM::copy_async(dst + at, mapped(p, int(exchange_ % 2)), offset * sizeof(T), count * sizeof(T));
@@ -319,13 +317,11 @@ class NodePeers {
 
   /// Collective over the node, after copy_from() of every run, with the same `total` on
   /// every rank (the most rounds any rank's window_info() asked for): the sends of the
-  /// ranks that staged them, half a window a round (see the top of this file). Round r
-  /// goes through half r % 2 of each sender's window, so the senders fill round r + 1
-  /// while the receivers read round r, with one node barrier between rounds. With
-  /// begin()'s `gather`, `gather(window, first, count)` writes elements [first, first +
-  /// count) of this rank's sends (whole records) into the window and returns once they
-  /// are there; otherwise they are copied from the staging buffer. The parts of the runs
-  /// copy_from() queued for dst + at with at at `direct_from` or beyond are not copied:
+  /// ranks that staged them, window by window (see the top of this file). With begin()'s
+  /// `gather`, `gather(window, first, count)` writes elements [first, first + count) of
+  /// this rank's sends (whole records) into the window and returns once they are there;
+  /// otherwise they are copied from the staging buffer. The parts of the runs copy_from()
+  /// queued for dst + at with at at `direct_from` or beyond are not copied:
   /// `unpack(src, at, count)` takes each straight from the window (src: where kernels
   /// read it) and returns once it is done with it. Returns when every rank is done with
   /// its parts of every window: nothing is left pending.
@@ -333,31 +329,28 @@ class NodePeers {
   void rounds(int total, Gather&& gather, std::size_t direct_from, Unpack&& unpack) {
     if (total <= 0) return;
     TraceSpan t("node copies: rounds through the windows", n_ * sizeof(T));
-    const std::size_t own = staged_ ? half(slot_[use_].size()) : 0;
-    const auto fill = [&](int r) {
-      const std::size_t at = std::size_t(r) * own;
-      if (!staged_ || at >= n_) return;
-      T* into = raw(slot_[use_]) + std::size_t(r % 2) * own;
-      const std::size_t count = std::min(own, n_ - at);
-      if (gather_) {
-        TraceSpan g("node copies: gather a window", count * sizeof(T));
-        gather(into, at, count);
-      } else {
-        Backend::copy_beside(into, raw(stage_) + at, count * sizeof(T));
-        Backend::wait_beside();
-      }
-    };
-    fill(0);
-    MPI_Barrier(node_);  // the first round's halves are filled
+    const std::size_t own = staged_ ? windowed(slot_[use_].size()) : 0;
     for (int r = 0; r < total; ++r) {
-      // The other half was read in round r - 1 by every rank (the barrier below).
-      if (r + 1 < total) fill(r + 1);
+      const std::size_t at = std::size_t(r) * own;
+      if (r > 0) {
+        PM::wait();
+        MPI_Barrier(node_);  // nobody reads the last round's windows any more
+      }
+      if (staged_ && at < n_) {
+        if (gather_) {
+          TraceSpan g("node copies: gather a window", std::min(own, n_ - at) * sizeof(T));
+          gather(raw(slot_[use_]), at, std::min(own, n_ - at));
+        } else {
+          Backend::copy_beside(raw(slot_[use_]), raw(stage_) + at, std::min(own, n_ - at) * sizeof(T));
+          Backend::wait_beside();
+        }
+      }
+      MPI_Barrier(node_);  // this round's windows are filled
       for (const Windowed& c : windowed_) {
         const std::size_t lo = std::max(c.offset, std::size_t(r) * c.window);
         const std::size_t hi = std::min(c.offset + c.count, std::size_t(r + 1) * c.window);
         if (lo >= hi) continue;
-        const std::size_t at = c.at + (lo - c.offset);
-        const std::size_t from = (std::size_t(r % 2) * c.window + lo - std::size_t(r) * c.window) * sizeof(T);
+        const std::size_t at = c.at + (lo - c.offset), from = (lo - std::size_t(r) * c.window) * sizeof(T);
         const std::size_t copied = at >= direct_from ? 0 : std::min(hi - lo, direct_from - at);
         if (copied) PM::copy_async(c.dst + at, *c.map, from, copied * sizeof(T));
         if (copied < hi - lo) {
@@ -365,11 +358,9 @@ class NodePeers {
           unpack(static_cast<const T*>(PM::view(*c.map, from + copied * sizeof(T), bytes, view_)), at + copied, n);
         }
       }
-      PM::wait();
-      // Round r is read and round r + 1 filled on every rank; after the last, the windows
-      // may be packed into again.
-      MPI_Barrier(node_);
     }
+    PM::wait();
+    MPI_Barrier(node_);  // the windows may be packed into again
     windowed_.clear();
     pending_ = false;
   }
@@ -399,9 +390,6 @@ class NodePeers {
 
   /// The elements of a window of a buffer of `n`: whole records.
   std::size_t windowed(std::size_t n) const { return n / align_ * align_; }
-  /// The elements a round carries through a window of a buffer of `n`: half of its
-  /// records (rounds() fills one half while the other is read).
-  std::size_t half(std::size_t n) const { return windowed(windowed(n) / 2); }
 
   /// Replaces this rank's send buffer in `slot` by a new one of `room` elements, exported.
   void replace(int slot, std::size_t room) {
