@@ -52,19 +52,8 @@ class SliceGridBalancer {
   /// Each of this rank's particles counts `weight` times (1 everywhere: particle counts).
   SliceGrid balance_columns(const ParticleStore<Real, Backend>& s, const SliceGrid& old, const Box& d,
                             const BalanceOptions& o, std::uint64_t weight, PhaseTimers& timers) {
-    const int px = old.px();
-    if (px == 1) return old;
-    const auto sum_all = [this](std::vector<std::uint64_t>& v) { sum_over_all(v); };
-    std::vector<std::uint64_t> total = {std::uint64_t(s.live()) * weight};
-    {
-      ScopedPhase t(timers, Phase::balance_reduce);
-      sum_all(total);
-    }
-    const double tol = tolerance_count(o, total[0], old.size());
-    weight_ = weight;
-    const std::vector<double> xcuts =
-        search(s, 0, {d.lo_x, d.hi_x}, total, px, d.lo_x, d.hi_x, o, tol, sum_all, timers);
-    return SliceGrid(px, old.py(), xcuts, old.ycuts());
+    if (old.px() == 1) return old;
+    return SliceGrid(old.px(), old.py(), x_pass(s, old, d, o, weight, timers).xcuts, old.ycuts());
   }
 
   /// Counts a level of balance_grid's y pass may take (px (py - 1) cells, summed over all
@@ -86,16 +75,9 @@ class SliceGridBalancer {
                          const BalanceOptions& o, PhaseTimers& timers) {
     const int px = old.px(), py = old.py();
     if (py == 1) return balance_columns(s, old, d, o, 1, timers);
-    weight_ = 1;
+    const XPass x = x_pass(s, old, d, o, 1, timers);
+    const std::vector<double>& xcuts = x.xcuts;
     const auto sum_all = [this](std::vector<std::uint64_t>& v) { sum_over_all(v); };
-    std::vector<std::uint64_t> total = {std::uint64_t(s.live())};
-    {
-      ScopedPhase t(timers, Phase::balance_reduce);
-      sum_all(total);
-    }
-    const double tol = tolerance_count(o, total[0], old.size());
-    const std::vector<double> xcuts =
-        px == 1 ? old.xcuts() : search(s, 0, {d.lo_x, d.hi_x}, total, px, d.lo_x, d.hi_x, o, tol, sum_all, timers);
     // Each new column's particles: one cell over each column, [cut, next cut) as the
     // owner's search places them (the last column holds the domain's edge).
     std::vector<std::uint64_t> totals;
@@ -108,7 +90,7 @@ class SliceGridBalancer {
       ScopedPhase t(timers, Phase::balance_reduce);
       sum_all(totals);
     }
-    const std::vector<double> ycuts = search(s, 1, xcuts, totals, py, d.lo_y, d.hi_y, o, tol, sum_all, timers);
+    const std::vector<double> ycuts = search(s, 1, xcuts, totals, py, d.lo_y, d.hi_y, o, x.tol, sum_all, timers);
     return SliceGrid(px, py, xcuts, ycuts);
   }
 
@@ -144,6 +126,27 @@ class SliceGridBalancer {
  private:
   template <class T>
   using vec = typename Backend::template vector<T>;
+
+  /// The x pass: the cuts giving every column N/px particles (old's cuts for one column)
+  /// and the count tolerance both passes use. Each of this rank's particles counts `weight`
+  /// times (collective).
+  struct XPass {
+    std::vector<double> xcuts;
+    double tol;
+  };
+  XPass x_pass(const ParticleStore<Real, Backend>& s, const SliceGrid& old, const Box& d, const BalanceOptions& o,
+               std::uint64_t weight, PhaseTimers& timers) {
+    const auto sum_all = [this](std::vector<std::uint64_t>& v) { sum_over_all(v); };
+    std::vector<std::uint64_t> total = {std::uint64_t(s.live()) * weight};
+    {
+      ScopedPhase t(timers, Phase::balance_reduce);
+      sum_all(total);
+    }
+    const double tol = tolerance_count(o, total[0], old.size());
+    weight_ = weight;
+    if (old.px() == 1) return {old.xcuts(), tol};
+    return {search(s, 0, {d.lo_x, d.hi_x}, total, old.px(), d.lo_x, d.hi_x, o, tol, sum_all, timers), tol};
+  }
 
   static double tolerance_count(const BalanceOptions& o, std::uint64_t global_n, int ranks) {
     return std::max(o.tolerance * double(global_n) / ranks, 0.5);

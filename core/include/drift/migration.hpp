@@ -15,7 +15,6 @@
 #include <memory>
 #include <vector>
 
-#include <thrust/binary_search.h>
 #include <thrust/copy.h>
 #include <thrust/count.h>
 #include <thrust/fill.h>
@@ -321,7 +320,10 @@ class Migrator {
       TraceSpan t("pack: scan, sort and gather the leavers");
       // The leavers by owner, and by slot within an owner: the runs are reproducible (and
       // in the order the collected keys give).
-      const std::uint32_t* idx = owners_by_scans(s, nl) ? raw(leaver_idx_) : owners_by_sort(s, nl);
+      const std::vector<int> offsets = owner_offsets(s, nl);
+      int owners = 0;
+      for (int r = 0; r < size_; ++r) owners += offsets[std::size_t(r) + 1] > offsets[std::size_t(r)];
+      const std::uint32_t* idx = owners <= kOwnerScans ? owners_by_scans(s, offsets) : owners_by_sort(s, nl);
       holes_ = idx;  // the leavers' slots in the order they were packed, as PackSorted lists them
       late_gather_ = late && keys == LeaverKeys::other && node_ && node_->all_local() ? idx : nullptr;
       if (late_gather_) {
@@ -363,57 +365,53 @@ class Migrator {
   }
 
   /// Owners a scan's pack takes one pass over the store each for (owners_by_scans());
-  /// beyond them it sorts.
+  /// beyond them it sorts (owners_by_sort()).
   static constexpr int kOwnerScans = 4;
 
-  /// The scan's way with few owners: the leavers counted by owner (a histogram of the
-  /// store's owners), then one pass over the store per owner writing that owner's slots,
-  /// in slot order, where its run begins in leaver_idx_; the owners' offsets go to
-  /// dev_offsets_. The same list as owners_by_sort() with a quarter of its room and no
-  /// sort. Returns false, doing nothing more, when the leavers have more than
-  /// kOwnerScans owners.
-  bool owners_by_scans(const ParticleStore<Real, Backend>& s, std::size_t nl) {
-    const std::size_t n = s.slots();
+  /// The scan's way, first: the leavers counted by owner (a histogram of the store's
+  /// owners) as the offsets of the owners' runs, ranks + 1 of them, on the host and in
+  /// dev_offsets_.
+  std::vector<int> owner_offsets(const ParticleStore<Real, Backend>& s, std::size_t nl) {
+    TraceSpan c("pack: count the leavers by owner");
     std::vector<unsigned long long> per(static_cast<std::size_t>(size_));
-    {
-      TraceSpan c("pack: count the leavers by owner");
-      owner_counts_.resize(std::size_t(size_));
-      Backend::histogram(n, detail::OwnerBins{raw(s.dest), rank_, size_}, size_, HistogramMethod::privatized,
-                         raw(owner_counts_));
-      Backend::copy_to_host(per.data(), raw(owner_counts_), per.size() * sizeof(unsigned long long));
-    }
+    owner_counts_.resize(std::size_t(size_));
+    Backend::histogram(s.slots(), detail::OwnerBins{raw(s.dest), rank_, size_}, size_, HistogramMethod::privatized,
+                       raw(owner_counts_));
+    Backend::copy_to_host(per.data(), raw(owner_counts_), per.size() * sizeof(unsigned long long));
     std::vector<int> offsets(static_cast<std::size_t>(size_) + 1, 0);
-    int owners = 0;
-    for (int r = 0; r < size_; ++r) {
-      owners += per[std::size_t(r)] != 0;
-      offsets[std::size_t(r) + 1] = offsets[std::size_t(r)] + int(per[std::size_t(r)]);
-    }
+    for (int r = 0; r < size_; ++r) offsets[std::size_t(r) + 1] = offsets[std::size_t(r)] + int(per[std::size_t(r)]);
     if (std::size_t(offsets.back()) != nl)
       throw Error("internal: rank " + std::to_string(rank_) + " counted " + std::to_string(offsets.back()) +
                       " leavers by owner, " + std::to_string(nl) + " in all",
                   3);
-    if (owners > kOwnerScans) return false;
+    dev_offsets_.resize(size_ + 1);
+    Backend::copy_to_device(raw(dev_offsets_), offsets.data(), offsets.size() * sizeof(int));
+    return offsets;
+  }
+
+  /// The scan's way with few owners: one pass over the store per owner writes that
+  /// owner's slots, in slot order, where its run begins in leaver_idx_. The same list as
+  /// owners_by_sort() with a quarter of its room and no sort. Returns it.
+  const std::uint32_t* owners_by_scans(const ParticleStore<Real, Backend>& s, const std::vector<int>& offsets) {
+    const std::size_t nl = std::size_t(offsets.back());
     {
       TraceSpan r("pack: room for the leavers' slots", nl * sizeof(std::uint32_t));
       fit_scratch(leaver_idx_, nl);
       leaver_idx_.resize(nl);
     }
     TraceSpan f("pack: find the leavers, owner by owner");
-    const auto pol = Backend::policy();
+    const std::uint32_t n = std::uint32_t(s.slots());
     for (int r = 0; r < size_; ++r)
-      if (per[std::size_t(r)])
-        thrust::copy_if(pol, thrust::counting_iterator<std::uint32_t>(0),
-                        thrust::counting_iterator<std::uint32_t>(std::uint32_t(n)), s.dest.begin(),
+      if (offsets[std::size_t(r) + 1] > offsets[std::size_t(r)])
+        thrust::copy_if(Backend::policy(), thrust::counting_iterator<std::uint32_t>(0),
+                        thrust::counting_iterator<std::uint32_t>(n), s.dest.begin(),
                         leaver_idx_.begin() + offsets[std::size_t(r)], detail::IsOwner{r});
-    dev_offsets_.resize(size_ + 1);
-    Backend::copy_to_device(raw(dev_offsets_), offsets.data(), offsets.size() * sizeof(int));
-    return true;
+    return raw(leaver_idx_);
   }
 
   /// The scan's way with many owners: the leavers' slots and owners listed, then sorted
   /// by owner (stable: the slots keep their order within an owner; owners are below
-  /// 2^owner_bits_, one radix pass for up to 256 ranks); the owners' offsets go to
-  /// dev_offsets_. Returns the sorted slots.
+  /// 2^owner_bits_, one radix pass for up to 256 ranks). Returns the sorted slots.
   const std::uint32_t* owners_by_sort(const ParticleStore<Real, Backend>& s, std::size_t nl) {
     const auto pol = Backend::policy();
     const std::size_t n = s.slots();
@@ -431,16 +429,9 @@ class Migrator {
                       detail::IsLeaver{rank_});
       thrust::gather(pol, leaver_idx_.begin(), leaver_idx_.end(), s.dest.begin(), leaver_dest_.begin());
     }
-    bool alt = false;
-    {
-      TraceSpan o("pack: sort the leavers by owner");
-      alt = Backend::sort_pairs(raw(leaver_dest_), raw(leaver_dest_alt_), raw(leaver_idx_), raw(leaver_idx_alt_), nl,
-                                owner_bits_);
-    }
-    const std::uint32_t* owner = raw(alt ? leaver_dest_alt_ : leaver_dest_);
-    dev_offsets_.resize(size_ + 1);
-    thrust::lower_bound(pol, owner, owner + nl, thrust::counting_iterator<std::uint32_t>(0),
-                        thrust::counting_iterator<std::uint32_t>(std::uint32_t(size_) + 1), dev_offsets_.begin());
+    TraceSpan o("pack: sort the leavers by owner");
+    const bool alt = Backend::sort_pairs(raw(leaver_dest_), raw(leaver_dest_alt_), raw(leaver_idx_),
+                                         raw(leaver_idx_alt_), nl, owner_bits_);
     return raw(alt ? leaver_idx_alt_ : leaver_idx_);
   }
 

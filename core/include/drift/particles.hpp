@@ -164,7 +164,7 @@ struct ParticleStore {
   /// device; a failed allocation becomes a drift::Error naming the rank and the sizes
   /// instead of an abort.
   void resize(std::size_t n, int rank) {
-    const std::size_t have = x.size();
+    const std::size_t have = capacity();
     std::size_t room = have;
     if (n > have) {  // asking the device costs a driver call: only when growing
       room = std::max(n, have + have / 2);
@@ -174,41 +174,31 @@ struct ParticleStore {
       if (free != 0 && (room - have) * bytes_per_slot() > free) room = n;
     }
     try {
-      if (room > have) {
-        grow(x, room);
-        grow(y, room);
-        grow(id, room);
-        grow(dest, room);
-      }
-      if (compensated && cx.size() < room) {
-        grow(cx, room);
-        grow(cy, room);
-      }
+      grow_to(room);
     } catch (const std::exception& e) {
       fail(n, rank, e.what());
     }
     used_ = n;
   }
 
+  /// Slots every array has room for (x.size() where none failed to grow).
+  std::size_t capacity() const {
+    std::size_t c = std::min({x.size(), y.size(), id.size(), dest.size()});
+    return compensated ? std::min({c, cx.size(), cy.size()}) : c;
+  }
+
   /// Room for at least `room` slots from now on, where the backend reports that much free
   /// memory (a hint: nothing happens otherwise, and resize() grows the store as usual);
   /// the slots in use are kept. Returns whether the store has that room.
   bool reserve(std::size_t room) {
-    const std::size_t have = x.size();
+    const std::size_t have = capacity();
     if (room <= have) return true;
     const std::size_t free = Backend::free_memory();
     if (free != 0 && (room - have) * bytes_per_slot() > free) return false;
     try {
-      grow(x, room);
-      grow(y, room);
-      grow(id, room);
-      grow(dest, room);
-      if (compensated) {
-        grow(cx, room);
-        grow(cy, room);
-      }
+      grow_to(room);
     } catch (const std::exception&) {
-      return false;  // what did grow keeps its slots; resize() grows the rest when needed
+      return false;  // the arrays that grew keep their room; capacity() is the least of them
     }
     return true;
   }
@@ -284,6 +274,20 @@ struct ParticleStore {
   };
 
  private:
+  /// Every array (cx and cy with compensation) at least `room` long.
+  void grow_to(std::size_t room) {
+    const auto each = [&](auto& v) {
+      if (v.size() < room) grow(v, room);
+    };
+    each(x);
+    each(y);
+    each(id);
+    each(dest);
+    if (compensated) {
+      each(cx);
+      each(cy);
+    }
+  }
   /// Exactly `room` elements (Thrust's own growth would double the allocation), of which
   /// only the slots in use are copied: the rest of the old capacity holds nothing.
   template <class V>

@@ -84,7 +84,7 @@ class Simulation final : public Engine {
   double time() const override { return scene_.t0 + double(step_) * scene_.dt; }
   std::int64_t local_count() const override { return store_.live(); }
   std::int64_t local_slots() const override { return std::int64_t(store_.slots()); }
-  std::int64_t local_capacity() const override { return std::int64_t(store_.x.size()); }
+  std::int64_t local_capacity() const override { return std::int64_t(store_.capacity()); }
   std::int64_t global_count() const override {
     long long mine = store_.live(), all = 0;
     MPI_Allreduce(&mine, &all, 1, MPI_LONG_LONG, MPI_SUM, comm_);
