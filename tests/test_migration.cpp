@@ -294,6 +294,29 @@ TEST(Migration, CellOrderWithoutScratchOnlyRemovesHoles) {
   EXPECT_GT(moved, 0);
 }
 
+// A scan's pack counts the leavers by owner and checks the count against the leavers it
+// was told of: an owner that is no rank (a corrupt store) stops the exchange with an
+// internal error before anything is sent (every rank has one, so every rank stops).
+TEST(Migration, LeaversOfNoRankAreRefused) {
+  const int rank = world_rank(), size = world_size();
+  ParticleStore<double, OmpBackend> a;
+  fill_store(a, 2000, rank, size);
+  a.dest[7] = size + 5;
+  const std::int64_t counted = std::int64_t(std::count_if(a.dest.begin(), a.dest.begin() + std::ptrdiff_t(a.slots()),
+                                                          [&](int d) { return d != rank && d != kHole; }));
+  PhaseTimers t;
+  Migrator<double, OmpBackend> m(MPI_COMM_WORLD, false);
+  try {
+    m.exchange(a, false, t);
+    ADD_FAILURE() << "an exchange with a leaver of no rank ran";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), "internal: rank " + std::to_string(rank) + " counted " +
+                                         std::to_string(counted - 1) + " leavers by owner, " +
+                                         std::to_string(counted) + " in all");
+    EXPECT_EQ(e.exit_code(), 3);
+  }
+}
+
 // reserve() gives the store room without changing its slots, and not where the device
 // reports too little memory; growing keeps the slots in use, with and without compensation.
 TEST(Migration, StoreRoomKeepsTheSlotsInUse) {
