@@ -256,6 +256,26 @@ TEST(Migration, CellOrderSortsTheSlotsAndKeepsTheRun) {
   expect_owned(*cells);
 }
 
+// memory.order's default, "auto": the cells' order where particles can leave (several
+// ranks), the slots' order on one rank, where nothing leaves and the sort buys nothing.
+TEST(Migration, DefaultOrderIsCellsOnSeveralRanksOnly) {
+  int ranks = 0;
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  const Scene s = scene(kCrossing, {"particles.count=20000"});
+  EXPECT_EQ(s.order, MemoryOrder::auto_);
+  EXPECT_EQ(resolve_order(s.order, 1), MemoryOrder::slots);
+  EXPECT_EQ(resolve_order(s.order, 2), MemoryOrder::cells);
+  EXPECT_EQ(resolve_order(MemoryOrder::slots, 4), MemoryOrder::slots);
+  EXPECT_EQ(resolve_order(MemoryOrder::cells, 1), MemoryOrder::cells);
+  auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+  long long bad = out_of_cell_order(*e), all = 0;
+  MPI_Allreduce(&bad, &all, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  if (ranks > 1)
+    EXPECT_EQ(all, 0);
+  else
+    EXPECT_GT(all, 0);  // by id, as the particles were made
+}
+
 /// The OpenMP backend, reporting `free` bytes of free memory (0: unknown).
 struct ShortOfMemory : OmpBackend {
   static inline std::size_t free = 0;

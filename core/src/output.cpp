@@ -170,7 +170,9 @@ std::string summary_json(const Engine& e, double wall, double setup, std::int64_
                     {"max_over_mean_average", h.empty() ? 1.0 : sum / double(h.size())}};
   }
   const auto& r = e.resort();
-  j["defrag"] = {{"mode", to_string(s.defrag)},     {"resorts_rank0", r.sorts()},
+  j["defrag"] = {{"mode", to_string(s.defrag)},
+                 {"order", to_string(resolve_order(s.order, e.nranks()))},
+                 {"resorts_rank0", r.sorts()},
                  {"resorts_all_ranks", sorts_sum},  {"interval_rank0", r.interval()},
                  {"fit_A_seconds", r.last_fit().A}, {"fit_B_seconds", r.last_fit().B},
                  {"tsort_seconds", r.last_tsort()}, {"s_opt", r.last_optimum()}};

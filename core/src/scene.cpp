@@ -32,7 +32,9 @@ const char* to_string(Distribution d) {
 const char* to_string(DefragMode m) {
   return m == DefragMode::compact ? "compact" : m == DefragMode::interval ? "interval" : "auto";
 }
-const char* to_string(MemoryOrder o) { return o == MemoryOrder::cells ? "cells" : "slots"; }
+const char* to_string(MemoryOrder o) {
+  return o == MemoryOrder::cells ? "cells" : o == MemoryOrder::slots ? "slots" : "auto";
+}
 const char* to_string(GpuAwareMpi g) {
   return g == GpuAwareMpi::auto_ ? "auto" : g == GpuAwareMpi::on ? "on" : "off";
 }
@@ -359,10 +361,12 @@ const std::vector<KeyRule>& rules() {
           },
           [](const Scene& s) { return to_string(s.defrag); }),
       choice(
-          "memory.order", {"slots", "cells"},
-          "the live particles' order after a re-sort and the initial exchange: as they were, or by cell of "
-          "the rank's subdomain",
-          [](Scene& s, const std::string& v) { s.order = v == "cells" ? MemoryOrder::cells : MemoryOrder::slots; },
+          "memory.order", {"slots", "cells", "auto"},
+          "the live particles' order after a re-sort and the initial exchange: as they were, by cell of "
+          "the rank's subdomain, or auto (cells on several ranks, slots on one)",
+          [](Scene& s, const std::string& v) {
+            s.order = v == "cells" ? MemoryOrder::cells : v == "slots" ? MemoryOrder::slots : MemoryOrder::auto_;
+          },
           [](const Scene& s) { return to_string(s.order); }),
       integer("memory.sort_interval", "an integer >= 1",
               "interval: steps between re-sorts; auto: the first interval", REF(sort_interval), 1, 1 << 30),

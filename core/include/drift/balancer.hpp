@@ -76,22 +76,11 @@ class SliceGridBalancer {
     const int px = old.px(), py = old.py();
     if (py == 1) return balance_columns(s, old, d, o, 1, timers);
     const XPass x = x_pass(s, old, d, o, 1, timers);
-    const std::vector<double>& xcuts = x.xcuts;
     const auto sum_all = [this](std::vector<std::uint64_t>& v) { sum_over_all(v); };
-    // Each new column's particles: one cell over each column, [cut, next cut) as the
-    // owner's search places them (the last column holds the domain's edge).
-    std::vector<std::uint64_t> totals;
-    {
-      ScopedPhase t(timers, Phase::balance_histogram);
-      totals = count(s, 0, {d.lo_x, d.hi_x}, {0, px}, std::vector<double>(xcuts.begin(), xcuts.end() - 1),
-                     std::vector<double>(xcuts.begin() + 1, xcuts.end()), d.hi_x, 1, o.histogram);
-    }
-    {
-      ScopedPhase t(timers, Phase::balance_reduce);
-      sum_all(totals);
-    }
-    const std::vector<double> ycuts = search(s, 1, xcuts, totals, py, d.lo_y, d.hi_y, o, x.tol, sum_all, timers);
-    return SliceGrid(px, py, xcuts, ycuts);
+    // Each new column's total comes from the y search's first level, which counts every
+    // particle of the column once.
+    const std::vector<double> ycuts = search(s, 1, x.xcuts, {}, py, d.lo_y, d.hi_y, o, x.tol, sum_all, timers);
+    return SliceGrid(px, py, x.xcuts, ycuts);
   }
 
   /// New y-cuts inside every column giving each rank of the column an equal share; the
@@ -185,17 +174,48 @@ class SliceGridBalancer {
 
   /// The recursive cut search along one axis for every group: `parts` equal parts of
   /// each group total, refined level by level; `sum` makes each level's counts global.
+  /// Every cut of a group starts on the whole [lo, hi], so the first level counts each
+  /// group's particles once, over one interval, for all its cuts; empty `totals`: the
+  /// groups' totals are that level's sums (each particle lies in [lo, hi]).
   template <class Sum>
   std::vector<double> search(const ParticleStore<Real, Backend>& s, int axis,
-                             const std::vector<double>& groups, const std::vector<std::uint64_t>& totals,
-                             int parts, double lo, double hi, const BalanceOptions& o, double tol_count,
-                             const Sum& sum, PhaseTimers& timers) {
+                             const std::vector<double>& groups, std::vector<std::uint64_t> totals, int parts,
+                             double lo, double hi, const BalanceOptions& o, double tol_count, const Sum& sum,
+                             PhaseTimers& timers) {
     const int ngroups = int(groups.size()) - 1;
+    const std::size_t cells = std::size_t(o.cells);
+    std::vector<std::uint64_t> whole;  // level 0: ngroups x cells over [lo, hi]
+    {
+      ScopedPhase t(timers, Phase::balance_histogram);
+      std::vector<int> one(ngroups + 1);
+      for (int g = 0; g <= ngroups; ++g) one[g] = g;
+      whole = count(s, axis, groups, one, std::vector<double>(ngroups, lo), std::vector<double>(ngroups, hi), hi,
+                    o.cells, o.histogram);
+    }
+    {
+      ScopedPhase t(timers, Phase::balance_reduce);
+      sum(whole);
+    }
+    if (totals.empty()) {
+      totals.assign(std::size_t(ngroups), 0);
+      for (int g = 0; g < ngroups; ++g)
+        for (std::size_t c = 0; c < cells; ++c) totals[std::size_t(g)] += whole[std::size_t(g) * cells + c];
+    }
     CutSearch cs = start_cut_search(totals, std::vector<int>(ngroups, parts), lo, hi, o.cells);
     const double min_w = o.min_width * (hi - lo);
     std::vector<int> first(ngroups + 1, 0);
     for (int g = 0; g < ngroups; ++g) first[g + 1] = first[g] + (parts - 1);
-    for (int level = 0; !cs.cuts.empty(); ++level) {
+    bool open = !cs.cuts.empty();
+    if (open) {
+      ScopedPhase t(timers, Phase::balance_search);
+      std::vector<std::uint64_t> counts(cs.cuts.size() * cells);
+      for (std::size_t k = 0; k < cs.cuts.size(); ++k) {
+        const auto* row = whole.data() + std::size_t(cs.cuts[k].group) * cells;
+        std::copy(row, row + cells, counts.begin() + std::ptrdiff_t(k * cells));
+      }
+      open = refine_cuts(cs, counts, tol_count, min_w, 1 >= o.max_levels);
+    }
+    for (int level = 1; open; ++level) {
       std::vector<double> ilo(cs.cuts.size()), ihi(cs.cuts.size());
       for (std::size_t k = 0; k < cs.cuts.size(); ++k) {
         ilo[k] = cs.cuts[k].done ? 0.0 : cs.cuts[k].lo;
@@ -211,7 +231,7 @@ class SliceGridBalancer {
         sum(counts);
       }
       ScopedPhase t(timers, Phase::balance_search);
-      if (!refine_cuts(cs, counts, tol_count, min_w, level + 1 >= o.max_levels)) break;
+      open = refine_cuts(cs, counts, tol_count, min_w, level + 1 >= o.max_levels);
     }
     ScopedPhase t(timers, Phase::balance_search);
     std::vector<double> out;

@@ -25,8 +25,16 @@ enum class DefragMode { compact, interval, auto_ };
 
 /// The order a re-sort leaves the live particles in (memory.order): as they were
 /// (`slots`), or by cell of a grid over the rank's subdomain (`cells`: ParticleStore::
-/// sort_by_cell), so that the particles near an edge, which leave, lie in runs of slots.
-enum class MemoryOrder { slots, cells };
+/// sort_by_cell), so that the particles near an edge, which leave, lie in runs of slots;
+/// `auto_`: cells where particles can leave (several ranks), slots on one rank, where no
+/// particle ever leaves and the sort would buy nothing.
+enum class MemoryOrder { slots, cells, auto_ };
+
+/// The order `o` gives on a communicator of `ranks` ranks (auto_ resolved).
+inline MemoryOrder resolve_order(MemoryOrder o, int ranks) {
+  if (o != MemoryOrder::auto_) return o;
+  return ranks > 1 ? MemoryOrder::cells : MemoryOrder::slots;
+}
 
 /// The least-squares fit of Tsum(m) = A (1 + m) + B (m + m^2) to accumulated_seconds[m],
 /// the time of steps 0..m after a re-sort.

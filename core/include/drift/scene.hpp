@@ -56,7 +56,7 @@ struct Scene {
   Overlap overlap = Overlap::auto_;
 
   DefragMode defrag = DefragMode::auto_;
-  MemoryOrder order = MemoryOrder::slots;
+  MemoryOrder order = MemoryOrder::auto_;  ///< resolve_order() gives the one a run uses
   int sort_interval = 100;
 
   BalanceOptions balance;

@@ -46,6 +46,7 @@ class Simulation final : public Engine {
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &size_);
     upload_grid();
+    order_ = resolve_order(scene.order, size_);
     // Overlap needs triggers that do not read the load of the step before the next starts.
     const bool load_free = scene.balance.mode == BalanceMode::off || scene.balance.mode == BalanceMode::every;
     overlap_ = scene.overlap == Overlap::on || (scene.overlap == Overlap::auto_ && !Backend::memory_is_host && load_free);
@@ -287,11 +288,11 @@ class Simulation final : public Engine {
                         std::int64_t(leavers));
   }
 
-  /// The re-sort: the holes removed, and with memory.order = "cells" the live particles
-  /// ordered by cell of this rank's subdomain; where the device lacks the sort's scratch,
-  /// only the holes removed (said once per rank on stderr).
+  /// The re-sort: the holes removed, and in the cells' order (memory.order, resolved) the
+  /// live particles ordered by cell of this rank's subdomain; where the device lacks the
+  /// sort's scratch, only the holes removed (said once per rank on stderr).
   void reorder() {
-    if (scene_.order != MemoryOrder::cells) return store_.remove_holes();
+    if (order_ != MemoryOrder::cells) return store_.remove_holes();
     if (store_.sort_by_cell(grid_.subdomain(rank_)) || order_warned_) return;
     order_warned_ = true;
     std::fprintf(stderr,
@@ -578,6 +579,7 @@ class Simulation final : public Engine {
   std::unique_ptr<Migrator<Real, Backend>> migrator_;
   std::unique_ptr<SliceGridBalancer<Real, Backend>> balancer_;
   ResortScheduler resort_;
+  MemoryOrder order_ = MemoryOrder::slots;  ///< memory.order as this run resolved it
   bool order_warned_ = false;  ///< the cell order's lack of memory was said
   PhaseTimers timers_;
   PhaseTimers balance_exchange_timers_;  ///< the exchanges inside balances
