@@ -14,7 +14,6 @@
 #include <thrust/system/cuda/execution_policy.h>
 #include <thrust/system/cuda/vector.h>
 #include <cub/block/block_reduce.cuh>
-#include <cooperative_groups.h>
 #include <cub/device/device_histogram.cuh>
 #include <cub/device/device_radix_sort.cuh>
 #include <cub/util_allocator.cuh>
@@ -45,21 +44,14 @@ constexpr int kReductionChunk = kHistSharedBytes / (4 * kReductionThreads);
 
 /// Per-block counts in shared memory (shared-memory atomics), merged into the global
 /// counts with one atomic per non-zero bin and block. Grid-stride over the particles.
-/// The lanes of a warp that count in the same bin add to it once, together: particles
-/// in cell order (memory.order) lie in runs of slots, whose lanes would otherwise queue
-/// on one shared counter.
 template <class Bins>
 __global__ void privatized_histogram(std::size_t n, Bins bins, int nbins, unsigned long long* counts) {
-  namespace cg = cooperative_groups;
   extern __shared__ unsigned int block_counts[];
   for (int b = threadIdx.x; b < nbins; b += blockDim.x) block_counts[b] = 0;
   __syncthreads();
   for (std::size_t i = std::size_t(blockIdx.x) * blockDim.x + threadIdx.x; i < n;
        i += std::size_t(gridDim.x) * blockDim.x)
-    bins(i, [](int b) {
-      const auto same = cg::labeled_partition(cg::coalesced_threads(), b);
-      if (same.thread_rank() == 0) atomicAdd(block_counts + b, same.size());
-    });
+    bins(i, [](int b) { atomicAdd(block_counts + b, 1u); });
   __syncthreads();
   for (int b = threadIdx.x; b < nbins; b += blockDim.x)
     if (block_counts[b]) atomicAdd(counts + b, (unsigned long long)block_counts[b]);
