@@ -54,10 +54,14 @@ struct IntervalBins {
 
   template <class Emit>
   DRIFT_INLINE void operator()(std::size_t i, Emit&& emit) const {
-    if (dest[i] == kHole) return;
+    // Every load first, a hole's too (its slot is in the arrays): they are then in flight
+    // together, not one after another behind the hole test.
+    const int owner = dest[i];
     const double px = double(x[i]);
+    const double py = axis == 0 ? 0.0 : double(y[i]);
+    if (owner == kHole) return;
     const int g = ngroups > 1 ? SliceGridView::count_le(group_cuts + 1, ngroups - 1, px) : 0;
-    const double v = axis == 0 ? px : double(y[i]);
+    const double v = axis == 0 ? px : py;
     for (int j = first[g]; j < first[g + 1]; ++j) {
       const int c = cell_of(v, lo[j], hi[j], top, cells);
       if (c >= 0) emit(j * cells + c);
