@@ -20,6 +20,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <numeric>
 #include <vector>
 
 #include "drift/balance.hpp"
@@ -184,18 +185,22 @@ class SliceGridBalancer {
                              PhaseTimers& timers) {
     const int ngroups = int(groups.size()) - 1;
     const std::size_t cells = std::size_t(o.cells);
-    std::vector<std::uint64_t> whole;  // level 0: ngroups x cells over [lo, hi]
-    {
-      ScopedPhase t(timers, Phase::balance_histogram);
-      std::vector<int> one(ngroups + 1);
-      for (int g = 0; g <= ngroups; ++g) one[g] = g;
-      whole = count(s, axis, groups, one, std::vector<double>(ngroups, lo), std::vector<double>(ngroups, hi), hi,
-                    o.cells, o.histogram);
-    }
-    {
+    // One level's counts over the given intervals, summed by `sum`.
+    const auto level_counts = [&](const std::vector<int>& first, const std::vector<double>& ilo,
+                                  const std::vector<double>& ihi) {
+      std::vector<std::uint64_t> counts;
+      {
+        ScopedPhase t(timers, Phase::balance_histogram);
+        counts = count(s, axis, groups, first, ilo, ihi, hi, o.cells, o.histogram);
+      }
       ScopedPhase t(timers, Phase::balance_reduce);
-      sum(whole);
-    }
+      sum(counts);
+      return counts;
+    };
+    std::vector<int> one(ngroups + 1);  // level 0: one interval a group, [lo, hi]
+    std::iota(one.begin(), one.end(), 0);
+    const std::vector<std::uint64_t> whole =
+        level_counts(one, std::vector<double>(ngroups, lo), std::vector<double>(ngroups, hi));
     if (totals.empty()) {
       totals.assign(std::size_t(ngroups), 0);
       for (int g = 0; g < ngroups; ++g)
@@ -221,15 +226,7 @@ class SliceGridBalancer {
         ilo[k] = cs.cuts[k].done ? 0.0 : cs.cuts[k].lo;
         ihi[k] = cs.cuts[k].done ? 0.0 : cs.cuts[k].hi;
       }
-      std::vector<std::uint64_t> counts;
-      {
-        ScopedPhase t(timers, Phase::balance_histogram);
-        counts = count(s, axis, groups, first, ilo, ihi, hi, o.cells, o.histogram);
-      }
-      {
-        ScopedPhase t(timers, Phase::balance_reduce);
-        sum(counts);
-      }
+      const std::vector<std::uint64_t> counts = level_counts(first, ilo, ihi);
       ScopedPhase t(timers, Phase::balance_search);
       open = refine_cuts(cs, counts, tol_count, min_w, level + 1 >= o.max_levels);
     }
