@@ -288,6 +288,10 @@ TEST_F(Cli, UnknownPrecision) {
   expect_bad("--set precision=float16",
              "key 'precision' must be one of \"float64\", \"float32\" (got \"float16\")");
 }
+TEST_F(Cli, UnknownMemoryOrder) {
+  expect_bad("--set memory.order=random",
+             "key 'memory.order' must be one of \"slots\", \"cells\", \"auto\" (got \"random\")");
+}
 TEST_F(Cli, BadAdaptiveKeys) {
   expect_bad("--set integrator=rk45 --set adaptive.tolerance=0",
              "key 'adaptive.tolerance' must be a finite number > 0 (got 0)");
