@@ -75,3 +75,14 @@ if(DRIFT_HAVE_VIZ)
   target_link_libraries(test_pvtu PRIVATE drift::viz)
   add_mpi_test(pvtu test_pvtu NP 1 3)
 endif()
+
+# The public door for users' fields, compiled as a user's file is: as CUDA where drift has
+# the CUDA backend.
+drift_test(test_user_field)
+if(DRIFT_HAVE_CUDA)
+  set_source_files_properties(test_user_field.cpp PROPERTIES LANGUAGE CUDA)
+endif()
+if(DRIFT_HAVE_HDF5)
+  target_include_directories(test_user_field SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+endif()
+add_mpi_test(user_field test_user_field NP 1 2 3)

@@ -6,7 +6,7 @@
 #include <cstdint>
 
 #include "drift/initial.hpp"
-#include "drift/particles.hpp"
+#include "drift/detail/particles.hpp"
 
 namespace drift::test {
 

@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-#include "drift/benchmarks.hpp"
+#include "drift/detail/benchmarks.hpp"
 #include "drift/error.hpp"
 #include "helpers.hpp"
 

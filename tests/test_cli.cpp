@@ -278,7 +278,12 @@ TEST_F(Cli, SigmaZero) {
 }
 TEST_F(Cli, UnknownField) {
   expect_bad("--set field.type=swirl",
-             "key 'field.type' must be one of \"uniform\", \"vortex\", \"rotation\" (got \"swirl\")");
+             "key 'field.type' must be one of \"uniform\", \"vortex\", \"rotation\", \"user\" (got \"swirl\")");
+}
+TEST_F(Cli, UserFieldNeedsCode) {
+  expect_bad("--set field.type=user",
+             "field.type = \"user\" is a field given in code: pass it to drift::make_engine(scene, field, comm) "
+             "(drift/user_field.hpp)");
 }
 TEST_F(Cli, UnknownIntegrator) {
   expect_bad("--set integrator=rk5",

@@ -7,9 +7,9 @@
 #include <set>
 #include <vector>
 
-#include "drift/backend_omp.hpp"
+#include "drift/detail/backend_omp.hpp"
 #include "drift/initial.hpp"
-#include "drift/migration.hpp"
+#include "drift/detail/migration.hpp"
 #include "helpers.hpp"
 #include "stores.hpp"
 
@@ -443,14 +443,16 @@ TEST(Migration, OverlapRefusesLoadTriggers) {
       EXPECT_EQ(e.exit_code(), 2);
     }
   }
-  // A scene put together in code rather than parsed meets the same rule in the engine.
+  // A scene put together in code rather than parsed meets the same rule, with the same
+  // message, in make_engine (validate_scene).
   Scene s = scene(kCrossing, {"migration.overlap=on"});
   s.balance.mode = BalanceMode::auto_;
   try {
     make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
     ADD_FAILURE() << "the engine accepted overlap with the auto trigger";
   } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()), "migration.overlap = \"on\" needs balance.mode = \"every\" or \"off\"");
+    EXPECT_EQ(std::string(e.what()), "test: key 'migration.overlap' = \"on\" needs balance.mode = \"every\" or "
+                                     "\"off\" (the auto trigger reads each step's load before the next step starts)");
     EXPECT_EQ(e.exit_code(), 2);
   }
   // auto: on for a device backend with such a trigger only; never on the host.

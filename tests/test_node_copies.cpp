@@ -9,8 +9,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "drift/backend_omp.hpp"
-#include "drift/migration.hpp"
+#include "drift/detail/backend_omp.hpp"
+#include "drift/detail/migration.hpp"
 #include "helpers.hpp"
 #include "stores.hpp"
 

@@ -10,13 +10,13 @@
 #include <set>
 #include <vector>
 
-#include "drift/backend_omp.hpp"
-#include "drift/benchmarks.hpp"
+#include "drift/detail/backend_omp.hpp"
+#include "drift/detail/benchmarks.hpp"
 #include "drift/domain.hpp"
 #include "drift/error.hpp"
 #include "drift/initial.hpp"
 #include "drift/scene.hpp"
-#include "drift/simulation.hpp"
+#include "drift/detail/simulation.hpp"
 #include "drift/slice_grid.hpp"
 #include "helpers.hpp"
 

@@ -14,7 +14,7 @@
 #include <vtkPointData.h>
 #include <vtkUnsignedCharArray.h>
 
-#include "drift/frame.hpp"
+#include "drift/detail/frame.hpp"
 #include "drift/viz/display.hpp"
 #include "drift/viz/frame_renderer.hpp"
 #include "drift/viz/viewer.hpp"

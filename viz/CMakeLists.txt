@@ -21,10 +21,13 @@ set(DRIFT_HAVE_VIZ ON PARENT_SCOPE)
 
 add_library(drift_viz STATIC src/charts.cpp src/display.cpp src/frame_renderer.cpp src/pvtu_writer.cpp src/viewer.cpp)
 add_library(drift::viz ALIAS drift_viz)
-target_include_directories(drift_viz PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+set_target_properties(drift_viz PROPERTIES EXPORT_NAME viz POSITION_INDEPENDENT_CODE ON)
+target_include_directories(drift_viz PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # VTK is public so that the tests can read frames back with its readers.
 target_link_libraries(drift_viz
-  PUBLIC drift::core ${VTK_LIBRARIES}
-  PRIVATE X11::X11 nlohmann_json::nlohmann_json drift_warnings)
+  PUBLIC drift_core ${VTK_LIBRARIES}
+  PRIVATE X11::X11 $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:drift_warnings>)
 target_compile_definitions(drift_viz PUBLIC DRIFT_HAVE_VIZ)
 vtk_module_autoinit(TARGETS drift_viz MODULES ${VTK_LIBRARIES})

@@ -12,10 +12,10 @@
 #include <chrono>
 #include <memory>
 
-#include "drift/benchmarks.hpp"
+#include "drift/detail/benchmarks.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
-#include "drift/frame.hpp"
+#include "drift/detail/frame.hpp"
 #include "drift/macros.hpp"
 #include "drift/output.hpp"
 #include "drift/scene.hpp"

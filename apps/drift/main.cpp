@@ -19,6 +19,7 @@
 #include "drift/output.hpp"
 #include "drift/scene.hpp"
 #include "drift/snapshot.hpp"
+#include "drift/version.hpp"
 #include "movie.hpp"
 #include "plan.hpp"
 #include "progress.hpp"

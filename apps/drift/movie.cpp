@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <vector>
 
-#include "drift/program.hpp"
+#include "drift/detail/program.hpp"
 
 extern char** environ;
 

@@ -1,4 +1,4 @@
-#include "drift/agree.hpp"
+#include "drift/detail/agree.hpp"
 
 namespace drift {
 

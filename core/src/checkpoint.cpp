@@ -11,6 +11,7 @@
 #include <filesystem>
 
 #include "drift/error.hpp"
+#include "drift/version.hpp"
 #include "hdf5_file.hpp"
 
 namespace drift {

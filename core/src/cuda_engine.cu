@@ -1,7 +1,8 @@
 // The CUDA instantiation of the engine (nvcc).
-#include "drift/backend_cuda.cuh"
-#include "drift/microbenchmarks.hpp"
-#include "drift/simulation.hpp"
+#include "drift/detail/backend_cuda.cuh"
+#include "drift/detail/microbenchmarks.hpp"
+#include "drift/detail/engine_setup.hpp"
+#include "drift/detail/simulation.hpp"
 
 namespace drift {
 
@@ -27,10 +28,11 @@ namespace {
 void require_device() {
   if (cuda_device_count() == 0) throw Error("backend 'cuda' requested, but no CUDA device is visible", 2);
 }
+
 }  // namespace
 
-std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool gpu_aware,
-                                         const EngineState* restart) {
+namespace detail {
+void use_rank_device(MPI_Comm comm) {
   require_device();
   const int ndev = cuda_device_count();
   // One device per rank on a node, round robin: ranks sharing a node share the GPUs.
@@ -40,9 +42,16 @@ std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool
   MPI_Comm_rank(node, &local);
   MPI_Comm_free(&node);
   cuda_check(cudaSetDevice(local % ndev), "cudaSetDevice");
+}
+}  // namespace detail
+
+std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool gpu_aware,
+                                         const EngineState* restart, const InitialParticles* given,
+                                         const detail::BuiltinFieldSource& source) {
+  detail::use_rank_device(comm);
   if (scene.precision == Precision::float32)
-    return std::make_unique<Simulation<float, CudaBackend>>(scene, comm, gpu_aware, restart);
-  return std::make_unique<Simulation<double, CudaBackend>>(scene, comm, gpu_aware, restart);
+    return std::make_unique<Simulation<float, CudaBackend>>(scene, comm, gpu_aware, restart, given, source);
+  return std::make_unique<Simulation<double, CudaBackend>>(scene, comm, gpu_aware, restart, given, source);
 }
 
 std::vector<HistogramTiming> cuda_histogram_bench(std::size_t n, int cells, int reps) {

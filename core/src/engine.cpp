@@ -5,7 +5,9 @@
 #include <mpi-ext.h>
 #endif
 
-#include "drift/benchmarks.hpp"
+#include "drift/detail/benchmarks.hpp"
+#include "drift/detail/engine_setup.hpp"
+#include "drift/detail/field_source.hpp"
 #include "drift/error.hpp"
 
 namespace drift {
@@ -27,10 +29,12 @@ std::vector<std::uint64_t> cuda_transform_select(std::size_t n, std::uint32_t ev
 std::vector<std::uint64_t> cuda_sort_keys(const std::vector<std::uint64_t>& keys, int begin_bit, int end_bit);
 #endif
 
-std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm, const EngineState* restart);
+std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm, const EngineState* restart,
+                                        const InitialParticles* given, const detail::BuiltinFieldSource& source);
 #ifdef DRIFT_HAVE_CUDA
 std::unique_ptr<Engine> make_cuda_engine(const Scene& scene, MPI_Comm comm, bool gpu_aware,
-                                         const EngineState* restart);
+                                         const EngineState* restart, const InitialParticles* given,
+                                         const detail::BuiltinFieldSource& source);
 #endif
 
 bool cuda_backend_built() {
@@ -73,7 +77,6 @@ BackendKind resolve_backend(BackendKind requested) {
   return cuda_backend_built() && cuda_device_count() > 0 ? BackendKind::cuda : BackendKind::omp;
 }
 
-#ifdef DRIFT_HAVE_CUDA
 namespace {
 /// Whether the MPI library says it can take device pointers (Open MPI's extension).
 bool mpi_reports_cuda_support() {
@@ -84,23 +87,50 @@ bool mpi_reports_cuda_support() {
 #endif
 }
 }  // namespace
-#endif
 
-std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI_Comm comm,
-                                    const EngineState* restart) {
-  switch (resolve_backend(backend)) {
+namespace detail {
+
+bool gpu_aware_mpi(const Scene& scene) {
+  return scene.gpu_aware == GpuAwareMpi::on || (scene.gpu_aware == GpuAwareMpi::auto_ && mpi_reports_cuda_support());
+}
+
+Scene prepare_engine(const Scene& scene, MPI_Comm comm, const EngineSetup& setup, bool user_field) {
+  Scene s = validate_scene(scene);
+  if (user_field) {
+    s.field_type = kUserFieldType;
+  } else if (s.field_type == kUserFieldType) {
+    throw Error(
+        "field.type = \"user\" is a field given in code: pass it to drift::make_engine(scene, field, comm) "
+        "(drift/user_field.hpp)");
+  }
+  if (setup.particles && !setup.restart) check_initial_particles(s, *setup.particles, comm);
+  return s;
+}
+
+}  // namespace detail
+
+std::unique_ptr<Engine> make_engine(const Scene& scene, MPI_Comm comm, const EngineSetup& setup) {
+  const Scene s = detail::prepare_engine(scene, comm, setup, false);
+  const detail::BuiltinFieldSource source{s.field_type, s.field};
+  switch (resolve_backend(setup.backend)) {
     case BackendKind::cuda: {
 #ifdef DRIFT_HAVE_CUDA
-      const bool aware = scene.gpu_aware == GpuAwareMpi::on ||
-                         (scene.gpu_aware == GpuAwareMpi::auto_ && mpi_reports_cuda_support());
-      return make_cuda_engine(scene, comm, aware, restart);
+      return make_cuda_engine(s, comm, detail::gpu_aware_mpi(s), setup.restart, setup.particles, source);
 #else
       no_cuda_backend();
 #endif
     }
     default:
-      return make_omp_engine(scene, comm, restart);
+      return make_omp_engine(s, comm, setup.restart, setup.particles, source);
   }
+}
+
+std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI_Comm comm,
+                                    const EngineState* restart) {
+  EngineSetup setup;
+  setup.backend = backend;
+  setup.restart = restart;
+  return make_engine(scene, comm, setup);
 }
 
 std::vector<HistogramTiming> benchmark_histogram(BackendKind backend, std::size_t n, int cells, int reps) {

@@ -1,4 +1,4 @@
-#include "drift/frame.hpp"
+#include "drift/detail/frame.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -49,6 +49,21 @@ FrameData gather_frame(const Engine& e, int width, int height, int root) {
   const double mean = double(f.total) / double(e.nranks());
   const long long most = counts.empty() ? 0 : *std::max_element(counts.begin(), counts.end());
   f.max_over_mean = mean > 0 ? double(most) / mean : 1.0;
+  const auto speeds = [&](int nx, int ny, double t) {
+    std::vector<double> x(std::size_t(nx) * std::size_t(ny)), y(x.size()), u, v;
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        x[std::size_t(j) * std::size_t(nx) + std::size_t(i)] = box.lo_x + (i + 0.5) * (box.hi_x - box.lo_x) / nx;
+        y[std::size_t(j) * std::size_t(nx) + std::size_t(i)] = box.lo_y + (j + 0.5) * (box.hi_y - box.lo_y) / ny;
+      }
+    e.sample_velocity(x, y, t, &u, &v);
+    for (std::size_t k = 0; k < u.size(); ++k) u[k] = std::hypot(u[k], v[k]);
+    return u;
+  };
+  f.speed = speeds(width, height, f.t);
+  f.speed_max = 0;
+  for (double s : speeds(64, 64, e.scene().t0)) f.speed_max = std::max(f.speed_max, s);
+  if (!(f.speed_max > 0)) f.speed_max = 1;  // a still field
   return f;
 }
 

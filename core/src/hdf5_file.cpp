@@ -1,6 +1,6 @@
 #include "hdf5_file.hpp"
 
-#include "drift/agree.hpp"
+#include "drift/detail/agree.hpp"
 
 #include <sys/resource.h>
 #include <sys/statvfs.h>

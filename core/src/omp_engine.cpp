@@ -4,9 +4,10 @@
 #include <cstdlib>
 #include <fstream>
 
-#include "drift/backend_omp.hpp"
-#include "drift/microbenchmarks.hpp"
-#include "drift/simulation.hpp"
+#include "drift/detail/backend_omp.hpp"
+#include "drift/detail/microbenchmarks.hpp"
+#include "drift/detail/engine_setup.hpp"
+#include "drift/detail/simulation.hpp"
 
 namespace drift {
 
@@ -21,7 +22,7 @@ std::string OmpBackend::device_name() {
   return model + " (" + std::to_string(omp_get_max_threads()) + " OpenMP threads)";
 }
 
-namespace {
+namespace detail {
 /// Without OMP_NUM_THREADS, ranks sharing a node split its cores instead of each taking
 /// all of them (OpenMP threads spinning on oversubscribed cores slow a job by 100x).
 void share_cores_between_ranks(MPI_Comm comm) {
@@ -34,13 +35,14 @@ void share_cores_between_ranks(MPI_Comm comm) {
   const int threads = omp_get_num_procs() / local;
   omp_set_num_threads(threads > 1 ? threads : 1);
 }
-}  // namespace
+}  // namespace detail
 
-std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm, const EngineState* restart) {
-  share_cores_between_ranks(comm);
+std::unique_ptr<Engine> make_omp_engine(const Scene& scene, MPI_Comm comm, const EngineState* restart,
+                                        const InitialParticles* given, const detail::BuiltinFieldSource& source) {
+  detail::share_cores_between_ranks(comm);
   if (scene.precision == Precision::float32)
-    return std::make_unique<Simulation<float, OmpBackend>>(scene, comm, false, restart);
-  return std::make_unique<Simulation<double, OmpBackend>>(scene, comm, false, restart);
+    return std::make_unique<Simulation<float, OmpBackend>>(scene, comm, false, restart, given, source);
+  return std::make_unique<Simulation<double, OmpBackend>>(scene, comm, false, restart, given, source);
 }
 
 std::vector<HistogramTiming> omp_histogram_bench(std::size_t n, int cells, int reps) {

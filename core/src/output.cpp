@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "drift/error.hpp"
+#include "drift/version.hpp"
 
 namespace drift {
 

@@ -1,4 +1,4 @@
-#include "drift/program.hpp"
+#include "drift/detail/program.hpp"
 
 #include <unistd.h>
 

@@ -66,6 +66,13 @@ const char* to_string(BalanceWeight w) {
 
 namespace {
 
+/// The built-in fields and "user" (a field given in code).
+std::vector<std::string> field_type_names() {
+  std::vector<std::string> n = FieldTypes::names();
+  n.push_back(kUserFieldType);
+  return n;
+}
+
 /// A value that failed its rule; the caller adds the key and the source.
 struct BadValue {
   std::string what;
@@ -277,7 +284,7 @@ const std::vector<KeyRule>& rules() {
           },
           [](const Scene& s) { return to_string(s.boundary); }),
       choice(
-          "field.type", FieldTypes::names(), "velocity field",
+          "field.type", field_type_names(), "velocity field (user: a field given in code, drift/user_field.hpp)",
           [](Scene& s, const std::string& v) { s.field_type = v; },
           [](const Scene& s) { return s.field_type; }),
       number("field.u", "a finite number", "uniform: x velocity", REF(field.u), any),
@@ -602,6 +609,60 @@ std::string read_scene_file(const std::string& path) {
 
 Scene load_scene(const std::string& path, const std::vector<std::string>& overrides) {
   return parse_scene(read_scene_file(path), path, overrides);
+}
+
+namespace {
+std::string toml_double(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  std::string t = b;
+  if (t.find_first_of(".eE") == std::string::npos) t += ".0";
+  return t;
+}
+}  // namespace
+
+SceneBuilder& SceneBuilder::put(const std::string& key, std::string value) {
+  for (auto& e : entries_)
+    if (e.first == key) {
+      e.second = std::move(value);
+      return *this;
+    }
+  entries_.emplace_back(key, std::move(value));
+  return *this;
+}
+SceneBuilder& SceneBuilder::set(const std::string& key, double value) { return put(key, toml_double(value)); }
+SceneBuilder& SceneBuilder::set(const std::string& key, long long value) { return put(key, std::to_string(value)); }
+SceneBuilder& SceneBuilder::set(const std::string& key, bool value) { return put(key, value ? "true" : "false"); }
+SceneBuilder& SceneBuilder::set(const std::string& key, const std::string& value) {
+  std::ostringstream os;
+  os << toml::value<std::string>(value);
+  return put(key, os.str());
+}
+SceneBuilder& SceneBuilder::set(const std::string& key, const std::vector<double>& value) {
+  std::string t = "[";
+  for (std::size_t i = 0; i < value.size(); ++i) t += (i ? ", " : "") + toml_double(value[i]);
+  return put(key, t + "]");
+}
+std::string SceneBuilder::toml() const {
+  std::string t;
+  for (const auto& e : entries_) {
+    if (!find_rule(e.first))
+      throw Error(name_ + ": unknown key '" + e.first + "' (known keys: " + known_under(e.first) + ")");
+    t += e.first + " = " + e.second + "\n";
+  }
+  return t;
+}
+Scene SceneBuilder::build() const {
+  return parse_scene(toml(), name_);
+}
+
+Scene validate_scene(const Scene& s) {
+  Scene v = parse_scene(to_toml(s), s.source);
+  v.source = s.source;
+  v.name = s.name;
+  return v;
 }
 
 std::string to_toml(const Scene& s) {

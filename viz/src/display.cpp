@@ -17,7 +17,7 @@
 #include <vtkRenderWindow.h>
 
 #include "drift/error.hpp"
-#include "drift/program.hpp"
+#include "drift/detail/program.hpp"
 
 namespace drift::viz {
 

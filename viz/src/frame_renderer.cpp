@@ -43,24 +43,6 @@ struct FrameRenderer::Impl {
   double vmax = 1;
 };
 
-namespace {
-
-/// The largest speed of the field over the domain at time t, on an n x n sample.
-double max_speed(const Scene& s, double t, int n) {
-  double m = 0;
-  FieldTypes::visit<double>(s.field_type, s.field, [&](auto field) {
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i) {
-        const double x = s.lo_x + (i + 0.5) * (s.hi_x - s.lo_x) / n,
-                     y = s.lo_y + (j + 0.5) * (s.hi_y - s.lo_y) / n;
-        const auto v = field.velocity(x, y, t);
-        m = std::max(m, std::hypot(double(v.x), double(v.y)));
-      }
-  });
-  return m;
-}
-
-}  // namespace
 
 FrameRenderer::FrameRenderer(const Scene& scene, int width, int height)
     : impl_(std::make_unique<Impl>()), layout_(layout_for(width, height, scene.domain())) {
@@ -71,9 +53,8 @@ FrameRenderer::FrameRenderer(const Scene& scene, int width, int height)
   m.window->SetMultiSamples(0);
   m.window->AddRenderer(m.renderer);
   m.renderer->SetBackground(0.08, 0.08, 0.10);
-  // The colour range of the speed: the field's largest speed at the start (or 1 if it is still).
-  m.vmax = max_speed(scene, scene.t0, 64);
-  if (!(m.vmax > 0)) m.vmax = 1;
+  // The colour range of the speed: set from each frame's speed_max (the field's largest
+  // speed at the start, the same for every frame of a run).
   m.speed_lut->SetRange(0, m.vmax);
   m.speed_lut->SetHueRange(0.667, 0.0);  // blue (slow) to red (fast)
   m.speed_lut->SetSaturationRange(0.75, 0.75);
@@ -85,7 +66,6 @@ FrameRenderer::~FrameRenderer() = default;
 
 void FrameRenderer::render(const FrameData& f, const std::string& png) {
   Impl& m = *impl_;
-  const Scene& s = m.scene;
   const Box b = f.box;
   const FrameLayout& l = layout_;
   vtkRenderer* ren = m.renderer;
@@ -104,14 +84,17 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   vtkNew<vtkUnsignedCharArray> rgb;
   rgb->SetNumberOfComponents(3);
   rgb->SetNumberOfTuples(vtkIdType(nx) * ny);
-  FieldTypes::visit<double>(s.field_type, s.field, [&](auto field) {
+  if (f.speed.size() != f.density.size()) throw Error("frame: the speed and density images differ in size", 3);
+  if (f.speed_max != m.vmax) {
+    m.vmax = f.speed_max;
+    m.speed_lut->SetRange(0, m.vmax);
+    m.speed_lut->Build();
+  }
+  {
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i) {
-        const double x = b.lo_x + (i + 0.5) * (b.hi_x - b.lo_x) / nx;
-        const double y = b.lo_y + (j + 0.5) * (b.hi_y - b.lo_y) / ny;
-        const auto v = field.velocity(x, y, f.t);
         double c[3];
-        m.speed_lut->GetColor(std::hypot(double(v.x), double(v.y)), c);
+        m.speed_lut->GetColor(f.speed[std::size_t(j) * nx + i], c);
         const std::uint64_t n = f.density[std::size_t(j) * nx + i];
         if (n > 0) {
           // log density: orange for one particle, white at the fullest pixel.
@@ -123,7 +106,7 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
         for (int k = 0; k < 3; ++k) px[k] = (unsigned char)std::lround(std::clamp(c[k], 0.0, 1.0) * 254.0);
         rgb->SetTypedTuple(vtkIdType(j) * nx + i, px);
       }
-  });
+  }
   image->GetPointData()->SetScalars(rgb);
   vtkNew<vtkImageActor> image_actor;
   image_actor->GetMapper()->SetInputData(image);

@@ -19,7 +19,7 @@
 #include <vtkXMLPUnstructuredGridWriter.h>
 #include <vtkXMLUnstructuredGridWriter.h>
 
-#include "drift/agree.hpp"
+#include "drift/detail/agree.hpp"
 #include "drift/error.hpp"
 #include "drift/fields.hpp"
 #include "drift/output.hpp"
@@ -62,7 +62,6 @@ void PvtuSeries::write(const Engine& e) {
   int rank = 0;
   MPI_Comm_rank(comm_, &rank);
   const ParticleData p = e.local_particles();
-  const Scene& s = e.scene();
   const std::string particles = step_name("particles", e.step(), "pvtu");
   const std::string decomposition = step_name("decomposition", e.step(), "vtu");
 
@@ -91,15 +90,14 @@ void PvtuSeries::write(const Engine& e) {
     vel->SetName("velocity");
     vel->SetNumberOfComponents(3);
     vel->SetNumberOfTuples(n);
-    FieldTypes::visit<double>(s.field_type, s.field, [&](auto field) {
-      for (vtkIdType i = 0; i < n; ++i) {
-        pts->SetPoint(i, p.x[std::size_t(i)], p.y[std::size_t(i)], 0);
-        ids->SetValue(i, p.id[std::size_t(i)]);
-        ranks->SetValue(i, rank);
-        const auto v = field.velocity(p.x[std::size_t(i)], p.y[std::size_t(i)], e.time());
-        vel->SetTuple3(i, double(v.x), double(v.y), 0);
-      }
-    });
+    std::vector<double> u, v;
+    e.sample_velocity(p.x, p.y, e.time(), &u, &v);
+    for (vtkIdType i = 0; i < n; ++i) {
+      pts->SetPoint(i, p.x[std::size_t(i)], p.y[std::size_t(i)], 0);
+      ids->SetValue(i, p.id[std::size_t(i)]);
+      ranks->SetValue(i, rank);
+      vel->SetTuple3(i, u[std::size_t(i)], v[std::size_t(i)], 0);
+    }
     vtkNew<vtkCellArray> cells;
     for (vtkIdType i = 0; i < n; ++i) cells->InsertNextCell(1, &i);
     vtkNew<vtkUnstructuredGrid> ug;

@@ -3,9 +3,9 @@
 #include <chrono>
 #include <cstdio>
 
-#include "drift/agree.hpp"
+#include "drift/detail/agree.hpp"
 #include "drift/error.hpp"
-#include "drift/frame.hpp"
+#include "drift/detail/frame.hpp"
 #include "drift/output.hpp"
 #include "drift/viz/display.hpp"
 #include "drift/viz/frame_renderer.hpp"

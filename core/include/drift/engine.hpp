@@ -1,5 +1,5 @@
 // The public face of the distributed particle engine: one object per rank,
-// created collectively on a communicator, running the scene's step.
+// created collectively on a communicator, running the scene's step (docs/API.md).
 #pragma once
 
 #include <mpi.h>
@@ -16,10 +16,19 @@
 
 namespace drift {
 
-enum class BackendKind { automatic, cuda, omp };
+enum class BackendKind { automatic = 0, cuda, omp };
 
 /// Particles copied to the host, in float64.
 struct ParticleData {
+  std::vector<std::uint64_t> id;
+  std::vector<double> x, y;
+  std::size_t size() const { return id.size(); }
+};
+
+/// Particles a user gives instead of those particles.* would generate: this rank's share
+/// (any split over the ranks, e.g. all of them on rank 0 and none elsewhere). ids are any
+/// distinct 64-bit numbers; positions lie inside the domain.
+struct InitialParticles {
   std::vector<std::uint64_t> id;
   std::vector<double> x, y;
   std::size_t size() const { return id.size(); }
@@ -77,6 +86,32 @@ struct EngineState {
   std::vector<LoadRecord> load;               ///< the load history so far
 };
 
+/// This rank's particle arrays where the backend keeps them (device memory on CUDA, host
+/// memory on OpenMP), for a user's own kernels. Not owning; valid until the next call that
+/// changes the engine (advance, rebalance, set_field). The first `slots` entries are slots:
+/// a slot with owner[i] == kHoleOwner holds no particle; every other slot is a live
+/// particle of this rank. Exactly one of x64/x32 (and y64/y32) is set, by the run's
+/// precision; cx, cy are the compensation terms (null unless the run compensates), and the
+/// position is x + cx.
+struct DeviceView {
+  std::size_t slots = 0;
+  const std::uint64_t* id = nullptr;
+  const int* owner = nullptr;
+  const double *x64 = nullptr, *y64 = nullptr, *cx64 = nullptr, *cy64 = nullptr;
+  const float *x32 = nullptr, *y32 = nullptr, *cx32 = nullptr, *cy32 = nullptr;
+  bool on_device = false;  ///< the pointers are CUDA device memory
+};
+/// DeviceView::owner of an empty slot.
+constexpr int kHoleOwner = 2147483647;
+
+/// How make_engine sets the engine up; the defaults generate particles.* on the backend
+/// chosen automatically.
+struct EngineSetup {
+  BackendKind backend = BackendKind::automatic;  ///< or cuda, omp
+  const EngineState* restart = nullptr;         ///< continue a saved run (read_checkpoint)
+  const InitialParticles* particles = nullptr;  ///< start from these (checked: check_initial_particles)
+};
+
 class Engine {
  public:
   virtual ~Engine() = default;
@@ -106,6 +141,12 @@ class Engine {
   /// This rank's particles binned into nx x ny pixels over `box` (row-major, row 0 at
   /// the bottom), counted on the backend's device; only the counts come to the host.
   virtual std::vector<std::uint64_t> pixel_counts(int nx, int ny, const Box& box) const = 0;
+  /// This rank's arrays where the backend keeps them, for the user's kernels (DeviceView).
+  virtual DeviceView device_view() const = 0;
+  /// The run's velocity field at the points (x[i], y[i]) at time t, evaluated on this
+  /// rank's backend (the field may hold device data); not collective.
+  virtual void sample_velocity(const std::vector<double>& x, const std::vector<double>& y, double t,
+                               std::vector<double>* u, std::vector<double>* v) const = 0;
   /// All particles on `root`, sorted by id (collective; the other ranks get an empty set).
   virtual ParticleData gather_particles(int root) const = 0;
 
@@ -137,12 +178,32 @@ class Engine {
   virtual std::string device_name() const = 0;
 };
 
-/// Creates the engine (collective over `comm`, which is duplicated) and sets up the
-/// initial state: particles generated from (seed, id) and moved to their owners, or,
-/// with `restart`, the saved particles moved to their owners and the saved step.
-/// Throws drift::Error for a backend that is not available or a scene/rank mismatch.
+/// An engine whose field is a user's functor F (drift/user_field.hpp makes one).
+template <class F>
+class FieldEngine : public Engine {
+ public:
+  /// The field of the steps from now on (a solver's new parameters or data); every rank
+  /// gives the same field. Not collective.
+  virtual void set_field(const F& field) = 0;
+  virtual const F& field() const = 0;
+};
+
+/// Creates the engine of the scene's built-in field (collective over `comm`, which is
+/// duplicated) and sets up the initial state: particles generated from (seed, id), or the
+/// user's `setup.particles`, moved to their owners; or, with `setup.restart`, the saved
+/// particles moved to their owners and the saved step. Throws drift::Error, the same on
+/// every rank, for a scene that does not validate, bad initial particles, a backend that
+/// is not available or a scene/rank mismatch.
+std::unique_ptr<Engine> make_engine(const Scene& scene, MPI_Comm comm, const EngineSetup& setup = {});
+/// The same with the backend and the restart as arguments.
 std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI_Comm comm,
                                     const EngineState* restart = nullptr);
+
+/// Checks a user's initial particles against the scene (collective): on every rank the
+/// same drift::Error (exit code 2) naming the first bad particle, for arrays of different
+/// lengths, a non-finite position, a position outside the domain, an id given twice, or a
+/// total that is not particles.count.
+void check_initial_particles(const Scene& scene, const InitialParticles& particles, MPI_Comm comm);
 
 /// Whether this build contains the CUDA backend.
 bool cuda_backend_built();

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "drift/balance.hpp"
@@ -83,6 +84,38 @@ struct Scene {
 /// Throws drift::Error (exit code 2) naming the key or file and what is accepted.
 Scene parse_scene(const std::string& toml_text, const std::string& source,
                   const std::vector<std::string>& overrides = {});
+
+/// A scene built or changed in code, checked by the same rules as a TOML scene (the same
+/// messages, naming the key); returns it with every key resolved. Throws drift::Error
+/// (exit code 2).
+Scene validate_scene(const Scene& scene);
+
+/// A scene built in code, key by key, with the keys, rules and messages of a TOML scene:
+///   Scene s = SceneBuilder("gyre").set("time.dt", 0.01).set("particles.count", 1000).build();
+/// A key set twice keeps its last value. build() throws drift::Error (exit code 2) naming
+/// the key and what it accepts, as for a scene file called `name`.
+class SceneBuilder {
+ public:
+  explicit SceneBuilder(std::string name = "scene") : name_(std::move(name)) {}
+  SceneBuilder& set(const std::string& key, double value);
+  SceneBuilder& set(const std::string& key, long long value);
+  SceneBuilder& set(const std::string& key, int value) { return set(key, static_cast<long long>(value)); }
+  SceneBuilder& set(const std::string& key, bool value);
+  SceneBuilder& set(const std::string& key, const std::string& value);
+  SceneBuilder& set(const std::string& key, const char* value) { return set(key, std::string(value)); }
+  SceneBuilder& set(const std::string& key, const std::vector<double>& value);
+  /// The scene as TOML text (what build() parses).
+  std::string toml() const;
+  Scene build() const;
+
+ private:
+  SceneBuilder& put(const std::string& key, std::string toml_value);
+  std::string name_;
+  std::vector<std::pair<std::string, std::string>> entries_;  ///< key, value as TOML
+};
+
+/// field.type of a scene whose field is given in code (drift/user_field.hpp).
+constexpr const char* kUserFieldType = "user";
 
 /// The bytes of a scene file; throws drift::Error (exit code 2) naming the file and the reason.
 std::string read_scene_file(const std::string& path);

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "drift/frame.hpp"
+#include "drift/detail/frame.hpp"
 #include "drift/scene.hpp"
 
 namespace drift::viz {

@@ -24,8 +24,8 @@
 #include <vector>
 
 #include "drift/balance.hpp"
-#include "drift/histogram.hpp"
-#include "drift/particles.hpp"
+#include "drift/detail/histogram.hpp"
+#include "drift/detail/particles.hpp"
 #include "drift/slice_grid.hpp"
 #include "drift/timers.hpp"
 

@@ -18,11 +18,11 @@
 #include <cub/device/device_radix_sort.cuh>
 #include <cub/util_allocator.cuh>
 
-#include "drift/buffer_policy.hpp"
+#include "drift/detail/buffer_policy.hpp"
 #include "drift/error.hpp"
-#include "drift/histogram.hpp"
-#include "drift/no_init.hpp"
-#include "drift/select.hpp"
+#include "drift/detail/histogram.hpp"
+#include "drift/detail/no_init.hpp"
+#include "drift/detail/select.hpp"
 
 namespace drift {
 

@@ -44,9 +44,9 @@
 #include <utility>
 #include <vector>
 
-#include "drift/buffer_policy.hpp"
+#include "drift/detail/buffer_policy.hpp"
 #include "drift/error.hpp"
-#include "drift/particles.hpp"
+#include "drift/detail/particles.hpp"
 #include "drift/timers.hpp"
 
 namespace drift {

@@ -23,9 +23,9 @@
 #include <thrust/sort.h>
 #include <thrust/system/omp/vector.h>
 
-#include "drift/histogram.hpp"
-#include "drift/no_init.hpp"
-#include "drift/select.hpp"
+#include "drift/detail/histogram.hpp"
+#include "drift/detail/no_init.hpp"
+#include "drift/detail/select.hpp"
 
 namespace drift {
 

@@ -13,7 +13,7 @@
 #include "drift/initial.hpp"
 #include "drift/integrators.hpp"
 #include "drift/macros.hpp"
-#include "drift/particles.hpp"
+#include "drift/detail/particles.hpp"
 #include "drift/slice_grid.hpp"
 
 namespace drift {

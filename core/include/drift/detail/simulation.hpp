@@ -1,7 +1,9 @@
-// Simulation<Real, Backend>: the rank-local engine. Written once; instantiated
+// Simulation<Real, Backend, Base>: the rank-local engine. Written once; instantiated
 // for OmpBackend by the host compiler (omp_engine.cpp) and for CudaBackend by
-// nvcc (cuda_engine.cu). It owns the store, the slice grid and the timers and
-// runs the step: advance (with owner lookup) -> exchange -> defragment.
+// nvcc (cuda_engine.cu), and for a user's field in the user's own translation unit
+// (drift/user_field.hpp). Base is the interface with the field source it keeps
+// (field_source.hpp). It owns the store, the slice grid and the timers and runs the
+// step: advance (with owner lookup) -> exchange -> defragment.
 #pragma once
 
 #include <mpi.h>
@@ -17,29 +19,51 @@
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 
-#include "drift/advance_kernel.hpp"
-#include "drift/balancer.hpp"
+#include "drift/detail/advance_kernel.hpp"
+#include "drift/detail/balancer.hpp"
 #include "drift/domain.hpp"
 #include "drift/engine.hpp"
+#include "drift/detail/field_source.hpp"
 #include "drift/fields.hpp"
-#include "drift/frame.hpp"
+#include "drift/detail/frame.hpp"
 #include "drift/initial.hpp"
 #include "drift/integrators.hpp"
-#include "drift/migration.hpp"
-#include "drift/particles.hpp"
-#include "drift/select.hpp"
+#include "drift/detail/migration.hpp"
+#include "drift/detail/particles.hpp"
+#include "drift/detail/select.hpp"
 #include "drift/slice_grid.hpp"
 
 namespace drift {
 
-template <class Real, class Backend>
-class Simulation final : public Engine {
+static_assert(kHole == kHoleOwner, "DeviceView::owner marks holes as the store does");
+
+/// The field's velocity at sample points (Engine::sample_velocity).
+template <class Real, class Field>
+struct SampleKernel {
+  const Real *x, *y;
+  Real *u, *v;
+  Field field;
+  Real t;
+  DRIFT_INLINE void operator()(std::size_t i) const {
+    const Vec2<Real> w = field.velocity(x[i], y[i], t);
+    u[i] = w.x;
+    v[i] = w.y;
+  }
+};
+
+template <class Real, class Backend, class Base = detail::BuiltinEngineBase>
+class Simulation final : public Base {
  public:
   template <class T>
   using vec = typename Backend::template vector<T>;
+  using Source = typename Base::Source;
 
-  Simulation(const Scene& scene, MPI_Comm comm, bool gpu_aware, const EngineState* restart = nullptr)
-      : scene_(scene),
+  /// `given`: the user's initial particles (checked: check_initial_particles), instead of
+  /// those particles.* generates; ignored with `restart`.
+  Simulation(const Scene& scene, MPI_Comm comm, bool gpu_aware, const EngineState* restart,
+             const InitialParticles* given, Source source)
+      : Base(std::move(source)),
+        scene_(scene),
         comm_(dup(comm)),
         grid_(make_grid(scene, comm_)),
         resort_(scene.defrag, scene.sort_interval) {
@@ -61,6 +85,8 @@ class Simulation final : public Engine {
         Domain<Real>{Real(scene.lo_x), Real(scene.lo_y), Real(scene.hi_x), Real(scene.hi_y), scene.boundary};
     if (restart)
       restore(*restart);
+    else if (given)
+      initialise_from(*given);
     else
       initialise();
   }
@@ -149,6 +175,46 @@ class Simulation final : public Engine {
     std::vector<std::uint64_t> out(bins);
     Backend::copy_to_host(out.data(), raw(counts), bins * sizeof(std::uint64_t));
     return out;
+  }
+
+  DeviceView device_view() const override {
+    DeviceView d;
+    d.slots = store_.slots();
+    d.id = raw(store_.id);
+    d.owner = raw(store_.dest);
+    d.on_device = !Backend::memory_is_host;
+    const Real* cx = store_.compensated ? raw(store_.cx) : nullptr;
+    const Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
+    if constexpr (std::is_same<Real, double>::value) {
+      d.x64 = raw(store_.x), d.y64 = raw(store_.y), d.cx64 = cx, d.cy64 = cy;
+    } else {
+      d.x32 = raw(store_.x), d.y32 = raw(store_.y), d.cx32 = cx, d.cy32 = cy;
+    }
+    return d;
+  }
+
+  void sample_velocity(const std::vector<double>& xs, const std::vector<double>& ys, double t,
+                       std::vector<double>* us, std::vector<double>* vs) const override {
+    if (xs.size() != ys.size()) throw Error("sample_velocity: x and y differ in length");
+    const std::size_t n = xs.size();
+    us->assign(n, 0.0);
+    vs->assign(n, 0.0);
+    if (n == 0) return;
+    const std::vector<Real> hx(xs.begin(), xs.end()), hy(ys.begin(), ys.end());
+    vec<Real> x(n), y(n), u(n), v(n);
+    Backend::copy_to_device(raw(x), hx.data(), n * sizeof(Real));
+    Backend::copy_to_device(raw(y), hy.data(), n * sizeof(Real));
+    const bool ok = this->source_.template visit<Real>([&](auto field) {
+      thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+                       thrust::counting_iterator<std::size_t>(n),
+                       SampleKernel<Real, decltype(field)>{raw(x), raw(y), raw(u), raw(v), field, Real(t)});
+    });
+    if (!ok) throw Error("unknown field '" + scene_.field_type + "'");
+    std::vector<Real> hu(n), hv(n);
+    Backend::copy_to_host(hu.data(), raw(u), n * sizeof(Real));
+    Backend::copy_to_host(hv.data(), raw(v), n * sizeof(Real));
+    us->assign(hu.begin(), hu.end());
+    vs->assign(hv.begin(), hv.end());
   }
 
   EngineState state() const override {
@@ -331,6 +397,35 @@ class Simulation final : public Engine {
     record_load(false);
   }
 
+  /// Starts from the user's particles (checked before: check_initial_particles): this
+  /// rank's share to its owner, as the generated ones go.
+  void initialise_from(const InitialParticles& p) {
+    store_.compensated = scene_.compensation == Compensation::kahan;
+    const std::size_t n = p.size();
+    reserve_for_balances(std::size_t(scene_.initial.count / std::uint64_t(size_)));
+    store_.resize(n, rank_);
+    const auto upload = [&](auto& dst, const std::vector<double>& src) {
+      std::vector<Real> v(src.begin(), src.end());
+      Backend::copy_to_device(raw(dst), v.data(), n * sizeof(Real));
+    };
+    upload(store_.x, p.x);
+    upload(store_.y, p.y);
+    if (store_.compensated) {
+      thrust::fill(Backend::policy(), store_.cx.begin(), store_.cx.begin() + std::ptrdiff_t(n), Real(0));
+      thrust::fill(Backend::policy(), store_.cy.begin(), store_.cy.begin() + std::ptrdiff_t(n), Real(0));
+    }
+    Backend::copy_to_device(raw(store_.id), p.id.data(), n * sizeof(std::uint64_t));
+    thrust::fill(Backend::policy(), store_.dest.begin(), store_.dest.begin() + std::ptrdiff_t(n), rank_);
+    const std::size_t leavers = Backend::transform_select(
+        n, RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_, rank_}, nullptr,
+        0);
+    PhaseTimers setup;
+    migrator_->exchange(store_, true, setup, std::int64_t(leavers));
+    reorder();
+    total_ = std::uint64_t(global_count());
+    record_load(false);
+  }
+
   /// Continues a saved run: this rank's share of the saved particles (bit for bit) goes
   /// to its owner under the saved grid when the layout is the same, else under the even
   /// grid followed by one balance when the scene balances.
@@ -477,7 +572,7 @@ class Simulation final : public Engine {
       keys_collected_ = stayed <= room && again <= arrival_room && migrator_->join_arrival_keys(stayed, again);
       work_seconds_ += t.stop();
     };
-    bool ok = FieldTypes::visit<Real>(scene_.field_type, scene_.field, [&](auto field) {
+    bool ok = this->source_.template visit<Real>([&](auto field) {
       IntegratorTypes::visit(scene_.integrator, scene_.integrator_params, [&](auto integrator) {
         // The near slices when the field has them, the integrator uses them and dt allows
         // them: a kernel for each reach, so that none carries another's code path.

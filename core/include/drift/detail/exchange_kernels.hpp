@@ -8,7 +8,7 @@
 #include <cstdint>
 
 #include "drift/macros.hpp"
-#include "drift/particles.hpp"
+#include "drift/detail/particles.hpp"
 
 namespace drift {
 

@@ -11,8 +11,8 @@
 
 #include "drift/domain.hpp"
 #include "drift/engine.hpp"
-#include "drift/histogram.hpp"
-#include "drift/particles.hpp"
+#include "drift/detail/histogram.hpp"
+#include "drift/detail/particles.hpp"
 
 namespace drift {
 
@@ -44,6 +44,11 @@ struct FrameData {
   double t = 0;
   std::uint64_t total = 0;
   double max_over_mean = 1;
+  /// The field's speed at the centre of each pixel at t (row-major, as density), and its
+  /// largest speed over the domain at the scene's t0 on a 64 x 64 sample (the colour
+  /// range, the same in every frame of a run); evaluated by the engine on its backend.
+  std::vector<double> speed;
+  double speed_max = 1;
 };
 
 /// Where the domain lands in the frame: pixel (x0 + (X - lo_x) * scale, y0 + (Y - lo_y)
@@ -61,7 +66,8 @@ FrameLayout layout_for(int width, int height, const Box& box);
 
 /// Bins every rank's particles into width x height pixels over the domain and sums the
 /// counts on `root`, with the grid, the per-rank counts, step and t (collective; the
-/// other ranks get an empty FrameData). Moves O(width x height) numbers, not O(N).
+/// other ranks get an empty FrameData). Moves O(width x height) numbers, not O(N). The
+/// speed is sampled on `root` only.
 FrameData gather_frame(const Engine& engine, int width, int height, int root = 0);
 
 }  // namespace drift

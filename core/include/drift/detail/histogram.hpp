@@ -16,7 +16,7 @@
 
 #include "drift/balance.hpp"
 #include "drift/macros.hpp"
-#include "drift/particles.hpp"
+#include "drift/detail/particles.hpp"
 #include "drift/slice_grid.hpp"
 
 namespace drift {

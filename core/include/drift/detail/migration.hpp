@@ -26,12 +26,12 @@
 #include <thrust/transform.h>
 
 #include "drift/balance.hpp"
-#include "drift/buffer_policy.hpp"
+#include "drift/detail/buffer_policy.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
-#include "drift/exchange_kernels.hpp"
-#include "drift/node_peers.hpp"
-#include "drift/particles.hpp"
+#include "drift/detail/exchange_kernels.hpp"
+#include "drift/detail/node_peers.hpp"
+#include "drift/detail/particles.hpp"
 #include "drift/timers.hpp"
 
 namespace drift {

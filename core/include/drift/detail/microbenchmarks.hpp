@@ -14,8 +14,8 @@
 #include <thrust/iterator/counting_iterator.h>
 #include <thrust/tabulate.h>
 
-#include "drift/benchmarks.hpp"
-#include "drift/histogram.hpp"
+#include "drift/detail/benchmarks.hpp"
+#include "drift/detail/histogram.hpp"
 #include "drift/initial.hpp"
 
 namespace drift {

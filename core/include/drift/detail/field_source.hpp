@@ -1,0 +1,117 @@
+// Where an engine's velocity field comes from: the scene's built-in field (chosen by
+// field.type at run time) or a user's functor given in code (drift/user_field.hpp).
+// Simulation<Real, Backend, Source> asks its source to `visit` the field in the run's
+// precision; the kernels are the same for both.
+#pragma once
+
+#include <string>
+#include <type_traits>
+#include <utility>
+
+#include "drift/engine.hpp"
+#include "drift/fields.hpp"
+
+namespace drift::detail {
+
+/// The built-in fields of fields.hpp, picked by name.
+struct BuiltinFieldSource {
+  std::string type;
+  FieldParams params;
+  /// Calls fn(Field<Real>{params}) for the field named `type`; false when there is none.
+  template <class Real, class Fn>
+  bool visit(Fn&& fn) const {
+    return FieldTypes::visit<Real>(type, params, std::forward<Fn>(fn));
+  }
+};
+
+template <class Real, class V>
+DRIFT_INLINE Vec2<Real> as_vec2(const V& v) {
+  return Vec2<Real>{Real(v.x), Real(v.y)};
+}
+
+/// A user's slice (`at(t)`'s result) with its velocity in the run's precision.
+template <class Real, class S>
+struct UserSlice {
+  S slice;
+  DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const { return as_vec2<Real>(slice.velocity(x, y)); }
+};
+
+/// Whether F gives its frozen slice for the run's precision: `template <class Real> Slice<Real>
+/// at(double t) const`.
+template <class F, class Real, class = void>
+struct has_real_at : std::false_type {};
+template <class F, class Real>
+struct has_real_at<F, Real, std::void_t<decltype(std::declval<const F&>().template at<Real>(0.0))>>
+    : std::true_type {};
+
+/// How a user's field gives its frozen slice: not at all (FrozenField does), `at(t)`, or
+/// `at<Real>(t)`.
+template <class Real, class F>
+constexpr int user_slice_kind = has_real_at<F, Real>::value ? 2 : has_at<F>::value ? 1 : 0;
+
+/// A user's field in the run's precision: `velocity(x, y, t)` is called with Real
+/// arguments and its result (anything with .x and .y) converted to Vec2<Real>, so one
+/// functor serves float64 and float32 runs (a velocity written for double only is called
+/// with the float arguments promoted). The frozen slice is kept when the field gives one.
+template <class Real, class F, int Kind = user_slice_kind<Real, F>>
+struct UserField {
+  F field;
+  DRIFT_INLINE Vec2<Real> velocity(Real x, Real y, Real t) const {
+    return as_vec2<Real>(field.velocity(x, y, t));
+  }
+};
+template <class Real, class F>
+struct UserField<Real, F, 1> {
+  F field;
+  DRIFT_INLINE Vec2<Real> velocity(Real x, Real y, Real t) const {
+    return as_vec2<Real>(field.velocity(x, y, t));
+  }
+  auto at(double t) const { return UserSlice<Real, decltype(field.at(t))>{field.at(t)}; }
+};
+template <class Real, class F>
+struct UserField<Real, F, 2> {
+  F field;
+  DRIFT_INLINE Vec2<Real> velocity(Real x, Real y, Real t) const {
+    return as_vec2<Real>(field.velocity(x, y, t));
+  }
+  auto at(double t) const {
+    using S = decltype(field.template at<Real>(t));
+    return UserSlice<Real, S>{field.template at<Real>(t)};
+  }
+};
+
+/// A user's functor; replaced between steps with `set` (FieldEngine::set_field).
+template <class F>
+struct UserFieldSource {
+  F field;
+  template <class Real, class Fn>
+  bool visit(Fn&& fn) const {
+    fn(UserField<Real, F>{field});
+    return true;
+  }
+};
+
+/// The interface an engine of built-in fields implements, with its source.
+class BuiltinEngineBase : public Engine {
+ public:
+  using Source = BuiltinFieldSource;
+
+ protected:
+  explicit BuiltinEngineBase(Source s) : source_(std::move(s)) {}
+  Source source_;
+};
+
+/// The interface an engine of a user's field implements (FieldEngine<F>), with its source.
+template <class F>
+class UserEngineBase : public FieldEngine<F> {
+ public:
+  using Source = UserFieldSource<F>;
+  void set_field(const F& f) override { source_.field = f; }
+  const F& field() const override { return source_.field; }
+
+ protected:
+  explicit UserEngineBase(Source s) : source_(std::move(s)) {}
+  Source source_;
+};
+
+}  // namespace drift::detail
