@@ -86,3 +86,11 @@ if(DRIFT_HAVE_HDF5)
   target_include_directories(test_user_field SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 endif()
 add_mpi_test(user_field test_user_field NP 1 2 3)
+
+# The examples built against the installed package (examples/), run on 1 and 3 ranks.
+add_executable(check_examples check_examples.cpp)
+target_link_libraries(check_examples PRIVATE drift_warnings)
+add_test(NAME examples
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/examples.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR}
+          ${MPIEXEC_EXECUTABLE} $<TARGET_FILE:check_examples>)
+set_tests_properties(examples PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 1800)
