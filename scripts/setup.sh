@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Installs what drift needs on Debian 12 (idempotent, non-interactive),
 # configures and builds it, and runs the default scene (the paper's vortex) on
-# 4 MPI ranks. The CUDA 13 toolkit is expected at /usr/local/cuda (its CCCL
-# headers are needed even for the CPU backend; nvcc builds the GPU backend).
+# 4 MPI ranks. With the CUDA toolkit (nvcc at /usr/local/cuda or on PATH) it
+# builds the GPU backend too; without it, the CPU (OpenMP) backend alone, with
+# Debian's Thrust headers (libthrust-dev).
 #   scripts/setup.sh [--no-run] [build-dir]     (default build dir: build)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,7 +15,18 @@ packages=(build-essential cmake ninja-build pkg-config
           libopenmpi-dev openmpi-bin
           libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libgtest-dev
           libhdf5-openmpi-dev hdf5-tools
-          libvtk9-dev xvfb xauth ffmpeg)
+          xvfb xauth ffmpeg)
+# The viewer: VTK 9. Debian's python3-paraview conflicts with libvtk9-dev; where ParaView
+# is installed, drift builds without the viewer rather than remove it.
+if dpkg-query -W -f='${Status}' python3-paraview 2>/dev/null | grep -q "install ok installed"; then
+  echo "setup: python3-paraview is installed and conflicts with libvtk9-dev: building without the viewer" >&2
+else
+  packages+=(libvtk9-dev)
+fi
+have_nvcc=0
+if [ -x /usr/local/cuda/bin/nvcc ] || command -v nvcc >/dev/null; then have_nvcc=1; fi
+# Thrust's headers for the OpenMP backend: the toolkit's own, or Debian's.
+((have_nvcc)) || packages+=(libthrust-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -26,10 +38,7 @@ if ((${#missing[@]})); then
   $sudo env DEBIAN_FRONTEND=noninteractive apt-get update -qq
   $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
-if [ ! -x /usr/local/cuda/bin/nvcc ] && ! command -v nvcc >/dev/null; then
-  echo "setup: the CUDA toolkit (13.x) is required for its Thrust/CUB headers; install it at /usr/local/cuda" >&2
-  exit 1
-fi
+((have_nvcc)) || echo "setup: no CUDA toolkit found: building the CPU (OpenMP) backend only"
 
 cmake -S . -B "$build" -G Ninja ${DRIFT_CMAKE_ARGS:-}
 cmake --build "$build" --parallel "$(nproc)"

@@ -79,6 +79,7 @@ endif()
 # The public door for users' fields, compiled as a user's file is: as CUDA where drift has
 # the CUDA backend.
 drift_test(test_user_field)
+target_include_directories(test_user_field PRIVATE ${PROJECT_SOURCE_DIR}/apps/drift)
 if(DRIFT_HAVE_CUDA)
   set_source_files_properties(test_user_field.cpp PROPERTIES LANGUAGE CUDA)
 endif()

@@ -12,6 +12,37 @@ test -f "$work/prefix/lib/cmake/drift/driftConfig.cmake"
 test -f "$work/prefix/lib/cmake/drift/driftConfigVersion.cmake"
 gen=()
 command -v ninja >/dev/null && gen=(-G Ninja)
+# The version file: 0.2 is found, 0.1 and 1.0 are not (minor versions may change the API).
+mkdir -p "$work/version"
+cat > "$work/version/CMakeLists.txt" <<'CM'
+cmake_minimum_required(VERSION 3.25)
+project(version_check LANGUAGES C CXX)
+find_package(drift 0.2 REQUIRED)
+foreach(v 0.1 1.0)
+  find_package(drift ${v} EXACT QUIET)
+  find_package(drift ${v} QUIET)
+  if(drift_FOUND)
+    message(FATAL_ERROR "find_package(drift ${v}) accepted drift ${drift_VERSION}")
+  endif()
+endforeach()
+message(STATUS "version check: drift 0.2 found, 0.1 and 1.0 refused")
+CM
+cmake -S "$work/version" -B "$work/version/build" "${gen[@]}" -DCMAKE_PREFIX_PATH="$work/prefix" | grep "version check"
+# As a subproject: the parent's build type and targets stay its own, no program or tests.
+mkdir -p "$work/parent"
+cat > "$work/parent/CMakeLists.txt" <<CM
+cmake_minimum_required(VERSION 3.25)
+project(parent LANGUAGES C CXX)
+add_subdirectory("$src" drift)
+if(TARGET drift OR TARGET test_units OR NOT TARGET drift::core)
+  message(FATAL_ERROR "add_subdirectory(drift) built the program or the tests, or no drift::core")
+endif()
+if(CMAKE_BUILD_TYPE)
+  message(FATAL_ERROR "add_subdirectory(drift) set the parent's build type to \${CMAKE_BUILD_TYPE}")
+endif()
+message(STATUS "subproject check: drift::core only, the parent's build type untouched")
+CM
+cmake -S "$work/parent" -B "$work/parent/build" "${gen[@]}" | grep "subproject check"
 for ex in double_gyre csv_particles coupling; do
   echo "== $ex: configure and build against $work/prefix"
   cmake -S "$src/examples/$ex" -B "$work/$ex" "${gen[@]}" -DCMAKE_BUILD_TYPE=Release \

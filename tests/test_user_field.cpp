@@ -15,6 +15,7 @@
 #include "drift/checkpoint.hpp"
 #include "drift/user_field.hpp"
 #include "helpers.hpp"
+#include "user_fields.hpp"
 
 #if DRIFT_USER_FIELD_CUDA
 #include <cuda_runtime.h>
@@ -23,33 +24,7 @@
 namespace drift::test {
 namespace {
 
-/// The paper's vortex written out as a user would, with its frozen slice: the same
-/// arithmetic as VortexField's exact slice (not its near slices, which steps above 1/64
-/// do not use).
-struct MyVortex {
-  double inv_period = 1.0 / 8.0;
-  template <class Real>
-  struct Slice {
-    Real a;
-    DRIFT_HD Vec2<Real> velocity(Real x, Real y) const {
-      Real sx, cx, sy, cy;
-      sincospi(x, &sx, &cx);
-      sincospi(y, &sy, &cy);
-      const Real t = sx * sy;
-      return {-a * (t * (sx * cy)), a * (t * (cx * sy))};
-    }
-  };
-  template <class Real>
-  DRIFT_HD Vec2<Real> velocity(Real x, Real y, Real t) const {
-    Real st, ct;
-    sincospi(t * Real(inv_period), &st, &ct);
-    return Slice<Real>{Real(2) * ct}.velocity(x, y);
-  }
-  template <class Real>
-  Slice<Real> at(double t) const {
-    return {Real(2 * std::cos(pi<double>() * t * inv_period))};
-  }
-};
+using MyVortex = app::UserVortex;  // the vortex written out as a user would (apps/drift/user_fields.hpp)
 
 /// A uniform flow without a slice of its own (frozen generically), and with u and v that
 /// a coupling loop changes between steps.
@@ -93,6 +68,15 @@ TEST(UserField, VortexGivesTheBuiltInVortexBits) {
     // The balance ran in both, with the same grid.
     EXPECT_EQ(mine->grid(), builtin->grid());
   }
+}
+
+TEST(UserField, RotationGivesTheBuiltInRotationBits) {
+  const Scene s = scene(kVortex, {"field.type=rotation", "domain.boundary=periodic"});
+  auto builtin = make_engine(s, MPI_COMM_WORLD);
+  builtin->advance(s.steps);
+  auto mine = make_engine(s, app::UserRotation{}, MPI_COMM_WORLD);
+  mine->advance(s.steps);
+  EXPECT_TRUE(same_bits(gather(*builtin), gather(*mine)));
 }
 
 TEST(UserField, UniformWithoutSliceGivesTheBuiltInUniformBits) {

@@ -224,10 +224,13 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
         const std::string base = prec.substr(0, prec.find('+'));
         std::vector<std::string> sets = {
             "particles.count=" + std::to_string(std::uint64_t(n)), "precision=" + base,
-            "migration.exchange_every=" + std::to_string(a.fused), "field.type=" + a.field};
+            "migration.exchange_every=" + std::to_string(a.fused)};
+        // user-vortex, user-rotation: the built-in field's numbers through the user door.
+        const bool user = a.field.rfind("user-", 0) == 0;
+        sets.push_back("field.type=" + (user ? a.field.substr(5) : a.field));
         if (prec == "float32+fast") sets.push_back("field.math=fast");
         const Scene s = parse_scene(kStepScene, "drift bench step", sets);
-        auto e = make_engine(s, backend, MPI_COMM_SELF);
+        auto e = user ? make_user_field_engine(a.field, s, backend, MPI_COMM_SELF) : make_engine(s, backend, MPI_COMM_SELF);
         e->advance(2 * a.fused);  // warm-up: first launches, scratch allocations
         const auto before = e->timers().totals();
         const auto t0 = std::chrono::steady_clock::now();

@@ -5,8 +5,11 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "drift/engine.hpp"
 
 namespace drift::app {
 
@@ -32,6 +35,10 @@ struct StepBenchArgs {
 /// particle-steps/s overall and by phase, with the advance's memory traffic as a
 /// fraction of the copy bandwidth measured in the same run. Returns the exit code.
 int bench_step(MPI_Comm comm, const StepBenchArgs& a);
+/// An engine of `user-vortex` or `user-rotation` (user_fields.hpp): a built-in field's
+/// arithmetic through the user door.
+std::unique_ptr<Engine> make_user_field_engine(const std::string& name, const Scene& scene, BackendKind backend,
+                                               MPI_Comm comm);
 
 struct AccuracyBenchArgs {
   std::vector<std::string> scenes = {"vortex", "rotation", "uniform"};

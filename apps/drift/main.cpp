@@ -464,8 +464,10 @@ int main(int argc, char** argv) {
   step_cmd->add_option("--fused", sb.fused, "steps per launch (migration.exchange_every)")
       ->check(CLI::Range(1, 1000000));
   step_cmd
-      ->add_option("--field", sb.field, "the velocity field (vortex: trigonometry; rotation, uniform: none)")
-      ->check(CLI::IsMember({"vortex", "rotation", "uniform"}));
+      ->add_option("--field", sb.field,
+                   "the velocity field (vortex: trigonometry; rotation, uniform: none; user-vortex, "
+                   "user-rotation: the same through the user-field door, drift/user_field.hpp)")
+      ->check(CLI::IsMember({"vortex", "rotation", "uniform", "user-vortex", "user-rotation"}));
   add_backend_option(step_cmd, sb.backend);
   step_cmd->add_option("--json", sb.json, "also write the results as JSON to this file");
 
