@@ -36,6 +36,49 @@ struct MyUniform {
   }
 };
 
+/// A uniform flow whose velocity is data in the backend's memory (device memory on CUDA,
+/// host memory on OpenMP): a field that holds data, filled anew between steps.
+struct DataUniform {
+  const double* uv;  ///< u, v
+  template <class Real>
+  DRIFT_HD Vec2<Real> velocity(Real, Real, Real) const {
+    return {Real(uv[0]), Real(uv[1])};
+  }
+};
+
+/// Two doubles in the memory of the engine's backend, written from the host.
+class BackendPair {
+ public:
+  explicit BackendPair(bool device) : device_(device) {
+#if DRIFT_USER_FIELD_CUDA
+    if (device_) cudaMalloc(&ptr_, 2 * sizeof(double));
+#endif
+    if (!device_) ptr_ = host_;
+  }
+  ~BackendPair() {
+#if DRIFT_USER_FIELD_CUDA
+    if (device_) cudaFree(ptr_);
+#endif
+  }
+  void set(double u, double v) {
+    const double h[2] = {u, v};
+#if DRIFT_USER_FIELD_CUDA
+    if (device_) {
+      cudaMemcpy(ptr_, h, sizeof h, cudaMemcpyHostToDevice);
+      return;
+    }
+#endif
+    host_[0] = h[0];
+    host_[1] = h[1];
+  }
+  const double* get() const { return ptr_; }
+
+ private:
+  bool device_;
+  double host_[2] = {0, 0};
+  double* ptr_ = nullptr;
+};
+
 const char* kVortex = R"(
 particles.count = 3000
 particles.distribution = "uniform"
@@ -115,6 +158,35 @@ time.steps = 20
   const ParticleData end = gather(*e);
   EXPECT_EQ(end.x, x);
   EXPECT_EQ(end.y, y);
+}
+
+TEST(UserField, AFieldHoldingBackendDataFollowsItsData) {
+  // The same run as SetFieldBetweenSteps, with the velocity filled into backend memory
+  // behind the same pointer instead of a new field each step.
+  const Scene s = scene(R"(
+particles.count = 500
+particles.distribution = "uniform"
+particles.region_lo = [0.4, 0.4]
+particles.region_hi = [0.6, 0.6]
+integrator = "euler"
+time.dt = 0.01
+)");
+  auto by_value = make_engine(s, MyUniform{0, 0}, MPI_COMM_WORLD);
+  BackendPair data(by_value->device_view().on_device);
+  data.set(0, 0);
+  auto by_data = make_engine(s, DataUniform{data.get()}, MPI_COMM_WORLD);
+  ASSERT_EQ(by_data->backend_name(), by_value->backend_name());
+  for (int k = 0; k < 10; ++k) {
+    const double u = 0.5 * std::sin(0.3 * k), v = 0.25 * std::cos(0.7 * k);
+    by_value->set_field(MyUniform{u, v});
+    data.set(u, v);
+    by_value->advance(1);
+    by_data->advance(1);
+  }
+  std::vector<double> su, sv;
+  by_data->sample_velocity({0.5}, {0.5}, 0.0, &su, &sv);
+  EXPECT_EQ(su[0], 0.5 * std::sin(0.3 * 9));
+  EXPECT_TRUE(same_bits(gather(*by_value), gather(*by_data)));
 }
 
 TEST(UserField, ContinuesFromItsCheckpointBitwise) {
@@ -340,6 +412,38 @@ TEST(InitialParticles, ACountThatDisagreesWithTheSceneIsRefused) {
   EXPECT_EQ(refusal(scene("particles.count = 1000\n"), ten_on_rank0()),
             "initial particles: 10 given, but particles.count = 1000 (the count must be the number of particles "
             "given)");
+}
+
+TEST(InitialParticles, ARestartStateIsCheckedToo) {
+  // A saved state with a particle outside the domain, or more particles than the scene.
+  const Scene s = scene("particles.count = 10\n");
+  auto e = make_engine(s, MPI_COMM_WORLD);
+  for (int bad = 0; bad < 2; ++bad) {
+    EngineState state = e->state();
+    if (rank_of_world() == 0) {
+      state.particles.id.push_back(999);
+      state.particles.x.push_back(bad ? 0.5 : 1.5);
+      state.particles.y.push_back(0.5);
+    }
+    EngineSetup setup;
+    setup.restart = &state;
+    std::string msg;
+    try {
+      make_engine(s, MPI_COMM_WORLD, setup);
+    } catch (const Error& err) {
+      msg = err.what();
+    }
+    if (bad) {
+      EXPECT_EQ(msg,
+                "restart: 11 in the saved state, but particles.count = 10 (a run keeps its particles: the saved "
+                "state is not this scene's)");
+    } else {
+      EXPECT_EQ(msg.rfind("restart: particle ", 0), 0u) << msg;
+      EXPECT_NE(msg.find(" on rank 0 (id 999) is at (1.5, 0.5), outside the domain [0, 1] x [0, 1]"),
+                std::string::npos)
+          << msg;
+    }
+  }
 }
 
 TEST(InitialParticles, ArraysOfDifferentLengthsAreRefused) {

@@ -103,7 +103,10 @@ Scene prepare_engine(const Scene& scene, MPI_Comm comm, const EngineSetup& setup
         "field.type = \"user\" is a field given in code: pass it to drift::make_engine(scene, field, comm) "
         "(drift/user_field.hpp)");
   }
-  if (setup.particles && !setup.restart) check_initial_particles(s, *setup.particles, comm);
+  if (setup.restart)
+    check_restart_particles(s, setup.restart->particles, comm);
+  else if (setup.particles)
+    check_initial_particles(s, *setup.particles, comm);
   return s;
 }
 

@@ -25,8 +25,15 @@ std::string where(int rank, std::size_t i, std::uint64_t id) {
   return "particle " + std::to_string(i) + " on rank " + std::to_string(rank) + " (id " + std::to_string(id) + ")";
 }
 
+/// Particles to check: a user's (InitialParticles) or a checkpoint's (ParticleState).
+struct Share {
+  const std::vector<std::uint64_t>& id;
+  const std::vector<double>&x, &y;
+  std::size_t size() const { return id.size(); }
+};
+
 /// The first problem with this rank's own share, or "".
-std::string check_share(const Scene& s, const InitialParticles& p, int rank) {
+std::string check_share(const Scene& s, const Share& p, int rank) {
   if (p.x.size() != p.id.size() || p.y.size() != p.id.size())
     return "rank " + std::to_string(rank) + " gives " + std::to_string(p.id.size()) + " ids, " +
            std::to_string(p.x.size()) + " x and " + std::to_string(p.y.size()) +
@@ -47,7 +54,7 @@ std::string check_share(const Scene& s, const InitialParticles& p, int rank) {
 }
 
 /// The smallest id given twice over all ranks, as a message (the same on every rank), or "".
-std::string find_duplicates(const InitialParticles& p, MPI_Comm comm) {
+std::string find_duplicates(const Share& p, MPI_Comm comm) {
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &size);
@@ -107,21 +114,32 @@ std::string find_duplicates(const InitialParticles& p, MPI_Comm comm) {
   return first_failure(msg, comm);
 }
 
-}  // namespace
-
-void check_initial_particles(const Scene& scene, const InitialParticles& p, MPI_Comm comm) {
+/// The checks of both kinds of particles; `prefix` and `given` name them in messages.
+void check(const Scene& scene, const Share& p, MPI_Comm comm, const std::string& prefix, const std::string& given,
+           const std::string& rule) {
   int rank = 0;
   MPI_Comm_rank(comm, &rank);
-  const std::string prefix = "initial particles: ";
   std::string bad = first_failure(check_share(scene, p, rank), comm);
   if (!bad.empty()) throw Error(prefix + bad);
   unsigned long long mine = p.size(), total = 0;
   MPI_Allreduce(&mine, &total, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, comm);
   if (total != scene.initial.count)
-    throw Error(prefix + std::to_string(total) + " given, but particles.count = " +
-                std::to_string(scene.initial.count) + " (the count must be the number of particles given)");
+    throw Error(prefix + std::to_string(total) + " " + given + ", but particles.count = " +
+                std::to_string(scene.initial.count) + " (" + rule + ")");
   bad = find_duplicates(p, comm);
   if (!bad.empty()) throw Error(prefix + bad);
+}
+
+}  // namespace
+
+void check_initial_particles(const Scene& scene, const InitialParticles& p, MPI_Comm comm) {
+  check(scene, Share{p.id, p.x, p.y}, comm, "initial particles: ", "given",
+        "the count must be the number of particles given");
+}
+
+void check_restart_particles(const Scene& scene, const ParticleState& p, MPI_Comm comm) {
+  check(scene, Share{p.id, p.x, p.y}, comm, "restart: ", "in the saved state",
+        "a run keeps its particles: the saved state is not this scene's");
 }
 
 }  // namespace drift

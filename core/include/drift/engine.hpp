@@ -204,6 +204,9 @@ std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI
 /// lengths, a non-finite position, a position outside the domain, an id given twice, or a
 /// total that is not particles.count.
 void check_initial_particles(const Scene& scene, const InitialParticles& particles, MPI_Comm comm);
+/// The same checks of a saved state's particles (EngineSetup::restart; make_engine runs
+/// them), with messages that start "restart: ".
+void check_restart_particles(const Scene& scene, const ParticleState& particles, MPI_Comm comm);
 
 /// Whether this build contains the CUDA backend.
 bool cuda_backend_built();
