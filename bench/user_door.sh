@@ -2,7 +2,9 @@
 # The user-field door against the built-in one, in one call (docs/BENCHMARKS.md, "A field
 # of your own"): the user-field tests on the backend at hand at 1-3 ranks, then
 # `drift bench step` for rotation and vortex, each built-in and as a user field with the
-# same arithmetic, in turns, twice.
+# same arithmetic, in turns, twice: the rotation at dt 0.001, the vortex at dt 0.02 (above
+# 1/64, where the built-in vortex also takes plain slices), and the built-in vortex at dt
+# 0.001 with its near stages for reference.
 #   bench/user_door.sh BUILD_DIR OUT_DIR [PARTICLES] [STEPS]
 set -uo pipefail
 B=${1:-build-gpu}/bin
@@ -22,8 +24,9 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_
 } > "$OUT/tests.log" 2>&1
 grep -E 'PASSED|FAILED|Skipped|SKIPPED' "$OUT/tests.log"
 for rep in 1 2; do
-  for f in rotation user-rotation vortex user-vortex; do
-    "$B/drift" bench step --particles "$N" --precision float64,float32 --steps "$S" --field "$f" \
-      --json "$OUT/step-$f-$rep.json" 2>&1 | tail -2 | sed "s/^/$f #$rep: /"
+  for c in rotation:0.001 user-rotation:0.001 vortex:0.02 user-vortex:0.02 vortex:0.001; do
+    f=${c%%:*} dt=${c#*:}
+    "$B/drift" bench step --particles "$N" --precision float64,float32 --steps "$S" --field "$f" --dt "$dt" \
+      --json "$OUT/step-$f-$dt-$rep.json" 2>&1 | tail -2 | sed "s/^/$f dt $dt #$rep: /"
   done
 done

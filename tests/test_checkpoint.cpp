@@ -99,6 +99,22 @@ class Checkpoints : public ::testing::Test {
     MPI_Barrier(MPI_COMM_WORLD);
   }
 
+  /// Rewrites a root attribute of the file in place (its type kept).
+  static void set_int_attr(const std::string& path, const char* name, std::int64_t v) {
+    tamper(path, [&](hid_t file) {
+      const hid_t a = H5Aopen(file, name, H5P_DEFAULT);
+      const hid_t t = H5Aget_type(a);
+      if (H5Tget_sign(t) == H5T_SGN_NONE) {
+        const std::uint64_t u = std::uint64_t(v);
+        H5Awrite(a, H5T_NATIVE_UINT64, &u);
+      } else {
+        H5Awrite(a, H5T_NATIVE_INT64, &v);
+      }
+      H5Tclose(t);
+      H5Aclose(a);
+    });
+  }
+
   std::string dir_;
 };
 
@@ -219,7 +235,68 @@ TEST_F(Checkpoints, AnotherFormatVersionIsRefused) {
   });
   const auto [msg, code] = refusal(path, s);
   EXPECT_EQ(code, 2);
-  EXPECT_EQ(msg, "checkpoint '" + path + "' has format version 99; this drift reads version 1");
+  EXPECT_EQ(msg, "checkpoint '" + path + "' has format version 99; this drift reads versions 1 to 2");
+}
+
+TEST_F(Checkpoints, AnEditedHeaderIsAChecksumMismatch) {
+  const Scene s = scene(kVortex);
+  for (const std::int64_t step : {std::int64_t(20), std::int64_t(-5)}) {
+    const std::string path = checkpoint_after(s, 5);
+    set_int_attr(path, "step", step);
+    const auto [msg, code] = refusal(path, s);
+    EXPECT_EQ(code, 2);
+    EXPECT_EQ(msg, "checkpoint '" + path +
+                       "': checksum mismatch in the header (step, count, scene, grid or load history; the file is "
+                       "damaged)");
+  }
+}
+
+TEST_F(Checkpoints, AnImpossibleCountIsRefusedBeforeItIsAllocated) {
+  const Scene s = scene(kVortex);
+  const std::string path = checkpoint_after(s, 5);
+  set_int_attr(path, "count", std::int64_t(1) << 62);
+  const auto [msg, code] = refusal(path, s);
+  EXPECT_EQ(code, 2);
+  EXPECT_EQ(msg, "checkpoint '" + path + "' holds 4611686018427387904 particles; the scene has 3000");
+}
+
+TEST_F(Checkpoints, ADirectoryRestartSkipsDamagedCheckpointsForTheNewestThatVerifies) {
+  const Scene s = scene(kVortex);
+  MPI_Comm w = writers();
+  std::vector<std::string> paths(3);
+  if (w != MPI_COMM_NULL) {
+    auto e = make_engine(s, BackendKind::omp, w);
+    for (auto& p : paths) {
+      e->advance(3);
+      p = write_checkpoint(*e, dir_, 5);
+    }
+    e.reset();
+    MPI_Comm_free(&w);
+  }
+  for (auto& p : paths) {
+    int n = int(p.size());
+    MPI_Bcast(&n, 1, MPI_INT, 0, MPI_COMM_WORLD);
+    p.resize(std::size_t(n));
+    MPI_Bcast(p.data(), n, MPI_CHAR, 0, MPI_COMM_WORLD);
+  }
+  // The newest (step 9) has another format version, the one before (step 6) an edited step.
+  set_int_attr(paths[2], "format_version", 99);
+  set_int_attr(paths[1], "step", 7);
+  EXPECT_EQ(read_checkpoint(dir_, s, MPI_COMM_WORLD).state.step, 3);
+  // None that verifies: every reason named.
+  set_int_attr(paths[0], "step", 1);
+  std::string msg;
+  try {
+    read_checkpoint(dir_, s, MPI_COMM_WORLD);
+  } catch (const Error& e) {
+    msg = e.what();
+  }
+  EXPECT_EQ(msg, "no checkpoint in directory '" + dir_ + "' verifies (checkpoint '" + paths[2] +
+                     "' has format version 99; this drift reads versions 1 to 2; checkpoint '" + paths[1] +
+                     "': checksum mismatch in the header (step, count, scene, grid or load history; the file is "
+                     "damaged); checkpoint '" + paths[0] +
+                     "': checksum mismatch in the header (step, count, scene, grid or load history; the file is "
+                     "damaged))");
 }
 
 TEST_F(Checkpoints, AnIncompleteCheckpointIsRefusedAndSkippedInADirectory) {

@@ -257,6 +257,9 @@ TEST_F(Cli, CountZero) {
 }
 TEST_F(Cli, CountNegative) {
   expect_bad("--set particles.count=-5", "key 'particles.count' must be an integer >= 1 (got -5)");
+  expect_bad("--set particles.count=2e12",
+             "key 'particles.count' must be an integer >= 1 and at most 1099511627776 (got 2000000000000.0)");
+  expect_bad("--set particles.count=1.5", "key 'particles.count' must be an integer >= 1 (got 1.5)");
 }
 TEST_F(Cli, DtZero) {
   expect_bad("--set time.dt=0", "key 'time.dt' must be a finite number > 0 (got 0)");
@@ -329,6 +332,10 @@ TEST_F(Cli, DecompositionDoesNotMatchRanks) {
   expect_bad("--set decomposition.px=2", "scene key 'decomposition.px' = 2 does not divide the 1 MPI ranks");
   expect_bad("--set decomposition.px=2 --set decomposition.py=2",
              "scene key 'decomposition.px' x 'decomposition.py' = 2 x 2 = 4 does not match the 1 MPI ranks");
+  // 53300 x 80581 wraps to 4 in 32 bits.
+  expect_bad("--set decomposition.px=53300 --set decomposition.py=80581",
+             "scene key 'decomposition.px' x 'decomposition.py' = 53300 x 80581 = 4294967300 does not match the 1 "
+             "MPI ranks");
 }
 TEST_F(Cli, BadDecompositionCuts) {
   expect_bad("--set decomposition.x_cuts=[0.5,0.2]",
@@ -380,6 +387,79 @@ TEST_F(Cli, UnreadableScene) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("cannot read scene file '" + (dir_ / "missing.toml").string() +
                           "': No such file or directory"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(out()));
+}
+TEST_F(Cli, OutputFilesAreCheckedBeforeTheRun) {
+  const std::string o = out();
+  expect_bad("--set output.final_csv=../escaped.csv",
+             "output.final_csv = '../escaped.csv': a relative name must stay inside the output folder '" + o +
+                 "' (give an absolute path to write elsewhere)");
+  expect_bad("--set output.final_csv=config.toml",
+             "output.final_csv = 'config.toml': 'config.toml' is one of the run's own outputs; choose another name");
+  expect_bad("--set output.initial_csv=summary.json",
+             "output.initial_csv = 'summary.json': 'summary.json' is one of the run's own outputs");
+  expect_bad("--set output.final_csv=checkpoints/f.csv", "'checkpoints' is one of the run's own outputs");
+  expect_bad("--set output.final_csv=/nonexistent-drift-dir/f.csv",
+             "output.final_csv = '/nonexistent-drift-dir/f.csv': folder '/nonexistent-drift-dir' does not exist");
+  expect_bad("--set output.final_csv=" + dir_.string(),
+             "output.final_csv = '" + dir_.string() + "': '" + dir_.string() + "' is a folder");
+  expect_bad("--set output.initial_csv=a.csv --set output.final_csv=./a.csv",
+             "output.initial_csv and output.final_csv name the same file '" + o + "/a.csv'");
+  // An absolute path is used as given, a relative one with folders lands under --out.
+  const std::string abs = (dir_ / "abs.csv").string();
+  const Result r = drift("run " + scene_ + " --out " + o + " --set output.final_csv=" + abs +
+                         " --set output.initial_csv=sub/i.csv");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(abs));
+  EXPECT_TRUE(fs::exists(o + "/sub/i.csv"));
+}
+// A final.csv past `ulimit -f`: exit code 3 naming the file, no partial file (no SIGXFSZ).
+TEST_F(Cli, AFileSizeLimitIsAnErrorNotASignal) {
+  const Result r = shell("sh -c 'ulimit -f 64; exec " + std::string(DRIFT_BIN) + " run " + scene_ + " --out " +
+                         out() + " --set particles.count=20000 --set output.final_csv=f.csv'");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("drift: error: cannot write '" + out() + "/f.csv': File too large"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(out() + "/f.csv"));
+  EXPECT_FALSE(fs::exists(out() + "/f.csv.tmp"));
+}
+TEST_F(Cli, GpuAwareMpiNeedsTheCudaBackend) {
+  expect_bad("--backend omp --set migration.gpu_aware=on",
+             "migration.gpu_aware = \"on\" needs the CUDA backend (device buffers to hand to MPI)");
+}
+TEST_F(Cli, IntegralFloatIsACount) {
+  const Result r = drift("run " + scene_ + " --out " + out() + " --set particles.count=1e3");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find(": 1000 particles, 2 steps"), std::string::npos) << r.output;
+}
+TEST_F(Cli, BoxTooWideAndMeanOutsideAreNamed) {
+  expect_bad("--set domain.lo=[-1e308,0.0] --set domain.hi=[1e308,1.0]",
+             "keys 'domain.lo' and 'domain.hi' must span a box of finite width and height (got inf x 1.0)");
+  expect_bad("--set particles.mean=[1.5,0.5]",
+             "key 'particles.mean' must lie inside the domain for a gaussian distribution (got [1.5, 0.5])");
+}
+TEST_F(Cli, EmptySceneIsRefused) {
+  for (const char* text : {"", "# only a comment\n\n  \t\n"}) {
+    write(scene_, text);
+    const Result r = drift("run " + scene_ + " --out " + out());
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find("drift: error: scene file '" + scene_ +
+                            "' holds no keys (`drift info --keys` lists them; a scene of defaults needs one key, "
+                            "e.g. particles.count = 4096)"),
+              std::string::npos)
+        << r.output;
+    EXPECT_FALSE(fs::exists(out()));
+  }
+}
+// An endless scene on two ranks: refused by size on rank 0, the other rank told, no hang
+// (`timeout` fails the test with 124 if it would).
+TEST_F(Cli, EndlessSceneIsRefusedOnEveryRank) {
+  const Result r = shell("timeout 60 " + std::string(MPIEXEC) + " --oversubscribe -np 2 " + DRIFT_BIN +
+                         " run /dev/zero --out " + out());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("drift: error: scene file '/dev/zero' is larger than 16 MiB: a scene is a short TOML file"),
             std::string::npos)
       << r.output;
   EXPECT_FALSE(fs::exists(out()));
@@ -512,6 +592,9 @@ TEST_F(Restart, BadCheckpointsAreRefusedAndNothingIsWritten) {
       {good, "--set time.dt=0.02",
        "checkpoint '" + good + "' was written for another scene (time.dt: 0.01 in the checkpoint, 0.02 now)"},
       {good, "--set particles.count=2001", "particles.count: 2000 in the checkpoint, 2001 now"},
+      {good, "--set time.steps=3",
+       "time.steps = 3 is below the checkpoint's step 4 (" + good +
+           "): time.steps is the run's last step, so raise it to continue the run"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.restart + " " + c.extra);
@@ -687,6 +770,7 @@ TEST_F(Cli, NoDisplayAndNoXvfbIsOneClearErrorWhenFramesAreRequired) {
   const std::string cmd = env + DRIFT_BIN + " run " + scene_ + " --out " + out() + " --set viz.every=1";
   const Result required = shell(cmd + " --set viz.required=true");
   EXPECT_EQ(required.code, 2) << required.output;
+  EXPECT_FALSE(fs::exists(out())) << "output written before the viewer was refused";
   EXPECT_NE(required.output.find("drift: error: " + message + " (viz.required = true)"), std::string::npos)
       << required.output;
   const Result optional = shell(cmd);
@@ -696,6 +780,23 @@ TEST_F(Cli, NoDisplayAndNoXvfbIsOneClearErrorWhenFramesAreRequired) {
       << optional.output;
   EXPECT_TRUE(fs::exists(out() + "/summary.json"));
   EXPECT_FALSE(fs::exists(out() + "/frames/frame_000000.png"));
+}
+#endif
+
+#ifdef DRIFT_HAVE_VIZ
+// A drift killed with SIGKILL while its own Xvfb runs leaves no Xvfb behind.
+TEST_F(Cli, XvfbDiesWithAKilledDrift) {
+  if (shell("command -v Xvfb").code != 0) GTEST_SKIP() << "no Xvfb on PATH";
+  write(scene_, "[particles]\ncount = 1000\n[time]\nsteps = 100000000\n[viz]\nevery = 100000\nwidth = 64\nheight = 64\n");
+  const std::string script =
+      "env -u DISPLAY " + std::string(DRIFT_BIN) + " run " + scene_ + " --out " + out() + " >/dev/null 2>&1 & d=$!; " +
+      "for i in $(seq 100); do x=$(pgrep -P $d Xvfb) && break; sleep 0.1; done; " +
+      "test -n \"$x\" || { echo no-xvfb; kill -9 $d; exit 3; }; sleep 0.5; kill -9 $d; wait $d; " +
+      "for i in $(seq 50); do kill -0 $x 2>/dev/null || { echo gone; exit 0; }; sleep 0.1; done; " +
+      "echo left; kill -9 $x; exit 1";
+  const Result r = shell("bash -c '" + script + "'");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("gone"), std::string::npos) << r.output;
 }
 #endif
 

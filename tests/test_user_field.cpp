@@ -31,7 +31,7 @@ using MyVortex = app::UserVortex;  // the vortex written out as a user would (ap
 struct MyUniform {
   double u = 0.3, v = -0.2;
   template <class Real>
-  DRIFT_HD Vec2<Real> velocity(Real, Real, Real) const {
+  DRIFT_INLINE Vec2<Real> velocity(Real, Real, Real) const {
     return {Real(u), Real(v)};
   }
 };
@@ -41,7 +41,7 @@ struct MyUniform {
 struct DataUniform {
   const double* uv;  ///< u, v
   template <class Real>
-  DRIFT_HD Vec2<Real> velocity(Real, Real, Real) const {
+  DRIFT_INLINE Vec2<Real> velocity(Real, Real, Real) const {
     return {Real(uv[0]), Real(uv[1])};
   }
 };

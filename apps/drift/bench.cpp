@@ -201,6 +201,17 @@ int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a) {
   });
 }
 
+namespace {
+/// A double as TOML reads it back exactly.
+std::string format_double(double v) {
+  char b[40];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  std::string t = b;
+  if (t.find_first_of(".eEn") == std::string::npos) t += ".0";
+  return t;
+}
+}  // namespace
+
 int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
   return on_rank0(comm, [&] {
     const BackendKind backend = chosen_backend(a.backend);
@@ -214,8 +225,9 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
     j["steps"] = a.steps;
     j["steps_per_launch"] = a.fused;
     j["field"] = a.field;
-    std::printf("drift bench step: RK4 %s, %s backend (%s), %d steps, %d per launch; copy roof %.4g GB/s\n",
-                a.field.c_str(), to_string(backend), j["device"].get<std::string>().c_str(), a.steps, a.fused,
+    j["dt"] = a.dt;
+    std::printf("drift bench step: RK4 %s, dt %g, %s backend (%s), %d steps, %d per launch; copy roof %.4g GB/s\n",
+                a.field.c_str(), a.dt, to_string(backend), j["device"].get<std::string>().c_str(), a.steps, a.fused,
                 bandwidth * 1e-9);
     std::printf("%12s  %-8s  %12s  %12s  %12s  %10s  %9s\n", "particles", "prec", "step p-s/s",
                 "advance p-s/s", "other ms/step", "B/p-step", "of roof");
@@ -224,7 +236,7 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
         const std::string base = prec.substr(0, prec.find('+'));
         std::vector<std::string> sets = {
             "particles.count=" + std::to_string(std::uint64_t(n)), "precision=" + base,
-            "migration.exchange_every=" + std::to_string(a.fused)};
+            "migration.exchange_every=" + std::to_string(a.fused), "time.dt=" + format_double(a.dt)};
         // user-vortex, user-rotation: the built-in field's numbers through the user door.
         const bool user = a.field.rfind("user-", 0) == 0;
         sets.push_back("field.type=" + (user ? a.field.substr(5) : a.field));

@@ -27,6 +27,7 @@ struct StepBenchArgs {
   int steps = 50;
   int fused = 1;                 ///< migration.exchange_every: steps per launch
   std::string field = "vortex";  ///< field.type: vortex, or rotation / uniform (no trigonometry per particle)
+  double dt = 0.001;             ///< time.dt (the vortex's near stages need dt <= 1/64)
   std::string backend = "auto";
   std::string json;
 };

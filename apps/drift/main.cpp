@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
@@ -71,8 +72,9 @@ std::string read_scene_text(MPI_Comm comm, const std::string& path) {
   if (rank == 0) {
     try {
       text = drift::read_scene_file(path);
-    } catch (const drift::Error& e) {
-      err = e.what();
+    } catch (const std::exception& e) {  // std::bad_alloc too: the other ranks wait for the broadcast
+      err = std::string("cannot read scene file '") + path + "': " + e.what();
+      if (const auto* de = dynamic_cast<const drift::Error*>(&e)) err = de->what();
     }
   }
   long long sizes[2] = {(long long)text.size(), (long long)err.size()};
@@ -128,6 +130,17 @@ int run(MPI_Comm comm, const RunArgs& a) {
 #endif
   });
   if (code) return code;
+  // Every output file resolved and checked before anything runs (output_path).
+  std::string initial_csv, final_csv;
+  code = collective(comm, [&] {
+    if (!scene.initial_csv.empty())
+      initial_csv = drift::output_path(out, "output.initial_csv", scene.initial_csv, scene.checkpoint_dir);
+    if (!scene.final_csv.empty())
+      final_csv = drift::output_path(out, "output.final_csv", scene.final_csv, scene.checkpoint_dir);
+    if (!initial_csv.empty() && initial_csv == final_csv)
+      throw drift::Error("output.initial_csv and output.final_csv name the same file '" + final_csv + "'");
+  });
+  if (code) return code;
   const std::string checkpoints = std::filesystem::path(scene.checkpoint_dir).is_absolute()
                                       ? scene.checkpoint_dir
                                       : out + "/" + scene.checkpoint_dir;
@@ -139,12 +152,25 @@ int run(MPI_Comm comm, const RunArgs& a) {
       return;
     }
     drift::Restart r = drift::read_checkpoint(a.restart, scene, comm);
+    if (scene.steps < r.state.step)
+      throw drift::Error("time.steps = " + std::to_string(scene.steps) + " is below the checkpoint's step " +
+                         std::to_string(r.state.step) + " (" + r.path +
+                         "): time.steps is the run's last step, so raise it to continue the run");
     if (rank == 0)
       std::fprintf(stderr, "drift: restarting from %s: step %lld, %llu particles (written by %d rank(s))\n",
                    r.path.c_str(), (long long)r.state.step, (unsigned long long)r.count, r.saved_ranks);
     engine = drift::make_engine(scene, want, comm, &r.state);
   });
   if (code) return code;
+#ifdef DRIFT_HAVE_VIZ
+  // The viewer before any output: viz.required with no way to render writes nothing. (It
+  // makes OUT/frames only once it can render.)
+  std::unique_ptr<drift::viz::Viewer> viewer;
+  if (scene.viz_every > 0) {
+    code = collective(comm, [&] { viewer = std::make_unique<drift::viz::Viewer>(scene, out, comm); });
+    if (code) return code;
+  }
+#endif
   code = collective(comm, [&] {
     if (rank == 0) {
       if (scene.checkpoint_every > 0) drift::prepare_output_dir(checkpoints);
@@ -158,7 +184,10 @@ int run(MPI_Comm comm, const RunArgs& a) {
     if (rank == 0) drift::write_file_atomic(out + "/config.toml", drift::to_toml(scene));
     if (!scene.initial_csv.empty() && a.restart.empty()) {
       auto p = engine->gather_particles(0);
-      if (rank == 0) drift::write_particles_csv(out + "/" + scene.initial_csv, p);
+      if (rank == 0) {
+        std::filesystem::create_directories(std::filesystem::path(initial_csv).parent_path());
+        drift::write_particles_csv(initial_csv, p);
+      }
     }
     if (scene.h5_every > 0) {
       snapshots = std::make_unique<drift::SnapshotSeries>(comm, out, a.restart.empty() ? -1 : first_step);
@@ -175,12 +204,8 @@ int run(MPI_Comm comm, const RunArgs& a) {
     });
     if (code) return code;
   }
-  std::unique_ptr<drift::viz::Viewer> viewer;
-  if (scene.viz_every > 0) {
-    code = collective(comm, [&] {
-      viewer = std::make_unique<drift::viz::Viewer>(scene, out, comm);
-      if (viewer->on()) viewer->frame(*engine);
-    });
+  if (viewer && viewer->on()) {
+    code = collective(comm, [&] { viewer->frame(*engine); });
     if (code) return code;
   }
 #else
@@ -260,7 +285,10 @@ int run(MPI_Comm comm, const RunArgs& a) {
   return collective(comm, [&] {
     if (!scene.final_csv.empty()) {
       auto p = engine->gather_particles(0);
-      if (rank == 0) drift::write_particles_csv(out + "/" + scene.final_csv, p);
+      if (rank == 0) {
+        std::filesystem::create_directories(std::filesystem::path(final_csv).parent_path());
+        drift::write_particles_csv(final_csv, p);
+      }
     }
     const std::string summary = drift::summary_json(*engine, wall, setup, first_step);
     if (rank == 0) {
@@ -382,6 +410,9 @@ int chart(MPI_Comm comm, const ChartArgs& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A write past `ulimit -f` fails with EFBIG (an exit code 3 naming the file, no .tmp
+  // left) instead of killing the rank with SIGXFSZ.
+  std::signal(SIGXFSZ, SIG_IGN);
   MPI_Init(&argc, &argv);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
@@ -468,6 +499,8 @@ int main(int argc, char** argv) {
                    "the velocity field (vortex: trigonometry; rotation, uniform: none; user-vortex, "
                    "user-rotation: the same through the user-field door, drift/user_field.hpp)")
       ->check(CLI::IsMember({"vortex", "rotation", "uniform", "user-vortex", "user-rotation"}));
+  step_cmd->add_option("--dt", sb.dt, "the time step (the vortex's near stages run for dt <= 1/64)")
+      ->check(CLI::PositiveNumber);
   add_backend_option(step_cmd, sb.backend);
   step_cmd->add_option("--json", sb.json, "also write the results as JSON to this file");
 

@@ -16,7 +16,7 @@ struct UserVortex {
   template <class Real>
   struct Slice {
     Real a;
-    DRIFT_HD Vec2<Real> velocity(Real x, Real y) const {
+    DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const {
       Real sx, cx, sy, cy;
       sincospi(x, &sx, &cx);
       sincospi(y, &sy, &cy);
@@ -25,7 +25,7 @@ struct UserVortex {
     }
   };
   template <class Real>
-  DRIFT_HD Vec2<Real> velocity(Real x, Real y, Real t) const {
+  DRIFT_INLINE Vec2<Real> velocity(Real x, Real y, Real t) const {
     Real st, ct;
     sincospi(t * Real(inv_period), &st, &ct);
     return Slice<Real>{Real(2) * ct}.velocity(x, y);
@@ -42,10 +42,10 @@ struct UserRotation {
   template <class Real>
   struct Slice {
     Real u, v;
-    DRIFT_HD Vec2<Real> velocity(Real, Real) const { return {u, v}; }
+    DRIFT_INLINE Vec2<Real> velocity(Real, Real) const { return {u, v}; }
   };
   template <class Real>
-  DRIFT_HD Vec2<Real> velocity(Real, Real, Real t) const {
+  DRIFT_INLINE Vec2<Real> velocity(Real, Real, Real t) const {
     Real s, c;
     sincospi(t * Real(inv_period), &s, &c);
     const Real a = Real(amplitude);

@@ -32,6 +32,45 @@ namespace {
 
 constexpr const char* kFormat = "drift-checkpoint";
 
+/// What a checkpoint says besides its particles (which have checksums of their own): the
+/// root attributes, the grid and the load history. Its hash is the attribute
+/// header_checksum (format version 2), so that an edited step, count or scene is found.
+struct Header {
+  std::int64_t step = 0, ranks = 0, compensated = 0, resort_interval = 0, px = 0, py = 0;
+  std::uint64_t count = 0;
+  double time = 0, balance_lost = 0, balance_cost = 0;
+  std::string precision, scene;
+  std::vector<double> xcuts, ycuts;
+  std::vector<LoadRecord> load;
+
+  /// FNV-1a over the fields' bytes in a fixed order.
+  std::uint64_t hash() const {
+    std::uint64_t h = 0xcbf29ce484222325ull;
+    const auto bytes = [&](const void* p, std::size_t n) {
+      const auto* c = static_cast<const unsigned char*>(p);
+      for (std::size_t i = 0; i < n; ++i) h = (h ^ c[i]) * 0x100000001b3ull;
+    };
+    const auto num = [&](auto v) { bytes(&v, sizeof v); };
+    const auto str = [&](const std::string& v) {
+      num(std::uint64_t(v.size()));
+      bytes(v.data(), v.size());
+    };
+    num(step), num(ranks), num(compensated), num(resort_interval), num(px), num(py), num(count);
+    num(time), num(balance_lost), num(balance_cost);
+    str(precision), str(scene);
+    num(std::uint64_t(xcuts.size()));
+    for (double v : xcuts) num(v);
+    num(std::uint64_t(ycuts.size()));
+    for (double v : ycuts) num(v);
+    num(std::uint64_t(load.size()));
+    for (const LoadRecord& r : load) {
+      num(r.step), num(r.t), num(r.max), num(r.min), num(r.max_over_mean), num(std::int64_t(r.balanced));
+      num(r.step_seconds), num(r.balance_seconds);
+    }
+    return h;
+  }
+};
+
 std::string checkpoint_name(std::int64_t step) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "checkpoint_%012lld.h5", static_cast<long long>(step));
@@ -142,7 +181,10 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
     // inside a parallel HDF5 write the job cannot go on: FatalError below).
     std::string why;
     if (rank == 0) {
-      const std::uint64_t bytes = total * (compensated ? 40 : 24) + st.load.size() * 64 + (1u << 20);
+      // The arrays, the load history, the scene text and HDF5's own metadata (a few KiB).
+      const std::uint64_t bytes = total * (compensated ? 40 : 24) + st.load.size() * 64 +
+                                  to_toml(engine.scene()).size() + (st.xcuts.size() + st.ycuts.size()) * 8 +
+                                  (64u << 10);
       why = h5::room_for(dir, bytes, bytes);
     }
     pre.agree(why.empty(), "cannot write checkpoint '" + path + "': " + why);
@@ -175,6 +217,15 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
     attr("resort_interval", std::int64_t(st.resort_interval));
     attr("balance_lost", st.balance_lost);
     attr("balance_cost", st.balance_cost);
+    {
+      Header h;
+      h.step = st.step, h.ranks = engine.nranks(), h.compensated = compensated ? 1 : 0;
+      h.resort_interval = st.resort_interval, h.px = st.px, h.py = st.py, h.count = total;
+      h.time = engine.time(), h.balance_lost = st.balance_lost, h.balance_cost = st.balance_cost;
+      h.precision = to_string(engine.scene().precision), h.scene = to_toml(engine.scene());
+      h.xcuts = st.xcuts, h.ycuts = st.ycuts, h.load = st.load;
+      attr("header_checksum", h.hash());
+    }
 
     {
       h5::Id g = make_group(step, file, "particles");
@@ -292,8 +343,8 @@ std::string check_header(const std::string& path, const Scene& scene) {
   std::int64_t version = 0, complete = 0;
   if (!h5::read_attr(file, "format", format) || format != kFormat)
     return head + " is not a drift checkpoint (no format attribute \"" + kFormat + "\")";
-  if (!h5::read_attr(file, "format_version", version) || version != kCheckpointFormatVersion)
-    return head + " has format version " + std::to_string(version) + "; this drift reads version " +
+  if (!h5::read_attr(file, "format_version", version) || version < 1 || version > kCheckpointFormatVersion)
+    return head + " has format version " + std::to_string(version) + "; this drift reads versions 1 to " +
            std::to_string(kCheckpointFormatVersion);
   if (!h5::read_attr(file, "complete", complete) || complete != 1)
     return head + " is incomplete (its write did not finish)";
@@ -378,39 +429,28 @@ h5::Id open_group(h5::Steps& step, hid_t loc, const std::string& head, const cha
 
 }  // namespace
 
-Restart read_checkpoint(const std::string& where, const Scene& scene, MPI_Comm comm) {
-  h5::quiet();
+namespace {
+
+/// Reads and verifies one checkpoint (collective); every rank throws the same drift::Error.
+Restart read_one(const std::string& path, const Scene& scene, MPI_Comm comm) {
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &size);
-
-  // Rank 0 picks the file and checks its header; the others wait for the verdict.
-  std::string path = where, err;
-  if (rank == 0) {
-    std::error_code ec;
-    if (fs::is_directory(where, ec)) {
-      path.clear();
-      for (const auto& f : list_checkpoints(where)) {
-        if (is_complete(f)) {
-          path = f;
-          break;
-        }
-        std::fprintf(stderr, "drift: warning: skipping incomplete checkpoint '%s'\n", f.c_str());
-      }
-      if (path.empty())
-        err = "no complete checkpoint in directory '" + where + "' (looked for checkpoint_<step>.h5)";
-    }
-    if (err.empty()) err = check_header(path, scene);
-  }
+  std::string err;
+  if (rank == 0) err = check_header(path, scene);
   err = bcast(err, comm);
   if (!err.empty()) throw Error(err, 2);
-  path = bcast(path, comm);
 
   const std::string head = "checkpoint '" + path + "'";
   Restart out;
   out.path = path;
   EngineState& st = out.state;
   h5::Steps step(comm, h5::Steps::reading);
+  struct {
+    std::int64_t version = 0;
+    std::uint64_t stored = 0;
+    Header h;
+  } header;
   std::vector<std::uint64_t> stored(5, 0);
   bool compensated = false;
   std::uint64_t total = 0, first = 0, n = 0;
@@ -428,8 +468,17 @@ Restart read_checkpoint(const std::string& where, const Scene& scene, MPI_Comm c
              h5::read_attr(file, "ranks", ranks) && h5::read_attr(file, "compensated", comp) &&
              h5::read_attr(file, "resort_interval", interval) &&
              h5::read_attr(file, "balance_lost", st.balance_lost) &&
-             h5::read_attr(file, "balance_cost", st.balance_cost);
+             h5::read_attr(file, "balance_cost", st.balance_cost) &&
+             h5::read_attr(file, "format_version", header.version) && h5::read_attr(file, "time", header.h.time) &&
+             h5::read_attr(file, "precision", header.h.precision) && h5::read_attr(file, "scene", header.h.scene);
     });
+    if (header.version >= 2)
+      step(head + " lacks its header checksum", [&] { return h5::read_attr(file, "header_checksum", header.stored); });
+    // Before any allocation: a count that is not the scene's is a damaged or foreign file.
+    step(head + " holds " + std::to_string(total) + " particles; the scene has " +
+             std::to_string(scene.initial.count),
+         [&] { return total == scene.initial.count; });
+    if (!step.ok()) throw Error(step.message(), 2);
     st.step = saved_step;
     st.resort_interval = int(interval);
     out.count = total;
@@ -490,6 +539,18 @@ Restart read_checkpoint(const std::string& where, const Scene& scene, MPI_Comm c
   }
   if (!step.ok()) throw Error(step.message(), 2);
 
+  if (header.version >= 2) {
+    Header& h = header.h;
+    h.step = st.step, h.ranks = out.saved_ranks, h.compensated = compensated ? 1 : 0;
+    h.resort_interval = st.resort_interval, h.px = st.px, h.py = st.py, h.count = total;
+    h.balance_lost = st.balance_lost, h.balance_cost = st.balance_cost;
+    h.xcuts = st.xcuts, h.ycuts = st.ycuts, h.load = st.load;
+    if (h.hash() != header.stored)
+      throw Error(head + ": checksum mismatch in the header (step, count, scene, grid or load history; the file "
+                         "is damaged)",
+                  2);
+  }
+
   // The checksums, each rank over its slab, summed over the ranks.
   const ParticleState& p = st.particles;
   const std::vector<std::pair<const char*, std::uint64_t>> sums = [&] {
@@ -505,11 +566,54 @@ Restart read_checkpoint(const std::string& where, const Scene& scene, MPI_Comm c
   for (std::size_t f = 0; f < sums.size(); ++f)
     if (sums[f].second != stored[f])
       throw Error(head + ": checksum mismatch in /particles/" + sums[f].first + " (the file is damaged)", 2);
-  if (total != scene.initial.count)
-    throw Error(head + " holds " + std::to_string(total) + " particles; the scene has " +
-                    std::to_string(scene.initial.count),
-                2);
   return out;
+}
+
+}  // namespace
+
+Restart read_checkpoint(const std::string& where, const Scene& scene, MPI_Comm comm) {
+  h5::quiet();
+  int rank = 0;
+  MPI_Comm_rank(comm, &rank);
+  // Rank 0 lists the candidates: the file, or a directory's complete checkpoints newest
+  // first. A directory restart takes the newest that verifies and says which it skipped.
+  std::error_code ec;
+  const bool dir = fs::is_directory(where, ec);
+  std::string err, list;
+  if (rank == 0) {
+    if (!dir) {
+      list = where;
+    } else {
+      for (const auto& f : list_checkpoints(where)) {
+        if (is_complete(f))
+          list += f + '\n';
+        else
+          std::fprintf(stderr, "drift: warning: skipping incomplete checkpoint '%s'\n", f.c_str());
+      }
+      if (list.empty()) err = "no complete checkpoint in directory '" + where + "' (looked for checkpoint_<step>.h5)";
+    }
+  }
+  err = bcast(err, comm);
+  if (!err.empty()) throw Error(err, 2);
+  list = bcast(list, comm);
+  std::vector<std::string> candidates;
+  for (std::size_t start = 0; start < list.size();) {
+    std::size_t end = list.find('\n', start);
+    if (end == std::string::npos) end = list.size();
+    candidates.push_back(list.substr(start, end - start));
+    start = end + 1;
+  }
+  std::string reasons;
+  for (const std::string& path : candidates) {
+    try {
+      return read_one(path, scene, comm);
+    } catch (const Error& e) {
+      if (!dir || e.exit_code() != 2) throw;
+      if (rank == 0) std::fprintf(stderr, "drift: warning: skipping %s\n", e.what());
+      reasons += std::string(reasons.empty() ? "" : "; ") + e.what();
+    }
+  }
+  throw Error("no checkpoint in directory '" + where + "' verifies (" + reasons + ")", 2);
 }
 
 }  // namespace drift

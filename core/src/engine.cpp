@@ -110,6 +110,11 @@ Scene prepare_engine(const Scene& scene, MPI_Comm comm, const EngineSetup& setup
   return s;
 }
 
+void check_host_backend(const Scene& scene) {
+  if (scene.gpu_aware == GpuAwareMpi::on)
+    throw Error("migration.gpu_aware = \"on\" needs the CUDA backend (device buffers to hand to MPI)", 2);
+}
+
 }  // namespace detail
 
 std::unique_ptr<Engine> make_engine(const Scene& scene, MPI_Comm comm, const EngineSetup& setup) {
@@ -124,6 +129,7 @@ std::unique_ptr<Engine> make_engine(const Scene& scene, MPI_Comm comm, const Eng
 #endif
     }
     default:
+      detail::check_host_backend(s);
       return make_omp_engine(s, comm, setup.restart, setup.particles, source);
   }
 }

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -30,6 +31,42 @@ void prepare_output_dir(const std::string& dir) {
   if (!f) throw Error("output directory '" + dir + "' is not writable: " + std::strerror(errno));
   std::fclose(f);
   std::remove(probe.c_str());
+}
+
+std::string output_path(const std::string& out_dir, const std::string& key, const std::string& name,
+                        const std::string& checkpoint_dir) {
+  const std::string what = key + " = '" + name + "'";
+  if (name.empty()) throw Error(what + ": an empty file name");
+  const fs::path given(name);
+  std::string path;
+  if (given.is_absolute()) {
+    path = given.lexically_normal().string();
+    const fs::path dir = fs::path(path).parent_path();
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec))
+      throw Error(what + ": folder '" + dir.string() + "' does not exist");
+    if (::access(dir.c_str(), W_OK) != 0)
+      throw Error(what + ": folder '" + dir.string() + "' is not writable: " + std::strerror(errno));
+  } else {
+    const fs::path rel = given.lexically_normal();
+    if (rel.empty() || *rel.begin() == ".." || rel == ".")
+      throw Error(what + ": a relative name must stay inside the output folder '" + out_dir +
+                  "' (give an absolute path to write elsewhere)");
+    const std::string first = rel.begin()->string();
+    const fs::path ckpt = fs::path(checkpoint_dir).lexically_normal();
+    static const char* const own[] = {"config.toml",      "summary.json",   "balance.csv",
+                                      "particles.h5part", "particles.xmf",  "particles.pvd",
+                                      "decomposition.pvd", "movie.mp4",     "frames",
+                                      "pvtu"};
+    bool drifts = std::find(std::begin(own), std::end(own), first) != std::end(own) ||
+                  (!ckpt.is_absolute() && !ckpt.empty() && first == ckpt.begin()->string());
+    if (drifts)
+      throw Error(what + ": '" + first + "' is one of the run's own outputs; choose another name");
+    path = (fs::path(out_dir) / rel).string();
+  }
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw Error(what + ": '" + path + "' is a folder");
+  return path;
 }
 
 void write_file_atomic(const std::string& path, const std::string& text) {

@@ -78,6 +78,12 @@ struct BadValue {
   std::string what;
 };
 
+std::string show_number(double v) {
+  std::ostringstream os;
+  os << toml::value<double>(v);
+  return os.str();
+}
+
 std::string show(const toml::node& n) {
   std::ostringstream os;
   if (auto str = n.as_string()) {
@@ -149,10 +155,23 @@ KeyRule integer(std::string path, std::string accepted, std::string doc, Ref ref
                 std::int64_t hi) {
   return {path, accepted, doc,
           [=](const toml::node& n, Scene& s) {
-            auto i = n.as_integer();
-            if (!i || i->get() < lo || i->get() > hi) throw BadValue{accepted};
+            // An integral float is an integer too (`--set particles.count=1e5`).
+            std::int64_t v = 0;
+            if (auto i = n.as_integer()) {
+              v = i->get();
+            } else if (auto f = n.as_floating_point();
+                       f && std::isfinite(f->get()) && std::floor(f->get()) == f->get() && std::fabs(f->get()) < 9e18) {
+              v = std::int64_t(f->get());
+            } else {
+              throw BadValue{accepted};
+            }
+            if (v < lo) throw BadValue{accepted};
+            // The bound the text leaves unsaid (`an integer >= 1` up to 2^40).
+            if (v > hi)
+              throw BadValue{accepted.find(" to ") == std::string::npos ? accepted + " and at most " + std::to_string(hi)
+                                                                        : accepted};
             using T = std::decay_t<decltype(ref(s))>;
-            ref(s) = T(i->get());
+            ref(s) = T(v);
           },
           [=](toml::table& t, const Scene& s) {
             Scene c = s;
@@ -549,6 +568,14 @@ Scene parse_scene(const std::string& text, const std::string& source,
   // Rules that tie keys together.
   if (!(s.lo_x < s.hi_x) || !(s.lo_y < s.hi_y))
     throw Error(source + ": keys 'domain.lo' and 'domain.hi' must satisfy lo < hi on both axes");
+  if (!std::isfinite(s.hi_x - s.lo_x) || !std::isfinite(s.hi_y - s.lo_y))
+    throw Error(source + ": keys 'domain.lo' and 'domain.hi' must span a box of finite width and height (got " +
+                show_number(s.hi_x - s.lo_x) + " x " + show_number(s.hi_y - s.lo_y) + ")");
+  if (s.initial.kind == Distribution::gaussian &&
+      !(s.initial.mean_x >= s.lo_x && s.initial.mean_x <= s.hi_x && s.initial.mean_y >= s.lo_y &&
+        s.initial.mean_y <= s.hi_y))
+    throw Error(source + ": key 'particles.mean' must lie inside the domain for a gaussian distribution (got [" +
+                show_number(s.initial.mean_x) + ", " + show_number(s.initial.mean_y) + "])");
   if (std::isnan(s.initial.region_lo_x)) {
     s.initial.region_lo_x = s.lo_x;
     s.initial.region_lo_y = s.lo_y;
@@ -600,10 +627,31 @@ std::string read_scene_file(const std::string& path) {
   if (!f) throw Error("cannot read scene file '" + path + "': " + std::strerror(errno));
   std::string text;
   char buf[65536];
-  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, n);
+  // At most one byte past the limit: /dev/zero or a wrong file must not fill the memory.
+  for (std::size_t n; text.size() <= kMaxSceneBytes && (n = std::fread(buf, 1, sizeof buf, f)) > 0;)
+    text.append(buf, n);
   const int err = std::ferror(f) ? errno : 0;
   std::fclose(f);
   if (err) throw Error("cannot read scene file '" + path + "': " + std::strerror(err));
+  if (text.size() > kMaxSceneBytes)
+    throw Error("scene file '" + path + "' is larger than " + std::to_string(kMaxSceneBytes >> 20) +
+                " MiB: a scene is a short TOML file");
+  // Only blanks and comments: no key at all, which would run on every default unasked.
+  bool any = false;
+  for (std::size_t i = 0; i < text.size() && !any;) {
+    const char c = text[i];
+    if (c == '#') {
+      const std::size_t nl = text.find('\n', i);
+      i = nl == std::string::npos ? text.size() : nl + 1;
+    } else if (c == ' ' || c == '\t' || c == '\r' || c == '\n') {
+      ++i;
+    } else {
+      any = true;
+    }
+  }
+  if (!any)
+    throw Error("scene file '" + path + "' holds no keys (`drift info --keys` lists them; a scene of defaults "
+                "needs one key, e.g. particles.count = 4096)");
   return text;
 }
 

@@ -48,9 +48,11 @@ Box SliceGrid::subdomain(int rank) const {
 
 Layout choose_layout(int nranks, double aspect, int want_px, int want_py) {
   if (want_px > 0 && want_py > 0) {
-    if (want_px * want_py != nranks)
+    // In 64 bits: each may be up to 2^20, and an int product would wrap.
+    const long long cells = static_cast<long long>(want_px) * want_py;
+    if (cells != nranks)
       throw Error("scene key 'decomposition.px' x 'decomposition.py' = " + std::to_string(want_px) + " x " +
-                  std::to_string(want_py) + " = " + std::to_string(want_px * want_py) +
+                  std::to_string(want_py) + " = " + std::to_string(cells) +
                   " does not match the " + std::to_string(nranks) + " MPI ranks");
     return {want_px, want_py};
   }
@@ -87,8 +89,9 @@ SliceGrid first_grid(int nranks, const Box& d, int want_px, int want_py, const s
   const int px = cut_px ? cut_px : want_px, py = cut_py ? cut_py : want_py;
   if (cut_px || cut_py) {
     const std::string ranks = " the " + std::to_string(nranks) + " MPI ranks";
-    if (px > 0 && py > 0 && px * py != nranks)
-      throw Error("scene keys " + from_x + " and " + from_y + " make " + std::to_string(px * py) +
+    const long long cells = static_cast<long long>(px) * py;
+    if (px > 0 && py > 0 && cells != nranks)
+      throw Error("scene keys " + from_x + " and " + from_y + " make " + std::to_string(cells) +
                   " cells, which do not match" + ranks);
     if ((px > 0) != (py > 0) && nranks % (px > 0 ? px : py) != 0)
       throw Error("scene key " + (px > 0 ? from_x : from_y) + " does not divide" + ranks);

@@ -15,7 +15,7 @@
 struct Rotation {
   double cx = 0.5, cy = 0.5, w = 2.0;
   template <class Real>
-  DRIFT_HD drift::Vec2<Real> velocity(Real x, Real y, Real) const {
+  DRIFT_INLINE drift::Vec2<Real> velocity(Real x, Real y, Real) const {
     return {-Real(w) * (y - Real(cy)), Real(w) * (x - Real(cx))};
   }
 };

@@ -22,7 +22,7 @@ struct DoubleGyre {
   template <class Real>
   struct Slice {
     Real A, a, b;
-    DRIFT_HD drift::Vec2<Real> velocity(Real x, Real y) const {
+    DRIFT_INLINE drift::Vec2<Real> velocity(Real x, Real y) const {
       const Real f = a * x * x + b * x, dfdx = Real(2) * a * x + b;
       Real sf, cf, sy, cy;
       drift::sincospi(f, &sf, &cf);
@@ -37,7 +37,7 @@ struct DoubleGyre {
     return {Real(A), Real(a), Real(1 - 2 * a)};
   }
   template <class Real>
-  DRIFT_HD drift::Vec2<Real> velocity(Real x, Real y, Real t) const {
+  DRIFT_INLINE drift::Vec2<Real> velocity(Real x, Real y, Real t) const {
     const Real a = Real(eps) * std::sin(Real(omega) * t);
     return Slice<Real>{Real(A), a, Real(1) - Real(2) * a}.velocity(x, y);
   }

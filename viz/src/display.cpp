@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -56,9 +57,14 @@ pid_t start_xvfb(const std::string& exe, int width, int height, std::string& nam
   int fds[2];
   if (::pipe(fds) != 0) throw Error(std::string("cannot start Xvfb: pipe: ") + std::strerror(errno), 2);
   const std::string screen = std::to_string(width) + "x" + std::to_string(height) + "x24";
+  const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) throw Error(std::string("cannot start Xvfb: fork: ") + std::strerror(errno), 2);
   if (pid == 0) {
+    // Xvfb dies with drift, also when drift is killed (SIGKILL) and cannot stop it itself;
+    // a parent already gone before the call leaves nothing to wait for.
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (::getppid() != parent) ::_exit(127);
     ::close(fds[0]);
     const int null = ::open("/dev/null", O_RDWR);
     if (null >= 0) {

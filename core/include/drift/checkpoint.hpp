@@ -22,7 +22,8 @@
 namespace drift {
 
 /// The version of the checkpoint layout this build writes and reads.
-constexpr std::int64_t kCheckpointFormatVersion = 1;
+/// (Version 2 adds the header's checksum; version 1 files are read without it.)
+constexpr std::int64_t kCheckpointFormatVersion = 2;
 
 /// Whether this build has parallel HDF5 (checkpoints and snapshots).
 bool hdf5_built();
@@ -43,12 +44,13 @@ struct Restart {
   int saved_ranks = 0;      ///< ranks of the run that wrote it
 };
 
-/// Reads the checkpoint at `path`, or the newest complete one when `path` is a
-/// directory, and checks it against `scene` (collective). Each rank gets an even share
+/// Reads the checkpoint at `path`, or the newest one of a directory that verifies (the
+/// ones skipped, and why, on stderr), and checks it against `scene` (collective). Each rank gets an even share
 /// of the particles; Engine construction moves them to their owners. Throws
 /// drift::Error (exit code 2), naming the file and the reason, for anything that is
-/// not a complete checkpoint of this format with intact checksums written for a scene
-/// with the same trajectories (restart_mismatches).
+/// not a complete checkpoint of this format with intact checksums (of the particles and
+/// of the header: step, count, scene, grid, load history) written for a scene with the same
+/// trajectories (restart_mismatches).
 Restart read_checkpoint(const std::string& path, const Scene& scene, MPI_Comm comm);
 
 /// The checkpoint files of `dir`, newest step first (name pattern only; not opened).

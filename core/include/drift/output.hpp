@@ -11,6 +11,15 @@ namespace drift {
 /// throws drift::Error (exit code 2) naming the directory otherwise.
 void prepare_output_dir(const std::string& dir);
 
+/// The file an output key names (output.initial_csv, output.final_csv): a relative name
+/// under `out_dir`, an absolute one as given. Throws drift::Error (exit code 2) naming the
+/// key when a relative name leaves `out_dir` (".."), names one of the run's own files or
+/// folders (config.toml, summary.json, balance.csv, the H5Part, XDMF and PVTU outputs,
+/// frames/, pvtu/, the checkpoint folder `checkpoint_dir`), names an existing folder, or
+/// when an absolute name's folder does not exist or cannot be written. Does not write.
+std::string output_path(const std::string& out_dir, const std::string& key, const std::string& name,
+                        const std::string& checkpoint_dir = "checkpoints");
+
 /// Writes `text` to `path` through a temporary file and a rename, so readers never see
 /// a partial file; throws drift::Error (exit code 3) on failure.
 void write_file_atomic(const std::string& path, const std::string& text);

@@ -117,7 +117,10 @@ class SceneBuilder {
 /// field.type of a scene whose field is given in code (drift/user_field.hpp).
 constexpr const char* kUserFieldType = "user";
 
-/// The bytes of a scene file; throws drift::Error (exit code 2) naming the file and the reason.
+/// The largest scene file read_scene_file reads (16 MiB).
+constexpr std::size_t kMaxSceneBytes = std::size_t(16) << 20;
+
+/// The bytes of a scene file (at most kMaxSceneBytes, with at least one key); throws drift::Error (exit code 2) naming the file and the reason.
 std::string read_scene_file(const std::string& path);
 
 /// Reads the file and calls parse_scene.

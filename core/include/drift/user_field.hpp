@@ -4,7 +4,7 @@
 //
 // A field is a copyable struct with
 //   template <class Real>
-//   DRIFT_HD drift::Vec2<Real> velocity(Real x, Real y, Real t) const;
+//   DRIFT_INLINE drift::Vec2<Real> velocity(Real x, Real y, Real t) const;
 // (a velocity for one precision works too: float32 runs call it with the arguments
 // promoted). It may also give the field frozen at one time, which the engine then builds
 // once per stage on the host instead of evaluating time factors per particle:
@@ -78,6 +78,7 @@ std::unique_ptr<FieldEngine<F>> make_engine(const Scene& scene, const F& field, 
                     : "backend 'cuda' requested, but this build of drift has no CUDA backend");
 #endif
   }
+  detail::check_host_backend(s);
   detail::share_cores_between_ranks(comm);
   return detail::make_user_engine<OmpBackend>(s, field, comm, false, setup);
 }

@@ -15,6 +15,10 @@ namespace drift::detail {
 /// set to "user". Collective: every rank throws the same drift::Error, or none does.
 Scene prepare_engine(const Scene& scene, MPI_Comm comm, const EngineSetup& setup, bool user_field);
 
+/// Refuses what only a device backend can do (migration.gpu_aware = "on"), before an
+/// OpenMP engine is built.
+void check_host_backend(const Scene& scene);
+
 /// Without OMP_NUM_THREADS, the ranks sharing a node split its cores between them.
 void share_cores_between_ranks(MPI_Comm comm);
 
