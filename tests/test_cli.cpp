@@ -258,7 +258,7 @@ TEST_F(Cli, CountZero) {
 TEST_F(Cli, CountNegative) {
   expect_bad("--set particles.count=-5", "key 'particles.count' must be an integer >= 1 (got -5)");
   expect_bad("--set particles.count=2e12",
-             "key 'particles.count' must be an integer >= 1 and at most 1099511627776 (got 2000000000000.0)");
+             "key 'particles.count' must be an integer >= 1 and at most 1099511627776 (got 2e+12)");
   expect_bad("--set particles.count=1.5", "key 'particles.count' must be an integer >= 1 (got 1.5)");
 }
 TEST_F(Cli, DtZero) {
@@ -417,8 +417,11 @@ TEST_F(Cli, OutputFilesAreCheckedBeforeTheRun) {
 }
 // A final.csv past `ulimit -f`: exit code 3 naming the file, no partial file (no SIGXFSZ).
 TEST_F(Cli, AFileSizeLimitIsAnErrorNotASignal) {
-  const Result r = shell("sh -c 'ulimit -f 64; exec " + std::string(DRIFT_BIN) + " run " + scene_ + " --out " +
-                         out() + " --set particles.count=20000 --set output.final_csv=f.csv'");
+  // The limit on drift alone (MPI's own launcher and shared-memory files stay outside it);
+  // no `trap '' XFSZ`: drift ignores the signal itself.
+  const Result r = shell(std::string(MPIEXEC) + " --mca btl self,tcp -np 1 sh -c \"ulimit -f 64; exec " + DRIFT_BIN +
+                         " run " + scene_ + " --out " + out() +
+                         " --set particles.count=20000 --set output.final_csv=f.csv\"");
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("drift: error: cannot write '" + out() + "/f.csv': File too large"), std::string::npos)
       << r.output;
