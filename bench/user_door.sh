@@ -5,12 +5,13 @@
 # same arithmetic, in turns, twice: the rotation at dt 0.001, the vortex at dt 0.02 (above
 # 1/64, where the built-in vortex also takes plain slices), and the built-in vortex at dt
 # 0.001 with its near stages for reference.
-#   bench/user_door.sh BUILD_DIR OUT_DIR [PARTICLES] [STEPS]
+#   bench/user_door.sh BUILD_DIR OUT_DIR [PARTICLES] [STEPS] [ROUNDS]
 set -uo pipefail
 B=${1:-build-gpu}/bin
 OUT=${2:-/tmp/drift-user-door}
 N=${3:-1e8}
 S=${4:-20}
+R=${5:-2}
 mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 { nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null || grep -m1 'model name' /proc/cpuinfo; nproc; } | tee "$OUT/device.txt"
@@ -23,7 +24,7 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_
   "$B/test_backends" --gtest_brief=1 || echo "backends FAILED"
 } > "$OUT/tests.log" 2>&1
 grep -E 'PASSED|FAILED|Skipped|SKIPPED' "$OUT/tests.log"
-for rep in 1 2; do
+for rep in $(seq "$R"); do
   for c in rotation:0.001 user-rotation:0.001 vortex:0.02 user-vortex:0.02 vortex:0.001; do
     f=${c%%:*} dt=${c#*:}
     "$B/drift" bench step --particles "$N" --precision float64,float32 --steps "$S" --field "$f" --dt "$dt" \
