@@ -23,8 +23,11 @@ if dpkg-query -W -f='${Status}' python3-paraview 2>/dev/null | grep -q "install 
 else
   packages+=(libvtk9-dev)
 fi
+# An nvcc that runs (a wrapper left behind by a removed toolkit does not count).
 have_nvcc=0
-if [ -x /usr/local/cuda/bin/nvcc ] || command -v nvcc >/dev/null; then have_nvcc=1; fi
+for nvcc in /usr/local/cuda/bin/nvcc "$(command -v nvcc || true)"; do
+  if [ -n "$nvcc" ] && "$nvcc" --version >/dev/null 2>&1; then have_nvcc=1; fi
+done
 # Thrust's headers for the OpenMP backend: the toolkit's own, or Debian's.
 ((have_nvcc)) || packages+=(libthrust-dev)
 missing=()
