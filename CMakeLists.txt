@@ -29,6 +29,8 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(tomlplusplus REQUIRED)   # used header-only (TOML_HEADER_ONLY)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(pugixml REQUIRED)   # VTK XML (.vti, .pvd) grids; linked statically
+find_package(ZLIB REQUIRED)      # zlib-compressed VTK data
 
 # Thrust: the CUDA toolkit's CCCL when the toolkit is there; without it, Debian's Thrust
 # headers (libthrust-dev), which the OpenMP backend needs alone.

@@ -4,6 +4,9 @@ add_library(drift_core STATIC
   src/defrag.cpp
   src/engine.cpp
   src/frame.cpp
+  src/grid_engine.cpp
+  src/grid_omp_engine.cpp
+  src/grid_series.cpp
   src/initial_particles.cpp
   src/omp_engine.cpp
   src/output.cpp
@@ -11,7 +14,8 @@ add_library(drift_core STATIC
   src/scene.cpp
   src/slice_grid.cpp
   src/timers.cpp
-  src/version.cpp)
+  src/version.cpp
+  src/vti.cpp)
 add_library(drift::core ALIAS drift_core)
 set_target_properties(drift_core PROPERTIES EXPORT_NAME core POSITION_INDEPENDENT_CODE ON)
 
@@ -32,7 +36,8 @@ target_compile_definitions(drift_core
 target_compile_features(drift_core PUBLIC cxx_std_17)
 target_link_libraries(drift_core
   PUBLIC MPI::MPI_C OpenMP::OpenMP_CXX drift_host_flags
-  PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:drift_warnings>)
+  PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:drift_warnings>
+          pugixml::static ZLIB::ZLIB)
 # toml++ header-only: its include directory, without Debian's compiled library.
 get_target_property(_toml_inc tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
 target_include_directories(drift_core SYSTEM PRIVATE ${_toml_inc})
@@ -47,7 +52,7 @@ else()
 endif()
 
 if(DRIFT_HAVE_CUDA)
-  target_sources(drift_core PRIVATE src/cuda_engine.cu)
+  target_sources(drift_core PRIVATE src/cuda_engine.cu src/grid_cuda_engine.cu)
   target_compile_definitions(drift_core PUBLIC DRIFT_HAVE_CUDA)
   target_link_libraries(drift_core PUBLIC CUDA::cudart_static)
   set_target_properties(drift_core PROPERTIES CUDA_SEPARABLE_COMPILATION OFF)

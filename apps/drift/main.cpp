@@ -17,10 +17,12 @@
 #include "drift/checkpoint.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
+#include "drift/grid.hpp"
 #include "drift/output.hpp"
 #include "drift/scene.hpp"
 #include "drift/snapshot.hpp"
 #include "drift/version.hpp"
+#include "field_sample.hpp"
 #include "movie.hpp"
 #include "plan.hpp"
 #include "progress.hpp"
@@ -92,6 +94,17 @@ constexpr const char* kNoViewer =
     "this build of drift has no viewer (configure where VTK 9 is found: libvtk9-dev)";
 #endif
 
+/// A gridded field's grid and memory, on rank 0 at the start of a run.
+void print_grid(const drift::Engine& e) {
+  const auto* g = dynamic_cast<const drift::GridEngine*>(&e);
+  if (!g || e.rank() != 0) return;
+  const std::vector<double>& t = g->grid_times();
+  const std::string frames = t.size() == 1 ? "steady" : std::to_string(t.size()) + " frames from t = " +
+                                                            std::to_string(t.front()) + " to " + std::to_string(t.back());
+  std::fprintf(stderr, "drift: field: grid %s, %s, %.1f MiB per rank held\n", g->grid_geometry().describe().c_str(),
+               frames.c_str(), double(g->grid_bytes()) / (1024.0 * 1024.0));
+}
+
 struct RunArgs {
   std::string scene_path;
   std::vector<std::string> sets;
@@ -149,6 +162,7 @@ int run(MPI_Comm comm, const RunArgs& a) {
   code = collective(comm, [&] {
     if (a.restart.empty()) {
       engine = drift::make_engine(scene, want, comm);
+      print_grid(*engine);
       return;
     }
     drift::Restart r = drift::read_checkpoint(a.restart, scene, comm);
@@ -160,6 +174,7 @@ int run(MPI_Comm comm, const RunArgs& a) {
       std::fprintf(stderr, "drift: restarting from %s: step %lld, %llu particles (written by %d rank(s))\n",
                    r.path.c_str(), (long long)r.state.step, (unsigned long long)r.count, r.saved_ranks);
     engine = drift::make_engine(scene, want, comm, &r.state);
+    print_grid(*engine);
   });
   if (code) return code;
 #ifdef DRIFT_HAVE_VIZ
@@ -505,6 +520,18 @@ int main(int argc, char** argv) {
   step_cmd->add_option("--json", sb.json, "also write the results as JSON to this file");
 
   drift::app::MovieArgs ma;
+  drift::app::FieldSampleArgs fa;
+  auto* field_cmd = app.add_subcommand("field", "velocity fields as data");
+  auto* sample_cmd = field_cmd->add_subcommand(
+      "sample", "a scene's field sampled on a grid over its domain, as .vti (or a .pvd series of them)");
+  field_cmd->require_subcommand(1);
+  sample_cmd->add_option("scene", fa.scene_path, "scene file (TOML)")->required();
+  sample_cmd->add_option("--set", fa.sets, "override a scene key: --set key=value (repeatable)");
+  sample_cmd->add_option("--nx", fa.nx, "nodes on x, from domain.lo to domain.hi")->required();
+  sample_cmd->add_option("--ny", fa.ny, "nodes on y")->required();
+  sample_cmd->add_option("--frames", fa.frames, "frames, at time.t0, t0 + every, ... (default 1)");
+  sample_cmd->add_option("--every", fa.every, "time between frames");
+  sample_cmd->add_option("--out", fa.out, "the .vti (one frame) or .pvd (a series) to write")->required();
   auto* movie_cmd = app.add_subcommand("movie", "the frames of a run (OUT/frames) as an MP4 (ffmpeg)");
   movie_cmd->add_option("out", ma.out, "the run's output directory")->required();
   movie_cmd->add_option("--fps", ma.fps, "frames per second")->check(CLI::Range(1, 240));
@@ -594,6 +621,8 @@ int main(int argc, char** argv) {
     code = info(MPI_COMM_WORLD, keys);
   else if (*movie_cmd)
     code = rank == 0 ? drift::app::movie(ma) : 0;
+  else if (*sample_cmd)
+    code = drift::app::field_sample(MPI_COMM_WORLD, fa);
   else if (*chart_balance || *chart_acc || *chart_hist || *chart_step || *chart_csv) {
     ca.kind = *chart_balance ? "balance"
               : *chart_hist  ? "histogram"

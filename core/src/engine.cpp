@@ -9,6 +9,7 @@
 #include "drift/detail/engine_setup.hpp"
 #include "drift/detail/field_source.hpp"
 #include "drift/error.hpp"
+#include "drift/grid.hpp"
 
 namespace drift {
 
@@ -119,6 +120,7 @@ void check_host_backend(const Scene& scene) {
 
 std::unique_ptr<Engine> make_engine(const Scene& scene, MPI_Comm comm, const EngineSetup& setup) {
   const Scene s = detail::prepare_engine(scene, comm, setup, false);
+  if (s.field_type == kGridFieldType) return make_engine(s, detail::read_scene_grid_on_every_rank(s, comm), comm, setup);
   const detail::BuiltinFieldSource source{s.field_type, s.field};
   switch (resolve_backend(setup.backend)) {
     case BackendKind::cuda: {

@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <filesystem>
 #include <cstdio>
 #include <cstring>
 #include <functional>
@@ -66,9 +67,11 @@ const char* to_string(BalanceWeight w) {
 
 namespace {
 
-/// The built-in fields and "user" (a field given in code).
+/// The built-in fields, "grid" (a field on a grid: drift/grid.hpp) and "user" (a field given
+/// in code).
 std::vector<std::string> field_type_names() {
   std::vector<std::string> n = FieldTypes::names();
+  n.push_back(kGridFieldType);
   n.push_back(kUserFieldType);
   return n;
 }
@@ -265,6 +268,31 @@ KeyRule increasing(std::string path, std::string accepted, std::string doc, Ref 
           }};
 }
 
+/// field.u / field.v: the uniform field's velocity (a number), or for field.type = "grid" the
+/// name of the point-data array that holds it (a string).
+template <class Ref, class Name>
+KeyRule number_or_name(std::string path, std::string doc, Ref ref, Name name) {
+  const std::string accepted = "a finite number (grid: the name of a point-data array, a string)";
+  return {path, accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            if (auto str = n.as_string()) {
+              if (str->get().empty()) throw BadValue{accepted};
+              name(s) = str->get();
+              return;
+            }
+            const double v = as_number(n);
+            if (!std::isfinite(v)) throw BadValue{accepted};
+            ref(s) = v;
+          },
+          [=](toml::table& t, const Scene& s) {
+            Scene c = s;
+            if (!name(c).empty())
+              insert_path(t, path, toml::value<std::string>(name(c)));
+            else
+              insert_path(t, path, toml::value<double>(ref(c)));
+          }};
+}
+
 #define REF(member)        \
   [](Scene & s) -> auto& { \
     return s.member;       \
@@ -306,8 +334,21 @@ const std::vector<KeyRule>& rules() {
           "field.type", field_type_names(), "velocity field (user: a field given in code, drift/user_field.hpp)",
           [](Scene& s, const std::string& v) { s.field_type = v; },
           [](const Scene& s) { return s.field_type; }),
-      number("field.u", "a finite number", "uniform: x velocity", REF(field.u), any),
-      number("field.v", "a finite number", "uniform: y velocity", REF(field.v), any),
+      number_or_name("field.u", "uniform: x velocity; grid: the array of u (with field.v)", REF(field.u),
+                     REF(grid_field.u)),
+      number_or_name("field.v", "uniform: y velocity; grid: the array of v (with field.u)", REF(field.v),
+                     REF(grid_field.v)),
+      text("field.file", "grid: the .vti or .pvd file of the field (relative to the scene file's folder)",
+           REF(grid_field.file), "a file name (a string)"),
+      text("field.vector", "grid: the point-data vector array of the velocity (2 or 3 components)",
+           REF(grid_field.vector), "an array name (a string)"),
+      choice(
+          "field.interpolation", {"linear", "cubic"},
+          "grid: in space, bilinear (second order) or bicubic Catmull-Rom (third order); linear in time",
+          [](Scene& s, const std::string& v) {
+            s.interpolation = v == "cubic" ? Interpolation::cubic : Interpolation::linear;
+          },
+          [](const Scene& s) { return std::string(s.interpolation == Interpolation::cubic ? "cubic" : "linear"); }),
       number("field.period", "a finite number > 0", "vortex/rotation: period T", REF(field.period), positive),
       choice(
           "field.math", {"exact", "fast"},
@@ -566,6 +607,23 @@ Scene parse_scene(const std::string& text, const std::string& source,
   }
 
   // Rules that tie keys together.
+  if (s.grid_field.u.empty() != s.grid_field.v.empty())
+    throw Error(source + ": keys 'field.u' and 'field.v' name the grid's scalar arrays together: give both names " +
+                "or neither (got " + (s.grid_field.u.empty() ? "field.v = \"" + s.grid_field.v : "field.u = \"" + s.grid_field.u) +
+                "\" alone)");
+  if (!s.grid_field.u.empty() && s.field_type != kGridFieldType)
+    throw Error(source + ": keys 'field.u' and 'field.v' are array names only for field.type = \"grid\" (field.type = \"" +
+                s.field_type + "\" takes numbers)");
+  if (s.grid_field.vector.empty())
+    throw Error(source + ": key 'field.vector' must be an array name (a non-empty string)");
+  // A grid's file is found beside the scene file that names it.
+  if (!s.grid_field.file.empty()) {
+    namespace fs = std::filesystem;
+    const fs::path file(s.grid_field.file);
+    std::error_code ec;
+    if (file.is_relative() && fs::is_regular_file(source, ec))
+      s.grid_field.file = fs::absolute(fs::path(source).parent_path() / file, ec).lexically_normal().string();
+  }
   if (!(s.lo_x < s.hi_x) || !(s.lo_y < s.hi_y))
     throw Error(source + ": keys 'domain.lo' and 'domain.hi' must satisfy lo < hi on both axes");
   if (!std::isfinite(s.hi_x - s.lo_x) || !std::isfinite(s.hi_y - s.lo_y))

@@ -28,6 +28,17 @@ enum class NodeCopy { auto_, on, off };
 /// that stay (whose arrivals are advanced after it).
 enum class Overlap { auto_, on, off };
 
+/// How a gridded field is interpolated in space (field.interpolation): bilinear (second
+/// order) or bicubic Catmull-Rom (third order).
+enum class Interpolation { linear, cubic };
+
+/// A gridded field's file and arrays (field.file, field.vector, field.u, field.v).
+struct GridFieldKeys {
+  std::string file;  ///< resolved against the scene file's folder when relative
+  std::string vector = "velocity";
+  std::string u, v;  ///< scalar arrays (both or neither); empty = the vector
+};
+
 struct Scene {
   std::string source;  ///< file the scene came from (for messages)
   std::string name;    ///< file stem, used for the default output directory
@@ -38,6 +49,8 @@ struct Scene {
 
   std::string field_type = "vortex";
   FieldParams field;
+  GridFieldKeys grid_field;                          ///< field.type = "grid"
+  Interpolation interpolation = Interpolation::linear;  ///< field.type = "grid"
   std::string integrator = "rk4";
   IntegratorParams integrator_params;  ///< adaptive.*
   Precision precision = Precision::float64;
@@ -116,6 +129,8 @@ class SceneBuilder {
 
 /// field.type of a scene whose field is given in code (drift/user_field.hpp).
 constexpr const char* kUserFieldType = "user";
+/// field.type of a field given on a grid (drift/grid.hpp).
+constexpr const char* kGridFieldType = "grid";
 
 /// The largest scene file read_scene_file reads (16 MiB).
 constexpr std::size_t kMaxSceneBytes = std::size_t(16) << 20;

@@ -330,6 +330,16 @@ struct CudaBackend {
   static void copy_to_device(void* dst, const void* src, std::size_t bytes) {
     if (bytes) cuda_check(cudaMemcpy(dst, src, bytes, cudaMemcpyHostToDevice), "cudaMemcpy H->D");
   }
+  /// Copies within device memory.
+  static void copy_within(void* dst, const void* src, std::size_t bytes) {
+    if (bytes) cuda_check(cudaMemcpy(dst, src, bytes, cudaMemcpyDeviceToDevice), "cudaMemcpy D->D");
+  }
+  /// Device memory still free.
+  static std::size_t available_bytes() {
+    std::size_t free = 0, total = 0;
+    cuda_check(cudaMemGetInfo(&free, &total), "cudaMemGetInfo");
+    return free;
+  }
   /// Queues a copy from the device to pinned host memory on the pack stream (a Marker
   /// recorded after it there says when it has arrived).
   static void copy_to_host_async(void* dst, const void* src, std::size_t bytes) {

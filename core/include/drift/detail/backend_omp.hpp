@@ -14,6 +14,7 @@
 
 #ifdef _OPENMP
 #include <omp.h>
+#include <unistd.h>
 #endif
 
 #include <thrust/fill.h>
@@ -77,6 +78,15 @@ struct OmpBackend {
     if (bytes) std::memcpy(dst, src, bytes);
   }
   static void copy_to_host_async(void* dst, const void* src, std::size_t bytes) { copy_to_host(dst, src, bytes); }
+  /// Copies within backend memory.
+  static void copy_within(void* dst, const void* src, std::size_t bytes) {
+    if (bytes) std::memcpy(dst, src, bytes);
+  }
+  /// Backend memory this process may still take: the host's available physical memory.
+  static std::size_t available_bytes() {
+    const long pages = sysconf(_SC_AVPHYS_PAGES), size = sysconf(_SC_PAGESIZE);
+    return pages > 0 && size > 0 ? std::size_t(pages) * std::size_t(size) : std::size_t(-1);
+  }
   /// Copies beside the kernels (CudaBackend::copy_beside): on the host, done when it returns.
   static void copy_beside(void* dst, const void* src, std::size_t bytes) {
     if (bytes) std::memcpy(dst, src, bytes);

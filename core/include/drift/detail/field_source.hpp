@@ -1,7 +1,9 @@
 // Where an engine's velocity field comes from: the scene's built-in field (chosen by
-// field.type at run time) or a user's functor given in code (drift/user_field.hpp).
-// Simulation<Real, Backend, Source> asks its source to `visit` the field in the run's
-// precision; the kernels are the same for both.
+// field.type at run time), a user's functor given in code (drift/user_field.hpp) or a
+// gridded field (grid_engine.hpp). Simulation<Real, Backend, Base> calls its source's
+// `prepare(t0, t1)` before a launch of steps over times [t0, t1], then asks it to `visit`
+// the field in the run's precision (`visit_at(t)` to sample it at time t); the kernels are
+// the same for all.
 #pragma once
 
 #include <string>
@@ -22,6 +24,14 @@ struct BuiltinFieldSource {
   bool visit(Fn&& fn) const {
     return FieldTypes::visit<Real>(type, params, std::forward<Fn>(fn));
   }
+  /// The same for sampling at time t (Engine::sample_velocity).
+  template <class Real, class Fn>
+  bool visit_at(double, Fn&& fn) const {
+    return visit<Real>(std::forward<Fn>(fn));
+  }
+  /// Before a launch of steps over times [t0, t1]: nothing to do (a gridded field loads its
+  /// frames here: grid_engine.hpp).
+  void prepare(double, double) const {}
 };
 
 template <class Real, class V>
@@ -89,6 +99,11 @@ struct UserFieldSource {
     fn(UserField<Real, F>{field});
     return true;
   }
+  template <class Real, class Fn>
+  bool visit_at(double, Fn&& fn) const {
+    return visit<Real>(std::forward<Fn>(fn));
+  }
+  void prepare(double, double) const {}
 };
 
 /// The interface an engine of built-in fields implements, with its source.

@@ -204,7 +204,7 @@ class Simulation final : public Base {
     vec<Real> x(n), y(n), u(n), v(n);
     Backend::copy_to_device(raw(x), hx.data(), n * sizeof(Real));
     Backend::copy_to_device(raw(y), hy.data(), n * sizeof(Real));
-    const bool ok = this->source_.template visit<Real>([&](auto field) {
+    const bool ok = this->source_.template visit_at<Real>(t, [&](auto field) {
       thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
                        thrust::counting_iterator<std::size_t>(n),
                        SampleKernel<Real, decltype(field)>{raw(x), raw(y), raw(u), raw(v), field, Real(t)});
@@ -572,6 +572,7 @@ class Simulation final : public Base {
       keys_collected_ = stayed <= room && again <= arrival_room && migrator_->join_arrival_keys(stayed, again);
       work_seconds_ += t.stop();
     };
+    this->source_.prepare(time(), time() + double(m) * scene_.dt);
     bool ok = this->source_.template visit<Real>([&](auto field) {
       IntegratorTypes::visit(scene_.integrator, scene_.integrator_params, [&](auto integrator) {
         // The near slices when the field has them, the integrator uses them and dt allows

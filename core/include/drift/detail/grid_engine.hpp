@@ -1,0 +1,333 @@
+// The engine side of a gridded field (drift/grid.hpp): GridFrames holds the frames a run
+// needs in backend memory (two around the current time, more while one launch spans
+// several frame intervals) and reads the next one ahead on a host thread; GridFieldSource
+// hands the kernels a GridField over them; GridEngineBase is the interface a grid engine
+// implements (Simulation<Real, Backend, GridEngineBase<Real, Backend>>).
+#pragma once
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <future>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <thrust/for_each.h>
+#include <thrust/iterator/counting_iterator.h>
+
+#include "drift/detail/agree.hpp"
+#include "drift/detail/grid_field.hpp"
+#include "drift/detail/particles.hpp"
+#include "drift/detail/simulation.hpp"
+#include "drift/domain.hpp"
+#include "drift/error.hpp"
+#include "drift/grid.hpp"
+#include "drift/scene.hpp"
+
+namespace drift::detail {
+
+/// The kernels' view of a grid for a scene: periodic axes wrap (checked by
+/// check_grid_covers), cubic takes Catmull-Rom.
+template <class Real>
+GridLayout<Real> grid_layout(const GridGeometry& g, const Scene& s) {
+  GridLayout<Real> l{};
+  l.ox = Real(g.ox);
+  l.oy = Real(g.oy);
+  l.inv_hx = Real(1.0 / g.hx);
+  l.inv_hy = Real(1.0 / g.hy);
+  l.nx = int(g.nx);
+  l.ny = int(g.ny);
+  l.mx = s.boundary == Boundary::periodic ? int(periodic_nodes(g.nx, g.hx, s.hi_x - s.lo_x)) : 0;
+  l.my = s.boundary == Boundary::periodic ? int(periodic_nodes(g.ny, g.hy, s.hi_y - s.lo_y)) : 0;
+  l.cubic = s.interpolation == Interpolation::cubic;
+  return l;
+}
+
+/// Writes u[i], v[i] into uv[i] (a frame given as two arrays in backend memory).
+template <class Real>
+struct InterleaveKernel {
+  const Real *u, *v;
+  Vec2<Real>* uv;
+  DRIFT_INLINE void operator()(std::size_t i) const { uv[i] = Vec2<Real>{u[i], v[i]}; }
+};
+
+template <class Real, class Backend>
+class GridFrames {
+ public:
+  using Frame = typename Backend::template vector<Vec2<Real>>;
+
+  GridFrames(GridSeries series, const Scene& scene, MPI_Comm comm)
+      : series_(std::move(series)), layout_(grid_layout<Real>(series_.geometry(), scene)) {
+    MPI_Comm_dup(comm, &comm_);
+    const std::size_t need = frame_bytes() * std::min<std::size_t>(series_.frames(), 2);
+    const std::size_t have = Backend::available_bytes();
+    std::string mine;
+    if (need > have)
+      mine = "field: the grid " + series_.geometry().describe() + " needs " + mebibytes(need) + " per rank (" +
+             std::to_string(std::min<std::size_t>(series_.frames(), 2)) + " frame(s) of " + mebibytes(frame_bytes()) +
+             "), and this rank's " + (Backend::memory_is_host ? "host" : "device") + " has " + mebibytes(have) +
+             " free (grids larger than one device are not supported: docs/FIELDS.md)";
+    const std::string failure = first_failure(mine, comm_);
+    if (!failure.empty()) {
+      MPI_Comm_free(&comm_);  // no destructor runs for a constructor that throws
+      throw Error(failure, 2);
+    }
+  }
+  ~GridFrames() {
+    if (ahead_.valid()) ahead_.wait();
+    MPI_Comm_free(&comm_);
+  }
+  GridFrames(const GridFrames&) = delete;
+  GridFrames& operator=(const GridFrames&) = delete;
+
+  const GridSeries& series() const { return series_; }
+  std::size_t frame_bytes() const { return series_.geometry().nodes() * sizeof(Vec2<Real>); }
+  std::size_t resident_bytes() const { return resident_.size() * frame_bytes(); }
+  double wait_seconds() const { return wait_seconds_; }
+
+  /// Makes the frames that times [t0, t1] need resident (collective: every rank loads the
+  /// same frames at the same step, and a frame that cannot be read stops every rank with
+  /// exit code 3). Reads the frame after them ahead.
+  void prepare(double t0, double t1) {
+    const std::vector<double>& times = series_.times();
+    std::size_t first = 0, last = 0;
+    if (!series_.is_steady()) {
+      const double lo = times.front(), hi = times.back(), slack = 1e-9 * (hi - lo);
+      if (t0 < lo - slack || t1 > hi + slack)
+        throw Error("field: time " + fmt(t0 < lo - slack ? t0 : t1) + " is outside the series' frames (" +
+                        fmt(lo) + " to " + fmt(hi) + ")",
+                    3);
+      const std::size_t n = times.size();
+      first = std::size_t(std::upper_bound(times.begin(), times.end(), t0) - times.begin());
+      first = first == 0 ? 0 : std::min(first - 1, n - 2);
+      last = std::size_t(std::lower_bound(times.begin(), times.end(), t1) - times.begin());
+      last = std::max(std::min(last, n - 1), first + 1);
+      if (last - first + 1 > std::size_t(kMaxGridFrames))
+        throw Error("field: one launch of steps spans " + std::to_string(last - first) +
+                        " frame intervals of the series, at most " + std::to_string(kMaxGridFrames - 1) +
+                        " are held at once (lower migration.exchange_every or time.dt)",
+                    3);
+    }
+    if (first == first_ && last == last_ && !resident_.empty()) return;
+    // Keep the frames still needed, load the others (the one read ahead when it is one).
+    std::vector<Slot> keep;
+    for (auto& s : resident_)
+      if (s.k >= first && s.k <= last) keep.push_back(std::move(s));
+    resident_ = std::move(keep);
+    for (std::size_t k = first; k <= last; ++k)
+      if (!find(k)) load(k);
+    std::sort(resident_.begin(), resident_.end(), [](const Slot& a, const Slot& b) { return a.k < b.k; });
+    first_ = first;
+    last_ = last;
+    if (!series_.is_steady() && last + 1 < times.size() && !(ahead_.valid() && ahead_k_ == last + 1)) {
+      if (ahead_.valid()) ahead_.wait();
+      ahead_k_ = last + 1;
+      const GridSeries series = series_;
+      ahead_ = std::async(std::launch::async, [series, k = ahead_k_] { return interleave(series.load(k)); });
+    }
+  }
+
+  /// The kernels' field over the resident frames (prepare first).
+  GridField<Real> view() const {
+    GridField<Real> f{};
+    f.g = layout_;
+    f.count = int(resident_.size());
+    for (std::size_t i = 0; i < resident_.size(); ++i) {
+      f.frame[i] = thrust::raw_pointer_cast(resident_[i].data.data());
+      f.time[i] = series_.times()[resident_[i].k];
+    }
+    return f;
+  }
+
+  /// Calls fn(field) with a GridField that covers time t, without changing what is resident
+  /// and without collectives (Engine::sample_velocity, on one rank): the resident frames
+  /// when they cover t, else the two around t loaded for the call.
+  template <class Fn>
+  void with_field_at(double t, Fn&& fn) const {
+    const std::vector<double>& times = series_.times();
+    if (!resident_.empty() && (series_.is_steady() || (t >= times[first_] && t <= times[last_]))) return fn(view());
+    std::size_t k = 0;
+    if (!series_.is_steady()) {
+      if (t < times.front() || t > times.back())
+        throw Error("field: time " + fmt(t) + " is outside the series' frames (" + fmt(times.front()) + " to " +
+                        fmt(times.back()) + ")",
+                    3);
+      k = std::size_t(std::upper_bound(times.begin(), times.end(), t) - times.begin());
+      k = k == 0 ? 0 : std::min(k - 1, times.size() - 2);
+    }
+    GridField<Real> f{};
+    f.g = layout_;
+    f.count = series_.is_steady() ? 1 : 2;
+    Frame held[2];
+    for (int i = 0; i < f.count; ++i) {
+      const std::vector<Vec2<Real>> uv = interleave(series_.load(k + std::size_t(i)));
+      held[i] = Frame(uv.size());
+      Backend::copy_to_device(raw(held[i]), uv.data(), frame_bytes());
+      f.frame[i] = thrust::raw_pointer_cast(held[i].data());
+      f.time[i] = times[k + std::size_t(i)];
+    }
+    fn(f);
+  }
+
+  /// Replaces frame k (host arrays): in the series, and in backend memory when resident.
+  void replace(std::size_t k, const GridFrame& frame) {
+    check_index(k);
+    series_.replace(k, frame);
+    if (Slot* s = find(k)) {
+      const std::vector<Vec2<Real>> uv = interleave(frame);
+      Backend::copy_to_device(raw(s->data), uv.data(), frame_bytes());
+    }
+    drop_ahead(k);
+  }
+  /// Replaces frame k from arrays in backend memory, of the run's precision.
+  void replace_device(std::size_t k, const void* u, const void* v) {
+    check_index(k);
+    const std::size_t n = series_.geometry().nodes();
+    Frame uv(n);
+    thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(0),
+                     thrust::counting_iterator<std::size_t>(n),
+                     InterleaveKernel<Real>{static_cast<const Real*>(u), static_cast<const Real*>(v), raw(uv)});
+    // The series keeps a host copy, so that the frame reloads as it now is.
+    std::vector<Vec2<Real>> host(n);
+    Backend::copy_to_host(host.data(), raw(uv), frame_bytes());
+    GridFrame f;
+    f.u.resize(n);
+    f.v.resize(n);
+    for (std::size_t i = 0; i < n; ++i) f.u[i] = double(host[i].x), f.v[i] = double(host[i].y);
+    check_grid_frame(series_.geometry(), f, "field: frame " + std::to_string(k));
+    series_.replace(k, std::move(f));
+    if (Slot* s = find(k)) Backend::copy_within(raw(s->data), raw(uv), frame_bytes());
+    drop_ahead(k);
+  }
+
+ private:
+  struct Slot {
+    std::size_t k;
+    Frame data;
+  };
+
+  static std::string fmt(double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.9g", v);
+    return b;
+  }
+  static std::string mebibytes(std::size_t b) {
+    char s[32];
+    std::snprintf(s, sizeof s, "%.1f MiB", double(b) / (1024.0 * 1024.0));
+    return s;
+  }
+  static std::vector<Vec2<Real>> interleave(const GridFrame& f) {
+    std::vector<Vec2<Real>> uv(f.u.size());
+    for (std::size_t i = 0; i < uv.size(); ++i) uv[i] = Vec2<Real>{Real(f.u[i]), Real(f.v[i])};
+    return uv;
+  }
+  void check_index(std::size_t k) const {
+    if (k >= series_.frames())
+      throw Error("field: frame " + std::to_string(k) + " does not exist (the series has " +
+                  std::to_string(series_.frames()) + ")");
+  }
+  void drop_ahead(std::size_t k) {
+    if (ahead_.valid() && ahead_k_ == k) {
+      ahead_.wait();
+      ahead_ = {};
+    }
+  }
+  Slot* find(std::size_t k) {
+    for (auto& s : resident_)
+      if (s.k == k) return &s;
+    return nullptr;
+  }
+  /// Loads frame k into a new slot; every rank agrees on failure.
+  void load(std::size_t k) {
+    std::vector<Vec2<Real>> uv;
+    std::string mine;
+    try {
+      if (ahead_.valid() && ahead_k_ == k) {
+        const auto start = std::chrono::steady_clock::now();
+        uv = ahead_.get();
+        wait_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      } else {
+        const auto start = std::chrono::steady_clock::now();
+        uv = interleave(series_.load(k));
+        if (step_started_) wait_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      }
+    } catch (const std::exception& e) {
+      mine = e.what();
+    }
+    const std::string failure = first_failure(mine, comm_);
+    if (!failure.empty()) throw Error(failure, step_started_ ? 3 : 2);
+    step_started_ = true;
+    Slot s{k, Frame(uv.size())};
+    Backend::copy_to_device(raw(s.data), uv.data(), frame_bytes());
+    resident_.push_back(std::move(s));
+  }
+
+  GridSeries series_;
+  GridLayout<Real> layout_;
+  MPI_Comm comm_;
+  std::vector<Slot> resident_;
+  std::size_t first_ = 0, last_ = 0;
+  std::future<std::vector<Vec2<Real>>> ahead_;
+  std::size_t ahead_k_ = 0;
+  double wait_seconds_ = 0;
+  bool step_started_ = false;
+};
+
+/// The field source of a grid engine (field_source.hpp): the kernels get the GridField over
+/// the frames that `prepare` made resident.
+template <class Real, class Backend>
+struct GridFieldSource {
+  std::shared_ptr<GridFrames<Real, Backend>> frames;
+  void prepare(double t0, double t1) const { frames->prepare(t0, t1); }
+  template <class R, class Fn>
+  bool visit(Fn&& fn) const {
+    static_assert(std::is_same<R, Real>::value, "a grid engine runs in the precision of its frames");
+    fn(frames->view());
+    return true;
+  }
+  template <class R, class Fn>
+  bool visit_at(double t, Fn&& fn) const {
+    static_assert(std::is_same<R, Real>::value, "a grid engine runs in the precision of its frames");
+    frames->with_field_at(t, std::forward<Fn>(fn));
+    return true;
+  }
+};
+
+/// The interface a grid engine implements, with its source.
+template <class Real, class Backend>
+class GridEngineBase : public GridEngine {
+ public:
+  using Source = GridFieldSource<Real, Backend>;
+  const GridGeometry& grid_geometry() const override { return source_.frames->series().geometry(); }
+  const std::vector<double>& grid_times() const override { return source_.frames->series().times(); }
+  void set_frame(std::size_t k, const GridFrame& frame) override { source_.frames->replace(k, frame); }
+  void set_frame_device(std::size_t k, const void* u, const void* v) override {
+    source_.frames->replace_device(k, u, v);
+  }
+  std::size_t grid_bytes() const override { return source_.frames->resident_bytes(); }
+  double grid_wait_seconds() const override { return source_.frames->wait_seconds(); }
+
+ protected:
+  explicit GridEngineBase(Source s) : source_(std::move(s)) {}
+  Source source_;
+};
+
+/// A grid engine on Backend in precision Real (grid_omp_engine.cpp, grid_cuda_engine.cu).
+template <class Real, class Backend>
+std::unique_ptr<GridEngine> make_grid_simulation(const Scene& s, MPI_Comm comm, bool gpu_aware, const EngineSetup& setup,
+                                                 GridSeries series) {
+  auto frames = std::make_shared<GridFrames<Real, Backend>>(std::move(series), s, comm);
+  // The first frames now: a frame that cannot be read is an input error (exit code 2),
+  // found before the run writes anything.
+  const double t = s.t0 + double(setup.restart ? setup.restart->step : 0) * s.dt;
+  frames->prepare(t, t);
+  using Sim = Simulation<Real, Backend, GridEngineBase<Real, Backend>>;
+  return std::make_unique<Sim>(s, comm, gpu_aware, setup.restart, setup.particles,
+                               GridFieldSource<Real, Backend>{std::move(frames)});
+}
+
+}  // namespace drift::detail

@@ -1,0 +1,535 @@
+// VTK ImageData files (.vti) and ParaView data files (.pvd) of gridded fields
+// (drift/grid.hpp), read with pugixml and zlib: the XML part is parsed as XML, the binary
+// data (inline base64, or appended raw or base64; uncompressed or zlib-compressed; either
+// byte order, 32- or 64-bit headers) decoded as the VTK file format describes it
+// (docs.vtk.org, "VTK XML file formats").
+#include <zlib.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <pugixml.hpp>
+
+#include "drift/error.hpp"
+#include "drift/grid.hpp"
+
+namespace drift {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string lower(std::string s) {
+  for (auto& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string read_bytes(const std::string& path, const std::string& where) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(where + ": cannot read '" + path + "': " + std::strerror(errno));
+  std::ostringstream os;
+  os << in.rdbuf();
+  if (in.bad()) throw Error(where + ": cannot read '" + path + "'");
+  return os.str();
+}
+
+/// One point-data array as the file declares it.
+struct ArrayInfo {
+  std::string name, type, format;
+  int components = 1;
+  std::size_t offset = 0;  ///< appended: into the appended section
+  std::string text;        ///< ascii / binary: the element's text
+};
+
+/// What a .vti file says before its data.
+struct VtiFile {
+  GridGeometry geometry;
+  bool big_endian = false;
+  int header_bytes = 4;  ///< UInt32 or UInt64 block headers
+  bool compressed = false;
+  std::vector<ArrayInfo> point_arrays;
+  std::vector<std::string> cell_arrays;
+  std::string appended_encoding;  ///< "raw" or "base64"; empty without an appended section
+  std::size_t appended_start = 0;  ///< byte of the file where the appended data begin
+};
+
+std::vector<double> numbers(const char* text, std::size_t want, const std::string& where, const char* key) {
+  std::vector<double> v;
+  std::istringstream is(text ? text : "");
+  double x;
+  while (is >> x) v.push_back(x);
+  if (v.size() != want)
+    throw Error(where + ": attribute " + key + " must hold " + std::to_string(want) + " numbers (got '" +
+                (text ? text : "") + "')");
+  return v;
+}
+
+/// Parses the XML part of a .vti (everything before <AppendedData>, whose raw bytes are not
+/// XML) and checks it: a uniform 2D grid in one piece.
+VtiFile parse_vti(const std::string& bytes, const std::string& where) {
+  VtiFile f;
+  std::string xml = bytes;
+  const std::size_t app = bytes.find("<AppendedData");
+  if (app != std::string::npos) {
+    const std::size_t close = bytes.find('>', app);
+    const std::size_t under = close == std::string::npos ? close : bytes.find('_', close);
+    if (under == std::string::npos) throw Error(where + ": its <AppendedData> section has no '_' before the data");
+    const std::string tag = bytes.substr(app, close - app);
+    f.appended_encoding = tag.find("base64") != std::string::npos ? "base64" : "raw";
+    f.appended_start = under + 1;
+    xml = bytes.substr(0, app) + "</VTKFile>";
+  }
+  pugi::xml_document doc;
+  const pugi::xml_parse_result ok = doc.load_buffer(xml.data(), xml.size());
+  if (!ok) throw Error(where + ": not a VTK XML file (" + ok.description() + " at byte " + std::to_string(ok.offset) + ")");
+  const pugi::xml_node root = doc.child("VTKFile");
+  if (!root) throw Error(where + ": not a VTK XML file (no <VTKFile> element)");
+  const std::string type = root.attribute("type").value();
+  if (type == "RectilinearGrid" || type == "StructuredGrid")
+    throw Error(where + ": a " + type +
+                " has non-uniform spacing; drift reads uniform grids (ImageData, .vti): resample it, e.g. with "
+                "ParaView's Resample To Image");
+  if (type != "ImageData") throw Error(where + ": a VTK " + (type.empty() ? "file" : type) + " file, not ImageData (.vti)");
+  f.big_endian = std::string(root.attribute("byte_order").value()) == "BigEndian";
+  const std::string header = root.attribute("header_type").value();
+  f.header_bytes = header == "UInt64" ? 8 : 4;
+  const std::string compressor = root.attribute("compressor").value();
+  if (!compressor.empty()) {
+    if (compressor != "vtkZLibDataCompressor")
+      throw Error(where + ": compressor " + compressor + " is not supported (write it uncompressed or with zlib)");
+    f.compressed = true;
+  }
+  const pugi::xml_node image = root.child("ImageData");
+  if (!image) throw Error(where + ": no <ImageData> element");
+  const std::vector<double> ext = numbers(image.attribute("WholeExtent").value(), 6, where, "WholeExtent");
+  const std::vector<double> origin = numbers(image.attribute("Origin").as_string("0 0 0"), 3, where, "Origin");
+  const std::vector<double> spacing = numbers(image.attribute("Spacing").as_string("1 1 1"), 3, where, "Spacing");
+  if (image.attribute("Direction")) {
+    const std::vector<double> d = numbers(image.attribute("Direction").value(), 9, where, "Direction");
+    const double id[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    for (int k = 0; k < 9; ++k)
+      if (d[std::size_t(k)] != id[k])
+        throw Error(where + ": a rotated grid (Direction not the identity) is not supported; drift's grids are "
+                    "aligned with x and y");
+  }
+  const std::int64_t nx = std::int64_t(ext[1] - ext[0]) + 1, ny = std::int64_t(ext[3] - ext[2]) + 1,
+                     nz = std::int64_t(ext[5] - ext[4]) + 1;
+  if (nz != 1)
+    throw Error(where + ": a 3D grid (" + std::to_string(nx) + " x " + std::to_string(ny) + " x " + std::to_string(nz) +
+                " nodes); drift's fields are 2D (one layer of nodes in z)");
+  if (nx < 2 || ny < 2)
+    throw Error(where + ": a grid of " + std::to_string(nx) + " x " + std::to_string(ny) +
+                " nodes; a 2D field needs at least 2 nodes on x and on y");
+  f.geometry.nx = nx;
+  f.geometry.ny = ny;
+  f.geometry.hx = spacing[0];
+  f.geometry.hy = spacing[1];
+  f.geometry.ox = origin[0] + ext[0] * spacing[0];
+  f.geometry.oy = origin[1] + ext[2] * spacing[1];
+  const auto pieces = image.children("Piece");
+  const std::size_t count = std::size_t(std::distance(pieces.begin(), pieces.end()));
+  if (count != 1)
+    throw Error(where + ": " + std::to_string(count) + " pieces; drift reads an ImageData file of one piece");
+  const pugi::xml_node piece = image.child("Piece");
+  for (const pugi::xml_node a : piece.child("PointData").children("DataArray")) {
+    ArrayInfo info;
+    info.name = a.attribute("Name").value();
+    info.type = a.attribute("type").value();
+    info.format = a.attribute("format").as_string("ascii");
+    info.components = a.attribute("NumberOfComponents").as_int(1);
+    info.offset = std::size_t(a.attribute("offset").as_ullong(0));
+    info.text = a.child_value();
+    f.point_arrays.push_back(std::move(info));
+  }
+  for (const pugi::xml_node a : piece.child("CellData").children("DataArray"))
+    f.cell_arrays.push_back(a.attribute("Name").value());
+  return f;
+}
+
+/// The arrays a scene asks for, found in the file: the vector, or u and v.
+std::vector<const ArrayInfo*> find_arrays(const VtiFile& f, const GridArrays& want, const std::string& where) {
+  const auto find = [&](const std::string& name, int comps_lo, int comps_hi) -> const ArrayInfo* {
+    for (const auto& a : f.point_arrays)
+      if (a.name == name) {
+        if (a.components < comps_lo || a.components > comps_hi)
+          throw Error(where + ": point-data array '" + name + "' has " + std::to_string(a.components) +
+                      " components; " + (comps_hi == 1 ? "a scalar array needs 1" : "a velocity vector needs 2 or 3"));
+        return &a;
+      }
+    std::string present;
+    for (const auto& a : f.point_arrays)
+      present += (present.empty() ? "" : ", ") + ("'" + a.name + "' (" + std::to_string(a.components) + " components)");
+    std::string cells;
+    for (const auto& c : f.cell_arrays)
+      if (c == name) cells = "; '" + name + "' is cell data, and drift needs values at the nodes (point data)";
+    throw Error(where + ": no point-data array '" + name + "' (point-data arrays present: " +
+                (present.empty() ? "none" : present) + ")" + cells);
+  };
+  if (!want.u.empty()) return {find(want.u, 1, 1), find(want.v, 1, 1)};
+  return {find(want.vector, 2, 3)};
+}
+
+/// Decodes base64 in groups of four characters; '=' padding may end any group, so streams
+/// encoded one after the other (a header, then the data) decode as their bytes in order.
+std::string base64_decode(const char* s, std::size_t n, const std::string& where) {
+  static const auto value = [](char c) -> int {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    if (c == '+') return 62;
+    if (c == '/') return 63;
+    return -1;
+  };
+  std::string out;
+  out.reserve(n / 4 * 3);
+  int group[4], got = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const char c = s[i];
+    if (std::isspace(static_cast<unsigned char>(c))) continue;
+    group[got++] = c == '=' ? -2 : value(c);
+    if (group[got - 1] == -1) throw Error(where + ": its base64 data hold a character that is not base64");
+    if (got < 4) continue;
+    got = 0;
+    const int a = group[0], b = group[1], c2 = group[2], d = group[3];
+    if (a < 0 || b < 0) throw Error(where + ": its base64 data are malformed");
+    out.push_back(char((a << 2) | (b >> 4)));
+    if (c2 >= 0) out.push_back(char(((b & 15) << 4) | (c2 >> 2)));
+    if (c2 >= 0 && d >= 0) out.push_back(char(((c2 & 3) << 6) | d));
+  }
+  return out;
+}
+
+std::uint64_t read_word(const unsigned char* p, int bytes, bool big) {
+  std::uint64_t v = 0;
+  for (int k = 0; k < bytes; ++k) v |= std::uint64_t(p[big ? bytes - 1 - k : k]) << (8 * k);
+  return v;
+}
+
+int type_bytes(const std::string& t, const std::string& where) {
+  if (t == "Float64" || t == "Int64" || t == "UInt64") return 8;
+  if (t == "Float32" || t == "Int32" || t == "UInt32") return 4;
+  if (t == "Int16" || t == "UInt16") return 2;
+  if (t == "Int8" || t == "UInt8") return 1;
+  throw Error(where + ": data type '" + t + "' is not a number type");
+}
+
+/// An element of type t (n bytes) as a double.
+double element(const unsigned char* p, const std::string& t, int n, bool big) {
+  const std::uint64_t w = read_word(p, n, big);
+  if (t == "Float64") {
+    double d;
+    std::memcpy(&d, &w, 8);
+    return d;
+  }
+  if (t == "Float32") {
+    const std::uint32_t u = std::uint32_t(w);
+    float f;
+    std::memcpy(&f, &u, 4);
+    return double(f);
+  }
+  if (t[0] == 'U') return double(w);
+  // Signed: extend the sign of an n-byte word.
+  const int shift = 64 - 8 * n;
+  return shift == 0 ? double(std::int64_t(w)) : double(std::int64_t(w << shift) >> shift);
+}
+
+/// The bytes of one array's data (header and compression resolved), from `p` on (at most
+/// `avail` bytes).
+std::string array_bytes(const VtiFile& f, const unsigned char* p, std::size_t avail, const std::string& where) {
+  const int h = f.header_bytes;
+  const auto need = [&](std::size_t n) {
+    if (n > avail) throw Error(where + ": its data end early (the file is truncated or damaged)");
+  };
+  if (!f.compressed) {
+    need(std::size_t(h));
+    const std::uint64_t n = read_word(p, h, f.big_endian);
+    need(std::size_t(h) + n);
+    return std::string(reinterpret_cast<const char*>(p + h), std::size_t(n));
+  }
+  need(std::size_t(3 * h));
+  const std::uint64_t blocks = read_word(p, h, f.big_endian), block = read_word(p + h, h, f.big_endian),
+                      last = read_word(p + 2 * h, h, f.big_endian);
+  if (blocks > (std::uint64_t(1) << 32)) throw Error(where + ": its compressed data hold a bad block count");
+  need(std::size_t(3 + blocks) * std::size_t(h));
+  std::string out;
+  std::size_t at = std::size_t(3 + blocks) * std::size_t(h);
+  for (std::uint64_t b = 0; b < blocks; ++b) {
+    const std::uint64_t csize = read_word(p + (3 + b) * std::uint64_t(h), h, f.big_endian);
+    const std::uint64_t usize = b + 1 == blocks && last != 0 ? last : block;
+    need(at + csize);
+    std::string chunk(std::size_t(usize), '\0');
+    uLongf dlen = uLongf(usize);
+    if (uncompress(reinterpret_cast<Bytef*>(chunk.data()), &dlen, p + at, uLong(csize)) != Z_OK || dlen != usize)
+      throw Error(where + ": its zlib-compressed data do not inflate (the file is damaged)");
+    out += chunk;
+    at += std::size_t(csize);
+  }
+  return out;
+}
+
+/// The values of array `a` (components interleaved), as doubles.
+std::vector<double> array_values(const VtiFile& f, const ArrayInfo& a, const std::string& bytes,
+                                 const std::string& where) {
+  const std::size_t want = f.geometry.nodes() * std::size_t(a.components);
+  const std::string at = where + ", array '" + a.name + "'";
+  std::vector<double> v;
+  if (a.format == "ascii") {
+    const char* s = a.text.c_str();
+    char* end = nullptr;
+    v.reserve(want);
+    for (;;) {
+      const double x = std::strtod(s, &end);
+      if (end == s) break;
+      v.push_back(x);
+      s = end;
+    }
+  } else {
+    std::string data;
+    if (a.format == "binary") {
+      const std::string raw = base64_decode(a.text.data(), a.text.size(), at);
+      data = array_bytes(f, reinterpret_cast<const unsigned char*>(raw.data()), raw.size(), at);
+    } else if (a.format == "appended") {
+      if (f.appended_encoding.empty()) throw Error(at + ": format \"appended\" but the file has no <AppendedData>");
+      if (f.appended_encoding == "raw") {
+        if (f.appended_start + a.offset > bytes.size()) throw Error(at + ": its offset lies past the file's end");
+        const auto* p = reinterpret_cast<const unsigned char*>(bytes.data()) + f.appended_start + a.offset;
+        data = array_bytes(f, p, bytes.size() - f.appended_start - a.offset, at);
+      } else {
+        // base64: from the array's offset (in characters) to the next array's or the section's end.
+        std::size_t end = bytes.find('<', f.appended_start);
+        if (end == std::string::npos) end = bytes.size();
+        for (const auto& o : f.point_arrays)
+          if (o.format == "appended" && o.offset > a.offset) end = std::min(end, f.appended_start + o.offset);
+        if (f.appended_start + a.offset > end) throw Error(at + ": its offset lies past the appended data");
+        const std::string raw = base64_decode(bytes.data() + f.appended_start + a.offset, end - f.appended_start - a.offset, at);
+        data = array_bytes(f, reinterpret_cast<const unsigned char*>(raw.data()), raw.size(), at);
+      }
+    } else {
+      throw Error(at + ": format '" + a.format + "' is not ascii, binary or appended");
+    }
+    const int eb = type_bytes(a.type, at);
+    if (data.size() != want * std::size_t(eb))
+      throw Error(at + ": " + std::to_string(data.size() / std::size_t(eb)) + " values, the grid needs " +
+                  std::to_string(want));
+    v.resize(want);
+    const auto* p = reinterpret_cast<const unsigned char*>(data.data());
+    for (std::size_t k = 0; k < want; ++k) v[k] = element(p + k * std::size_t(eb), a.type, eb, f.big_endian);
+  }
+  if (v.size() != want)
+    throw Error(at + ": " + std::to_string(v.size()) + " values, the grid needs " + std::to_string(want));
+  return v;
+}
+
+/// The header of a .vti: parses the XML part only (the appended data are not read).
+VtiFile read_vti_header(const std::string& path, const std::string& where) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(where + ": cannot read '" + path + "': " + std::strerror(errno));
+  // Read until the appended section starts (or the end: inline data are part of the XML).
+  std::string head;
+  char buf[1 << 16];
+  std::size_t scanned = 0;
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    head.append(buf, std::size_t(in.gcount()));
+    const std::size_t from = scanned > 16 ? scanned - 16 : 0;
+    const std::size_t app = head.find("<AppendedData", from);
+    if (app != std::string::npos) {
+      const std::size_t under = head.find('_', app);
+      if (under != std::string::npos) {
+        head.resize(under + 1);
+        break;
+      }
+    }
+    scanned = head.size();
+  }
+  return parse_vti(head, where);
+}
+
+GridFrame read_vti_frame(const std::string& path, const GridArrays& want, const GridGeometry& expect,
+                         const std::string& where) {
+  const std::string bytes = read_bytes(path, where);
+  const VtiFile f = parse_vti(bytes, where);
+  if (f.geometry != expect)
+    throw Error(where + ": its grid " + f.geometry.describe() + " differs from the series' first frame's " +
+                expect.describe());
+  const std::vector<const ArrayInfo*> arrays = find_arrays(f, want, where);
+  GridFrame frame;
+  const std::size_t n = f.geometry.nodes();
+  if (arrays.size() == 2) {
+    frame.u = array_values(f, *arrays[0], bytes, where);
+    frame.v = array_values(f, *arrays[1], bytes, where);
+  } else {
+    const std::vector<double> uvw = array_values(f, *arrays[0], bytes, where);
+    const std::size_t c = std::size_t(arrays[0]->components);
+    frame.u.resize(n);
+    frame.v.resize(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      frame.u[k] = uvw[k * c];
+      frame.v[k] = uvw[k * c + 1];
+    }
+  }
+  return frame;
+}
+
+/// The (time, file) entries of a .pvd, files resolved against its folder.
+std::vector<std::pair<double, std::string>> read_pvd(const std::string& path, const std::string& where) {
+  const std::string bytes = read_bytes(path, where);
+  pugi::xml_document doc;
+  const pugi::xml_parse_result ok = doc.load_buffer(bytes.data(), bytes.size());
+  if (!ok) throw Error(where + ": not a ParaView data file (" + std::string(ok.description()) + ")");
+  const pugi::xml_node root = doc.child("VTKFile");
+  if (!root || std::string(root.attribute("type").value()) != "Collection")
+    throw Error(where + ": not a ParaView data file (no <VTKFile type=\"Collection\">)");
+  std::vector<std::pair<double, std::string>> out;
+  const fs::path dir = fs::path(path).parent_path();
+  for (const pugi::xml_node d : root.child("Collection").children("DataSet")) {
+    const std::string file = d.attribute("file").value();
+    if (file.empty()) throw Error(where + ": a <DataSet> without a file");
+    if (!d.attribute("timestep")) throw Error(where + ": <DataSet file=\"" + file + "\"> has no timestep");
+    const fs::path p(file);
+    out.emplace_back(d.attribute("timestep").as_double(), (p.is_absolute() ? p : dir / p).lexically_normal().string());
+  }
+  if (out.empty()) throw Error(where + ": the collection lists no data sets");
+  for (std::size_t k = 1; k < out.size(); ++k)
+    if (out[k].first == out[k - 1].first)
+      throw Error(where + ": two data sets at timestep " + std::to_string(out[k].first) +
+                  " (a series of pieces or parts); drift reads one .vti per time");
+  return out;
+}
+
+std::string number_text(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
+void write_file(const std::string& path, const std::string& text, const std::string& what) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw Error("cannot write " + what + " '" + path + "': " + std::strerror(errno), 3);
+    out.write(text.data(), std::streamsize(text.size()));
+    out.close();
+    if (!out) {
+      std::remove(tmp.c_str());
+      throw Error("cannot write " + what + " '" + path + "' (disk full?)", 3);
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    std::remove(tmp.c_str());
+    throw Error("cannot write " + what + " '" + path + "': " + ec.message(), 3);
+  }
+}
+
+}  // namespace
+
+GridSeries read_grid_series(const std::string& path, const GridArrays& arrays) {
+  const std::string where = "field.file '" + path + "'";
+  const std::string ext = lower(fs::path(path).extension().string());
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw Error(where + ": no such file");
+  std::vector<std::pair<double, std::string>> entries;
+  if (ext == ".vti") {
+    entries.emplace_back(0.0, path);
+  } else if (ext == ".pvd") {
+    entries = read_pvd(path, where);
+    std::stable_sort(entries.begin(), entries.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+  } else {
+    throw Error(where + ": not a VTK ImageData file (.vti) or a ParaView data file (.pvd) listing them");
+  }
+  // Every frame's header now: the same grid, the arrays present; the values when loaded.
+  const auto name = [entries, path](std::size_t k) {
+    return entries.size() == 1 ? "field.file '" + path + "'" : "field.file '" + path + "', frame '" + entries[k].second + "'";
+  };
+  GridGeometry g;
+  std::vector<double> times;
+  for (std::size_t k = 0; k < entries.size(); ++k) {
+    const VtiFile f = read_vti_header(entries[k].second, name(k));
+    find_arrays(f, arrays, name(k));
+    if (k == 0)
+      g = f.geometry;
+    else if (f.geometry != g)
+      throw Error(name(k) + ": its grid " + f.geometry.describe() + " differs from the first frame's " + g.describe());
+    times.push_back(entries[k].first);
+  }
+  if (entries.size() > 1)
+    for (std::size_t k = 1; k < entries.size(); ++k)
+      if (!(times[k] > times[k - 1]))
+        throw Error(where + ": frame times must increase (" + number_text(times[k]) + " follows " +
+                    number_text(times[k - 1]) + ")");
+  const auto load = [entries, arrays, g, name](std::size_t k) {
+    return read_vti_frame(entries[k].second, arrays, g, name(k));
+  };
+  // A steady field is read once, now; a series' frames when the run needs them
+  // (check_grid_frame names a non-finite value at load).
+  if (entries.size() == 1) {
+    GridFrame f = load(0);
+    check_grid_frame(g, f, name(0));
+    std::vector<GridFrame> frames;
+    frames.push_back(std::move(f));
+    return GridSeries::in_memory(g, times, std::move(frames));
+  }
+  return GridSeries::on_demand(g, times, load, name);
+}
+
+void write_vti(const std::string& path, const GridGeometry& g, const GridFrame& frame, const std::string& name) {
+  check_grid_frame(g, frame, "write_vti '" + path + "'");
+  const std::string ext = "0 " + std::to_string(g.nx - 1) + " 0 " + std::to_string(g.ny - 1) + " 0 0";
+  std::string t = "<?xml version=\"1.0\"?>\n";
+  t += "<VTKFile type=\"ImageData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n";
+  t += "  <ImageData WholeExtent=\"" + ext + "\" Origin=\"" + number_text(g.ox) + " " + number_text(g.oy) +
+       " 0\" Spacing=\"" + number_text(g.hx) + " " + number_text(g.hy) + " 1\" Direction=\"1 0 0 0 1 0 0 0 1\">\n";
+  t += "    <Piece Extent=\"" + ext + "\">\n";
+  t += "      <PointData Vectors=\"" + name + "\">\n";
+  t += "        <DataArray type=\"Float64\" Name=\"" + name +
+       "\" NumberOfComponents=\"3\" format=\"appended\" offset=\"0\"/>\n";
+  t += "      </PointData>\n      <CellData>\n      </CellData>\n    </Piece>\n  </ImageData>\n";
+  t += "  <AppendedData encoding=\"raw\">\n   _";
+  const std::size_t n = g.nodes();
+  const std::uint64_t bytes = std::uint64_t(n) * 3 * 8;
+  static_assert(sizeof(double) == 8, "Float64");
+  std::string data(8 + std::size_t(bytes), '\0');
+  for (int k = 0; k < 8; ++k) data[std::size_t(k)] = char((bytes >> (8 * k)) & 0xff);  // little endian
+  std::vector<double> uvw(3 * n, 0.0);
+  for (std::size_t k = 0; k < n; ++k) {
+    uvw[3 * k] = frame.u[k];
+    uvw[3 * k + 1] = frame.v[k];
+  }
+  std::memcpy(data.data() + 8, uvw.data(), std::size_t(bytes));  // x86 and ARM: little endian
+  t += data;
+  t += "\n  </AppendedData>\n</VTKFile>\n";
+  write_file(path, t, "grid file");
+}
+
+void write_pvd(const std::string& path, const std::vector<double>& times, const std::vector<std::string>& files) {
+  if (times.size() != files.size()) throw Error("write_pvd: as many times as files are needed");
+  std::string t = "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n";
+  t += "  <Collection>\n";
+  for (std::size_t k = 0; k < files.size(); ++k)
+    t += "    <DataSet timestep=\"" + number_text(times[k]) + "\" group=\"\" part=\"0\" file=\"" + files[k] + "\"/>\n";
+  t += "  </Collection>\n</VTKFile>\n";
+  write_file(path, t, "series file");
+}
+
+GridSeries read_scene_grid(const Scene& scene) {
+  if (scene.grid_field.file.empty())
+    throw Error(scene.source + ": field.type = \"grid\" needs field.file (a .vti or .pvd file), or the grid given "
+                "in code (drift/grid.hpp)");
+  GridArrays a;
+  a.vector = scene.grid_field.vector;
+  a.u = scene.grid_field.u;
+  a.v = scene.grid_field.v;
+  return read_grid_series(scene.grid_field.file, a);
+}
+
+}  // namespace drift
