@@ -50,6 +50,9 @@ add_mpi_test(node_copies test_node_copies NP 1 2 3 4 6)
 drift_test(test_backends)
 add_mpi_test(backends test_backends NP 1 2 3)
 
+drift_test(test_grid)
+add_mpi_test(grid test_grid NP 1 2 3)
+
 drift_test(test_balance)
 target_link_libraries(test_balance PRIVATE nlohmann_json::nlohmann_json)
 add_mpi_test(balance test_balance NP 1 4 6 16)

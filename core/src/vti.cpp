@@ -378,6 +378,12 @@ GridFrame read_vti_frame(const std::string& path, const GridArrays& want, const 
   return frame;
 }
 
+std::string number_text(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
 /// The (time, file) entries of a .pvd, files resolved against its folder.
 std::vector<std::pair<double, std::string>> read_pvd(const std::string& path, const std::string& where) {
   const std::string bytes = read_bytes(path, where);
@@ -397,18 +403,17 @@ std::vector<std::pair<double, std::string>> read_pvd(const std::string& path, co
     out.emplace_back(d.attribute("timestep").as_double(), (p.is_absolute() ? p : dir / p).lexically_normal().string());
   }
   if (out.empty()) throw Error(where + ": the collection lists no data sets");
-  for (std::size_t k = 1; k < out.size(); ++k)
+  for (std::size_t k = 1; k < out.size(); ++k) {
     if (out[k].first == out[k - 1].first)
-      throw Error(where + ": two data sets at timestep " + std::to_string(out[k].first) +
+      throw Error(where + ": two data sets at timestep " + number_text(out[k].first) +
                   " (a series of pieces or parts); drift reads one .vti per time");
+    if (!(out[k].first > out[k - 1].first))
+      throw Error(where + ": timesteps must increase down the collection (" + number_text(out[k].first) +
+                  " follows " + number_text(out[k - 1].first) + ")");
+  }
   return out;
 }
 
-std::string number_text(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
 
 void write_file(const std::string& path, const std::string& text, const std::string& what) {
   const std::string tmp = path + ".tmp";
@@ -442,8 +447,6 @@ GridSeries read_grid_series(const std::string& path, const GridArrays& arrays) {
     entries.emplace_back(0.0, path);
   } else if (ext == ".pvd") {
     entries = read_pvd(path, where);
-    std::stable_sort(entries.begin(), entries.end(),
-                     [](const auto& a, const auto& b) { return a.first < b.first; });
   } else {
     throw Error(where + ": not a VTK ImageData file (.vti) or a ParaView data file (.pvd) listing them");
   }
@@ -462,11 +465,6 @@ GridSeries read_grid_series(const std::string& path, const GridArrays& arrays) {
       throw Error(name(k) + ": its grid " + f.geometry.describe() + " differs from the first frame's " + g.describe());
     times.push_back(entries[k].first);
   }
-  if (entries.size() > 1)
-    for (std::size_t k = 1; k < entries.size(); ++k)
-      if (!(times[k] > times[k - 1]))
-        throw Error(where + ": frame times must increase (" + number_text(times[k]) + " follows " +
-                    number_text(times[k - 1]) + ")");
   const auto load = [entries, arrays, g, name](std::size_t k) {
     return read_vti_frame(entries[k].second, arrays, g, name(k));
   };
