@@ -13,28 +13,15 @@
 #include <string>
 #include <vector>
 
+#include "cli.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code;
-  std::string output;
-};
-
-/// Runs a shell command line; its exit code and output.
-Result shell(const std::string& cmd) {
-  std::FILE* p = ::popen((cmd + " 2>&1").c_str(), "r");
-  std::string out;
-  char buf[4096];
-  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-  const int status = ::pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-Result drift(const std::string& args) {
-  return shell(std::string(DRIFT_BIN) + " " + args);
-}
+using drift::test::drift;
+using drift::test::Result;
+using drift::test::shell;
 
 /// The CSV's rows (after the header) as cells.
 std::vector<std::vector<std::string>> csv_rows(const std::string& path, std::string* header) {
