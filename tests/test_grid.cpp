@@ -466,9 +466,12 @@ TEST(GridEngine, FramesReplacedBetweenSteps) {
     e->sample_velocity({0.3}, {0.6}, e->time(), &u, &v);
     EXPECT_NEAR(u[0], -0.2, 1e-7);
     EXPECT_NEAR(v[0], 0.3, 1e-7);
-    // From arrays in the backend's memory (host memory on the OpenMP backend), in the run's precision.
+    // From arrays in the backend's memory (host memory on the OpenMP backend, which this
+    // test, compiled by the host compiler, can fill), in the run's precision.
     const GridFrame f = sample(g, uniform(0.05, -0.4));
-    if (std::string(precision) == "float64") {
+    if (e->backend_name() != "omp") {
+      e->set_frame(0, f);
+    } else if (std::string(precision) == "float64") {
       e->set_frame_device(0, f.u.data(), f.v.data());
     } else {
       const std::vector<float> fu(f.u.begin(), f.u.end()), fv(f.v.begin(), f.v.end());

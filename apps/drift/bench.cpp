@@ -1,6 +1,7 @@
 #include "bench.hpp"
 
 #include "distance.hpp"
+#include "grid_bench.hpp"
 #include "rank0.hpp"
 
 #include <algorithm>
@@ -10,11 +11,14 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <filesystem>
+#include <unistd.h>
 #include <memory>
 
 #include "drift/detail/benchmarks.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
+#include "drift/grid.hpp"
 #include "drift/detail/frame.hpp"
 #include "drift/macros.hpp"
 #include "drift/output.hpp"
@@ -202,6 +206,22 @@ int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a) {
 }
 
 namespace {
+/// A folder for one benchmark case's files under $TMPDIR (or /tmp), removed after it; none
+/// for an empty name.
+struct ScratchDir {
+  std::string path;
+  explicit ScratchDir(const std::string& name) {
+    if (name.empty()) return;
+    path = (std::filesystem::temp_directory_path() / ("drift-bench-" + name + "-" + std::to_string(::getpid()))).string();
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    if (!path.empty()) std::filesystem::remove_all(path, ec);
+  }
+};
+
 /// A double as TOML reads it back exactly.
 std::string format_double(double v) {
   char b[40];
@@ -226,6 +246,11 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
     j["steps_per_launch"] = a.fused;
     j["field"] = a.field;
     j["dt"] = a.dt;
+    j["order"] = a.order.empty() ? "auto" : a.order;
+    if (is_grid_bench_field(a.field)) {
+      j["grid_nodes"] = a.grid;
+      j["interpolation"] = a.interpolation;
+    }
     std::printf("drift bench step: RK4 %s, dt %g, %s backend (%s), %d steps, %d per launch; copy roof %.4g GB/s\n",
                 a.field.c_str(), a.dt, to_string(backend), j["device"].get<std::string>().c_str(), a.steps, a.fused,
                 bandwidth * 1e-9);
@@ -237,14 +262,25 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
         std::vector<std::string> sets = {
             "particles.count=" + std::to_string(std::uint64_t(n)), "precision=" + base,
             "migration.exchange_every=" + std::to_string(a.fused), "time.dt=" + format_double(a.dt)};
-        // user-vortex, user-rotation: the built-in field's numbers through the user door.
-        const bool user = a.field.rfind("user-", 0) == 0;
-        sets.push_back("field.type=" + (user ? a.field.substr(5) : a.field));
+        // user-vortex, user-rotation: the built-in field's numbers through the user door;
+        // grid*: the vortex sampled on a grid (grid_bench.hpp).
+        const bool user = a.field.rfind("user-", 0) == 0, grid = is_grid_bench_field(a.field);
+        sets.push_back("field.type=" + (user ? a.field.substr(5) : grid ? std::string("grid") : a.field));
         if (prec == "float32+fast") sets.push_back("field.math=fast");
+        if (!a.order.empty()) sets.push_back("memory.order=" + a.order);
+        if (grid) {
+          sets.push_back("field.interpolation=" + a.interpolation);
+          sets.push_back("time.steps=" + std::to_string(2 * a.fused + a.steps));  // the series' span
+        }
         const Scene s = parse_scene(kStepScene, "drift bench step", sets);
-        auto e = user ? make_user_field_engine(a.field, s, backend, MPI_COMM_SELF) : make_engine(s, backend, MPI_COMM_SELF);
+        ScratchDir scratch(grid ? "grid" : "");
+        auto e = user   ? make_user_field_engine(a.field, s, backend, MPI_COMM_SELF)
+                 : grid ? make_grid_bench_engine(a.field, s, a.grid, backend, scratch.path)
+                        : make_engine(s, backend, MPI_COMM_SELF);
         e->advance(2 * a.fused);  // warm-up: first launches, scratch allocations
         const auto before = e->timers().totals();
+        const auto* g = dynamic_cast<const GridEngine*>(e.get());
+        const double waited_before = g ? g->grid_wait_seconds() : 0.0;
         const auto t0 = std::chrono::steady_clock::now();
         e->advance(a.steps);
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -258,11 +294,16 @@ int bench_step(MPI_Comm comm, const StepBenchArgs& a) {
         const double roof_fraction = adv > 0 ? ps / adv * bytes / bandwidth : 0.0;
         std::printf("%12.4g  %-8s  %12.4g  %12.4g  %12.4f  %10.1f  %8.1f%%\n", n, prec.c_str(), ps / wall,
                     ps / adv, (wall - adv) / a.steps * 1e3, bytes, roof_fraction * 100);
+        // A series' frames: what the steps waited for them (read ahead while the steps ran).
+        const double waited = g ? g->grid_wait_seconds() - waited_before : 0.0;
+        if (g && g->grid_times().size() > 1)
+          std::printf("%12s  %-8s  the steps waited %.3f ms/step for frames\n", "", "", waited / a.steps * 1e3);
         nlohmann::json phases;
         for (int p = 0; p < kPhaseCount; ++p)
           phases[phase_name(Phase(p))] = (after[std::size_t(p)] - before[std::size_t(p)]) / a.steps;
         j["results"].push_back({{"particles", n},
                                 {"precision", prec},
+                                {"grid_wait_seconds_per_step", waited / a.steps},
                                 {"seconds_per_step", wall / a.steps},
                                 {"particle_steps_per_second", ps / wall},
                                 {"advance_particle_steps_per_second", ps / adv},

@@ -28,6 +28,9 @@ struct StepBenchArgs {
   int fused = 1;                 ///< migration.exchange_every: steps per launch
   std::string field = "vortex";  ///< field.type: vortex, or rotation / uniform (no trigonometry per particle)
   double dt = 0.001;             ///< time.dt (the vortex's near stages need dt <= 1/64)
+  std::string order;             ///< memory.order (slots, cells); empty = the scene's (auto)
+  std::int64_t grid = 1024;      ///< grid fields: nodes a side
+  std::string interpolation = "linear";  ///< grid fields: field.interpolation
   std::string backend = "auto";
   std::string json;
 };

@@ -512,8 +512,15 @@ int main(int argc, char** argv) {
   step_cmd
       ->add_option("--field", sb.field,
                    "the velocity field (vortex: trigonometry; rotation, uniform: none; user-vortex, "
-                   "user-rotation: the same through the user-field door, drift/user_field.hpp)")
-      ->check(CLI::IsMember({"vortex", "rotation", "uniform", "user-vortex", "user-rotation"}));
+                   "user-rotation: the same through the user-field door, drift/user_field.hpp; grid: the vortex "
+                   "on a steady grid, grid-series: two frames in memory, grid-files: a frame on disk every 10 steps)")
+      ->check(CLI::IsMember({"vortex", "rotation", "uniform", "user-vortex", "user-rotation", "grid", "grid-series",
+                             "grid-files"}));
+  step_cmd->add_option("--order", sb.order, "memory.order of the particles: slots (as created) or cells")
+      ->check(CLI::IsMember({"slots", "cells"}));
+  step_cmd->add_option("--grid", sb.grid, "grid fields: nodes a side (default 1024)")->check(CLI::Range(4, 1 << 16));
+  step_cmd->add_option("--interpolation", sb.interpolation, "grid fields: linear or cubic")
+      ->check(CLI::IsMember({"linear", "cubic"}));
   step_cmd->add_option("--dt", sb.dt, "the time step (the vortex's near stages run for dt <= 1/64)")
       ->check(CLI::PositiveNumber);
   add_backend_option(step_cmd, sb.backend);

@@ -7,6 +7,7 @@
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
 #include "drift/fields.hpp"
+#include "drift/grid.hpp"
 #include "drift/output.hpp"
 #include "drift/scene.hpp"
 #include "drift/snapshot.hpp"

@@ -123,6 +123,7 @@ class GridFrames {
     std::sort(resident_.begin(), resident_.end(), [](const Slot& a, const Slot& b) { return a.k < b.k; });
     first_ = first;
     last_ = last;
+    started_ = true;
     if (!series_.is_steady() && last + 1 < times.size() && !(ahead_.valid() && ahead_k_ == last + 1)) {
       if (ahead_.valid()) ahead_.wait();
       ahead_k_ = last + 1;
@@ -241,29 +242,27 @@ class GridFrames {
       if (s.k == k) return &s;
     return nullptr;
   }
-  /// Loads frame k into a new slot; every rank agrees on failure.
+  /// Loads frame k into a new slot (the one read ahead when it is k); every rank agrees on
+  /// failure. After the first frames, the time it takes (waiting for the read ahead, or
+  /// reading, and the copy to the device) is time the steps wait.
   void load(std::size_t k) {
+    const auto start = std::chrono::steady_clock::now();
     std::vector<Vec2<Real>> uv;
     std::string mine;
     try {
-      if (ahead_.valid() && ahead_k_ == k) {
-        const auto start = std::chrono::steady_clock::now();
+      if (ahead_.valid() && ahead_k_ == k)
         uv = ahead_.get();
-        wait_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      } else {
-        const auto start = std::chrono::steady_clock::now();
+      else
         uv = interleave(series_.load(k));
-        if (step_started_) wait_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      }
     } catch (const std::exception& e) {
       mine = e.what();
     }
     const std::string failure = first_failure(mine, comm_);
-    if (!failure.empty()) throw Error(failure, step_started_ ? 3 : 2);
-    step_started_ = true;
+    if (!failure.empty()) throw Error(failure, started_ ? 3 : 2);
     Slot s{k, Frame(uv.size())};
     Backend::copy_to_device(raw(s.data), uv.data(), frame_bytes());
     resident_.push_back(std::move(s));
+    if (started_) wait_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
 
   GridSeries series_;
@@ -274,7 +273,7 @@ class GridFrames {
   std::future<std::vector<Vec2<Real>>> ahead_;
   std::size_t ahead_k_ = 0;
   double wait_seconds_ = 0;
-  bool step_started_ = false;
+  bool started_ = false;  ///< the first frames are resident (prepare ran once)
 };
 
 /// The field source of a grid engine (field_source.hpp): the kernels get the GridField over
