@@ -4,6 +4,7 @@
 // steps and frames that vanish mid-run.
 #include <gtest/gtest.h>
 #include <mpi.h>
+#include <omp.h>
 
 #include <cmath>
 #include <cstdio>
@@ -447,6 +448,27 @@ TEST(GridEngine, ResultsDoNotDependOnTheRankCount) {
       EXPECT_EQ(all.x, one.x) << scheme << " " << comp;
       EXPECT_EQ(all.y, one.y) << scheme << " " << comp;
     }
+}
+
+TEST(GridEngine, ResultsDoNotDependOnTheThreadCount) {
+  const Scene s = grid_scene({"time.dt=0.01", "time.steps=100", "particles.count=3000",
+                              "field.interpolation=\"cubic\""});
+  const GridSeries series = vortex_series(33, 0.25, 1.0, 8.0);
+  const int threads = omp_get_max_threads();
+  EngineSetup omp;
+  omp.backend = BackendKind::omp;
+  const auto run = [&](int n) {
+    auto e = make_engine(s, series, MPI_COMM_SELF, omp);
+    omp_set_num_threads(n);  // after make_engine, which may share the cores between ranks
+    e->advance(s.steps);
+    return e->gather_particles(0);
+  };
+  const ParticleData one = run(1), two = run(2), three = run(3);
+  omp_set_num_threads(threads);
+  EXPECT_EQ(one.x, two.x);
+  EXPECT_EQ(one.y, two.y);
+  EXPECT_EQ(one.x, three.x);
+  EXPECT_EQ(one.y, three.y);
 }
 
 TEST(GridEngine, FramesReplacedBetweenSteps) {
