@@ -61,6 +61,16 @@ class Cli : public ::testing::Test {
   std::string scene_;
 };
 
+TEST_F(Cli, NonFinitePositionsStopTheRunWithExitCode3) {
+  const Result r = drift("run " + scene_ + " --out " + out() +
+                         " --set field.type=uniform --set field.u=1e300 --set time.dt=1e10 "
+                         "--set domain.boundary=periodic --set output.final_csv=final.csv");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("drift: error: rank 0: step 1: particle "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("has a non-finite position (x = "), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out() + "/final.csv"));
+}
+
 TEST_F(Cli, HistogramBenchmarkPrintsEveryMethod) {
   const std::string json = (dir_ / "h.json").string();
   const Result r =

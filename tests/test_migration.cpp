@@ -337,6 +337,35 @@ TEST(Migration, LeaversOfNoRankAreRefused) {
   }
 }
 
+// A position that is not finite (here the uniform field's x velocity times dt overflows
+// to infinity, which the periodic wrap makes NaN) stops the run on every rank with exit
+// code 3, naming the step and a particle; fused steps name their range.
+TEST(Migration, NonFinitePositionsStopTheRunOnEveryRank) {
+  for (const char* every : {"1", "4"}) {
+    const Scene s = test::scene(
+        "[particles]\ncount = 2000\ndistribution = \"uniform\"\n[domain]\nboundary = \"periodic\"\n"
+        "[field]\ntype = \"uniform\"\nu = 1e300\nv = 0.5\n[time]\ndt = 1e10\n",
+        {std::string("migration.exchange_every=") + every});
+    auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+    try {
+      e->advance(8);
+      ADD_FAILURE() << "a run with non-finite positions went on";
+    } catch (const Error& err) {
+      const std::string m = err.what();
+      EXPECT_EQ(err.exit_code(), 3);
+      EXPECT_EQ(m.rfind(std::string(every) == "1" ? "step 1: particle " : "steps 1 to 4: particle ", 0), 0u) << m;
+      EXPECT_NE(m.find(" has a non-finite position (x = "), std::string::npos) << m;
+      EXPECT_NE(m.find(" on rank 0: the velocity times time.dt overflows, or the field is not finite there"),
+                std::string::npos)
+          << m;
+    }
+  }
+  // A finite run is left alone.
+  const Scene ok = test::scene("[particles]\ncount = 500\n[time]\nsteps = 20\n");
+  auto e = make_engine(ok, BackendKind::omp, MPI_COMM_WORLD);
+  EXPECT_NO_THROW(e->advance(20));
+}
+
 // reserve() gives the store room without changing its slots, and not where the device
 // reports too little memory; growing keeps the slots in use, with and without compensation.
 TEST(Migration, StoreRoomKeepsTheSlotsInUse) {

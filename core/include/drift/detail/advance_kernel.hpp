@@ -67,6 +67,23 @@ struct AdvanceKernel {
   /// launch (Migrator::begin), and is neither stored nor relabelled, as a hole is not.
   /// Otherwise (between exchanges, exchange_every > 1) only holes are.
   bool owned_only = false;
+  /// Where a slot whose new position is not finite is noted (1 + the slot; any one of
+  /// them): Backend::nonfinite_slot, read with the selection's counts. Null: not noted.
+  unsigned long long* nonfinite = nullptr;
+
+  /// Whether v is a finite number (v - v is NaN for NaN and the infinities).
+  DRIFT_INLINE static bool finite(Real v) { return v - v == Real(0); }
+  /// Notes slot i when its new position p is not finite (rare: a plain store, any writer wins).
+  DRIFT_INLINE void check_finite(std::size_t i, Vec2<Real> p) const {
+    if (nonfinite && !(finite(p.x) && finite(p.y))) note_nonfinite(i);
+  }
+  DRIFT_INLINE void note_nonfinite(std::size_t i) const {
+#if defined(__CUDA_ARCH__)
+    *nonfinite = i + 1;
+#else
+    __atomic_store_n(nonfinite, static_cast<unsigned long long>(i + 1), __ATOMIC_RELAXED);
+#endif
+  }
 
   /// Whether slot i, whose owner was `before`, is left alone (not stored, not relabelled).
   DRIFT_INLINE bool skipped(int before) const { return owned_only ? before != rank : before == kHole; }
@@ -128,6 +145,7 @@ struct AdvanceKernel {
     }
     x[i] = p.x;
     y[i] = p.y;
+    check_finite(i, p);
     const int d = grid.owner(double(p.x), double(p.y));
     dest[i] = d;
     return d == rank ? -1 : d;
@@ -150,6 +168,7 @@ struct AdvanceKernel {
     if (!hole) {  // stored only where it moved: nothing of the start stays live
       x[i] = p.x;
       y[i] = p.y;
+      check_finite(i, p);
     }
     return relabel(i, before, p);
   }
@@ -194,6 +213,21 @@ struct AdvanceKernel {
           const bool hole = self.skipped(dest[i]);
           x[i] = hole ? x[i] : p.x;
           y[i] = hole ? y[i] : p.y;
+        }
+      }
+    }
+    if (self.nonfinite) {  // a position that is not finite, noted before the owners change
+      int bad = 0;
+#pragma omp simd reduction(| : bad)
+      for (int j = 0; j < m; ++j) {
+        const std::size_t i = first + std::size_t(j);
+        bad |= int(!self.skipped(dest[i]) && !(finite(x[i]) && finite(y[i])));
+      }
+      for (int j = 0; bad && j < m; ++j) {
+        const std::size_t i = first + std::size_t(j);
+        if (!self.skipped(dest[i]) && !(finite(x[i]) && finite(y[i]))) {
+          self.note_nonfinite(i);
+          break;
         }
       }
     }

@@ -20,6 +20,7 @@
 #include <thrust/iterator/counting_iterator.h>
 
 #include "drift/detail/advance_kernel.hpp"
+#include "drift/detail/agree.hpp"
 #include "drift/detail/balancer.hpp"
 #include "drift/domain.hpp"
 #include "drift/engine.hpp"
@@ -473,11 +474,40 @@ class Simulation final : public Base {
     }
   }
 
-  /// One allreduce: the fullest and the emptiest rank (the total is conserved) and the
-  /// slowest rank's step time. Counts travel as doubles: exact below 2^53.
+  /// A particle of slot `slot` whose position the advance of the block of `m` steps from
+  /// step_ made non-finite: what the run stops with (stop_if_nonfinite).
+  void note_nonfinite(std::size_t slot, int m) {
+    std::uint64_t id = 0;
+    Real p[2] = {0, 0};
+    Backend::copy_to_host(&id, raw(store_.id) + slot, sizeof id);
+    Backend::copy_to_host(&p[0], raw(store_.x) + slot, sizeof(Real));
+    Backend::copy_to_host(&p[1], raw(store_.y) + slot, sizeof(Real));
+    char when[64], b[320];
+    if (m == 1)
+      std::snprintf(when, sizeof when, "step %lld", (long long)(step_ + 1));
+    else
+      std::snprintf(when, sizeof when, "steps %lld to %lld", (long long)(step_ + 1), (long long)(step_ + m));
+    std::snprintf(b, sizeof b,
+                  "%s: particle %llu has a non-finite position (x = %g, y = %g) on rank %d: the velocity "
+                  "times time.dt overflows, or the field is not finite there",
+                  when, (unsigned long long)id, double(p[0]), double(p[1]), rank_);
+    nonfinite_ = b;
+  }
+  /// Collective (after measure_load): every rank stops with exit code 3 when any rank
+  /// noted a non-finite position, with the lowest such rank's message.
+  void stop_if_nonfinite() {
+    if (!any_nonfinite_) return;
+    throw Error(first_failure(nonfinite_, comm_), 3);
+  }
+
+  /// One allreduce: the fullest and the emptiest rank (the total is conserved), the
+  /// slowest rank's step time and whether any rank holds a non-finite position. Counts
+  /// travel as doubles: exact below 2^53.
   LoadRecord measure_load(bool balanced, double step_seconds = 0) {
-    double v[3] = {double(store_.live()), -double(store_.live()), step_seconds}, r[3] = {0, 0, 0};
-    MPI_Allreduce(v, r, 3, MPI_DOUBLE, MPI_MAX, comm_);
+    double v[4] = {double(store_.live()), -double(store_.live()), step_seconds, nonfinite_.empty() ? 0.0 : 1.0},
+           r[4] = {0, 0, 0, 0};
+    MPI_Allreduce(v, r, 4, MPI_DOUBLE, MPI_MAX, comm_);
+    any_nonfinite_ = r[3] > 0;
     const double mean = double(total_) / size_;
     return {step_,    time(), std::int64_t(r[0]), std::int64_t(-r[1]), mean > 0 ? r[0] / mean : 1.0,
             balanced, r[2]};
@@ -531,7 +561,7 @@ class Simulation final : public Base {
         Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
         return K{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
                  integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_,
-                 after_exchange};
+                 after_exchange, Backend::nonfinite_slot()};
       };
       // The leavers' (owner, slot) keys go straight to the exchange's buffer.
       std::size_t room = 0;
@@ -567,7 +597,9 @@ class Simulation final : public Base {
       }
       ScopedPhase t(timers_, Phase::integrate);
       std::size_t again = 0;
-      const std::size_t stayed = Backend::selected(&again);
+      unsigned long long bad = 0;
+      const std::size_t stayed = Backend::selected(&again, &bad);
+      if (bad && nonfinite_.empty()) note_nonfinite(std::size_t(bad - 1), m);
       leavers = stayed + again;
       keys_collected_ = stayed <= room && again <= arrival_room && migrator_->join_arrival_keys(stayed, again);
       work_seconds_ += t.stop();
@@ -652,6 +684,7 @@ class Simulation final : public Base {
   /// asks for.
   void finish_block(int m, double seconds) {
     LoadRecord load = measure_load(false, seconds);
+    stop_if_nonfinite();
     if (balance_due(load, m)) {
       const double step_seconds = load.step_seconds;
       const auto b0 = std::chrono::steady_clock::now();
@@ -690,6 +723,8 @@ class Simulation final : public Base {
   std::uint64_t total_ = 0;
   std::vector<LoadRecord> load_;
   AutoBalanceRule auto_rule_;
+  std::string nonfinite_;       ///< this rank's first non-finite position, as a message ("" = none)
+  bool any_nonfinite_ = false;  ///< the last measure_load found one on some rank
 };
 
 }  // namespace drift
