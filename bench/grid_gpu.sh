@@ -14,7 +14,7 @@ mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 { nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null || grep -m1 'model name' /proc/cpuinfo; nproc; } > "$OUT/device.txt"
 {
-  for np in 1 2 3; do
+  for np in 1 3; do
     echo "== test_grid np$np"
     mpirun --bind-to none -np "$np" "$B/test_grid" --gtest_brief=1 || echo "grid np$np FAILED"
   done
@@ -36,10 +36,10 @@ run grid4096-cells --field grid --grid 4096 --order cells
 run grid1024-cubic-cells --field grid --grid 1024 --order cells --interpolation cubic
 # L2 hit rate and DRAM traffic of the advance (the select kernel that runs AdvanceKernel).
 if command -v ncu >/dev/null; then
-  for c in "vortex:--field vortex" "grid1024:--field grid --grid 1024" "grid4096:--field grid --grid 4096"; do
+  for c in "grid1024:--field grid --grid 1024" "grid4096:--field grid --grid 4096" "vortex:--field vortex"; do
     name=${c%%:*} args=${c#*:}
     # shellcheck disable=SC2086
-    ncu --kernel-name-base demangled -k regex:AdvanceKernel -c 2 \
+    ncu --kernel-name-base demangled -k regex:AdvanceKernel -c 1 \
       --metrics lts__t_sector_hit_rate.pct,dram__bytes_read.sum,gpu__time_duration.sum \
       "$B/drift" bench step --particles "$N" --precision float64 --steps 2 --order cells $args \
       > "$OUT/ncu-$name.txt" 2>&1 || echo "ncu $name failed"

@@ -76,6 +76,11 @@ if(DRIFT_HAVE_HDF5)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kill_during_checkpoint.sh $<TARGET_FILE:drift>
             ${MPIEXEC_EXECUTABLE} ${PROJECT_SOURCE_DIR}/data/scenes/vortex.toml)
   set_tests_properties(checkpoint_sigkill PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600)
+  # The kill-and-restart loop: 5 trials here, more with DRIFT_SOAK_TRIALS.
+  add_test(NAME soak_restart
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/soak_restart.sh $<TARGET_FILE:drift>
+            ${MPIEXEC_EXECUTABLE} ${PROJECT_SOURCE_DIR}/data/scenes/vortex.toml)
+  set_tests_properties(soak_restart PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 900)
 endif()
 if(DRIFT_HAVE_VIZ)
   drift_test(test_viz)
