@@ -278,7 +278,7 @@ TEST_F(Cli, SigmaZero) {
 }
 TEST_F(Cli, UnknownField) {
   expect_bad("--set field.type=swirl",
-             "key 'field.type' must be one of \"uniform\", \"vortex\", \"rotation\", \"user\" (got \"swirl\")");
+             "key 'field.type' must be one of \"uniform\", \"vortex\", \"rotation\", \"grid\", \"user\" (got \"swirl\")");
 }
 TEST_F(Cli, UserFieldNeedsCode) {
   expect_bad("--set field.type=user",
