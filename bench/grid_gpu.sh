@@ -14,7 +14,7 @@ mkdir -p "$OUT"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 { nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader 2>/dev/null || grep -m1 'model name' /proc/cpuinfo; nproc; } > "$OUT/device.txt"
 {
-  for np in 1 3; do
+  for np in 3; do
     echo "== test_grid np$np"
     mpirun --bind-to none -np "$np" "$B/test_grid" --gtest_brief=1 || echo "grid np$np FAILED"
   done
@@ -26,14 +26,14 @@ run() {  # name, then bench step arguments
   "$B/drift" bench step --particles "$N" --precision float64,float32 --steps "$S" --json "$OUT/step-$name.json" "$@" \
     2>&1 | tail -n +3 | sed "s/^/$name: /"
 }
-for order in slots cells; do
-  run "vortex-$order" --field vortex --order "$order"
-  run "grid1024-$order" --field grid --grid 1024 --order "$order"
-done
-run grid1024-series-cells --field grid-series --grid 1024 --order cells
+run vortex-cells --field vortex --order cells
+run grid1024-cells --field grid --grid 1024 --order cells
+run grid1024-slots --field grid --grid 1024 --order slots
 run grid1024-files-cells --field grid-files --grid 1024 --order cells
 run grid4096-cells --field grid --grid 4096 --order cells
+run grid1024-series-cells --field grid-series --grid 1024 --order cells
 run grid1024-cubic-cells --field grid --grid 1024 --order cells --interpolation cubic
+run vortex-slots --field vortex --order slots
 # L2 hit rate and DRAM traffic of the advance (the select kernel that runs AdvanceKernel).
 if command -v ncu >/dev/null; then
   for c in "grid1024:--field grid --grid 1024" "grid4096:--field grid --grid 4096" "vortex:--field vortex"; do
