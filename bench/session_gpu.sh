@@ -13,7 +13,7 @@ start=$(date +%s)
 left() { echo $((LEFT - ($(date +%s) - start))); }
 mkdir -p "$OUT/r/ud" "$OUT/r/grid" "$OUT/r/ab"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$OUT/r/device.txt"
-timeout $(( $(left) / 3 < 150 ? $(left) / 3 : 150 )) bash bench/user_door.sh "$G" "$OUT/r/ud" 1e8 20 1 > "$OUT/r/ud/summary.txt" 2>&1
+timeout $(( $(left) * 3 / 5 < 150 ? $(left) * 3 / 5 : 150 )) bash bench/user_door.sh "$G" "$OUT/r/ud" 1e8 20 1 > "$OUT/r/ud/summary.txt" 2>&1
 timeout $(( $(left) * 3 / 4 )) bash bench/grid_gpu.sh "$G" "$OUT/r/grid" 1e8 20 > "$OUT/r/grid/summary.txt" 2>&1
 timeout $(( $(left) - 5 )) bash bench/advance_ab.sh "$G/bin/drift" "$NEW" "$OUT/r/ab" 1e8 20 1 > "$OUT/r/ab/summary.txt" 2>&1
 tar czf "$OUT/results.tgz" -C "$OUT/r" .
