@@ -61,6 +61,19 @@ class Cli : public ::testing::Test {
   std::string scene_;
 };
 
+TEST_F(Cli, OutOfMemoryNamesTheRank) {
+  // Under a 3 GB address-space limit, 9e7 particles in cell order do not fit: the message
+  // names the rank and what a particle takes, not a bare std::bad_alloc.
+  const Result r = shell("ulimit -v 3000000; " + std::string(DRIFT_BIN) + " run " + scene_ + " --out " + out() +
+                         " --backend omp --set particles.count=9e7 --set memory.order=cells");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("drift: error: rank 0: "), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("drift: error: std::bad_alloc"), std::string::npos) << r.output;
+  EXPECT_TRUE(r.output.find("out of memory (std::bad_alloc): the host's memory or `ulimit -v`") != std::string::npos ||
+              r.output.find("cannot hold 90000000 particle slots") != std::string::npos)
+      << r.output;
+}
+
 TEST_F(Cli, NonFinitePositionsStopTheRunWithExitCode3) {
   const Result r = drift("run " + scene_ + " --out " + out() +
                          " --set field.type=uniform --set field.u=1e300 --set time.dt=1e10 "

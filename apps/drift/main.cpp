@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <functional>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,14 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+/// What a rank that ran out of memory says: the rank and what the run needs of it.
+std::string out_of_memory(int rank) {
+  return "rank " + std::to_string(rank) +
+         ": out of memory (std::bad_alloc): the host's memory or `ulimit -v` is too small for this rank's "
+         "share (the particle store takes 28 bytes a particle in float64 and 20 in float32, then the "
+         "exchange's buffers and the re-sort's scratch up to as much again: use more ranks or fewer particles)";
+}
+
 /// Runs `fn` on every rank; if any rank throws drift::Error, the lowest such rank
 /// prints its message and every rank returns that rank's exit code (0 on success).
 int collective(MPI_Comm comm, const std::function<void()>& fn) {
@@ -54,6 +63,9 @@ int collective(MPI_Comm comm, const std::function<void()>& fn) {
   } catch (const drift::Error& e) {
     code = e.exit_code();
     msg = e.what();
+  } catch (const std::bad_alloc&) {
+    code = 3;
+    msg = out_of_memory(rank);
   } catch (const std::exception& e) {
     code = 3;
     msg = e.what();
@@ -285,6 +297,10 @@ int run(MPI_Comm comm, const RunArgs& a) {
           }
         });
     }
+  } catch (const std::bad_alloc&) {
+    progress.finish();
+    std::fprintf(stderr, "drift: error: %s\n", out_of_memory(rank).c_str());
+    MPI_Abort(comm, 3);
   } catch (const std::exception& e) {
     // One rank failing mid-run cannot be recovered collectively: stop the whole job.
     progress.finish();
