@@ -16,6 +16,7 @@
 
 #include "bench.hpp"
 #include "drift/checkpoint.hpp"
+#include "drift/detail/format.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
 #include "drift/grid.hpp"
@@ -113,8 +114,8 @@ void print_grid(const drift::Engine& e) {
   const std::vector<double>& t = g->grid_times();
   const std::string frames = t.size() == 1 ? "steady" : std::to_string(t.size()) + " frames from t = " +
                                                             std::to_string(t.front()) + " to " + std::to_string(t.back());
-  std::fprintf(stderr, "drift: field: grid %s, %s, %.1f MiB per rank held\n", g->grid_geometry().describe().c_str(),
-               frames.c_str(), double(g->grid_bytes()) / (1024.0 * 1024.0));
+  std::fprintf(stderr, "drift: field: grid %s, %s, %s per rank held\n", g->grid_geometry().describe().c_str(),
+               frames.c_str(), drift::detail::format_mebibytes(g->grid_bytes()).c_str());
 }
 
 struct RunArgs {

@@ -3,17 +3,14 @@
 #include <cstdio>
 #include <utility>
 
+#include "drift/detail/format.hpp"
 #include "drift/error.hpp"
 #include "drift/grid.hpp"
 
 namespace drift {
 
 namespace {
-std::string num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.9g", v);
-  return b;
-}
+std::string num(double v) { return detail::format_number(v, 9); }
 }  // namespace
 
 std::string GridGeometry::describe() const {

@@ -8,6 +8,7 @@
 #include <tuple>
 
 #include "drift/detail/agree.hpp"
+#include "drift/detail/format.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
 
@@ -15,11 +16,7 @@ namespace drift {
 
 namespace {
 
-std::string num(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+std::string num(double v) { return detail::format_number(v); }
 
 std::string where(int rank, std::size_t i, std::uint64_t id) {
   return "particle " + std::to_string(i) + " on rank " + std::to_string(rank) + " (id " + std::to_string(id) + ")";

@@ -18,6 +18,7 @@
 
 #include <pugixml.hpp>
 
+#include "drift/detail/format.hpp"
 #include "drift/error.hpp"
 #include "drift/grid.hpp"
 
@@ -352,13 +353,16 @@ VtiFile read_vti_header(const std::string& path, const std::string& where) {
   return parse_vti(head, where);
 }
 
-GridFrame read_vti_frame(const std::string& path, const GridArrays& want, const GridGeometry& expect,
-                         const std::string& where) {
+/// A frame's values, read in one pass over the file. `expect`: the series' grid, which the
+/// file must hold; null to take the file's grid into `*geometry`.
+GridFrame read_vti_frame(const std::string& path, const GridArrays& want, const GridGeometry* expect,
+                         const std::string& where, GridGeometry* geometry = nullptr) {
   const std::string bytes = read_bytes(path, where);
   const VtiFile f = parse_vti(bytes, where);
-  if (f.geometry != expect)
+  if (expect && f.geometry != *expect)
     throw Error(where + ": its grid " + f.geometry.describe() + " differs from the series' first frame's " +
-                expect.describe());
+                expect->describe());
+  if (geometry) *geometry = f.geometry;
   const std::vector<const ArrayInfo*> arrays = find_arrays(f, want, where);
   GridFrame frame;
   const std::size_t n = f.geometry.nodes();
@@ -378,11 +382,7 @@ GridFrame read_vti_frame(const std::string& path, const GridArrays& want, const 
   return frame;
 }
 
-std::string number_text(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
-}
+std::string number_text(double v) { return detail::format_number(v); }
 
 /// The (time, file) entries of a .pvd, files resolved against its folder.
 std::vector<std::pair<double, std::string>> read_pvd(const std::string& path, const std::string& where) {
@@ -450,10 +450,19 @@ GridSeries read_grid_series(const std::string& path, const GridArrays& arrays) {
   } else {
     throw Error(where + ": not a VTK ImageData file (.vti) or a ParaView data file (.pvd) listing them");
   }
-  // Every frame's header now: the same grid, the arrays present; the values when loaded.
   const auto name = [entries, path](std::size_t k) {
     return entries.size() == 1 ? "field.file '" + path + "'" : "field.file '" + path + "', frame '" + entries[k].second + "'";
   };
+  // A steady field is read once, now, in one pass over its file.
+  if (entries.size() == 1) {
+    GridGeometry g;
+    std::vector<GridFrame> frames;
+    frames.push_back(read_vti_frame(path, arrays, nullptr, name(0), &g));
+    check_grid_frame(g, frames[0], name(0));
+    return GridSeries::in_memory(g, {0.0}, std::move(frames));
+  }
+  // A series: every frame's header now (the same grid, the arrays present), the values when
+  // the run needs them (check_grid_frame names a non-finite value at load).
   GridGeometry g;
   std::vector<double> times;
   for (std::size_t k = 0; k < entries.size(); ++k) {
@@ -466,17 +475,8 @@ GridSeries read_grid_series(const std::string& path, const GridArrays& arrays) {
     times.push_back(entries[k].first);
   }
   const auto load = [entries, arrays, g, name](std::size_t k) {
-    return read_vti_frame(entries[k].second, arrays, g, name(k));
+    return read_vti_frame(entries[k].second, arrays, &g, name(k));
   };
-  // A steady field is read once, now; a series' frames when the run needs them
-  // (check_grid_frame names a non-finite value at load).
-  if (entries.size() == 1) {
-    GridFrame f = load(0);
-    check_grid_frame(g, f, name(0));
-    std::vector<GridFrame> frames;
-    frames.push_back(std::move(f));
-    return GridSeries::in_memory(g, times, std::move(frames));
-  }
   return GridSeries::on_demand(g, times, load, name);
 }
 

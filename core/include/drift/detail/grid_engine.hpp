@@ -20,6 +20,7 @@
 #include <thrust/iterator/counting_iterator.h>
 
 #include "drift/detail/agree.hpp"
+#include "drift/detail/format.hpp"
 #include "drift/detail/grid_field.hpp"
 #include "drift/detail/particles.hpp"
 #include "drift/detail/simulation.hpp"
@@ -67,9 +68,10 @@ class GridFrames {
     const std::size_t have = Backend::available_bytes();
     std::string mine;
     if (need > have)
-      mine = "field: the grid " + series_.geometry().describe() + " needs " + mebibytes(need) + " per rank (" +
-             std::to_string(std::min<std::size_t>(series_.frames(), 2)) + " frame(s) of " + mebibytes(frame_bytes()) +
-             "), and this rank's " + (Backend::memory_is_host ? "host" : "device") + " has " + mebibytes(have) +
+      mine = "field: the grid " + series_.geometry().describe() + " needs " + format_mebibytes(need) + " per rank (" +
+             std::to_string(std::min<std::size_t>(series_.frames(), 2)) + " frame(s) of " +
+             format_mebibytes(frame_bytes()) + "), and this rank's " + (Backend::memory_is_host ? "host" : "device") +
+             " has " + format_mebibytes(have) +
              " free (grids larger than one device are not supported: docs/FIELDS.md)";
     const std::string failure = first_failure(mine, comm_);
     if (!failure.empty()) {
@@ -96,16 +98,10 @@ class GridFrames {
     const std::vector<double>& times = series_.times();
     std::size_t first = 0, last = 0;
     if (!series_.is_steady()) {
-      const double lo = times.front(), hi = times.back(), slack = 1e-9 * (hi - lo);
-      if (t0 < lo - slack || t1 > hi + slack)
-        throw Error("field: time " + fmt(t0 < lo - slack ? t0 : t1) + " is outside the series' frames (" +
-                        fmt(lo) + " to " + fmt(hi) + ")",
-                    3);
-      const std::size_t n = times.size();
-      first = std::size_t(std::upper_bound(times.begin(), times.end(), t0) - times.begin());
-      first = first == 0 ? 0 : std::min(first - 1, n - 2);
+      check_within(t0, t1);
+      first = bracket(t0);
       last = std::size_t(std::lower_bound(times.begin(), times.end(), t1) - times.begin());
-      last = std::max(std::min(last, n - 1), first + 1);
+      last = std::max(std::min(last, times.size() - 1), first + 1);
       if (last - first + 1 > std::size_t(kMaxGridFrames))
         throw Error("field: one launch of steps spans " + std::to_string(last - first) +
                         " frame intervals of the series, at most " + std::to_string(kMaxGridFrames - 1) +
@@ -153,21 +149,15 @@ class GridFrames {
     if (!resident_.empty() && (series_.is_steady() || (t >= times[first_] && t <= times[last_]))) return fn(view());
     std::size_t k = 0;
     if (!series_.is_steady()) {
-      if (t < times.front() || t > times.back())
-        throw Error("field: time " + fmt(t) + " is outside the series' frames (" + fmt(times.front()) + " to " +
-                        fmt(times.back()) + ")",
-                    3);
-      k = std::size_t(std::upper_bound(times.begin(), times.end(), t) - times.begin());
-      k = k == 0 ? 0 : std::min(k - 1, times.size() - 2);
+      check_within(t, t);
+      k = bracket(t);
     }
     GridField<Real> f{};
     f.g = layout_;
     f.count = series_.is_steady() ? 1 : 2;
     Frame held[2];
     for (int i = 0; i < f.count; ++i) {
-      const std::vector<Vec2<Real>> uv = interleave(series_.load(k + std::size_t(i)));
-      held[i] = Frame(uv.size());
-      Backend::copy_to_device(raw(held[i]), uv.data(), frame_bytes());
+      held[i] = upload(interleave(series_.load(k + std::size_t(i))));
       f.frame[i] = thrust::raw_pointer_cast(held[i].data());
       f.time[i] = times[k + std::size_t(i)];
     }
@@ -178,7 +168,7 @@ class GridFrames {
   void replace(std::size_t k, const GridFrame& frame) {
     check_index(k);
     series_.replace(k, frame);
-    if (Slot* s = find(k)) {
+    if (Slot* s = find(k)) {  // into the memory it has: a solver may hand over a frame every step
       const std::vector<Vec2<Real>> uv = interleave(frame);
       Backend::copy_to_device(raw(s->data), uv.data(), frame_bytes());
     }
@@ -199,8 +189,7 @@ class GridFrames {
     f.u.resize(n);
     f.v.resize(n);
     for (std::size_t i = 0; i < n; ++i) f.u[i] = double(host[i].x), f.v[i] = double(host[i].y);
-    check_grid_frame(series_.geometry(), f, "field: frame " + std::to_string(k));
-    series_.replace(k, std::move(f));
+    series_.replace(k, std::move(f));  // checks the values
     if (Slot* s = find(k)) Backend::copy_within(raw(s->data), raw(uv), frame_bytes());
     drop_ahead(k);
   }
@@ -211,15 +200,26 @@ class GridFrames {
     Frame data;
   };
 
-  static std::string fmt(double v) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%.9g", v);
-    return b;
+  /// Refuses times [t0, t1] that leave the series' frames (beyond rounding).
+  void check_within(double t0, double t1) const {
+    const std::vector<double>& times = series_.times();
+    const double lo = times.front(), hi = times.back(), slack = 1e-9 * (hi - lo);
+    if (t0 < lo - slack || t1 > hi + slack)
+      throw Error("field: time " + format_number(t0 < lo - slack ? t0 : t1, 9) + " is outside the series' frames (" +
+                      format_number(lo, 9) + " to " + format_number(hi, 9) + ")",
+                  3);
   }
-  static std::string mebibytes(std::size_t b) {
-    char s[32];
-    std::snprintf(s, sizeof s, "%.1f MiB", double(b) / (1024.0 * 1024.0));
-    return s;
+  /// The first of the two frames around time t: the last at or before t, at most the second last.
+  std::size_t bracket(double t) const {
+    const std::vector<double>& times = series_.times();
+    const std::size_t k = std::size_t(std::upper_bound(times.begin(), times.end(), t) - times.begin());
+    return k == 0 ? 0 : std::min(k - 1, times.size() - 2);
+  }
+  /// A frame in backend memory.
+  Frame upload(const std::vector<Vec2<Real>>& uv) const {
+    Frame f(uv.size());
+    Backend::copy_to_device(raw(f), uv.data(), uv.size() * sizeof(Vec2<Real>));
+    return f;
   }
   static std::vector<Vec2<Real>> interleave(const GridFrame& f) {
     std::vector<Vec2<Real>> uv(f.u.size());
@@ -259,9 +259,7 @@ class GridFrames {
     }
     const std::string failure = first_failure(mine, comm_);
     if (!failure.empty()) throw Error(failure, started_ ? 3 : 2);
-    Slot s{k, Frame(uv.size())};
-    Backend::copy_to_device(raw(s.data), uv.data(), frame_bytes());
-    resident_.push_back(std::move(s));
+    resident_.push_back(Slot{k, upload(uv)});
     if (started_) wait_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
 
