@@ -6,6 +6,7 @@ add_library(drift_core STATIC
   src/frame.cpp
   src/grid_engine.cpp
   src/grid_omp_engine.cpp
+  src/grid_file.cpp
   src/grid_series.cpp
   src/initial_particles.cpp
   src/omp_engine.cpp
@@ -44,7 +45,7 @@ target_include_directories(drift_core SYSTEM PRIVATE ${_toml_inc})
 
 # Checkpoints and H5Part snapshots: parallel HDF5 (Debian: libhdf5-openmpi-dev).
 if(DRIFT_HAVE_HDF5)
-  target_sources(drift_core PRIVATE src/checkpoint.cpp src/snapshot.cpp src/hdf5_file.cpp)
+  target_sources(drift_core PRIVATE src/checkpoint.cpp src/snapshot.cpp src/hdf5_file.cpp src/vtkhdf.cpp)
   target_compile_definitions(drift_core PUBLIC DRIFT_HAVE_HDF5)
   target_link_libraries(drift_core PRIVATE hdf5::hdf5)
 else()

@@ -254,6 +254,41 @@ TEST(Accuracy, CompensatedParticlesDoNotStickAtAPeriodicEdge) {
   EXPECT_LT(err, 1e-6);
 }
 
+// Compensation through periodic wraps: float32 + kahan on the rotation field (dt = 1e-6,
+// 100,000 steps, 2,000 uniform particles); the particles that crossed x = 0 or y = 1 end
+// as close to the exact path as those that never wrapped (within 2x). With a wrap that
+// rounded its image away, the wrapped ones ended about 20x further off (3.1e-8 against
+// 1.4e-9).
+TEST(Accuracy, CompensationSurvivesPeriodicWraps) {
+  const double T = 1.0, t_end = 0.1;
+  const std::vector<std::string> sets = {"precision=float32",          "compensation=kahan",
+                                         "time.dt=1e-6",               "time.steps=100000",
+                                         "particles.count=2000",       "particles.distribution=\"uniform\""};
+  Scene s0 = scene(kRotation, {"precision=float32", "time.steps=0", "particles.count=2000",
+                               "particles.distribution=\"uniform\""});
+  const ParticleData p0 = run_and_gather(s0, MPI_COMM_WORLD);
+  const ParticleData end = run_and_gather(scene(kRotation, sets), MPI_COMM_WORLD);
+  const double sx = (T / M_PI) * std::sin(M_PI * t_end / T), sy = (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
+  double wrapped = 0, kept = 0;
+  int n_wrapped = 0;
+  for (std::size_t i = 0; i < p0.size(); ++i) {
+    ASSERT_EQ(p0.id[i], end.id[i]);
+    double dx = end.x[i] - (p0.x[i] - sx), dy = end.y[i] - (p0.y[i] + sy);
+    dx -= std::round(dx), dy -= std::round(dy);
+    const double e = std::hypot(dx, dy);
+    // x falls steadily and y rises steadily over [0, T/2]: each crosses its edge at most once.
+    const bool wraps = p0.x[i] < sx || p0.y[i] + sy >= 1;
+    n_wrapped += wraps;
+    (wraps ? wrapped : kept) = std::max(wraps ? wrapped : kept, e);
+  }
+  std::printf("compensated float32, 100,000 steps: %d of %zu particles wrapped; largest error %.3e wrapped, "
+              "%.3e not\n",
+              n_wrapped, p0.size(), wrapped, kept);
+  EXPECT_GT(n_wrapped, 100);
+  EXPECT_LT(kept, 1e-8);
+  EXPECT_LE(wrapped, 2 * kept);
+}
+
 // The paper's vortex benchmark setting: RK4, dt = 0.01, 800 steps = one period.
 // Measured maximum return error for this 4,096-particle blob: 9.7e-9 (float64, OpenMP).
 TEST(Accuracy, Rk4VortexReturnsWithinTolerance) {

@@ -86,13 +86,14 @@ double interpolation_error(const GridGeometry& g, F f, bool cubic, int periodic_
   for (std::size_t k = 0; k < uv.size(); ++k) uv[k] = {Real(fr.u[k]), Real(fr.v[k])};
   detail::GridLayout<Real> l{Real(g.ox), Real(g.oy), Real(1 / g.hx), Real(1 / g.hy), int(g.nx), int(g.ny),
                              periodic_nodes, periodic_nodes, cubic};
-  const detail::GridFrameView<Real> view{uv.data()};
+  const detail::GridFrameView<Real, false> linear{uv.data()};
+  const detail::GridFrameView<Real, true> bicubic{uv.data()};
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(lo, hi);
   double err = 0;
   for (int k = 0; k < 4000; ++k) {
     const Real x = Real(u(rng)), y = Real(u(rng));
-    const Vec2<Real> got = view.velocity(l, x, y);
+    const Vec2<Real> got = cubic ? bicubic.velocity(l, x, y) : linear.velocity(l, x, y);
     const Vec2<double> want = f(double(x), double(y));
     err = std::fmax(err, std::hypot(double(got.x) - want.x, double(got.y) - want.y));
   }
@@ -257,7 +258,8 @@ TEST(GridFiles, BadFilesAreRefusedNamingFileAndProblem) {
   fs::copy_file(d + "/ok.vti", d + "/ok" + std::to_string(world_rank()) + ".h5");
   EXPECT_EQ(err(d + "/ok" + std::to_string(world_rank()) + ".h5"),
             f + "/ok" + std::to_string(world_rank()) +
-                ".h5': not a VTK ImageData file (.vti) or a ParaView data file (.pvd) listing them");
+                ".h5': not a VTK ImageData file (.vti or .vtkhdf) or a ParaView data file (.pvd) listing "
+                "them");
   EXPECT_EQ(err(d + "/text.vti").rfind(f + "/text.vti': not a VTK XML file (", 0), 0u);
   EXPECT_EQ(err(d + "/mesh.vti"), f +
                                       "/mesh.vti': a RectilinearGrid has non-uniform spacing; drift reads uniform "
@@ -277,7 +279,7 @@ TEST(GridFiles, BadFilesAreRefusedNamingFileAndProblem) {
                                        "frame's [0, 1] x [0, 1] (5 x 5 nodes)");
   EXPECT_EQ(err(d + "/back.pvd"), f + "/back.pvd': timesteps must increase down the collection (0 follows 1)");
   EXPECT_EQ(err(d + "/same.pvd"),
-            f + "/same.pvd': two data sets at timestep 0 (a series of pieces or parts); drift reads one .vti per time");
+            f + "/same.pvd': two data sets at timestep 0 (a series of pieces or parts); drift reads one file per time");
   // A truncated file: its appended data end early.
   if (world_rank() == 0) {
     const auto size = fs::file_size(d + "/ok.vti");
@@ -529,18 +531,20 @@ TEST(GridEngine, ASeriesHoldsOnlyTheFramesAroundTheTimeAndSamplesAnyTime) {
   EXPECT_EQ(grid->grid_times().size(), 21u);
   std::vector<double> u0, v0, u, v;
   e->sample_velocity({0.3}, {0.6}, 0.0, &u0, &v0);
-  e->advance(150);
+  e->advance(100);
   EXPECT_LE(grid->grid_bytes(), 2 * g.nodes() * 2 * sizeof(double));
   // A time far from the frames held: loaded for the call, the same value.
   e->sample_velocity({0.3}, {0.6}, 0.0, &u, &v);
   EXPECT_EQ(u, u0);
   EXPECT_EQ(v, v0);
-  // A frame that vanishes before the run needs it stops the run with exit code 3, on every rank.
+  // A frame that vanishes before the run reads it (beyond the frames read ahead: up to 4
+  // after the two held) stops the run with exit code 3, on every rank, at the step that
+  // needs it.
   MPI_Barrier(MPI_COMM_WORLD);
   if (world_rank() == 0) fs::remove(d + "/f19.vti");
   MPI_Barrier(MPI_COMM_WORLD);
   int code = 0;
-  const std::string m = error_of([&] { e->advance(50); }, &code);
+  const std::string m = error_of([&] { e->advance(100); }, &code);
   EXPECT_EQ(code, 3);
   EXPECT_EQ(m, "field.file '" + d + "/s.pvd', frame '" + d + "/f19.vti': cannot read '" + d +
                    "/f19.vti': No such file or directory");

@@ -137,8 +137,27 @@ TEST_F(GridCli, FieldSampleRefusesBadArguments) {
   expect("--nx 1 --ny 9 --out " + path("a.vti"), "--nx and --ny must be at least 2 (got 1 x 9)");
   expect("--nx 9 --ny 9 --frames 3 --out " + path("a.pvd"), "--frames 3 needs --every (the time between frames, > 0)");
   expect("--nx 9 --ny 9 --out " + path("a.csv"),
-         "--out must name a .vti file (one frame) or a .pvd file (a series; got '" + path("a.csv") + "')");
+         "--out must name a .vti or .vtkhdf file (one frame) or a .pvd file (a series; got '" + path("a.csv") + "')");
   expect("--nx 9 --ny 9 --frames 2 --every 1 --out " + path("a.vti"),
          "2 frames need a .pvd file for --out (got '" + path("a.vti") + "')");
   EXPECT_FALSE(fs::exists(path("a.vti")));
+}
+
+// The same field as .vti frames and as .vtkhdf frames (HDF5) gives the same run, bit for bit.
+TEST_F(GridCli, VtkhdfFramesRunAsVtiFramesDo) {
+  if (drift::test::drift("info").output.find("HDF5 checkpoints and snapshots: yes") == std::string::npos)
+    GTEST_SKIP() << "this drift has no HDF5";
+  for (const char* format : {"vti", "vtkhdf"}) {
+    const Result s = drift::test::drift("field sample " + scene_ + " --nx 33 --ny 33 --frames 3 --every 1 --format " +
+                                        format + " --out " + path(std::string(format) + "/v.pvd"));
+    ASSERT_EQ(s.code, 0) << s.output;
+    const Result r = drift::test::shell(mpirun(2) + " run " + scene_ + " --out " + path(std::string("run-") + format) +
+                                        " --set output.final_csv=final.csv --set field.type=grid --set field.file=" +
+                                        format + "/v.pvd");
+    ASSERT_EQ(r.code, 0) << r.output;
+  }
+  EXPECT_TRUE(fs::exists(path("vtkhdf/v_0002.vtkhdf")));
+  const auto a = positions(path("run-vti/final.csv")), b = positions(path("run-vtkhdf/final.csv"));
+  ASSERT_EQ(a.size(), 300u);
+  EXPECT_EQ(a, b);
 }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <sstream>
 #include <string>
 
 #include <vtkDoubleArray.h>
@@ -165,6 +166,70 @@ TEST(GridVtk, VtkReadsWhatDriftWrites) {
     EXPECT_EQ(vel->GetComponent(vtkIdType(k), 2), 0.0);
   }
 }
+
+#ifdef DRIFT_VTKHDF_DUMP
+// VTK's HDF reader (the one ParaView opens .vtkhdf with) reads drift's .vtkhdf: the grid,
+// the velocity as a 3-component point-data array, every value bit for bit (the values
+// with VTK 9.3 and later: VTK 9.1 and 9.2 cannot read any 2D image's values).
+TEST(GridVtk, VtkHdfReaderReadsWhatDriftWrites) {
+  const std::string d = temp_dir();
+  GridGeometry g;
+  g.nx = 11;
+  g.ny = 4;
+  g.ox = 1;
+  g.oy = -2;
+  g.hx = 0.1;
+  g.hy = 0.5;
+  GridFrame f;
+  for (std::size_t k = 0; k < g.nodes(); ++k) {
+    f.u.push_back(std::sin(double(k)));
+    f.v.push_back(1.0 / (1.0 + double(k)));
+  }
+  write_vtkhdf(d + "/drift.vtkhdf", g, f);
+  const std::string cmd = std::string(DRIFT_VTKHDF_DUMP) + " " + d + "/drift.vtkhdf 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  char buf[4096];
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+  ASSERT_EQ(pclose(p), 0) << out;
+  std::istringstream in(out);
+  std::string word, name;
+  int dims[3], comps = 0;
+  double o[3], h[3];
+  long long tuples = 0;
+  in >> word >> dims[0] >> dims[1] >> dims[2];
+  in >> word >> o[0] >> o[1] >> o[2] >> word >> h[0] >> h[1] >> h[2];
+  in >> word >> name;
+  ASSERT_TRUE(in) << out.substr(0, 400);
+  EXPECT_EQ(dims[0], 11);
+  EXPECT_EQ(dims[1], 4);
+  EXPECT_EQ(dims[2], 1);
+  EXPECT_EQ(o[0], 1);
+  EXPECT_EQ(o[1], -2);
+  EXPECT_EQ(h[0], 0.1);
+  EXPECT_EQ(h[1], 0.5);
+  EXPECT_EQ(word, "point-array");
+  EXPECT_EQ(name, "velocity");
+  in >> word;
+  if (word == "values") {  // VTK before 9.3 cannot read a 2D image's values (vtkhdf_dump.cpp)
+    std::printf("%s", out.substr(out.find("values")).c_str());
+    return;
+  }
+  in >> name >> comps >> tuples;
+  EXPECT_EQ(word, "array");
+  EXPECT_EQ(name, "velocity");
+  EXPECT_EQ(comps, 3);
+  ASSERT_EQ(tuples, 44);
+  for (std::size_t k = 0; k < g.nodes(); ++k) {
+    double u = 0, v = 0, w = 1;
+    in >> u >> v >> w;
+    EXPECT_EQ(u, f.u[k]) << "node " << k;
+    EXPECT_EQ(v, f.v[k]) << "node " << k;
+    EXPECT_EQ(w, 0.0) << "node " << k;
+  }
+}
+#endif
 
 TEST(GridVtk, ShippedGyreSeriesReadsAsVtkReadsIt) {
   // data/gyre (make_gyre.py: Float32, zlib) holds the values VTK's reader sees.

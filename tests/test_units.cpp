@@ -223,6 +223,33 @@ TEST(Domain, PeriodicWrapAndClosedClamp) {
   EXPECT_EQ(c.apply({1.0 + 1e-15, -1e-17}).y, 0.0);
 }
 
+// A compensated float32 position that wraps keeps what the wrap rounds away: the image r
+// plus its new compensation equals the position plus its old compensation less the
+// periods moved, to the precision of the pair (the old rule, which rounded q - r first,
+// lost up to half a spacing of r per wrap).
+TEST(Domain, PeriodicWrapKeepsTheCompensatedValue) {
+  for (const auto& [lo, hi] : {std::pair<float, float>{0.f, 1.f}, {-0.3f, 0.7f}, {0.1f, 0.9f}}) {
+    const Domain<float> d{lo, lo, hi, hi, Boundary::periodic};
+    const double len = double(hi - lo);  // the period the float domain wraps by
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> off(0, 1e-3), unit(-0.5, 0.5);
+    double worst = 0;
+    int wrapped = 0;
+    for (int i = 0; i < 20000; ++i) {
+      const float q = i % 2 ? float(double(lo) - off(rng)) : float(double(hi) + off(rng));
+      const float c = float(unit(rng) * 1.2e-7);  // up to half a float spacing near 1
+      const float r = Domain<float>::wrap(q, lo, hi);
+      if (r == q) continue;
+      ++wrapped;
+      const float c2 = d.compensation_after(q, r, c, lo, hi);
+      const double k = std::round((double(q) - double(r)) / len);
+      worst = std::max(worst, std::fabs((double(r) + double(c2)) - (double(q) + double(c) - k * len)));
+    }
+    EXPECT_GT(wrapped, 19000) << lo << " " << hi;
+    EXPECT_LT(worst, 1e-13) << "domain [" << lo << ", " << hi << ")";  // a float spacing near 1: 1.2e-7
+  }
+}
+
 TEST(SliceGrid, FirstGridTakesTheGivenCuts) {
   const Box box{0, 0, 2, 1};
   const SliceGrid g = first_grid(6, box, 0, 0, {0.5, 1.5}, {});

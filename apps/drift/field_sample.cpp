@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "drift/checkpoint.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
 #include "drift/grid.hpp"
@@ -22,10 +23,21 @@ void sample(const FieldSampleArgs& a) {
   if (a.frames > 1 && !(a.every > 0))
     throw Error("field sample: --frames " + std::to_string(a.frames) + " needs --every (the time between frames, > 0)");
   const std::string ext = fs::path(a.out).extension().string();
-  if (ext != ".vti" && ext != ".pvd")
-    throw Error("field sample: --out must name a .vti file (one frame) or a .pvd file (a series; got '" + a.out + "')");
-  if (ext == ".vti" && a.frames > 1)
+  if (ext != ".vti" && ext != ".vtkhdf" && ext != ".hdf" && ext != ".pvd")
+    throw Error("field sample: --out must name a .vti or .vtkhdf file (one frame) or a .pvd file (a series; got '" +
+                a.out + "')");
+  if (ext != ".pvd" && a.frames > 1)
     throw Error("field sample: " + std::to_string(a.frames) + " frames need a .pvd file for --out (got '" + a.out + "')");
+  const bool hdf = ext == ".vtkhdf" || ext == ".hdf" || (ext == ".pvd" && a.format == "vtkhdf");
+  if (hdf && !hdf5_built())
+    throw Error("field sample: .vtkhdf files need drift built with HDF5 (configure where parallel HDF5 is found: "
+                "Debian's libhdf5-openmpi-dev); write .vti instead");
+  const auto write = [hdf](const std::string& path, const GridGeometry& g, const GridFrame& frame) {
+    if (hdf)
+      write_vtkhdf(path, g, frame);
+    else
+      write_vti(path, g, frame);
+  };
   std::vector<std::string> sets = a.sets;
   sets.push_back("particles.count=1");  // the engine is only asked for its field
   const Scene scene = load_scene(a.scene_path, sets);
@@ -56,13 +68,13 @@ void sample(const FieldSampleArgs& a) {
     const double t = scene.t0 + double(f) * a.every;
     GridFrame frame;
     engine->sample_velocity(x, y, t, &frame.u, &frame.v);
-    if (ext == ".vti") {
-      write_vti(a.out, g, frame);
+    if (ext != ".pvd") {
+      write(a.out, g, frame);
     } else {
       char name[64];
-      std::snprintf(name, sizeof name, "_%04lld.vti", f);
+      std::snprintf(name, sizeof name, "_%04lld.%s", f, hdf ? "vtkhdf" : "vti");
       const std::string file = out.stem().string() + name;
-      write_vti((out.parent_path() / file).string(), g, frame);
+      write((out.parent_path() / file).string(), g, frame);
       times.push_back(t);
       files.push_back(file);
     }

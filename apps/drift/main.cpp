@@ -547,7 +547,7 @@ int main(int argc, char** argv) {
   drift::app::FieldSampleArgs fa;
   auto* field_cmd = app.add_subcommand("field", "velocity fields as data");
   auto* sample_cmd = field_cmd->add_subcommand(
-      "sample", "a scene's field sampled on a grid over its domain, as .vti (or a .pvd series of them)");
+      "sample", "a scene's field sampled on a grid over its domain, as .vti or .vtkhdf (or a .pvd series of them)");
   field_cmd->require_subcommand(1);
   sample_cmd->add_option("scene", fa.scene_path, "scene file (TOML)")->required();
   sample_cmd->add_option("--set", fa.sets, "override a scene key: --set key=value (repeatable)");
@@ -555,7 +555,10 @@ int main(int argc, char** argv) {
   sample_cmd->add_option("--ny", fa.ny, "nodes on y")->required();
   sample_cmd->add_option("--frames", fa.frames, "frames, at time.t0, t0 + every, ... (default 1)");
   sample_cmd->add_option("--every", fa.every, "time between frames");
-  sample_cmd->add_option("--out", fa.out, "the .vti (one frame) or .pvd (a series) to write")->required();
+  sample_cmd->add_option("--out", fa.out, "the .vti or .vtkhdf (one frame) or .pvd (a series) to write")->required();
+  sample_cmd->add_option("--format", fa.format, "the frames of a .pvd series: vti or vtkhdf (HDF5)")
+      ->check(CLI::IsMember({"vti", "vtkhdf"}))
+      ->capture_default_str();
   auto* movie_cmd = app.add_subcommand("movie", "the frames of a run (OUT/frames) as an MP4 (ffmpeg)");
   movie_cmd->add_option("out", ma.out, "the run's output directory")->required();
   movie_cmd->add_option("--fps", ma.fps, "frames per second")->check(CLI::Range(1, 240));

@@ -177,15 +177,23 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
   }
 
   {
-    // The common failure, a full disk, is found before HDF5 starts (after a failure
-    // inside a parallel HDF5 write the job cannot go on: FatalError below).
+    // A full disk is found before parallel HDF5 starts (after a failure inside a parallel
+    // HDF5 write the job cannot go on: FatalError below). Rank 0 creates the file alone
+    // and reserves its blocks, so that a disk that fills meanwhile cannot fail the write.
     std::string why;
     if (rank == 0) {
       // The arrays, the load history, the scene text and HDF5's own metadata (a few KiB).
       const std::uint64_t bytes = total * (compensated ? 40 : 24) + st.load.size() * 64 +
                                   to_toml(engine.scene()).size() + (st.xcuts.size() + st.ycuts.size()) * 8 +
-                                  (64u << 10);
+                                  (256u << 10);
       why = h5::room_for(dir, bytes, bytes);
+      if (why.empty()) {
+        h5::Id fapl = h5::serial_access();
+        h5::Id file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl));
+        if (!file.valid() || !file.reset()) why = "cannot create it: " + h5::last_error();
+      }
+      if (why.empty()) why = h5::reserve(tmp, 0, bytes);
+      if (!why.empty()) std::remove(tmp.c_str());
     }
     pre.agree(why.empty(), "cannot write checkpoint '" + path + "': " + why);
     if (!pre.ok()) throw Error(pre.message() + "; the last complete checkpoint is kept", 3);
@@ -196,8 +204,8 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
     h5::Id fapl = h5::mpio_access(comm);
     h5::Id dxpl = h5::collective_transfer();
     h5::Id file;
-    step("cannot create checkpoint '" + tmp + "'", [&] {
-      file = h5::Id(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl));
+    step("cannot open checkpoint '" + tmp + "'", [&] {
+      file = h5::Id(H5Fopen(tmp.c_str(), H5F_ACC_RDWR, fapl));
       return file.valid();
     });
     const auto attr = [&](const char* name, auto v) {

@@ -2,8 +2,10 @@
 
 #include "drift/detail/agree.hpp"
 
+#include <fcntl.h>
 #include <sys/resource.h>
 #include <sys/statvfs.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
@@ -53,11 +55,15 @@ bool Steps::agree(bool mine, const std::string& what) {
   return false;
 }
 
+namespace {
+/// A size rounded up to whole KiB below 1 MiB, else to whole MiB.
+std::string mib(std::uint64_t b) {
+  return b < (1u << 20) ? std::to_string((b + 1023) >> 10) + " KiB"
+                        : std::to_string((b + (1u << 20) - 1) >> 20) + " MiB";
+}
+}  // namespace
+
 std::string room_for(const std::string& dir, std::uint64_t bytes, std::uint64_t file_size) {
-  const auto mib = [](std::uint64_t b) {
-    return b < (1u << 20) ? std::to_string((b + 1023) >> 10) + " KiB"
-                          : std::to_string((b + (1u << 20) - 1) >> 20) + " MiB";
-  };
   struct statvfs fs {};
   if (::statvfs(dir.c_str(), &fs) == 0) {
     const std::uint64_t avail = std::uint64_t(fs.f_bavail) * std::uint64_t(fs.f_frsize);
@@ -71,6 +77,24 @@ std::string room_for(const std::string& dir, std::uint64_t bytes, std::uint64_t 
     return "File too large (the file would reach about " + mib(file_size) +
            "; this process may write files up to " + mib(std::uint64_t(lim.rlim_cur)) + ": ulimit -f)";
   return "";
+}
+
+std::string reserve(const std::string& path, std::uint64_t offset, std::uint64_t bytes) {
+#if defined(__linux__) && defined(FALLOC_FL_KEEP_SIZE)
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
+  if (fd < 0) return std::string("cannot open the file to reserve its space: ") + std::strerror(errno);
+  int r = 0;
+  do {
+    r = ::fallocate(fd, FALLOC_FL_KEEP_SIZE, off_t(offset), off_t(bytes));
+  } while (r != 0 && errno == EINTR);
+  const int err = r == 0 ? 0 : errno;
+  ::close(fd);
+  if (r == 0 || err == EOPNOTSUPP || err == ENOSYS) return "";
+  return std::string(std::strerror(err)) + " (reserving " + mib(bytes) + " for the write failed)";
+#else
+  (void)path, (void)offset, (void)bytes;
+  return "";
+#endif
 }
 
 Id mpio_access(MPI_Comm comm) {
@@ -179,6 +203,19 @@ bool write_attr(hid_t obj, const char* name, const std::string& v) {
   H5Tset_strpad(type, H5T_STR_NULLPAD);
   const char zero = 0;
   return write_attr_raw(obj, name, type, v.empty() ? &zero : v.data());
+}
+bool write_attr_array(hid_t obj, const char* name, hid_t type, std::size_t n, const void* v) {
+  const hsize_t dims[1] = {hsize_t(n)};
+  Id space(H5Screate_simple(1, dims, nullptr));
+  if (H5Aexists(obj, name) > 0) H5Adelete(obj, name);
+  Id a(H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT));
+  return a.valid() && H5Awrite(a, type, v) >= 0;
+}
+bool read_attr_array(hid_t obj, const char* name, hid_t type, std::size_t n, void* v) {
+  if (H5Aexists(obj, name) <= 0) return false;
+  Id a(H5Aopen(obj, name, H5P_DEFAULT));
+  Id space(a.valid() ? H5Aget_space(a) : H5I_INVALID_HID);
+  return space.valid() && H5Sget_simple_extent_npoints(space) == hssize_t(n) && H5Aread(a, type, v) >= 0;
 }
 bool read_attr(hid_t obj, const char* name, std::int64_t& v) {
   return read_attr_raw(obj, name, H5T_NATIVE_INT64, &v);

@@ -130,6 +130,13 @@ class Steps {
 /// before a write so that the common case of a full disk fails cleanly.
 std::string room_for(const std::string& dir, std::uint64_t bytes, std::uint64_t file_size);
 
+/// Reserves the disk blocks of `bytes` from `offset` on in the existing file `path` without
+/// changing its size (Linux fallocate with FALLOC_FL_KEEP_SIZE; one process), so that a
+/// parallel HDF5 write that stays within them cannot meet a full disk when another process
+/// fills it meanwhile: inside parallel HDF5 such a failure can leave the ranks waiting in
+/// different collectives. "" on success, and where the file system cannot reserve (the
+/// room check is then the only guard); otherwise why, e.g. "No space left on device".
+std::string reserve(const std::string& path, std::uint64_t offset, std::uint64_t bytes);
 /// File access through MPI-IO on `comm` (collective opens, creates and closes).
 Id mpio_access(MPI_Comm comm);
 /// File access for one process (POSIX I/O, no file locking).
@@ -158,6 +165,9 @@ bool write_attr(hid_t obj, const char* name, std::int64_t v);
 bool write_attr(hid_t obj, const char* name, std::uint64_t v);
 bool write_attr(hid_t obj, const char* name, double v);
 bool write_attr(hid_t obj, const char* name, const std::string& v);
+/// A 1-D attribute of n elements of `type`; reading fails unless it holds n.
+bool write_attr_array(hid_t obj, const char* name, hid_t type, std::size_t n, const void* v);
+bool read_attr_array(hid_t obj, const char* name, hid_t type, std::size_t n, void* v);
 bool read_attr(hid_t obj, const char* name, std::int64_t& v);
 bool read_attr(hid_t obj, const char* name, std::uint64_t& v);
 bool read_attr(hid_t obj, const char* name, double& v);

@@ -2,7 +2,9 @@
 // clear message (the driver checks hdf5_built() before a run starts).
 #include "drift/checkpoint.hpp"
 #include "drift/error.hpp"
+#include "drift/grid.hpp"
 #include "drift/snapshot.hpp"
+#include "grid_file.hpp"
 
 namespace drift {
 
@@ -37,5 +39,25 @@ void SnapshotSeries::write(const Engine&) {
   no_hdf5();
 }
 void SnapshotSeries::write_xdmf() const {}
+
+namespace detail {
+namespace {
+[[noreturn]] void no_vtkhdf(const std::string& where) {
+  throw Error(where + ": a .vtkhdf file needs drift built with HDF5 (configure where parallel HDF5 is found: "
+              "Debian's libhdf5-openmpi-dev), or give the field as .vti files",
+              2);
+}
+}  // namespace
+GridGeometry read_vtkhdf_geometry(const std::string&, const GridArrays&, const std::string& where) {
+  no_vtkhdf(where);
+}
+GridFrame read_vtkhdf_frame(const std::string&, const GridArrays&, const GridGeometry*, const std::string& where,
+                            GridGeometry*) {
+  no_vtkhdf(where);
+}
+}  // namespace detail
+void write_vtkhdf(const std::string& path, const GridGeometry&, const GridFrame&, const std::string&) {
+  detail::no_vtkhdf("grid file '" + path + "'");
+}
 
 }  // namespace drift

@@ -74,10 +74,13 @@ void SnapshotSeries::write(const Engine& engine) {
     h5::Steps pre(comm_, h5::Steps::reading);
     std::string why;
     if (rank == 0) {
-      const std::uint64_t bytes = total * 24 + (64u << 10);
+      // The arrays and the group's metadata; reserved beyond the file's end, so that a disk
+      // that fills meanwhile cannot fail the parallel write.
+      const std::uint64_t bytes = total * 24 + (256u << 10);
       std::error_code ec;
       const std::uint64_t now = fs::exists(h5_, ec) ? std::uint64_t(fs::file_size(h5_, ec)) : 0;
       why = h5::room_for(fs::path(h5_).parent_path().string(), bytes, now + bytes);
+      if (why.empty()) why = h5::reserve(h5_, now, bytes);
     }
     pre.agree(why.empty(), what + ": " + why);
     if (!pre.ok()) throw Error(pre.message(), 3);

@@ -21,6 +21,7 @@
 #include "drift/detail/format.hpp"
 #include "drift/error.hpp"
 #include "drift/grid.hpp"
+#include "grid_file.hpp"
 
 namespace drift {
 
@@ -77,7 +78,7 @@ std::vector<double> numbers(const char* text, std::size_t want, const std::strin
 /// XML) and checks it: a uniform 2D grid in one piece.
 VtiFile parse_vti(const std::string& bytes, const std::string& where) {
   VtiFile f;
-  std::string xml = bytes;
+  std::string xml;  // the XML part: the whole file, or the part before the appended data
   const std::size_t app = bytes.find("<AppendedData");
   if (app != std::string::npos) {
     const std::size_t close = bytes.find('>', app);
@@ -88,8 +89,9 @@ VtiFile parse_vti(const std::string& bytes, const std::string& where) {
     f.appended_start = under + 1;
     xml = bytes.substr(0, app) + "</VTKFile>";
   }
+  const std::string& text = app == std::string::npos ? bytes : xml;
   pugi::xml_document doc;
-  const pugi::xml_parse_result ok = doc.load_buffer(xml.data(), xml.size());
+  const pugi::xml_parse_result ok = doc.load_buffer(text.data(), text.size());
   if (!ok) throw Error(where + ": not a VTK XML file (" + ok.description() + " at byte " + std::to_string(ok.offset) + ")");
   const pugi::xml_node root = doc.child("VTKFile");
   if (!root) throw Error(where + ": not a VTK XML file (no <VTKFile> element)");
@@ -113,28 +115,10 @@ VtiFile parse_vti(const std::string& bytes, const std::string& where) {
   const std::vector<double> ext = numbers(image.attribute("WholeExtent").value(), 6, where, "WholeExtent");
   const std::vector<double> origin = numbers(image.attribute("Origin").as_string("0 0 0"), 3, where, "Origin");
   const std::vector<double> spacing = numbers(image.attribute("Spacing").as_string("1 1 1"), 3, where, "Spacing");
-  if (image.attribute("Direction")) {
-    const std::vector<double> d = numbers(image.attribute("Direction").value(), 9, where, "Direction");
-    const double id[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-    for (int k = 0; k < 9; ++k)
-      if (d[std::size_t(k)] != id[k])
-        throw Error(where + ": a rotated grid (Direction not the identity) is not supported; drift's grids are "
-                    "aligned with x and y");
-  }
-  const std::int64_t nx = std::int64_t(ext[1] - ext[0]) + 1, ny = std::int64_t(ext[3] - ext[2]) + 1,
-                     nz = std::int64_t(ext[5] - ext[4]) + 1;
-  if (nz != 1)
-    throw Error(where + ": a 3D grid (" + std::to_string(nx) + " x " + std::to_string(ny) + " x " + std::to_string(nz) +
-                " nodes); drift's fields are 2D (one layer of nodes in z)");
-  if (nx < 2 || ny < 2)
-    throw Error(where + ": a grid of " + std::to_string(nx) + " x " + std::to_string(ny) +
-                " nodes; a 2D field needs at least 2 nodes on x and on y");
-  f.geometry.nx = nx;
-  f.geometry.ny = ny;
-  f.geometry.hx = spacing[0];
-  f.geometry.hy = spacing[1];
-  f.geometry.ox = origin[0] + ext[0] * spacing[0];
-  f.geometry.oy = origin[1] + ext[2] * spacing[1];
+  std::vector<double> direction;
+  if (image.attribute("Direction")) direction = numbers(image.attribute("Direction").value(), 9, where, "Direction");
+  f.geometry = detail::image_geometry(ext.data(), origin.data(), spacing.data(),
+                                      direction.empty() ? nullptr : direction.data(), where);
   const auto pieces = image.children("Piece");
   const std::size_t count = std::size_t(std::distance(pieces.begin(), pieces.end()));
   if (count != 1)
@@ -157,25 +141,12 @@ VtiFile parse_vti(const std::string& bytes, const std::string& where) {
 
 /// The arrays a scene asks for, found in the file: the vector, or u and v.
 std::vector<const ArrayInfo*> find_arrays(const VtiFile& f, const GridArrays& want, const std::string& where) {
-  const auto find = [&](const std::string& name, int comps_lo, int comps_hi) -> const ArrayInfo* {
-    for (const auto& a : f.point_arrays)
-      if (a.name == name) {
-        if (a.components < comps_lo || a.components > comps_hi)
-          throw Error(where + ": point-data array '" + name + "' has " + std::to_string(a.components) +
-                      " components; " + (comps_hi == 1 ? "a scalar array needs 1" : "a velocity vector needs 2 or 3"));
-        return &a;
-      }
-    std::string present;
-    for (const auto& a : f.point_arrays)
-      present += (present.empty() ? "" : ", ") + ("'" + a.name + "' (" + std::to_string(a.components) + " components)");
-    std::string cells;
-    for (const auto& c : f.cell_arrays)
-      if (c == name) cells = "; '" + name + "' is cell data, and drift needs values at the nodes (point data)";
-    throw Error(where + ": no point-data array '" + name + "' (point-data arrays present: " +
-                (present.empty() ? "none" : present) + ")" + cells);
-  };
-  if (!want.u.empty()) return {find(want.u, 1, 1), find(want.v, 1, 1)};
-  return {find(want.vector, 2, 3)};
+  detail::ArrayListing listing;
+  for (const auto& a : f.point_arrays) listing.point.emplace_back(a.name, a.components);
+  listing.cell = f.cell_arrays;
+  std::vector<const ArrayInfo*> out;
+  for (const std::size_t k : detail::find_grid_arrays(listing, want, where)) out.push_back(&f.point_arrays[k]);
+  return out;
 }
 
 /// Decodes base64 in groups of four characters; '=' padding may end any group, so streams
@@ -260,17 +231,18 @@ std::string array_bytes(const VtiFile& f, const unsigned char* p, std::size_t av
                       last = read_word(p + 2 * h, h, f.big_endian);
   if (blocks > (std::uint64_t(1) << 32)) throw Error(where + ": its compressed data hold a bad block count");
   need(std::size_t(3 + blocks) * std::size_t(h));
-  std::string out;
-  std::size_t at = std::size_t(3 + blocks) * std::size_t(h);
+  if (blocks > 0 && (block > (std::uint64_t(1) << 40) || last > block))
+    throw Error(where + ": its compressed data hold a bad block size");
+  std::string out(std::size_t(blocks == 0 ? 0 : (blocks - 1) * block + (last != 0 ? last : block)), '\0');
+  std::size_t at = std::size_t(3 + blocks) * std::size_t(h), to = 0;
   for (std::uint64_t b = 0; b < blocks; ++b) {
     const std::uint64_t csize = read_word(p + (3 + b) * std::uint64_t(h), h, f.big_endian);
     const std::uint64_t usize = b + 1 == blocks && last != 0 ? last : block;
     need(at + csize);
-    std::string chunk(std::size_t(usize), '\0');
     uLongf dlen = uLongf(usize);
-    if (uncompress(reinterpret_cast<Bytef*>(chunk.data()), &dlen, p + at, uLong(csize)) != Z_OK || dlen != usize)
+    if (uncompress(reinterpret_cast<Bytef*>(out.data() + to), &dlen, p + at, uLong(csize)) != Z_OK || dlen != usize)
       throw Error(where + ": its zlib-compressed data do not inflate (the file is damaged)");
-    out += chunk;
+    to += std::size_t(usize);
     at += std::size_t(csize);
   }
   return out;
@@ -322,7 +294,21 @@ std::vector<double> array_values(const VtiFile& f, const ArrayInfo& a, const std
                   std::to_string(want));
     v.resize(want);
     const auto* p = reinterpret_cast<const unsigned char*>(data.data());
-    for (std::size_t k = 0; k < want; ++k) v[k] = element(p + k * std::size_t(eb), a.type, eb, f.big_endian);
+    // Floats in this machine's byte order: one copy (the common case, and a frame of a
+    // series is read every few steps); anything else element by element.
+    const std::uint16_t probe = 1;
+    unsigned char first = 0;
+    std::memcpy(&first, &probe, 1);
+    const bool native = (first == 1) != f.big_endian;
+    if (native && a.type == "Float64") {
+      std::memcpy(v.data(), p, want * 8);
+    } else if (native && a.type == "Float32") {
+      std::vector<float> tmp(want);  // p may be unaligned for float
+      std::memcpy(tmp.data(), p, want * 4);
+      for (std::size_t k = 0; k < want; ++k) v[k] = double(tmp[k]);
+    } else {
+      for (std::size_t k = 0; k < want; ++k) v[k] = element(p + k * std::size_t(eb), a.type, eb, f.big_endian);
+    }
   }
   if (v.size() != want)
     throw Error(at + ": " + std::to_string(v.size()) + " values, the grid needs " + std::to_string(want));
@@ -406,7 +392,7 @@ std::vector<std::pair<double, std::string>> read_pvd(const std::string& path, co
   for (std::size_t k = 1; k < out.size(); ++k) {
     if (out[k].first == out[k - 1].first)
       throw Error(where + ": two data sets at timestep " + number_text(out[k].first) +
-                  " (a series of pieces or parts); drift reads one .vti per time");
+                  " (a series of pieces or parts); drift reads one file per time");
     if (!(out[k].first > out[k - 1].first))
       throw Error(where + ": timesteps must increase down the collection (" + number_text(out[k].first) +
                   " follows " + number_text(out[k - 1].first) + ")");
@@ -443,21 +429,35 @@ GridSeries read_grid_series(const std::string& path, const GridArrays& arrays) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw Error(where + ": no such file");
   std::vector<std::pair<double, std::string>> entries;
-  if (ext == ".vti") {
+  if (ext == ".vti" || ext == ".vtkhdf" || ext == ".hdf") {
     entries.emplace_back(0.0, path);
   } else if (ext == ".pvd") {
     entries = read_pvd(path, where);
   } else {
-    throw Error(where + ": not a VTK ImageData file (.vti) or a ParaView data file (.pvd) listing them");
+    throw Error(where + ": not a VTK ImageData file (.vti or .vtkhdf) or a ParaView data file (.pvd) listing them");
   }
   const auto name = [entries, path](std::size_t k) {
     return entries.size() == 1 ? "field.file '" + path + "'" : "field.file '" + path + "', frame '" + entries[k].second + "'";
+  };
+  const auto is_hdf = [](const std::string& file) {
+    const std::string e = lower(fs::path(file).extension().string());
+    return e == ".vtkhdf" || e == ".hdf";
+  };
+  for (std::size_t k = 0; k < entries.size(); ++k) {
+    const std::string e = lower(fs::path(entries[k].second).extension().string());
+    if (e != ".vti" && e != ".vtkhdf" && e != ".hdf")
+      throw Error(name(k) + ": a series lists .vti or .vtkhdf files, not " + (e.empty() ? "files without an extension" : e));
+  }
+  const auto frame = [arrays](const std::string& file, bool hdf, const GridGeometry* expect, const std::string& where,
+                              GridGeometry* g = nullptr) {
+    return hdf ? detail::read_vtkhdf_frame(file, arrays, expect, where, g)
+               : read_vti_frame(file, arrays, expect, where, g);
   };
   // A steady field is read once, now, in one pass over its file.
   if (entries.size() == 1) {
     GridGeometry g;
     std::vector<GridFrame> frames;
-    frames.push_back(read_vti_frame(path, arrays, nullptr, name(0), &g));
+    frames.push_back(frame(entries[0].second, is_hdf(entries[0].second), nullptr, name(0), &g));
     check_grid_frame(g, frames[0], name(0));
     return GridSeries::in_memory(g, {0.0}, std::move(frames));
   }
@@ -466,16 +466,22 @@ GridSeries read_grid_series(const std::string& path, const GridArrays& arrays) {
   GridGeometry g;
   std::vector<double> times;
   for (std::size_t k = 0; k < entries.size(); ++k) {
-    const VtiFile f = read_vti_header(entries[k].second, name(k));
-    find_arrays(f, arrays, name(k));
+    GridGeometry gk;
+    if (is_hdf(entries[k].second)) {
+      gk = detail::read_vtkhdf_geometry(entries[k].second, arrays, name(k));
+    } else {
+      const VtiFile f = read_vti_header(entries[k].second, name(k));
+      find_arrays(f, arrays, name(k));
+      gk = f.geometry;
+    }
     if (k == 0)
-      g = f.geometry;
-    else if (f.geometry != g)
-      throw Error(name(k) + ": its grid " + f.geometry.describe() + " differs from the first frame's " + g.describe());
+      g = gk;
+    else if (gk != g)
+      throw Error(name(k) + ": its grid " + gk.describe() + " differs from the first frame's " + g.describe());
     times.push_back(entries[k].first);
   }
-  const auto load = [entries, arrays, g, name](std::size_t k) {
-    return read_vti_frame(entries[k].second, arrays, &g, name(k));
+  const auto load = [entries, g, name, frame, is_hdf](std::size_t k) {
+    return frame(entries[k].second, is_hdf(entries[k].second), &g, name(k));
   };
   return GridSeries::on_demand(g, times, load, name);
 }

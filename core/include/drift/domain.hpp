@@ -49,10 +49,11 @@ struct Domain {
 
   /// What the boundary rule did to the position q, as a change of a compensated
   /// position's compensation c (Kahan summation, simulation.hpp). Periodic: the wrap
-  /// moved q by whole periods plus whatever it rounded away, and that remainder goes
-  /// into c (for a particle a hair below lo the image rounds to lo itself, and without
-  /// this a particle creeping across lo in steps below float spacing would stick there
-  /// until its velocity turns). Closed: the particle was stopped at the wall; its
+  /// moved q by k whole periods, and its image r rounds q - k len; what that rounding
+  /// lost goes into c, so that r + c' = q + c - k len to the pair's precision (for a
+  /// particle a hair below lo the image rounds to lo itself, k = 0, and without this a
+  /// particle creeping across lo in steps below float spacing would stick there until
+  /// its velocity turns). Closed: the particle was stopped at the wall; its
   /// compensation goes.
   DRIFT_INLINE Real compensation_after(Real q, Real r, Real c, Real lo, Real hi, AnyBoundary = {}) const {
     return boundary == Boundary::periodic
@@ -62,8 +63,14 @@ struct Domain {
   template <Boundary B>
   DRIFT_INLINE Real compensation_after(Real q, Real r, Real c, Real lo, Real hi, BoundaryIs<B>) const {
     if constexpr (B == Boundary::periodic) {
-      const Real len = hi - lo, d = q - r;
-      return c + (d - len * std::round(d / len));
+      const Real len = hi - lo;
+      // k len is exact for one period, the only case a step shorter than a period gives.
+      const Real shift = len * std::round((q - r) / len);
+      // q - shift = s + e exactly (Knuth's two-sum); r and s differ by at most the image's
+      // own rounding, so s - r is exact too.
+      const Real s = q - shift, b = s - q;
+      const Real e = (q - (s - b)) + (-shift - b);
+      return c + ((s - r) + e);
     } else {
       return Real(0);
     }

@@ -89,8 +89,9 @@ class GridSeries {
 /// Throws drift::Error (exit code 2) starting with `where`.
 void check_grid_frame(const GridGeometry& g, const GridFrame& f, const std::string& where);
 
-/// Reads a gridded field from `path`: a VTK ImageData file (.vti, steady) or a ParaView data
-/// file (.pvd) listing .vti files with their `timestep`. The geometry and the times are read
+/// Reads a gridded field from `path`: a VTK ImageData file (.vti, steady), a VTKHDF ImageData
+/// file (.vtkhdf or .hdf, steady; needs drift built with HDF5), or a ParaView data file (.pvd)
+/// listing such files with their `timestep`. The geometry and the times are read
 /// now and checked (uniform 2D grid, the arrays present, every frame on the same grid, times
 /// increasing); the frames' values when they are loaded. Throws drift::Error (exit code 2)
 /// naming the file and the problem.
@@ -100,6 +101,11 @@ GridSeries read_grid_series(const std::string& path, const GridArrays& arrays = 
 /// `name` (w = 0), Float64, appended raw), which ParaView opens with its defaults.
 void write_vti(const std::string& path, const GridGeometry& g, const GridFrame& frame,
                const std::string& name = "velocity");
+/// Writes one frame as a VTKHDF ImageData file (.vtkhdf: the 3-component point-data vector
+/// `name` (w = 0), Float64; layout in docs/FIELDS.md), which VTK's and ParaView's HDF reader
+/// opens. Needs drift built with HDF5 (else drift::Error, exit code 2).
+void write_vtkhdf(const std::string& path, const GridGeometry& g, const GridFrame& frame,
+                  const std::string& name = "velocity");
 /// Writes a ParaView data file (.pvd) listing `files` (relative to the .pvd's folder) at `times`.
 void write_pvd(const std::string& path, const std::vector<double>& times, const std::vector<std::string>& files);
 

@@ -1,6 +1,6 @@
 // The engine side of a gridded field (drift/grid.hpp): GridFrames holds the frames a run
 // needs in backend memory (two around the current time, more while one launch spans
-// several frame intervals) and reads the next one ahead on a host thread; GridFieldSource
+// several frame intervals) and reads the next ones ahead on host threads; GridFieldSource
 // hands the kernels a GridField over them; GridEngineBase is the interface a grid engine
 // implements (Simulation<Real, Backend, GridEngineBase<Real, Backend>>).
 #pragma once
@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <future>
 #include <memory>
 #include <string>
@@ -59,7 +60,7 @@ struct InterleaveKernel {
 template <class Real, class Backend>
 class GridFrames {
  public:
-  using Frame = typename Backend::template vector<Vec2<Real>>;
+  using Frame = typename Backend::template buffer<Vec2<Real>>;
 
   GridFrames(GridSeries series, const Scene& scene, MPI_Comm comm)
       : series_(std::move(series)), layout_(grid_layout<Real>(series_.geometry(), scene)) {
@@ -80,7 +81,8 @@ class GridFrames {
     }
   }
   ~GridFrames() {
-    if (ahead_.valid()) ahead_.wait();
+    for (auto& a : ahead_)
+      if (a.data.valid()) a.data.wait();
     MPI_Comm_free(&comm_);
   }
   GridFrames(const GridFrames&) = delete;
@@ -93,7 +95,8 @@ class GridFrames {
 
   /// Makes the frames that times [t0, t1] need resident (collective: every rank loads the
   /// same frames at the same step, and a frame that cannot be read stops every rank with
-  /// exit code 3). Reads the frame after them ahead.
+  /// exit code 3). Reads the frames after them ahead (read_ahead() of them, each on its own
+  /// thread, so that reading keeps up with steps faster than one frame's read).
   void prepare(double t0, double t1) {
     const std::vector<double>& times = series_.times();
     std::size_t first = 0, last = 0;
@@ -109,10 +112,14 @@ class GridFrames {
                     3);
     }
     if (first == first_ && last == last_ && !resident_.empty()) return;
-    // Keep the frames still needed, load the others (the one read ahead when it is one).
+    // Keep the frames still needed (the others' memory is reused), load the others (those
+    // read ahead when they are).
     std::vector<Slot> keep;
     for (auto& s : resident_)
-      if (s.k >= first && s.k <= last) keep.push_back(std::move(s));
+      if (s.k >= first && s.k <= last)
+        keep.push_back(std::move(s));
+      else
+        spare_.push_back(std::move(s.data));
     resident_ = std::move(keep);
     for (std::size_t k = first; k <= last; ++k)
       if (!find(k)) load(k);
@@ -120,12 +127,22 @@ class GridFrames {
     first_ = first;
     last_ = last;
     started_ = true;
-    if (!series_.is_steady() && last + 1 < times.size() && !(ahead_.valid() && ahead_k_ == last + 1)) {
-      if (ahead_.valid()) ahead_.wait();
-      ahead_k_ = last + 1;
-      const GridSeries series = series_;
-      ahead_ = std::async(std::launch::async, [series, k = ahead_k_] { return interleave(series.load(k)); });
+    if (series_.is_steady()) return;
+    // Reads ahead that the run has passed are dropped; the next read_ahead() frames started.
+    while (!ahead_.empty() && ahead_.front().k <= last) {
+      ahead_.front().data.wait();
+      ahead_.pop_front();
     }
+    std::size_t next = ahead_.empty() ? last + 1 : ahead_.back().k + 1;
+    for (; next < times.size() && next <= last + read_ahead(); ++next) {
+      const GridSeries series = series_;
+      ahead_.push_back({next, std::async(std::launch::async, [series, k = next] { return interleave(series.load(k)); })});
+    }
+  }
+
+  /// Frames read ahead at most: as many as 1 GiB of host memory holds, 1 to 4.
+  std::size_t read_ahead() const {
+    return std::clamp<std::size_t>((std::size_t(1) << 30) / std::max<std::size_t>(frame_bytes(), 1), 1, 4);
   }
 
   /// The kernels' field over the resident frames (prepare first).
@@ -146,7 +163,8 @@ class GridFrames {
   template <class Fn>
   void with_field_at(double t, Fn&& fn) const {
     const std::vector<double>& times = series_.times();
-    if (!resident_.empty() && (series_.is_steady() || (t >= times[first_] && t <= times[last_]))) return fn(view());
+    if (!resident_.empty() && (series_.is_steady() || (t >= times[first_] && t <= times[last_])))
+      return visit_scheme(view(), fn);
     std::size_t k = 0;
     if (!series_.is_steady()) {
       check_within(t, t);
@@ -157,11 +175,11 @@ class GridFrames {
     f.count = series_.is_steady() ? 1 : 2;
     Frame held[2];
     for (int i = 0; i < f.count; ++i) {
-      held[i] = upload(interleave(series_.load(k + std::size_t(i))));
+      held[i] = upload_once(interleave(series_.load(k + std::size_t(i))));
       f.frame[i] = thrust::raw_pointer_cast(held[i].data());
       f.time[i] = times[k + std::size_t(i)];
     }
-    fn(f);
+    visit_scheme(f, fn);
   }
 
   /// Replaces frame k (host arrays): in the series, and in backend memory when resident.
@@ -215,8 +233,20 @@ class GridFrames {
     const std::size_t k = std::size_t(std::upper_bound(times.begin(), times.end(), t) - times.begin());
     return k == 0 ? 0 : std::min(k - 1, times.size() - 2);
   }
-  /// A frame in backend memory.
-  Frame upload(const std::vector<Vec2<Real>>& uv) const {
+  /// A frame in backend memory (in the memory of a frame the run no longer needs, when
+  /// there is one: no allocation, and no release that waits for the device).
+  Frame upload(const std::vector<Vec2<Real>>& uv) {
+    Frame f;
+    if (!spare_.empty()) {
+      f = std::move(spare_.back());
+      spare_.pop_back();
+    }
+    if (f.size() != uv.size()) f = Frame(uv.size());
+    Backend::copy_to_device(raw(f), uv.data(), uv.size() * sizeof(Vec2<Real>));
+    return f;
+  }
+  /// The same for a call that holds the frame only while it runs (with_field_at).
+  Frame upload_once(const std::vector<Vec2<Real>>& uv) const {
     Frame f(uv.size());
     Backend::copy_to_device(raw(f), uv.data(), uv.size() * sizeof(Vec2<Real>));
     return f;
@@ -232,10 +262,12 @@ class GridFrames {
                   std::to_string(series_.frames()) + ")");
   }
   void drop_ahead(std::size_t k) {
-    if (ahead_.valid() && ahead_k_ == k) {
-      ahead_.wait();
-      ahead_ = {};
-    }
+    for (auto a = ahead_.begin(); a != ahead_.end(); ++a)
+      if (a->k == k) {
+        a->data.wait();
+        ahead_.erase(a);
+        return;
+      }
   }
   Slot* find(std::size_t k) {
     for (auto& s : resident_)
@@ -250,10 +282,14 @@ class GridFrames {
     std::vector<Vec2<Real>> uv;
     std::string mine;
     try {
-      if (ahead_.valid() && ahead_k_ == k)
-        uv = ahead_.get();
-      else
+      auto a = std::find_if(ahead_.begin(), ahead_.end(), [k](const Ahead& x) { return x.k == k; });
+      if (a != ahead_.end()) {
+        std::future<std::vector<Vec2<Real>>> read = std::move(a->data);
+        ahead_.erase(a);
+        uv = read.get();  // rethrows what the read threw
+      } else {
         uv = interleave(series_.load(k));
+      }
     } catch (const std::exception& e) {
       mine = e.what();
     }
@@ -268,8 +304,13 @@ class GridFrames {
   MPI_Comm comm_;
   std::vector<Slot> resident_;
   std::size_t first_ = 0, last_ = 0;
-  std::future<std::vector<Vec2<Real>>> ahead_;
-  std::size_t ahead_k_ = 0;
+  /// A frame read ahead on its own thread.
+  struct Ahead {
+    std::size_t k;
+    std::future<std::vector<Vec2<Real>>> data;
+  };
+  std::deque<Ahead> ahead_;  ///< by frame, increasing
+  std::vector<Frame> spare_;  ///< memory of frames no longer resident
   double wait_seconds_ = 0;
   bool started_ = false;  ///< the first frames are resident (prepare ran once)
 };
@@ -283,7 +324,7 @@ struct GridFieldSource {
   template <class R, class Fn>
   bool visit(Fn&& fn) const {
     static_assert(std::is_same<R, Real>::value, "a grid engine runs in the precision of its frames");
-    fn(frames->view());
+    visit_scheme(frames->view(), fn);
     return true;
   }
   template <class R, class Fn>

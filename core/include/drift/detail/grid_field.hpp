@@ -1,10 +1,12 @@
 // The device functor of a gridded field (drift/grid.hpp): frames of (u, v) at the nodes,
 // interleaved as Vec2<Real>, interpolated bilinearly or bicubically in space and linearly
-// in time. The frames live in memory that GridFrames (grid_frames.hpp) holds; this struct
-// only points at them and is copied to the device by value.
+// in time. The frames live in memory that GridFrames (grid_engine.hpp) holds; this struct
+// only points at them and is copied to the device by value. The scheme is a template
+// argument (Cubic), so that the bilinear kernels hold only the registers they need.
 #pragma once
 
 #include <cmath>
+#include <type_traits>
 
 #include "drift/macros.hpp"
 
@@ -23,17 +25,26 @@ struct GridLayout {
   Real ox, oy, inv_hx, inv_hy;
   int nx, ny;
   int mx, my;  ///< periodic node counts, 0 on a closed axis
-  bool cubic;
+  bool cubic;  ///< the scheme the field was built for (which GridField<Real, Cubic> visits)
 };
 
-/// Catmull-Rom weights (Keys' cubic convolution, a = -1/2) of the nodes -1, 0, 1, 2 at t in [0, 1].
+/// Catmull-Rom weights (Keys' cubic convolution, a = -1/2) of the nodes -1, 0, 1, 2 at t in
+/// [0, 1]. Every multiply-add here and below is an explicit fmadd: the device compiler would
+/// otherwise fuse them as it sees fit in each kernel that inlines them, and the same particle
+/// would round differently on the advance's two paths (a rank's own, and arrivals).
 template <class Real>
 DRIFT_INLINE void catmull_rom(Real t, Real w[4]) {
-  const Real t2 = t * t, t3 = t2 * t;
-  w[0] = Real(0.5) * (-t3 + Real(2) * t2 - t);
-  w[1] = Real(0.5) * (Real(3) * t3 - Real(5) * t2 + Real(2));
-  w[2] = Real(0.5) * (Real(-3) * t3 + Real(4) * t2 + t);
-  w[3] = Real(0.5) * (t3 - t2);
+  const Real t2 = t * t, s = t - Real(1);
+  w[0] = Real(-0.5) * t * (s * s);                                    // (-t^3 + 2t^2 - t) / 2
+  w[1] = Real(0.5) * fmadd(t2, fmadd(Real(3), t, Real(-5)), Real(2));  // (3t^3 - 5t^2 + 2) / 2
+  w[2] = Real(0.5) * t * fmadd(t, fmadd(Real(-3), t, Real(4)), Real(1));  // (-3t^3 + 4t^2 + t) / 2
+  w[3] = Real(0.5) * t2 * s;                                          // (t^3 - t^2) / 2
+}
+
+/// w0 a0 + w1 a1 + w2 a2 + w3 a3, fused in a fixed order.
+template <class Real>
+DRIFT_INLINE Real weighted4(const Real w[4], Real a0, Real a1, Real a2, Real a3) {
+  return fmadd(w[3], a3, fmadd(w[2], a2, fmadd(w[1], a1, w[0] * a0)));
 }
 
 /// The cell of coordinate f (in node units) on an axis of n nodes: its first node and the
@@ -51,20 +62,36 @@ DRIFT_INLINE int grid_cell(Real f, int n, int m, Real* t) {
   return i;
 }
 
-/// One frame of the grid: the velocity at (x, y).
-template <class Real>
+/// One frame of the grid: the velocity at (x, y), bicubic when Cubic, else bilinear.
+template <class Real, bool Cubic = false>
 struct GridFrameView {
   const Vec2<Real>* uv;
 
+  /// Node (i, j): on the device one vector load through the read-only cache (frames are
+  /// allocated whole, so every node is aligned to its size).
   DRIFT_INLINE Vec2<Real> node(const GridLayout<Real>& g, int i, int j) const {
-    return uv[std::size_t(j) * std::size_t(g.nx) + std::size_t(i)];
+    const std::size_t k = std::size_t(j) * std::size_t(g.nx) + std::size_t(i);
+#if defined(__CUDA_ARCH__)
+    if constexpr (std::is_same<Real, double>::value) {
+      const double2 v = __ldg(reinterpret_cast<const double2*>(uv) + k);
+      return {v.x, v.y};
+    } else {
+      const float2 v = __ldg(reinterpret_cast<const float2*>(uv) + k);
+      return {v.x, v.y};
+    }
+#else
+    return uv[k];
+#endif
   }
 
   DRIFT_INLINE Vec2<Real> velocity(const GridLayout<Real>& g, Real x, Real y) const {
     Real tx, ty;
     const int i = grid_cell((x - g.ox) * g.inv_hx, g.nx, g.mx, &tx);
     const int j = grid_cell((y - g.oy) * g.inv_hy, g.ny, g.my, &ty);
-    return g.cubic ? bicubic(g, i, j, tx, ty) : bilinear(g, i, j, tx, ty);
+    if constexpr (Cubic)
+      return bicubic(g, i, j, tx, ty);
+    else
+      return bilinear(g, i, j, tx, ty);
   }
 
   DRIFT_INLINE Vec2<Real> bilinear(const GridLayout<Real>& g, int i, int j, Real tx, Real ty) const {
@@ -72,8 +99,9 @@ struct GridFrameView {
     const int j1 = g.my > 0 && j + 1 == g.my ? 0 : j + 1;
     const Vec2<Real> a = node(g, i, j), b = node(g, i1, j), c = node(g, i, j1), d = node(g, i1, j1);
     const Real sx = Real(1) - tx, sy = Real(1) - ty;
-    return {sy * (sx * a.x + tx * b.x) + ty * (sx * c.x + tx * d.x),
-            sy * (sx * a.y + tx * b.y) + ty * (sx * c.y + tx * d.y)};
+    const Real lo_x = fmadd(tx, b.x, sx * a.x), hi_x = fmadd(tx, d.x, sx * c.x);
+    const Real lo_y = fmadd(tx, b.y, sx * a.y), hi_y = fmadd(tx, d.y, sx * c.y);
+    return {fmadd(ty, hi_x, sy * lo_x), fmadd(ty, hi_y, sy * lo_y)};
   }
 
   /// Node k = -1..2 of the stencil around cell i on an axis of n nodes (m periodic): the
@@ -87,8 +115,8 @@ struct GridFrameView {
   /// Values of the four stencil nodes with closed-axis ghosts filled by cubic extrapolation
   /// (f(-1) = 3 f(0) - 3 f(1) + f(2), and the same past the last node).
   DRIFT_INLINE static void fill_ghosts(const int idx[4], Vec2<Real> p[4]) {
-    if (idx[0] == -1) p[0] = {Real(3) * (p[1].x - p[2].x) + p[3].x, Real(3) * (p[1].y - p[2].y) + p[3].y};
-    if (idx[3] == -2) p[3] = {Real(3) * (p[2].x - p[1].x) + p[0].x, Real(3) * (p[2].y - p[1].y) + p[0].y};
+    if (idx[0] == -1) p[0] = {fmadd(Real(3), p[1].x - p[2].x, p[3].x), fmadd(Real(3), p[1].y - p[2].y, p[3].y)};
+    if (idx[3] == -2) p[3] = {fmadd(Real(3), p[2].x - p[1].x, p[0].x), fmadd(Real(3), p[2].y - p[1].y, p[0].y)};
   }
 
   DRIFT_INLINE Vec2<Real> bicubic(const GridLayout<Real>& g, int i, int j, Real tx, Real ty) const {
@@ -106,20 +134,19 @@ struct GridFrameView {
       Vec2<Real> p[4];
       for (int k = 0; k < 4; ++k) p[k] = ix[k] < 0 ? Vec2<Real>{Real(0), Real(0)} : node(g, ix[k], jy[r]);
       fill_ghosts(ix, p);
-      row[r] = {wx[0] * p[0].x + wx[1] * p[1].x + wx[2] * p[2].x + wx[3] * p[3].x,
-                wx[0] * p[0].y + wx[1] * p[1].y + wx[2] * p[2].y + wx[3] * p[3].y};
+      row[r] = {weighted4(wx, p[0].x, p[1].x, p[2].x, p[3].x), weighted4(wx, p[0].y, p[1].y, p[2].y, p[3].y)};
     }
     fill_ghosts(jy, row);
-    return {wy[0] * row[0].x + wy[1] * row[1].x + wy[2] * row[2].x + wy[3] * row[3].x,
-            wy[0] * row[0].y + wy[1] * row[1].y + wy[2] * row[2].y + wy[3] * row[3].y};
+    return {weighted4(wy, row[0].x, row[1].x, row[2].x, row[3].x),
+            weighted4(wy, row[0].y, row[1].y, row[2].y, row[3].y)};
   }
 };
 
 /// The field at one time: frame a, or a and b weighted (1 - w, w).
-template <class Real>
+template <class Real, bool Cubic = false>
 struct GridSlice {
   GridLayout<Real> g;
-  GridFrameView<Real> a, b;
+  GridFrameView<Real, Cubic> a, b;
   Real w;
   bool two;  ///< the same for every particle: a branch without divergence
   DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const {
@@ -127,13 +154,13 @@ struct GridSlice {
     if (!two) return p;
     const Vec2<Real> q = b.velocity(g, x, y);
     const Real s = Real(1) - w;
-    return {s * p.x + w * q.x, s * p.y + w * q.y};
+    return {fmadd(w, q.x, s * p.x), fmadd(w, q.y, s * p.y)};
   }
 };
 
 /// A gridded field over the frames resident for a launch: frame[k] at time[k], increasing.
 /// One frame: steady.
-template <class Real>
+template <class Real, bool Cubic = false>
 struct GridField {
   GridLayout<Real> g;
   const Vec2<Real>* frame[kMaxGridFrames];
@@ -141,7 +168,7 @@ struct GridField {
   int count;
 
   /// The frames around t and the weight of the later one (clamped to the frames held).
-  DRIFT_INLINE GridSlice<Real> slice(double t) const {
+  DRIFT_INLINE GridSlice<Real, Cubic> slice(double t) const {
     if (count == 1) return {g, {frame[0]}, {frame[0]}, Real(0), false};
     int k = 0;
     while (k + 2 < count && t >= time[k + 1]) ++k;
@@ -150,7 +177,26 @@ struct GridField {
     return {g, {frame[k]}, {frame[k + 1]}, Real(w), w > 0};
   }
   DRIFT_INLINE Vec2<Real> velocity(Real x, Real y, Real t) const { return slice(double(t)).velocity(x, y); }
-  GridSlice<Real> at(double t) const { return slice(t); }
+  GridSlice<Real, Cubic> at(double t) const { return slice(t); }
+
+  /// The same field with scheme C.
+  template <bool C>
+  GridField<Real, C> scheme() const {
+    GridField<Real, C> f{};
+    f.g = g;
+    for (int k = 0; k < kMaxGridFrames; ++k) f.frame[k] = frame[k], f.time[k] = time[k];
+    f.count = count;
+    return f;
+  }
 };
+
+/// Calls fn with f as the GridField of the scheme its layout names (bilinear or bicubic).
+template <class Real, class Fn>
+void visit_scheme(const GridField<Real>& f, Fn&& fn) {
+  if (f.g.cubic)
+    fn(f.template scheme<true>());
+  else
+    fn(f);
+}
 
 }  // namespace drift::detail
