@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A full disk while checkpoints and snapshots are written: TRIALS 2-rank runs
-# (DRIFT_FULL_DISK_TRIALS, default 12) of 20,000 particles with a checkpoint every step and an
-# H5Part snapshot every 5, into a 16 MiB tmpfs that another process fills in small pieces from
+# (DRIFT_FULL_DISK_TRIALS, default 12) of 10,000 particles and 600 steps with a checkpoint every
+# step and an H5Part snapshot every 40, into a 16 MiB tmpfs that another process fills 512 KiB at a time from
 # a random moment on. Every run must end on its own within LIMIT seconds (no hang) with
 # exit code 0, or 3 and a message that names the full disk; then, with the filler's file
 # gone, a restart from the checkpoint directory must end in the uninterrupted run's state.
@@ -25,7 +25,7 @@ if ! mount -t tmpfs -o size=16m drift-full-disk "$mnt" 2>"$work/mount.err"; then
   echo "full_disk: skipped: cannot mount a tmpfs here ($(head -c 200 "$work/mount.err"))"
   exit 77
 fi
-common=(--set particles.count=20000 --set time.steps=60 --set checkpoint.keep=2 --set checkpoint.every=1
+common=(--set particles.count=10000 --set time.steps=600 --set checkpoint.keep=2 --set checkpoint.every=1
         --set output.progress_seconds=0 --set output.final_csv=final.csv)
 "$mpiexec" -np 2 "$drift" run "$scene" --out "$work/ref" "${common[@]}" > "$work/ref.log" 2>&1 || {
   cat "$work/ref.log"
@@ -37,15 +37,15 @@ for trial in $(seq "$trials"); do
   rm -rf "${mnt:?}"/*
   out=$mnt/t$trial
   log=$work/t$trial.log
-  # H5Part snapshots every 5 steps too, so that the disk may fill during either kind of write.
+  # H5Part snapshots every 40 steps too, so that the disk may fill during either kind of write.
   timeout -s KILL "$limit" "$mpiexec" -np 2 "$drift" run "$scene" --out "$out" "${common[@]}" \
-    --set output.h5_every=5 > "$log" 2>&1 &
+    --set output.h5_every=40 > "$log" 2>&1 &
   job=$!
-  # The filler starts after 0.1-0.9 s and adds 256 KiB every 10 ms until the disk is full.
+  # The filler starts after 0.1-0.9 s and adds 512 KiB every 10 ms until the disk is full.
   (
     sleep "0.$((RANDOM % 9 + 1))"
     for _ in $(seq 200); do
-      dd if=/dev/zero bs=256k count=1 2>/dev/null >> "$mnt/fill" || break
+      dd if=/dev/zero bs=512k count=1 2>/dev/null >> "$mnt/fill" || break
       sleep 0.01
     done
   ) &
