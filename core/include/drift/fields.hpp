@@ -238,7 +238,7 @@ DRIFT_INLINE Vec2<Real> scaled_velocity_at(const S& s, const A& a, Real scale) {
     return s.scaled_velocity(a, scale);
   } else {
     const Vec2<Real> v = velocity_at(s, a);
-    return {scale * v.x, scale * v.y};
+    return {mul_rn(scale, v.x), mul_rn(scale, v.y)};  // added to a position next: not fused
   }
 }
 
@@ -249,7 +249,7 @@ DRIFT_INLINE Vec2<Real> scaled_velocity_near(const S& s, const A& a, Real dx, Re
     return s.scaled_velocity(a, dx, dy, scale);
   } else {
     const Vec2<Real> v = velocity_near(s, a, dx, dy);
-    return {scale * v.x, scale * v.y};
+    return {mul_rn(scale, v.x), mul_rn(scale, v.y)};
   }
 }
 

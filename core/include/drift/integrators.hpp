@@ -54,7 +54,7 @@ struct Euler {
   template <class Field, class S, class Real>
   DRIFT_INLINE Vec2<Real> increment(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
     const Vec2<Real> k1 = velocity_at(f.start, anchor_at(f.start, p));
-    return {dt * k1.x, dt * k1.y};
+    return {mul_rn(dt, k1.x), mul_rn(dt, k1.y)};  // added to the position next: not fused
   }
 };
 
@@ -68,9 +68,9 @@ struct Heun {
   DRIFT_INLINE Vec2<Real> increment(const Field&, const Stages<S>& f, Vec2<Real> p, Real, Real dt) const {
     const auto a = anchor_at(f.start, p);
     const Vec2<Real> k1 = velocity_at(f.start, a);
-    const Vec2<Real> k2 = velocity_near(f.end, a, dt * k1.x, dt * k1.y);
+    const Vec2<Real> k2 = velocity_near(f.end, a, mul_rn(dt, k1.x), mul_rn(dt, k1.y));
     const Real h = dt * Real(0.5);
-    return {h * (k1.x + k2.x), h * (k1.y + k2.y)};
+    return {mul_rn(h, k1.x + k2.x), mul_rn(h, k1.y + k2.y)};
   }
 };
 

@@ -41,6 +41,22 @@ DRIFT_INLINE Real fmadd(Real a, Real b, Real c) {
 #endif
 }
 
+/// a * b rounded on its own, never fused into a later addition. The device compiler fuses a
+/// product and an addition as it sees fit in each kernel that inlines them, so the same
+/// particle could round differently on two paths of the advance (a rank's own particles and
+/// its arrivals); a product that feeds an addition in generic code is written with this.
+template <class Real>
+DRIFT_INLINE Real mul_rn(Real a, Real b) {
+#if defined(__CUDA_ARCH__)
+  if constexpr (std::is_same<Real, double>::value)
+    return __dmul_rn(a, b);
+  else
+    return __fmul_rn(a, b);
+#else
+  return a * b;
+#endif
+}
+
 namespace detail {
 /// c0 + x (c1 + x (c2 + ...)) by Horner's rule with fmadd.
 template <class Real>

@@ -86,8 +86,9 @@ struct GridFrameView {
 
   DRIFT_INLINE Vec2<Real> velocity(const GridLayout<Real>& g, Real x, Real y) const {
     Real tx, ty;
-    const int i = grid_cell((x - g.ox) * g.inv_hx, g.nx, g.mx, &tx);
-    const int j = grid_cell((y - g.oy) * g.inv_hy, g.ny, g.my, &ty);
+    // The cell's offset is f - floor(f): f rounded once, not fused into that subtraction.
+    const int i = grid_cell(mul_rn(x - g.ox, g.inv_hx), g.nx, g.mx, &tx);
+    const int j = grid_cell(mul_rn(y - g.oy, g.inv_hy), g.ny, g.my, &ty);
     if constexpr (Cubic)
       return bicubic(g, i, j, tx, ty);
     else
