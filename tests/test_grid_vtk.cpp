@@ -82,6 +82,27 @@ void expect_same(const GridSeries& s, vtkImageData* img, const std::string& what
   }
 }
 
+/// The grid and frame drift writes for VTK's readers: 11 x 4 nodes from (1, -2), spacing
+/// (0.1, 0.5); u = sin k, v = 1 / (1 + k) at node k.
+GridGeometry drift_grid() {
+  GridGeometry g;
+  g.nx = 11;
+  g.ny = 4;
+  g.ox = 1;
+  g.oy = -2;
+  g.hx = 0.1;
+  g.hy = 0.5;
+  return g;
+}
+GridFrame drift_frame(const GridGeometry& g) {
+  GridFrame f;
+  for (std::size_t k = 0; k < g.nodes(); ++k) {
+    f.u.push_back(std::sin(double(k)));
+    f.v.push_back(1.0 / (1.0 + double(k)));
+  }
+  return f;
+}
+
 }  // namespace
 
 TEST(GridVtk, DriftReadsWhatVtkWritesInEveryEncoding) {
@@ -127,18 +148,8 @@ TEST(GridVtk, DriftReadsWhatVtkWritesInEveryEncoding) {
 
 TEST(GridVtk, VtkReadsWhatDriftWrites) {
   const std::string d = temp_dir();
-  GridGeometry g;
-  g.nx = 11;
-  g.ny = 4;
-  g.ox = 1;
-  g.oy = -2;
-  g.hx = 0.1;
-  g.hy = 0.5;
-  GridFrame f;
-  for (std::size_t k = 0; k < g.nodes(); ++k) {
-    f.u.push_back(std::sin(double(k)));
-    f.v.push_back(1.0 / (1.0 + double(k)));
-  }
+  const GridGeometry g = drift_grid();
+  const GridFrame f = drift_frame(g);
   write_vti(d + "/drift.vti", g, f);
   vtkNew<vtkXMLImageDataReader> r;
   r->SetFileName((d + "/drift.vti").c_str());
@@ -173,18 +184,8 @@ TEST(GridVtk, VtkReadsWhatDriftWrites) {
 // with VTK 9.3 and later: VTK 9.1 and 9.2 cannot read any 2D image's values).
 TEST(GridVtk, VtkHdfReaderReadsWhatDriftWrites) {
   const std::string d = temp_dir();
-  GridGeometry g;
-  g.nx = 11;
-  g.ny = 4;
-  g.ox = 1;
-  g.oy = -2;
-  g.hx = 0.1;
-  g.hy = 0.5;
-  GridFrame f;
-  for (std::size_t k = 0; k < g.nodes(); ++k) {
-    f.u.push_back(std::sin(double(k)));
-    f.v.push_back(1.0 / (1.0 + double(k)));
-  }
+  const GridGeometry g = drift_grid();
+  const GridFrame f = drift_frame(g);
   write_vtkhdf(d + "/drift.vtkhdf", g, f);
   const std::string cmd = std::string(DRIFT_VTKHDF_DUMP) + " " + d + "/drift.vtkhdf 2>&1";
   FILE* p = popen(cmd.c_str(), "r");

@@ -56,4 +56,15 @@ GridGeometry image_geometry(const double ext[6], const double origin[3], const d
   return g;
 }
 
+GridFrame frame_of_vector(const std::vector<double>& values, std::size_t nodes, std::size_t c) {
+  GridFrame frame;
+  frame.u.resize(nodes);
+  frame.v.resize(nodes);
+  for (std::size_t k = 0; k < nodes; ++k) {
+    frame.u[k] = values[k * c];
+    frame.v[k] = values[k * c + 1];
+  }
+  return frame;
+}
+
 }  // namespace drift::detail

@@ -28,6 +28,9 @@ std::vector<std::size_t> find_grid_arrays(const ArrayListing& listing, const Gri
 GridGeometry image_geometry(const double extent[6], const double origin[3], const double spacing[3],
                             const double* direction, const std::string& where);
 
+/// A frame from a point-data vector of c components a node (u and v its first two).
+GridFrame frame_of_vector(const std::vector<double>& values, std::size_t nodes, std::size_t c);
+
 /// The grid of a .vtkhdf ImageData file, with the arrays `want` names checked (one process).
 GridGeometry read_vtkhdf_geometry(const std::string& path, const GridArrays& want, const std::string& where);
 

@@ -356,14 +356,7 @@ GridFrame read_vti_frame(const std::string& path, const GridArrays& want, const 
     frame.u = array_values(f, *arrays[0], bytes, where);
     frame.v = array_values(f, *arrays[1], bytes, where);
   } else {
-    const std::vector<double> uvw = array_values(f, *arrays[0], bytes, where);
-    const std::size_t c = std::size_t(arrays[0]->components);
-    frame.u.resize(n);
-    frame.v.resize(n);
-    for (std::size_t k = 0; k < n; ++k) {
-      frame.u[k] = uvw[k * c];
-      frame.v[k] = uvw[k * c + 1];
-    }
+    frame = detail::frame_of_vector(array_values(f, *arrays[0], bytes, where), n, std::size_t(arrays[0]->components));
   }
   return frame;
 }

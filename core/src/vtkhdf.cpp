@@ -173,14 +173,7 @@ GridFrame read_vtkhdf_frame(const std::string& path, const GridArrays& want, con
     frame.v = values(f, f.listing.point[arrays[1]].first, n, where);
   } else {
     const auto& [name, comps] = f.listing.point[arrays[0]];
-    const std::size_t c = std::size_t(comps);
-    const std::vector<double> uvw = values(f, name, n * c, where);
-    frame.u.resize(n);
-    frame.v.resize(n);
-    for (std::size_t k = 0; k < n; ++k) {
-      frame.u[k] = uvw[k * c];
-      frame.v[k] = uvw[k * c + 1];
-    }
+    frame = frame_of_vector(values(f, name, n * std::size_t(comps), where), n, std::size_t(comps));
   }
   return frame;
 }
