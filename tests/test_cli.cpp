@@ -640,6 +640,26 @@ TEST_F(Restart, AFullDiskStopsTheRunAndKeepsTheLastCheckpoint) {
   EXPECT_NE(again.output.find("restarting from " + ckpt(4)), std::string::npos) << again.output;
 }
 
+// An HDF5 write that fails on one rank only, halfway through a checkpoint (the fault hook
+// DRIFT_FAULT_HDF5_WRITE: the 5th writing step of rank 1): every rank stops at once (no
+// hang), with exit code 3 and the reason; the last complete checkpoint is kept and resumes.
+TEST_F(Restart, AWriteThatFailsOnOneRankStopsEveryRank) {
+  checkpointed(4);
+  const Result r = shell("timeout 60 " + std::string(MPIEXEC) + " -x DRIFT_FAULT_HDF5_WRITE=5@1 -np 2 " + DRIFT_BIN +
+                         " run " + scene_ + " --out " + run_ + " --restart " + run_ +
+                         "/checkpoints --set checkpoint.every=2");
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("drift: error: cannot write attribute 'step' to '" + ckpt(6) +
+                          ".tmp': No space left on device; the last complete checkpoint is kept"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(ckpt(6) + ".tmp"));
+  EXPECT_FALSE(fs::exists(ckpt(6)));
+  const Result again = drift("run " + scene_ + " --out " + run_ + " --restart " + run_ + "/checkpoints");
+  EXPECT_EQ(again.code, 0) << again.output;
+  EXPECT_NE(again.output.find("restarting from " + ckpt(4)), std::string::npos) << again.output;
+}
+
 TEST_F(Restart, ACheckpointDirectoryThatCannotBeMadeIsBadInput) {
   write((dir_ / "file").string(), "x");
   expect_bad("--set checkpoint.every=2 --set checkpoint.dir=" + (dir_ / "file" / "sub").string(),

@@ -8,7 +8,9 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
+#include <utility>
 
 namespace drift::h5 {
 
@@ -37,6 +39,24 @@ std::string last_error() {
     if (to != std::string::npos) return with_errno.substr(from, to - from);
   }
   return innermost;
+}
+
+bool injected_fault() {
+  // N and R from DRIFT_FAULT_HDF5_WRITE=N[@R]; N <= 0 (or unset): no fault.
+  static const std::pair<long, int> at = [] {
+    const char* v = std::getenv("DRIFT_FAULT_HDF5_WRITE");
+    if (!v || !*v) return std::pair<long, int>{0, 0};
+    char* end = nullptr;
+    const long n = std::strtol(v, &end, 10);
+    const int r = end && *end == '@' ? int(std::strtol(end + 1, nullptr, 10)) : 0;
+    return std::pair<long, int>{n, r};
+  }();
+  if (at.first <= 0) return false;
+  int rank = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  if (rank != at.second) return false;
+  static long count = 0;
+  return ++count == at.first;
 }
 
 bool Steps::agree(bool mine, const std::string& what) {

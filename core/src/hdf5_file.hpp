@@ -88,6 +88,11 @@ void quiet();
 /// one, e.g. "No space left on device"); "" when the stack is empty.
 std::string last_error();
 
+/// Fault injection for the tests (docs/TESTING.md): with DRIFT_FAULT_HDF5_WRITE=N[@R] in the
+/// environment, the N-th step of the writing sequences of rank R (default 0) reports a full
+/// disk after its call succeeded, as HDF5 does when a write fails on one rank only.
+bool injected_fault();
+
 /// A sequence of HDF5 calls made in step on every rank. Each step runs only while all
 /// steps so far succeeded on every rank, and its outcome is agreed at once (one
 /// allreduce), so the collective calls stay matched whatever fails where: no rank
@@ -107,8 +112,12 @@ class Steps {
   bool operator()(const std::string& what, F&& f) {
     if (!ok_) return false;
     errno = 0;
-    const bool mine = f();
+    bool mine = f();
     errno_ = errno;
+    if (mine && mode_ == writing && injected_fault()) {  // after the call, which ran as on every rank
+      mine = false;
+      errno_ = ENOSPC;
+    }
     return agree(mine, what);
   }
   /// Agrees on an outcome computed elsewhere (e.g. on rank 0 only).
