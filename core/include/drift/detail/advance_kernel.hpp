@@ -74,10 +74,8 @@ struct AdvanceKernel {
   /// Whether v is a finite number (v - v is NaN for NaN and the infinities).
   DRIFT_INLINE static bool finite(Real v) { return v - v == Real(0); }
   /// Notes slot i when its new position p is not finite (rare: a plain store, any writer wins).
-  /// y 0 + x 0 is zero when both are finite and NaN otherwise: a multiply, a fused
-  /// multiply-add and one comparison a particle.
   DRIFT_INLINE void check_finite(std::size_t i, Vec2<Real> p) const {
-    if (nonfinite && !(fmadd(p.y, Real(0), p.x * Real(0)) == Real(0))) note_nonfinite(i);
+    if (nonfinite && !(finite(p.x) && finite(p.y))) note_nonfinite(i);
   }
   DRIFT_INLINE void note_nonfinite(std::size_t i) const {
 #if defined(__CUDA_ARCH__)

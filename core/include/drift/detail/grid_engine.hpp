@@ -241,13 +241,13 @@ class GridFrames {
       f = std::move(spare_.back());
       spare_.pop_back();
     }
-    if (f.size() != uv.size()) f = Frame(uv.size());
-    Backend::copy_to_device(raw(f), uv.data(), uv.size() * sizeof(Vec2<Real>));
-    return f;
+    return filled(std::move(f), uv);
   }
-  /// The same for a call that holds the frame only while it runs (with_field_at).
-  Frame upload_once(const std::vector<Vec2<Real>>& uv) const {
-    Frame f(uv.size());
+  /// The same in new memory, for a call that holds the frame only while it runs (with_field_at).
+  Frame upload_once(const std::vector<Vec2<Real>>& uv) const { return filled(Frame(), uv); }
+  /// f, resized to uv where it differs, holding uv.
+  static Frame filled(Frame f, const std::vector<Vec2<Real>>& uv) {
+    if (f.size() != uv.size()) f = Frame(uv.size());
     Backend::copy_to_device(raw(f), uv.data(), uv.size() * sizeof(Vec2<Real>));
     return f;
   }
