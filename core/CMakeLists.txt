@@ -12,6 +12,7 @@ add_library(drift_core STATIC
   src/omp_engine.cpp
   src/output.cpp
   src/program.cpp
+  src/run_directory.cpp
   src/scene.cpp
   src/slice_grid.cpp
   src/timers.cpp

@@ -51,6 +51,6 @@ if ((run)); then
   # --oversubscribe: 4 ranks also on a 2-core machine; root needs Open MPI's consent.
   flags=(--oversubscribe)
   [ "$(id -u)" -ne 0 ] || flags+=(--allow-run-as-root)
-  mpirun "${flags[@]}" -np 4 "$build/bin/drift" run data/scenes/vortex.toml \
+  mpirun "${flags[@]}" -np 4 "$build/bin/drift" run data/scenes/vortex.toml --overwrite \
     --set output.initial_csv=initial.csv --set output.final_csv=final.csv
 fi

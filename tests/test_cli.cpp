@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -676,12 +677,19 @@ TEST_F(Restart, SnapshotsHaveTheDocumentedLayout) {
   for (const char* g : {"GROUP \"Step#0\"", "GROUP \"Step#1\"", "GROUP \"Step#2\"", "GROUP \"Step#3\""})
     EXPECT_NE(d.output.find(g), std::string::npos) << g << "\n" << d.output;
   EXPECT_EQ(d.output.find("GROUP \"Step#4\""), std::string::npos);
-  for (const char* item : {"DATASET \"x\"", "DATASET \"y\"", "DATASET \"id\"", "ATTRIBUTE \"TimeValue\"",
+  for (const char* item : {"DATASET \"x\"", "DATASET \"y\"", "DATASET \"id\"", "DATASET \"z\"", "ATTRIBUTE \"TimeValue\"",
                            "ATTRIBUTE \"Step\"", "H5T_IEEE_F64LE", "H5T_STD_U64LE", "( 2000 )"})
     EXPECT_NE(d.output.find(item), std::string::npos) << item << "\n" << d.output;
   const Result t = shell("h5dump -a /Step#2/TimeValue " + run_ + "/particles.h5part");
   EXPECT_NE(t.output.find("(0): 0.1"), std::string::npos) << t.output;
-  const std::string xmf = slurp(run_ + "/particles.xmf");
+  // z: zeros (ParaView's H5Part reader takes its third coordinate from it).
+  const Result z = shell("h5dump -d /Step#3/z " + run_ + "/particles.h5part");
+  ASSERT_NE(z.output.find("DATA {"), std::string::npos) << z.output;
+  const std::string values =
+      std::regex_replace(z.output.substr(z.output.find("DATA {")), std::regex("\\([0-9]+\\):"), "");
+  EXPECT_EQ(values.find_first_of("123456789."), std::string::npos) << values.substr(0, 400);
+  EXPECT_EQ(std::count(values.begin(), values.end(), '0'), 2000) << values.substr(0, 400);
+  const std::string xmf = slurp(run_ + "/particles.xdmf2");
   EXPECT_NE(xmf.find("particles.h5part:/Step#3/x"), std::string::npos) << xmf;
   EXPECT_NE(xmf.find("<Time Value=\"0.12\"/>"), std::string::npos) << xmf;
 }

@@ -21,6 +21,7 @@
 #include "drift/error.hpp"
 #include "drift/grid.hpp"
 #include "drift/output.hpp"
+#include "drift/run_directory.hpp"
 #include "drift/scene.hpp"
 #include "drift/snapshot.hpp"
 #include "drift/version.hpp"
@@ -124,6 +125,7 @@ struct RunArgs {
   std::string out;
   std::string backend = "auto";
   std::string restart;  ///< a checkpoint file, or a directory of them
+  bool overwrite = false;  ///< replace an earlier run's outputs in --out
 };
 
 /// The first step after `step` that is a multiple of `every` (every > 0).
@@ -142,6 +144,11 @@ int run(MPI_Comm comm, const RunArgs& a) {
   int code = collective(comm, [&] {
     scene = drift::parse_scene(read_scene_text(comm, a.scene_path), a.scene_path, a.sets);
     if (out.empty()) out = "out/" + scene.name;
+    // A fresh run does not mix its outputs with an earlier run's (docs/OUTPUT.md).
+    if (rank == 0 && a.restart.empty() && !a.overwrite) {
+      const std::vector<std::string> found = drift::earlier_run_outputs(out);
+      if (!found.empty()) throw drift::Error(drift::earlier_run_message(out, found));
+    }
     if (!drift::hdf5_built() && (scene.h5_every > 0 || scene.checkpoint_every > 0 || !a.restart.empty()))
       throw drift::Error(std::string(!a.restart.empty()   ? "--restart"
                                      : scene.h5_every > 0 ? "output.h5_every"
@@ -201,6 +208,7 @@ int run(MPI_Comm comm, const RunArgs& a) {
 #endif
   code = collective(comm, [&] {
     if (rank == 0) {
+      if (a.overwrite) drift::remove_earlier_run(out);
       if (scene.checkpoint_every > 0) drift::prepare_output_dir(checkpoints);
       drift::prepare_output_dir(out);
     }
@@ -460,6 +468,10 @@ int main(int argc, char** argv) {
   add_backend_option(run_cmd, ra.backend);
   run_cmd->add_option("--restart", ra.restart,
                       "continue from a checkpoint file, or from the newest complete one in a directory");
+  run_cmd
+      ->add_flag("--overwrite", ra.overwrite,
+                 "replace an earlier run's outputs in --out (only drift's own files are removed)")
+      ->excludes("--restart");
   bool keys = false;
   auto* info_cmd = app.add_subcommand("info", "version, backends built, GPUs seen, MPI library");
   info_cmd->add_flag("--keys", keys, "list every scene key with its default");

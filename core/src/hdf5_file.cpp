@@ -7,6 +7,7 @@
 #include <sys/statvfs.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -153,6 +154,20 @@ Id create_1d(hid_t loc, const char* name, hid_t type, std::uint64_t total) {
   const hsize_t dims = total;
   Id space(H5Screate_simple(1, &dims, nullptr));
   return Id(H5Dcreate2(loc, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+}
+
+Id create_zeros(hid_t loc, const char* name, std::uint64_t total) {
+  const hsize_t dims = total;
+  Id space(H5Screate_simple(1, &dims, nullptr));
+  if (total == 0) return Id(H5Dcreate2(loc, name, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  Id dcpl(H5Pcreate(H5P_DATASET_CREATE));
+  const hsize_t chunk = std::min<hsize_t>(total, hsize_t(1) << 20);
+  const double zero = 0;
+  if (!dcpl.valid() || H5Pset_chunk(dcpl, 1, &chunk) < 0 || H5Pset_deflate(dcpl, 1) < 0 ||
+      H5Pset_fill_value(dcpl, H5T_NATIVE_DOUBLE, &zero) < 0 || H5Pset_fill_time(dcpl, H5D_FILL_TIME_ALLOC) < 0 ||
+      H5Pset_alloc_time(dcpl, H5D_ALLOC_TIME_EARLY) < 0)
+    return Id();
+  return Id(H5Dcreate2(loc, name, H5T_NATIVE_DOUBLE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT));
 }
 
 bool write_part(hid_t ds, hid_t type, std::uint64_t offset, std::uint64_t n, const void* data, hid_t dxpl) {

@@ -155,6 +155,10 @@ Id collective_transfer();
 
 /// Creates a 1-D dataset of `total` elements (collective).
 Id create_1d(hid_t loc, const char* name, hid_t type, std::uint64_t total);
+/// Creates a 1-D float64 dataset of `total` zeros that takes almost no room on disk:
+/// chunked, deflated, its chunks filled with the fill value 0 when they are allocated,
+/// so that no rank writes it (collective). For readers that need a third coordinate.
+Id create_zeros(hid_t loc, const char* name, std::uint64_t total);
 /// Writes this rank's `n` elements at `offset` (collective with dxpl; a rank with n = 0
 /// takes part with an empty selection).
 bool write_part(hid_t ds, hid_t type, std::uint64_t offset, std::uint64_t n, const void* data, hid_t dxpl);

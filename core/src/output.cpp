@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "drift/error.hpp"
+#include "drift/run_directory.hpp"
 #include "drift/version.hpp"
 
 namespace drift {
@@ -54,11 +55,8 @@ std::string output_path(const std::string& out_dir, const std::string& key, cons
                   "' (give an absolute path to write elsewhere)");
     const std::string first = rel.begin()->string();
     const fs::path ckpt = fs::path(checkpoint_dir).lexically_normal();
-    static const char* const own[] = {"config.toml",      "summary.json",   "balance.csv",
-                                      "particles.h5part", "particles.xmf",  "particles.pvd",
-                                      "decomposition.pvd", "movie.mp4",     "frames",
-                                      "pvtu"};
-    bool drifts = std::find(std::begin(own), std::end(own), first) != std::end(own) ||
+    const std::vector<std::string>& own = run_output_names();
+    bool drifts = std::find(own.begin(), own.end(), first) != own.end() ||
                   (!ckpt.is_absolute() && !ckpt.empty() && first == ckpt.begin()->string());
     if (drifts)
       throw Error(what + ": '" + first + "' is one of the run's own outputs; choose another name");

@@ -19,7 +19,7 @@ std::string group_name(std::size_t k) {
 }  // namespace
 
 SnapshotSeries::SnapshotSeries(MPI_Comm comm, const std::string& out_dir, std::int64_t restart_step)
-    : comm_(comm), h5_(out_dir + "/particles.h5part"), xmf_(out_dir + "/particles.xmf") {
+    : comm_(comm), h5_(out_dir + "/particles.h5part"), xmf_(out_dir + "/particles.xdmf2") {
   h5::quiet();
   h5::Steps step(comm_, h5::Steps::writing);
   h5::Id fapl = h5::mpio_access(comm_);
@@ -102,6 +102,12 @@ void SnapshotSeries::write(const Engine& engine) {
     h5::write_array(step, grp, "x", H5T_NATIVE_DOUBLE, total, offset, n, p.x.data(), dxpl, what);
     h5::write_array(step, grp, "y", H5T_NATIVE_DOUBLE, total, offset, n, p.y.data(), dxpl, what);
     h5::write_array(step, grp, "id", H5T_NATIVE_UINT64, total, offset, n, p.id.data(), dxpl, what);
+    // ParaView's H5Part reader takes its z coordinate from the dataset "z"; without one it
+    // takes another array (id). Zeros, stored as filled chunks: a few bytes on disk.
+    step(what, [&] {
+      h5::Id z = h5::create_zeros(grp, "z", total);
+      return z.valid() && z.reset();
+    });
     step(what, [&] { return grp.reset(); });
     step("cannot close '" + h5_ + "'", [&] { return file.reset(); });
   }

@@ -210,8 +210,10 @@ void write_vtkhdf(const std::string& path, const GridGeometry& g, const GridFram
       uvw[3 * k] = frame.u[k];
       uvw[3 * k + 1] = frame.v[k];
     }
-    const hsize_t dims[3] = {hsize_t(g.ny), hsize_t(g.nx), 3};
-    h5::Id space(H5Screate_simple(3, dims, nullptr));
+    // (z, y, x, components) with one z node: VTK's reader takes a rank-3 dataset for a
+    // scalar of (z, y, x) and misreads a (y, x, 3) vector.
+    const hsize_t dims[4] = {1, hsize_t(g.ny), hsize_t(g.nx), 3};
+    h5::Id space(H5Screate_simple(4, dims, nullptr));
     h5::Id ds(points.valid() ? H5Dcreate2(points, name.c_str(), H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT,
                                           H5P_DEFAULT)
                              : H5I_INVALID_HID);

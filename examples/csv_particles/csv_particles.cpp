@@ -1,6 +1,6 @@
 // Bring your own particles: rows "id,x,y" of a CSV file (a header line is skipped) read on
 // rank 0, advected in the paper's vortex for half a period, written as H5Part snapshots
-// (ParaView opens OUT/particles.xmf) and as OUT/final.csv.
+// (ParaView opens OUT/particles.xdmf2) and as OUT/final.csv.
 //   csv_particles PARTICLES.csv OUT
 #include <mpi.h>
 

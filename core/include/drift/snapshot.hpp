@@ -1,8 +1,10 @@
 // Particle snapshots in one H5Part file (parallel HDF5) with an XDMF sidecar, both
 // opened by ParaView. docs/OUTPUT.md documents the layout:
 //   OUT/particles.h5part   /Step#k (k = 0, 1, ...) with datasets x, y (float64), id
-//                          (uint64), attributes TimeValue (t) and Step (the run's step)
-//   OUT/particles.xmf      a temporal collection of polyvertex grids over those datasets
+//                          (uint64), z (zeros, for ParaView's H5Part reader), attributes
+//                          TimeValue (t) and Step (the run's step)
+//   OUT/particles.xdmf2    a temporal collection of polyvertex grids over those datasets
+//                          (XDMF 2; the extension makes ParaView pick its XDMF 2 reader)
 #pragma once
 
 #include <mpi.h>
