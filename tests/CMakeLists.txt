@@ -39,7 +39,7 @@ set_tests_properties(cli PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600)
 
 add_executable(test_outputs_cli test_outputs_cli.cpp)
 target_link_libraries(test_outputs_cli PRIVATE GTest::gtest_main drift_warnings)
-target_compile_definitions(test_outputs_cli PRIVATE DRIFT_BIN="$<TARGET_FILE:drift>"
+target_compile_definitions(test_outputs_cli PRIVATE DRIFT_BIN="$<TARGET_FILE:drift>" MPIEXEC="${MPIEXEC_EXECUTABLE}"
   $<$<BOOL:${DRIFT_HAVE_HDF5}>:DRIFT_HAVE_HDF5> $<$<BOOL:${DRIFT_HAVE_VIZ}>:DRIFT_HAVE_VIZ>)
 add_dependencies(test_outputs_cli drift)
 add_test(NAME outputs_cli COMMAND test_outputs_cli)

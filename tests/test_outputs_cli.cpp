@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -102,6 +103,70 @@ TEST_F(Outputs, AbsoluteCsvPathsAreUsedAsGiven) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(lines(abs), 17u);
   EXPECT_FALSE(fs::exists(out() + "/" + abs));
+}
+
+TEST_F(Outputs, ProgressLinesComeEveryPeriodUnderMpirun) {
+  // Two ranks, stderr a pipe (a log): a line at least every 1.5 periods, however long
+  // 128 steps take (here about 2 s of 100,000 particles).
+  const Result r = drift::test::shell(
+      std::string(MPIEXEC) + " --oversubscribe -np 2 " + DRIFT_BIN + " run " + scene_ + " --out " + out() +
+      " --set particles.count=100000 --set time.steps=400 --set field.type=vortex --set output.progress_seconds=0.2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::size_t lines = 0;
+  for (std::size_t at = 0; (at = r.output.find("\nstep ", at)) != std::string::npos; ++at) ++lines;
+  const std::size_t done = r.output.find(" steps in ");
+  ASSERT_NE(done, std::string::npos) << r.output;
+  const double wall = std::stod(r.output.substr(done + 10));
+  EXPECT_GE(double(lines), std::floor(wall / (1.5 * 0.2)) - 1) << "wall " << wall << " s\n" << r.output;
+  EXPECT_GE(lines, 2u) << r.output;
+}
+
+TEST(Messages, AnUnknownCommandNamesTheCommands) {
+  Result r = drift("frobnicate");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.output,
+            "drift: error: unknown command 'frobnicate' (the commands of drift: run, info, plan, bench, field, "
+            "movie, chart)\nRun 'drift --help' for usage.\n");
+  r = drift("bench frob");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("drift: error: unknown command 'frob' (the commands of drift bench: histogram, "
+                          "accuracy, step, frame, comm)"),
+            std::string::npos)
+      << r.output;
+  r = drift("bench");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("drift: error: drift bench needs a command: histogram, accuracy, step, frame, comm"),
+            std::string::npos)
+      << r.output;
+}
+
+TEST_F(Outputs, AnUnknownTableNamesTheTables) {
+  const Result r = run("--set tme.dt=1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("drift: error: --set 'tme.dt=1': unknown key 'tme.dt' (there is no table [tme]; the "
+                          "tables are "),
+            std::string::npos)
+      << r.output;
+  for (const char* t : {"particles", "domain", "field", "time", "output", "viz", "balance"})
+    EXPECT_NE(r.output.find(std::string(t) + ","), std::string::npos) << t << "\n" << r.output;
+  EXPECT_NE(r.output.find("and the top-level keys integrator"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out()));
+}
+
+TEST(Messages, CountsTakeAWholeFloat) {
+  Result r = drift("bench histogram --particles 1e3 --cells 10 --reps 1 --backend omp");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("1000 particles"), std::string::npos) << r.output;
+  r = drift("bench histogram --particles 1.5 --reps 1 --backend omp");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("'1.5' is not a whole number"), std::string::npos) << r.output;
+}
+
+TEST(Messages, HelpShowsTheDefaults) {
+  const Result r = drift("bench histogram --help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.output.find("--reps INT:INT in [1 - 100000]=10"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--backend TEXT:{auto,cuda,omp}=auto"), std::string::npos) << r.output;
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -276,18 +278,31 @@ int run(MPI_Comm comm, const RunArgs& a) {
     }
   };
   const auto start = Clock::now();
+  // Steps per engine call: a few at first, then what fits a progress period.
+  std::int64_t chunk = (scene.progress_seconds > 0 ? 8 : 128) * std::int64_t(scene.exchange_every);
   try {
     while (engine->step() < scene.steps && code == 0) {
-      // Up to the next output, and at most 128 exchanges: the progress line between calls.
+      // Up to the next output, and at most `chunk` steps: the progress line between calls.
       // (Within a call the engine fuses each exchange's steps into one launch and may
       // complete an exchange behind the next advance: migration.overlap.)
       const std::int64_t s = engine->step();
-      std::int64_t next = std::min(scene.steps, next_multiple(s, 128 * std::int64_t(scene.exchange_every)));
+      std::int64_t next = std::min(scene.steps, next_multiple(s, chunk));
       if (scene.h5_every > 0) next = std::min(next, next_multiple(s, scene.h5_every));
       if (scene.viz_every > 0) next = std::min(next, next_multiple(s, scene.viz_every));
       if (scene.pvtu_every > 0) next = std::min(next, next_multiple(s, scene.pvtu_every));
       if (scene.checkpoint_every > 0) next = std::min(next, next_multiple(s, scene.checkpoint_every));
+      const auto advance_start = Clock::now();
       engine->advance(next - s);
+      // The next call's length: about half a progress period (timed on the slowest rank,
+      // so that every rank takes the same), so that a line comes within 1.5 periods; at
+      // most 128 exchanges.
+      if (scene.progress_seconds > 0) {
+        double took = seconds_since(advance_start);
+        MPI_Allreduce(MPI_IN_PLACE, &took, 1, MPI_DOUBLE, MPI_MAX, comm);
+        const double fit = 0.5 * scene.progress_seconds * double(next - s) / std::max(took, 1e-9);
+        const std::int64_t every = scene.exchange_every;
+        chunk = std::clamp<std::int64_t>(std::int64_t(std::min(fit, 1e12)) / every, 1, 128) * every;
+      }
       progress.update(engine->step(), engine->time());
       const bool final = engine->step() == scene.steps;
       if (scene.h5_every > 0 || scene.checkpoint_every > 0 || scene.viz_every > 0 || scene.pvtu_every > 0)
@@ -379,6 +394,20 @@ void add_backend_option(CLI::App* cmd, std::string& backend) {
       ->check(CLI::IsMember({"auto", "cuda", "omp"}));
 }
 
+/// Takes a count written as a float when it is a whole number (1e6, as scenes take it).
+CLI::Validator whole_number() {
+  return CLI::Validator(
+      [](std::string& s) -> std::string {
+        char* end = nullptr;
+        const double d = std::strtod(s.c_str(), &end);
+        if (end == s.c_str() || *end != '\0' || s.find_first_of(".eE") == std::string::npos) return "";
+        if (!(d >= 0 && d <= 9.007199254740992e15) || d != std::floor(d)) return "'" + s + "' is not a whole number";
+        s = std::to_string(static_cast<unsigned long long>(d));
+        return "";
+      },
+      "", "whole number");
+}
+
 /// --precision for the benchmarks: a comma-separated list.
 void add_precisions_option(CLI::App* cmd, std::vector<std::string>& precisions) {
   cmd->add_option("--precision", precisions,
@@ -447,6 +476,24 @@ int chart(MPI_Comm comm, const ChartArgs& a) {
 #endif
 }
 
+/// For a command line whose (sub)command is not one drift has: "unknown command 'x' (the
+/// commands: ...)"; empty otherwise.
+std::string unknown_command(CLI::App& app) {
+  CLI::App* at = &app;
+  std::string path = "drift";
+  for (std::vector<CLI::App*> chosen; !(chosen = at->get_subcommands()).empty();) {
+    at = chosen.front();
+    path += " " + at->get_name();
+  }
+  const std::vector<CLI::App*> all = at->get_subcommands([](CLI::App*) { return true; });
+  const std::vector<std::string> rest = at->remaining();
+  if (all.empty() || (!rest.empty() && rest.front().rfind("-", 0) == 0)) return "";
+  std::string names;
+  for (const CLI::App* c : all) names += (names.empty() ? "" : ", ") + c->get_name();
+  if (rest.empty()) return path + " needs a command: " + names;
+  return "unknown command '" + rest.front() + "' (the commands of " + path + ": " + names + ")";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -460,6 +507,8 @@ int main(int argc, char** argv) {
   CLI::App app{"drift: passive tracer particles in 2D velocity fields on GPU clusters"};
   app.set_version_flag("--version", std::string("drift ") + DRIFT_VERSION);
   app.require_subcommand(1);
+  // --help shows each option's default (subcommands take this from the app when made).
+  app.option_defaults()->always_capture_default();
   RunArgs ra;
   auto* run_cmd = app.add_subcommand("run", "run a scene (directly as one rank, or under mpirun)");
   run_cmd->add_option("scene", ra.scene_path, "scene file (TOML)")->required();
@@ -482,6 +531,7 @@ int main(int argc, char** argv) {
   plan_cmd->add_option("scene", pa.scene_path, "scene file (TOML)")->required();
   plan_cmd->add_option("--set", pa.sets, "override a scene key: --set key=value (repeatable)");
   plan_cmd->add_option("--pilot-particles", pa.pilot_particles, "particles of each pilot run")
+      ->transform(whole_number())
       ->check(CLI::Range(1, 100000000));
   add_backend_option(plan_cmd, pa.backend);
   plan_cmd->add_option("--write", pa.write, "write the scene with the recommendation applied to this file");
@@ -490,7 +540,9 @@ int main(int argc, char** argv) {
   bench_cmd->require_subcommand(1);
   auto* hist_cmd = bench_cmd->add_subcommand(
       "histogram", "per-cell counts with every method: privatized, atomic, reduction (paper Fig. 16)");
-  hist_cmd->add_option("--particles", hb.particles, "particles counted")->check(CLI::PositiveNumber);
+  hist_cmd->add_option("--particles", hb.particles, "particles counted")
+      ->transform(whole_number())
+      ->check(CLI::PositiveNumber);
   hist_cmd->add_option("--cells", hb.cells, "cell counts to try (repeatable)")
       ->check(CLI::Range(1, 1 << 20))
       ->delimiter(',');
@@ -519,7 +571,9 @@ int main(int argc, char** argv) {
   acc_cmd->add_option("--steps", ab.steps, "step counts over each scene's time span (comma separated)")
       ->check(CLI::Range(1, 100000000))
       ->delimiter(',');
-  acc_cmd->add_option("--particles", ab.particles, "particles per run")->check(CLI::Range(1, 1000000000));
+  acc_cmd->add_option("--particles", ab.particles, "particles per run")
+      ->transform(whole_number())
+      ->check(CLI::Range(1, 1000000000));
   acc_cmd
       ->add_option("--periods", ab.periods,
                    "run each case over this many times the scene's span, with the same dt (comma separated)")
@@ -650,7 +704,10 @@ int main(int argc, char** argv) {
     MPI_Finalize();
     return code;
   } catch (const CLI::ParseError& e) {
-    if (rank == 0) std::fprintf(stderr, "drift: error: %s\nRun 'drift --help' for usage.\n", e.what());
+    const std::string unknown = unknown_command(app);
+    if (rank == 0)
+      std::fprintf(stderr, "drift: error: %s\nRun 'drift --help' for usage.\n",
+                   unknown.empty() ? e.what() : unknown.c_str());
     MPI_Finalize();
     return 2;
   }

@@ -15,13 +15,13 @@ Progress::Progress(std::int64_t total, double particles, double period, std::FIL
       out_(out),
       tty_(::isatty(::fileno(out)) == 1),
       start_(std::chrono::steady_clock::now()),
-      next_(tty_ ? period : 5 * period) {}
+      next_(period) {}
 
 void Progress::update(std::int64_t step, double t) {
   if (period_ <= 0) return;
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   if (elapsed < next_) return;
-  next_ = elapsed + (tty_ ? period_ : 5 * period_);
+  next_ = elapsed + period_;
   print(step, t, elapsed);
 }
 

@@ -10,7 +10,7 @@ namespace drift::app {
 
 class Progress {
  public:
-  /// `period` seconds between updates (0 = never); on a non-terminal lines come 5x less often.
+  /// `period` seconds between updates (0 = never), on a terminal and in a log alike.
   /// `first_step`: where the run starts (a restart), for the rate and the ETA.
   Progress(std::int64_t total_steps, double particles, double period, std::FILE* out,
            std::int64_t first_step = 0);

@@ -2,6 +2,7 @@
 // parsing, the error messages, the resolved config.toml and `drift info --keys`.
 #include "drift/scene.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <filesystem>
@@ -520,13 +521,23 @@ const KeyRule* find_rule(const std::string& path) {
   return nullptr;
 }
 
+/// What a message about the unknown key `path` lists: the keys of its table, or, when
+/// the table itself is unknown, the tables and the top-level keys.
 std::string known_under(const std::string& path) {
   const auto dot = path.find('.');
   const std::string prefix = dot == std::string::npos ? "" : path.substr(0, dot + 1);
-  std::vector<std::string> names;
-  for (const auto& r : rules())
+  std::vector<std::string> names, tables, top;
+  for (const auto& r : rules()) {
     if (prefix.empty() || r.path.rfind(prefix, 0) == 0) names.push_back(r.path);
-  return join(names);
+    const auto d = r.path.find('.');
+    if (d == std::string::npos)
+      top.push_back(r.path);
+    else if (std::find(tables.begin(), tables.end(), r.path.substr(0, d)) == tables.end())
+      tables.push_back(r.path.substr(0, d));
+  }
+  if (!names.empty()) return "known keys: " + join(names);
+  return "there is no table [" + path.substr(0, dot) + "]; the tables are " + join(tables) +
+         ", and the top-level keys " + join(top);
 }
 
 void collect_leaves(const toml::table& t, const std::string& prefix,
@@ -569,7 +580,7 @@ Scene parse_scene(const std::string& text, const std::string& source,
     if (eq == std::string::npos || eq == 0) throw Error("--set '" + o + "': expected key=value");
     const std::string key = o.substr(0, eq);
     if (!find_rule(key))
-      throw Error("--set '" + o + "': unknown key '" + key + "' (known keys: " + known_under(key) + ")");
+      throw Error("--set '" + o + "': unknown key '" + key + "' (" + known_under(key) + ")");
     const toml::table holder = parse_override_value(o.substr(eq + 1));
     // Replace whatever the file had at this path, creating tables on the way.
     toml::table* t = &root;
@@ -598,7 +609,7 @@ Scene parse_scene(const std::string& text, const std::string& source,
   collect_leaves(root, "", leaves);
   for (const auto& [path, node] : leaves) {
     const KeyRule* rule = find_rule(path);
-    if (!rule) throw Error(source + ": unknown key '" + path + "' (known keys: " + known_under(path) + ")");
+    if (!rule) throw Error(source + ": unknown key '" + path + "' (" + known_under(path) + ")");
     try {
       rule->apply(*node, s);
     } catch (const BadValue& bad) {
@@ -755,7 +766,7 @@ std::string SceneBuilder::toml() const {
   std::string t;
   for (const auto& e : entries_) {
     if (!find_rule(e.first))
-      throw Error(name_ + ": unknown key '" + e.first + "' (known keys: " + known_under(e.first) + ")");
+      throw Error(name_ + ": unknown key '" + e.first + "' (" + known_under(e.first) + ")");
     t += e.first + " = " + e.second + "\n";
   }
   return t;
