@@ -529,7 +529,9 @@ TEST_F(Cli, CudaWithoutGpuIsAClearError) {
 TEST_F(Cli, MissingSubcommand) {
   const Result r = drift("");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.output.find("A subcommand is required"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("drift: error: drift needs a command: run, info, plan, bench, field, movie, chart"),
+            std::string::npos)
+      << r.output;
 }
 TEST_F(Cli, InfoNamesBackendsAndMpi) {
   const Result r = drift("info");

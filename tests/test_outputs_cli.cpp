@@ -121,6 +121,43 @@ TEST_F(Outputs, ProgressLinesComeEveryPeriodUnderMpirun) {
   EXPECT_GE(lines, 2u) << r.output;
 }
 
+#ifdef DRIFT_HAVE_VIZ
+TEST_F(Outputs, MoviesInEveryFormatFfmpegWritesAndNeverAPartialFile) {
+  ASSERT_EQ(run("--set viz.every=1 --set viz.width=96 --set viz.height=64").code, 0);
+  const std::pair<const char*, const char*> formats[] = {
+      {"m.mp4", "h264"}, {"m.MOV", "h264"}, {"m.mkv", "h264"}, {"m.webm", "vp9"}, {"m.gif", "gif"}};
+  for (const auto& [name, codec] : formats) {
+    const std::string file = (dir_ / name).string();
+    const Result r = drift("movie " + out() + " --fps 4 --output " + file);
+    ASSERT_EQ(r.code, 0) << name << ": " << r.output;
+    EXPECT_NE(r.output.find("drift: wrote " + file + " (5 frames at 4 fps)"), std::string::npos) << r.output;
+    const Result probe = drift::test::shell("ffprobe -v error -select_streams v:0 -show_entries stream=codec_name "
+                                            "-of default=nw=1:nk=1 " + file);
+    EXPECT_EQ(probe.output, std::string(codec) + "\n") << name;
+    EXPECT_FALSE(fs::exists(file + ".tmp")) << name;
+  }
+  // A format it does not write: refused before ffmpeg runs.
+  Result r = drift("movie " + out() + " --output " + (dir_ / "m.avi").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("drift: error: --output '" + (dir_ / "m.avi").string() +
+                          "': drift movie writes .mp4, .mov, .mkv (H.264), .webm (VP9) or .gif"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(dir_ / "m.avi"));
+  // An ffmpeg that fails halfway through its file: nothing is left.
+  const fs::path bin = dir_ / "bin";
+  fs::create_directories(bin);
+  std::ofstream(bin / "ffmpeg") << "#!/bin/sh\nfor a; do last=$a; done\necho partial > \"$last\"\nexit 1\n";
+  fs::permissions(bin / "ffmpeg", fs::perms::owner_all);
+  const std::string broken = (dir_ / "broken.mp4").string();
+  r = drift::test::shell("env PATH=" + bin.string() + ":/usr/bin:/bin " + DRIFT_BIN + " movie " + out() +
+                         " --output " + broken);
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_FALSE(fs::exists(broken));
+  EXPECT_FALSE(fs::exists(broken + ".tmp"));
+}
+#endif
+
 TEST(Messages, AnUnknownCommandNamesTheCommands) {
   Result r = drift("frobnicate");
   EXPECT_EQ(r.code, 2);

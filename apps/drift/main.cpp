@@ -625,10 +625,10 @@ int main(int argc, char** argv) {
   sample_cmd->add_option("--format", fa.format, "the frames of a .pvd series: vti or vtkhdf (HDF5)")
       ->check(CLI::IsMember({"vti", "vtkhdf"}))
       ->capture_default_str();
-  auto* movie_cmd = app.add_subcommand("movie", "the frames of a run (OUT/frames) as an MP4 (ffmpeg)");
+  auto* movie_cmd = app.add_subcommand("movie", "the frames of a run (OUT/frames) as a movie (ffmpeg)");
   movie_cmd->add_option("out", ma.out, "the run's output directory")->required();
   movie_cmd->add_option("--fps", ma.fps, "frames per second")->check(CLI::Range(1, 240));
-  movie_cmd->add_option("--output", ma.file, "the MP4 to write (default OUT/movie.mp4)");
+  movie_cmd->add_option("--output", ma.file, "the movie to write: .mp4, .mov, .mkv, .webm or .gif (default OUT/movie.mp4)");
   ChartArgs ca;
   auto* chart_cmd = app.add_subcommand("chart", "charts (PNG) drawn with VTK from the CSVs drift writes");
   chart_cmd->require_subcommand(1);

@@ -3,6 +3,8 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -29,6 +31,16 @@ int movie(const MovieArgs& a) {
                  frames.c_str());
     return 2;
   }
+  const std::string file_name = a.file.empty() ? std::string("movie.mp4") : a.file;
+  std::string ext = fs::path(file_name).extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  static const char* const formats[] = {".mp4", ".mov", ".mkv", ".webm", ".gif"};
+  if (std::find(std::begin(formats), std::end(formats), ext) == std::end(formats)) {
+    std::fprintf(stderr,
+                 "drift: error: --output '%s': drift movie writes .mp4, .mov, .mkv (H.264), .webm (VP9) or .gif\n",
+                 file_name.c_str());
+    return 2;
+  }
   const std::string ffmpeg = drift::find_program("ffmpeg");
   if (ffmpeg.empty()) {
     std::fprintf(stderr, "drift: error: drift movie needs ffmpeg on PATH (Debian: apt-get install ffmpeg)\n");
@@ -37,12 +49,23 @@ int movie(const MovieArgs& a) {
   const std::string file = a.file.empty() ? a.out + "/movie.mp4" : a.file;
   const std::string pattern = frames + "/frame_*.png", fps = std::to_string(a.fps);
   // The frames are named by step, so a glob (in name order) rather than a numbered sequence.
-  std::vector<std::string> args = {
-      "ffmpeg",     "-y",      "-loglevel",     "error",
-      "-framerate", fps,       "-pattern_type", "glob",
-      "-i",         pattern,   "-vf",           "pad=ceil(iw/2)*2:ceil(ih/2)*2",  // H.264 wants even sizes
-      "-c:v",       "libx264", "-pix_fmt",      "yuv420p",
-      file};
+  std::vector<std::string> args = {"ffmpeg",     "-y",    "-loglevel",     "error", "-framerate",
+                                   fps,          "-pattern_type", "glob", "-i",     pattern};
+  const std::string even = "pad=ceil(iw/2)*2:ceil(ih/2)*2";  // H.264 and VP9 in 4:2:0 want even sizes
+  std::string format;
+  if (ext == ".mp4" || ext == ".mov" || ext == ".mkv") {
+    format = ext == ".mp4" ? "mp4" : ext == ".mov" ? "mov" : "matroska";
+    args.insert(args.end(), {"-vf", even, "-c:v", "libx264", "-pix_fmt", "yuv420p"});
+  } else if (ext == ".webm") {
+    format = "webm";
+    args.insert(args.end(), {"-vf", even, "-c:v", "libvpx-vp9", "-b:v", "0", "-crf", "32", "-pix_fmt", "yuv420p"});
+  } else {
+    format = "gif";  // one palette for the whole movie, from its own frames
+    args.insert(args.end(), {"-vf", "split[a][b];[a]palettegen[p];[b][p]paletteuse", "-loop", "0"});
+  }
+  // Into a temporary file, renamed when ffmpeg succeeded: never a partial movie.
+  const std::string tmp = file + ".tmp";
+  args.insert(args.end(), {"-f", format, tmp});
   std::vector<char*> argv;
   for (auto& s : args) argv.push_back(s.data());
   argv.push_back(nullptr);
@@ -53,9 +76,16 @@ int movie(const MovieArgs& a) {
   }
   int status = 0;
   ::waitpid(pid, &status, 0);
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || !fs::exists(file, ec)) {
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || !fs::exists(tmp, ec)) {
+    fs::remove(tmp, ec);
     std::fprintf(stderr, "drift: error: ffmpeg could not make '%s' from %zu frames (see its message above)\n",
                  file.c_str(), count);
+    return 3;
+  }
+  fs::rename(tmp, file, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    std::fprintf(stderr, "drift: error: cannot write '%s': %s\n", file.c_str(), ec.message().c_str());
     return 3;
   }
   std::fprintf(stderr, "drift: wrote %s (%zu frames at %d fps)\n", file.c_str(), count, a.fps);
