@@ -14,7 +14,7 @@ build=${1:-build}
 packages=(build-essential cmake ninja-build pkg-config
           libopenmpi-dev openmpi-bin
           libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libgtest-dev
-          libpugixml-dev zlib1g-dev
+          libpugixml-dev zlib1g-dev libcsv-dev
           libhdf5-openmpi-dev hdf5-tools
           xvfb xauth ffmpeg)
 # The viewer: VTK 9. Debian's python3-paraview conflicts with libvtk9-dev; where ParaView

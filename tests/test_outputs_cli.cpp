@@ -158,6 +158,29 @@ TEST_F(Outputs, MoviesInEveryFormatFfmpegWritesAndNeverAPartialFile) {
 }
 #endif
 
+#ifdef DRIFT_HAVE_VIZ
+TEST_F(Outputs, ChartsReadQuotedFieldsAndCrlfAsCsv) {
+  const std::string csv = (dir_ / "q.csv").string(), png = (dir_ / "q.png").string();
+  std::ofstream(csv, std::ios::binary) << "n,\"method\",v\r\n1,\"rk4, fused\",2\r\n2,\"rk4, fused\",4\r\n"
+                                          "1,euler,3\r\n2,euler,inf\r\n3,\"say \"\"hi\"\"\",5\r\n";
+  const Result r = drift("chart csv " + csv + " --x n --y v --group method --png " + png);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("drift: wrote " + png + ": 3 lines (rk4, fused; euler; say \"hi\"), 4 points, 1 values "
+                          "left out (not finite)"),
+            std::string::npos)
+      << r.output;
+  // A row of another width, and a broken quote, are errors that name the file.
+  std::ofstream(csv, std::ios::binary) << "n,v\n1,2\n2,3,4\n";
+  Result bad = drift("chart csv " + csv + " --x n --y v --png " + png);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("'" + csv + "': row 2 has 3 fields, the header 2"), std::string::npos) << bad.output;
+  std::ofstream(csv, std::ios::binary) << "n,v\n1,\"2\n";
+  bad = drift("chart csv " + csv + " --x n --y v --png " + png);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("'" + csv + "' is not valid CSV: "), std::string::npos) << bad.output;
+}
+#endif
+
 TEST(Messages, AnUnknownCommandNamesTheCommands) {
   Result r = drift("frobnicate");
   EXPECT_EQ(r.code, 2);

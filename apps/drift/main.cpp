@@ -458,11 +458,12 @@ int chart(MPI_Comm comm, const ChartArgs& a) {
       drift::viz::chart_histogram(csv, png);
     else if (a.kind == "step")
       drift::viz::chart_step(csv, png, a.baseline);
-    else if (a.kind == "csv")
-      drift::viz::chart_csv(csv, a.csv, png);
-    else
+    std::string drawn;
+    if (a.kind == "csv")
+      drawn = ": " + drift::viz::chart_csv(csv, a.csv, png);
+    else if (a.kind != "balance" && a.kind != "histogram" && a.kind != "step")
       drift::viz::chart_accuracy(csv, a.scene, png, a.against == "dt");
-    std::fprintf(stderr, "drift: wrote %s\n", png.c_str());
+    std::fprintf(stderr, "drift: wrote %s%s\n", png.c_str(), drawn.c_str());
     return 0;
   } catch (const drift::Error& e) {
     std::fprintf(stderr, "drift: error: %s\n", e.what());

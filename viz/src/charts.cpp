@@ -26,6 +26,7 @@
 #include <vtkTextProperty.h>
 #include <vtkWindowToImageFilter.h>
 
+#include <csv.h>
 #include <nlohmann/json.hpp>
 
 #include "drift/error.hpp"
@@ -45,22 +46,44 @@ struct Csv {
   }
 };
 
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  for (std::string cell; std::getline(ss, cell, ',');) out.push_back(cell);
-  return out;
-}
+/// libcsv's callbacks: a field, then the end of a row.
+struct CsvReading {
+  Csv* csv;
+  std::vector<std::string> row;
+  bool header = true;
+  static void field(void* text, std::size_t n, void* self) {
+    static_cast<CsvReading*>(self)->row.emplace_back(static_cast<const char*>(text), n);
+  }
+  static void end_of_row(int, void* self) {
+    auto* r = static_cast<CsvReading*>(self);
+    (r->header ? r->csv->names : r->csv->rows.emplace_back()) = std::move(r->row);
+    r->header = false;
+    r->row.clear();
+  }
+};
 
+/// RFC 4180 CSV (quoted fields with commas, quotes and line breaks in them; LF or CRLF
+/// line ends), read with libcsv. Every row must have the header's number of fields.
 Csv read_csv(const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw Error("cannot read '" + path + "'", 2);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   Csv c;
-  std::string line;
-  if (!std::getline(in, line)) throw Error("'" + path + "' is empty", 2);
-  c.names = split(line);
-  while (std::getline(in, line))
-    if (!line.empty()) c.rows.push_back(split(line));
+  CsvReading r{&c, {}};
+  csv_parser p;
+  if (csv_init(&p, CSV_STRICT | CSV_STRICT_FINI | CSV_APPEND_NULL) != 0) throw Error("cannot start libcsv", 3);
+  const bool ok = csv_parse(&p, text.data(), text.size(), CsvReading::field, CsvReading::end_of_row, &r) ==
+                      text.size() &&
+                  csv_fini(&p, CsvReading::field, CsvReading::end_of_row, &r) == 0;
+  const std::string why = ok ? "" : csv_strerror(csv_error(&p));
+  csv_free(&p);
+  if (!ok) throw Error("'" + path + "' is not valid CSV: " + why, 2);
+  if (c.names.empty()) throw Error("'" + path + "' is empty", 2);
+  for (std::size_t i = 0; i < c.rows.size(); ++i)
+    if (c.rows[i].size() != c.names.size())
+      throw Error("'" + path + "': row " + std::to_string(i + 1) + " has " + std::to_string(c.rows[i].size()) +
+                      " fields, the header " + std::to_string(c.names.size()),
+                  2);
   return c;
 }
 
@@ -313,7 +336,8 @@ void chart_step(const std::string& json, const std::string& png, double baseline
   cv.write(png);
 }
 
-void chart_csv(const std::string& csv, const CsvChart& spec, const std::string& png, int width, int height) {
+std::string chart_csv(const std::string& csv, const CsvChart& spec, const std::string& png, int width,
+                      int height) {
   const Csv c = read_csv(csv);
   if (spec.y.empty()) throw Error("drift chart csv: name at least one --y column", 2);
   const int xc = c.column(csv, spec.x);
@@ -334,8 +358,8 @@ void chart_csv(const std::string& csv, const CsvChart& spec, const std::string& 
   std::vector<std::string> categories;
   std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> lines;
   std::vector<std::string> order;
+  std::size_t left_out = 0, points = 0;
   for (const auto& r : c.rows) {
-    if (int(r.size()) < int(c.names.size())) continue;
     bool keep = true;
     for (const auto& [col, values] : filters) {  // VALUE may list alternatives: a|b
       bool any = false;
@@ -357,8 +381,11 @@ void chart_csv(const std::string& csv, const CsvChart& spec, const std::string& 
     for (int g : gc) base += (base.empty() ? "" : " ") + r[std::size_t(g)];
     for (std::size_t k = 0; k < yc.size(); ++k) {
       const double y = number(r[std::size_t(yc[k])]);
-      if (!std::isfinite(x) || !std::isfinite(y)) continue;
-      if ((spec.log_x && !(x > 0)) || (spec.log_y && !(y > 0))) continue;  // log axes
+      if (!std::isfinite(x) || !std::isfinite(y) || (spec.log_x && !(x > 0)) || (spec.log_y && !(y > 0))) {
+        ++left_out;  // not a finite number, or not > 0 on a log axis
+        continue;
+      }
+      ++points;
       const std::string key =
           yc.size() > 1 || base.empty() ? (base.empty() ? spec.y[k] : base + " " + spec.y[k]) : base;
       if (!lines.count(key)) order.push_back(key);
@@ -411,6 +438,14 @@ void chart_csv(const std::string& csv, const CsvChart& spec, const std::string& 
   if (spec.log_x && !categorical) fit_log(xa, true);
   if (spec.log_y) fit_log(ya, false);
   cv.write(png);
+  std::string names;
+  for (const auto& key : order) names += (names.empty() ? "" : "; ") + key;
+  std::string summary = std::to_string(order.size()) + (order.size() == 1 ? " line" : " lines") + " (" + names +
+                        "), " + std::to_string(points) + " points";
+  if (left_out)
+    summary += ", " + std::to_string(left_out) + " values left out (not finite" +
+               (spec.log_x || spec.log_y ? ", or not > 0 on a log axis)" : ")");
+  return summary;
 }
 
 }  // namespace drift::viz

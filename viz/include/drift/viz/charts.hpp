@@ -33,6 +33,7 @@ void chart_step(const std::string& json, const std::string& png, double baseline
 /// `group` columns (or per y column when there are several). Rows are kept when every
 /// `where` entry (COLUMN=VALUE) matches. A non-numeric x is a category: each value met
 /// gets a tick of its own, in the order met, and the series are drawn as markers.
+/// The CSV is RFC 4180 (quoted fields, LF or CRLF), read with libcsv.
 struct CsvChart {
   std::string x;
   std::vector<std::string> y;
@@ -41,7 +42,8 @@ struct CsvChart {
   bool log_x = false, log_y = false;
   std::string title, x_label, y_label;
 };
-void chart_csv(const std::string& csv, const CsvChart& spec, const std::string& png, int width = 1024,
-               int height = 640);
+/// Returns what it drew: "2 lines (a; b), 6 points", and how many values it left out.
+std::string chart_csv(const std::string& csv, const CsvChart& spec, const std::string& png, int width = 1024,
+                      int height = 640);
 
 }  // namespace drift::viz
