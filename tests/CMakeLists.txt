@@ -99,6 +99,18 @@ if(DRIFT_HAVE_HDF5)
             ${MPIEXEC_EXECUTABLE} ${PROJECT_SOURCE_DIR}/data/scenes/vortex.toml)
   set_tests_properties(full_disk PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 1200 SKIP_RETURN_CODE 77)
 endif()
+# ParaView itself reads the outputs (skipped where pvbatch and its Python modules are missing).
+if(DRIFT_HAVE_HDF5 AND DRIFT_HAVE_VIZ)
+  set(DRIFT_PARAVIEW_PYTHONPATH "" CACHE PATH
+      "ParaView's Python modules (python3-paraview unpacked), for the paraview_opens test")
+  add_test(NAME paraview_opens
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/paraview_opens.sh $<TARGET_FILE:drift> ${MPIEXEC_EXECUTABLE}
+            ${PROJECT_SOURCE_DIR}/data/scenes/vortex.toml ${PROJECT_SOURCE_DIR}/data
+            ${CMAKE_CURRENT_SOURCE_DIR}/paraview_opens.py)
+  set_tests_properties(paraview_opens PROPERTIES
+    ENVIRONMENT "${DRIFT_TEST_ENV};DRIFT_PARAVIEW_PYTHONPATH=${DRIFT_PARAVIEW_PYTHONPATH}"
+    TIMEOUT 600 SKIP_RETURN_CODE 77)
+endif()
 if(DRIFT_HAVE_VIZ)
   drift_test(test_viz)
   target_link_libraries(test_viz PRIVATE drift::viz)

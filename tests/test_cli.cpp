@@ -529,7 +529,7 @@ TEST_F(Cli, CudaWithoutGpuIsAClearError) {
 TEST_F(Cli, MissingSubcommand) {
   const Result r = drift("");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.output.find("drift: error: drift needs a command: run, info, plan, bench, field, movie, chart"),
+  EXPECT_NE(r.output.find("drift: error: drift needs a command: run, info, plan, bench, field, movie, paraview, chart"),
             std::string::npos)
       << r.output;
 }

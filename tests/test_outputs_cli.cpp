@@ -181,12 +181,43 @@ TEST_F(Outputs, ChartsReadQuotedFieldsAndCrlfAsCsv) {
 }
 #endif
 
+#if defined(DRIFT_HAVE_HDF5)
+TEST_F(Outputs, ARunWithParaviewOutputsWritesItsParaviewScript) {
+  // No particle outputs: drift paraview says what to turn on.
+  ASSERT_EQ(run("").code, 0);
+  Result r = drift("paraview " + out());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("drift: error: '" + out() +
+                          "' holds no particle outputs for ParaView (run with output.pvtu_every or output.h5_every)"),
+            std::string::npos)
+      << r.output;
+  r = drift("paraview " + (dir_ / "nothing").string());
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("holds no drift run (no config.toml)"), std::string::npos) << r.output;
+  // With snapshots, the run writes the script and the field's samples at its output times.
+  r = run("--overwrite --set output.h5_every=2 --set field.type=vortex");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("drift:   ParaView: paraview --script=" + out() + "/open_in_paraview.py"),
+            std::string::npos)
+      << r.output;
+  std::ifstream in(out() + "/open_in_paraview.py");
+  const std::string py((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(py.find("PARTICLES = 'particles.h5part'"), std::string::npos) << py.substr(0, 800);
+  EXPECT_NE(py.find("FIELD = 'field/field.pvd'"), std::string::npos) << py.substr(0, 800);
+  std::ifstream pvd(out() + "/field/field.pvd");
+  const std::string series((std::istreambuf_iterator<char>(pvd)), std::istreambuf_iterator<char>());
+  for (const char* f : {"field_0000.vti", "field_0001.vti", "field_0002.vti"})
+    EXPECT_NE(series.find(f), std::string::npos) << f << "\n" << series;
+  EXPECT_EQ(series.find("field_0003.vti"), std::string::npos) << series;
+}
+#endif
+
 TEST(Messages, AnUnknownCommandNamesTheCommands) {
   Result r = drift("frobnicate");
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.output,
             "drift: error: unknown command 'frobnicate' (the commands of drift: run, info, plan, bench, field, "
-            "movie, chart)\nRun 'drift --help' for usage.\n");
+            "movie, paraview, chart)\nRun 'drift --help' for usage.\n");
   r = drift("bench frob");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("drift: error: unknown command 'frob' (the commands of drift bench: histogram, "

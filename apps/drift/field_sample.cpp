@@ -12,9 +12,7 @@
 
 namespace drift::app {
 
-namespace {
-
-void sample(const FieldSampleArgs& a) {
+std::string sample_field(const FieldSampleArgs& a) {
   namespace fs = std::filesystem;
   if (a.nx < 2 || a.ny < 2)
     throw Error("field sample: --nx and --ny must be at least 2 (got " + std::to_string(a.nx) + " x " +
@@ -80,11 +78,8 @@ void sample(const FieldSampleArgs& a) {
     }
   }
   if (ext == ".pvd") write_pvd(a.out, times, files);
-  std::fprintf(stderr, "drift: wrote %s: field.type = \"%s\" on %lld x %lld nodes, %lld frame(s)\n", a.out.c_str(),
-               scene.field_type.c_str(), a.nx, a.ny, a.frames);
+  return scene.field_type;
 }
-
-}  // namespace
 
 int field_sample(MPI_Comm comm, const FieldSampleArgs& a) {
   int rank = 0;
@@ -92,7 +87,9 @@ int field_sample(MPI_Comm comm, const FieldSampleArgs& a) {
   int code = 0;
   if (rank == 0) {
     try {
-      sample(a);
+      const std::string type = sample_field(a);
+      std::fprintf(stderr, "drift: wrote %s: field.type = \"%s\" on %lld x %lld nodes, %lld frame(s)\n",
+                   a.out.c_str(), type.c_str(), a.nx, a.ny, a.frames);
     } catch (const Error& e) {
       std::fprintf(stderr, "drift: error: %s\n", e.what());
       code = e.exit_code();

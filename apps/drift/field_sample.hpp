@@ -21,7 +21,11 @@ struct FieldSampleArgs {
   std::string format = "vti";  ///< the frame files of a .pvd: "vti" or "vtkhdf"
 };
 
-/// Writes the samples on rank 0. Returns the exit code: 2 for bad arguments or scene, 3 when
+/// Writes the samples (on the calling process) and returns the scene's field.type; throws
+/// drift::Error (exit code 2 for bad arguments or scene, 3 when a file cannot be written).
+std::string sample_field(const FieldSampleArgs& a);
+
+/// The command: writes the samples on rank 0. Returns the exit code: 2 for bad arguments or scene, 3 when
 /// a file cannot be written.
 int field_sample(MPI_Comm comm, const FieldSampleArgs& a);
 

@@ -29,6 +29,7 @@
 #include "drift/version.hpp"
 #include "field_sample.hpp"
 #include "movie.hpp"
+#include "paraview.hpp"
 #include "plan.hpp"
 #include "progress.hpp"
 #ifdef DRIFT_HAVE_VIZ
@@ -337,6 +338,7 @@ int run(MPI_Comm comm, const RunArgs& a) {
   progress.finish();
   if (code) return code;
 
+  std::string paraview_script;
   return collective(comm, [&] {
     if (!scene.final_csv.empty()) {
       auto p = engine->gather_particles(0);
@@ -349,10 +351,16 @@ int run(MPI_Comm comm, const RunArgs& a) {
     if (rank == 0) {
       drift::write_load_csv(out + "/balance.csv", engine->load_history());
       drift::write_file_atomic(out + "/summary.json", summary);
+      if (scene.pvtu_every > 0 || scene.h5_every > 0) paraview_script = drift::app::write_paraview_script(out);
       const double steps = double(engine->step() - first_step);
       std::fprintf(stderr, "drift: done: %lld steps in %.3f s (%.3g particle-steps/s), t = %.6g; wrote %s/\n",
                    (long long)(engine->step() - first_step), wall, wall > 0 ? n * steps / wall : 0.0,
                    engine->time(), out.c_str());
+      // Where to look.
+      if (scene.viz_every > 0 && std::filesystem::is_directory(out + "/frames"))
+        std::fprintf(stderr, "drift:   frames: %s/frames/ (a movie: drift movie %s)\n", out.c_str(), out.c_str());
+      if (!paraview_script.empty())
+        std::fprintf(stderr, "drift:   ParaView: paraview --script=%s\n", paraview_script.c_str());
     }
   });
 }
@@ -630,6 +638,10 @@ int main(int argc, char** argv) {
   movie_cmd->add_option("out", ma.out, "the run's output directory")->required();
   movie_cmd->add_option("--fps", ma.fps, "frames per second")->check(CLI::Range(1, 240));
   movie_cmd->add_option("--output", ma.file, "the movie to write: .mp4, .mov, .mkv, .webm or .gif (default OUT/movie.mp4)");
+  drift::app::ParaviewArgs pva;
+  auto* paraview_cmd = app.add_subcommand(
+      "paraview", "write OUT/open_in_paraview.py: the run's particles, subdomains and field in ParaView, over time");
+  paraview_cmd->add_option("out", pva.out, "the run's output directory")->required();
   ChartArgs ca;
   auto* chart_cmd = app.add_subcommand("chart", "charts (PNG) drawn with VTK from the CSVs drift writes");
   chart_cmd->require_subcommand(1);
@@ -718,6 +730,8 @@ int main(int argc, char** argv) {
     code = info(MPI_COMM_WORLD, keys);
   else if (*movie_cmd)
     code = rank == 0 ? drift::app::movie(ma) : 0;
+  else if (*paraview_cmd)
+    code = rank == 0 ? drift::app::paraview(pva) : 0;
   else if (*sample_cmd)
     code = drift::app::field_sample(MPI_COMM_WORLD, fa);
   else if (*chart_balance || *chart_acc || *chart_hist || *chart_step || *chart_csv) {

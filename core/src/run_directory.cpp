@@ -25,7 +25,7 @@ struct Pattern {
 
 bool matches(const std::string& name, const Pattern& p) {
   const std::size_t a = std::strlen(p.prefix), b = std::strlen(p.suffix);
-  if (name.size() <= a + b || name.compare(0, a, p.prefix) != 0 ||
+  if (name.size() < a + b || name.compare(0, a, p.prefix) != 0 ||
       name.compare(name.size() - b, b, p.suffix) != 0)
     return false;
   for (std::size_t i = a; i < name.size() - b; ++i)
@@ -35,6 +35,7 @@ bool matches(const std::string& name, const Pattern& p) {
 
 const Pattern kFrames[] = {{"frame_", ".png"}};
 const Pattern kPvtu[] = {{"particles_", ".pvtu"}, {"particles_", ".vtu"}, {"decomposition_", ".vtu"}};
+const Pattern kField[] = {{"field_", ".vti"}, {"field", ".pvd"}};
 const Pattern kCheckpoints[] = {{"checkpoint_", ".h5"}, {"checkpoint_", ".h5.tmp"}};
 
 /// What the earlier run's config.toml names inside `dir`: its CSVs and its checkpoint
@@ -88,8 +89,8 @@ const std::vector<std::string>& run_output_names() {
   static const std::vector<std::string> names = {
       "config.toml",      "summary.json",   "balance.csv",     "balance.png",
       "particles.h5part", "particles.xdmf2", "particles.xmf",  "particles.pvd",
-      "decomposition.pvd", "movie.mp4",      "paraview.py",    "frames",
-      "pvtu"};
+      "decomposition.pvd", "movie.mp4",      "open_in_paraview.py", "frames",
+      "pvtu",             "field"};
   return names;
 }
 
@@ -104,6 +105,8 @@ std::vector<std::string> earlier_run_outputs(const std::string& dir) {
       if (!files_in(p, kFrames).empty()) found.push_back("frames/");
     } else if (name == "pvtu") {
       if (!files_in(p, kPvtu).empty()) found.push_back("pvtu/");
+    } else if (name == "field") {
+      if (!files_in(p, kField).empty()) found.push_back("field/");
     } else if (fs::is_regular_file(p, ec)) {
       found.push_back(name);
     }
@@ -138,6 +141,7 @@ void remove_earlier_run(const std::string& dir) {
   }
   for (const fs::path& p : files_in(d / "frames", kFrames)) remove_file(p);
   for (const fs::path& p : files_in(d / "pvtu", kPvtu)) remove_file(p);
+  for (const fs::path& p : files_in(d / "field", kField)) remove_file(p);
   for (const std::string& name : run_output_names())
     if (fs::is_regular_file(d / name, ec)) remove_file(d / name);
 }

@@ -1,6 +1,5 @@
 #include "drift/viz/display.hpp"
 
-#include <X11/Xlib.h>
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -16,6 +15,9 @@
 
 #include <vtkNew.h>
 #include <vtkRenderWindow.h>
+
+// After VTK's headers: Xlib defines macros (Status, Bool) that VTK 9.2's vtksys uses as names.
+#include <X11/Xlib.h>
 
 #include "drift/error.hpp"
 #include "drift/detail/program.hpp"

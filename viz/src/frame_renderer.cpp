@@ -20,6 +20,8 @@
 #include <vtkPoints.h>
 #include <vtkPolyData.h>
 #include <vtkPolyDataMapper.h>
+#include <vtkPolyDataMapper2D.h>
+#include <vtkProperty2D.h>
 #include <vtkProperty.h>
 #include <vtkRenderWindow.h>
 #include <vtkRenderer.h>
@@ -30,10 +32,78 @@
 #include <vtkUnsignedCharArray.h>
 #include <vtkWindowToImageFilter.h>
 
+#include "drift/detail/palette.hpp"
 #include "drift/error.hpp"
 #include "drift/fields.hpp"
 
 namespace drift::viz {
+
+namespace {
+constexpr double kDim = 0.8;  // the field's colours, times this
+/// Each rank's particles over the even share, as bars in the frame's lower right corner,
+/// with a line at 1 (the even share) and the largest value named.
+void add_load_bars(vtkRenderer* ren, const FrameData& f, const FrameLayout& l, int font) {
+  const int P = f.px * f.py;
+  if (P < 1 || f.rank_counts.size() < std::size_t(P)) return;
+  const double mean = double(f.total) / P;
+  double top = 2;  // the bars' scale: up to 2 x the even share, or the largest load
+  std::vector<double> load(std::size_t(P), 1.0);
+  for (int r = 0; r < P; ++r) {
+    load[std::size_t(r)] = mean > 0 ? double(f.rank_counts[std::size_t(r)]) / mean : 1.0;
+    top = std::max(top, load[std::size_t(r)]);
+  }
+  const double x0 = 0.83 * l.width, x1 = 0.97 * l.width, y0 = 0.08 * l.height, y1 = 0.30 * l.height;
+  vtkNew<vtkPoints> pts;
+  vtkNew<vtkCellArray> quads, lines;
+  const double w = (x1 - x0) / P, gap = w > 3 ? 1 : 0;
+  for (int r = 0; r < P; ++r) {
+    const double a = x0 + r * w, b = a + w - gap, h = y0 + (y1 - y0) * load[std::size_t(r)] / top;
+    const vtkIdType q[4] = {pts->InsertNextPoint(a, y0, 0), pts->InsertNextPoint(b, y0, 0),
+                            pts->InsertNextPoint(b, h, 0), pts->InsertNextPoint(a, h, 0)};
+    quads->InsertNextCell(4, q);
+  }
+  const double even = y0 + (y1 - y0) / top;
+  const vtkIdType e[2] = {pts->InsertNextPoint(x0 - 4, even, 0), pts->InsertNextPoint(x1 + 4, even, 0)};
+  lines->InsertNextCell(2, e);
+  const vtkIdType axis[2] = {pts->InsertNextPoint(x0 - 4, y0, 0), pts->InsertNextPoint(x1 + 4, y0, 0)};
+  lines->InsertNextCell(2, axis);
+  for (auto* cells : {quads.GetPointer(), lines.GetPointer()}) {
+    vtkNew<vtkPolyData> pd;
+    pd->SetPoints(pts);
+    if (cells == quads.GetPointer())
+      pd->SetPolys(cells);
+    else
+      pd->SetLines(cells);
+    vtkNew<vtkPolyDataMapper2D> mapper;
+    mapper->SetInputData(pd);
+    vtkNew<vtkActor2D> actor;
+    actor->SetMapper(mapper);
+    if (cells == quads.GetPointer())
+      actor->GetProperty()->SetColor(0.70, 0.72, 0.78);
+    else
+      actor->GetProperty()->SetColor(1, 1, 1);
+    actor->GetProperty()->SetLineWidth(1.5);
+    ren->AddActor2D(actor);
+  }
+  const auto text = [&](const std::string& s, double x, double y, int justify) {
+    vtkNew<vtkTextActor> t;
+    t->SetInput(s.c_str());
+    t->SetPosition(x, y);
+    t->GetTextProperty()->SetFontSize(std::max(8, font - 2));
+    t->GetTextProperty()->SetColor(0.9, 0.9, 0.9);
+    t->GetTextProperty()->SetJustification(justify);
+    t->GetTextProperty()->SetVerticalJustificationToCentered();
+    ren->AddActor2D(t);
+  };
+  text("particles per rank", x0, y1 + 0.04 * l.height, VTK_TEXT_LEFT);
+  text("/ even share", x0, y1 + 0.015 * l.height, VTK_TEXT_LEFT);
+  text("1", x0 - 6, even, VTK_TEXT_RIGHT);
+  char top_label[32];
+  std::snprintf(top_label, sizeof top_label, "%.2g", top);
+  text(top_label, x0 - 6, y1, VTK_TEXT_RIGHT);
+}
+
+}  // namespace
 
 struct FrameRenderer::Impl {
   Scene scene;
@@ -55,11 +125,19 @@ FrameRenderer::FrameRenderer(const Scene& scene, int width, int height)
   m.renderer->SetBackground(0.08, 0.08, 0.10);
   // The colour range of the speed: set from each frame's speed_max (the field's largest
   // speed at the start, the same for every frame of a run).
+  // Viridis (perceptually uniform), a little dimmed so that the particles stand out.
+  m.speed_lut->SetNumberOfTableValues(256);
+  for (int i = 0; i < 256; ++i) {
+    const double u = i / 255.0;
+    int k = 0;
+    while (k < 7 && detail::kViridis[k + 1][0] < u) ++k;
+    const double* a = detail::kViridis[k];
+    const double* c = detail::kViridis[k + 1];
+    const double w = (u - a[0]) / (c[0] - a[0]);
+    m.speed_lut->SetTableValue(i, kDim * ((1 - w) * a[1] + w * c[1]), kDim * ((1 - w) * a[2] + w * c[2]),
+                               kDim * ((1 - w) * a[3] + w * c[3]), 1.0);
+  }
   m.speed_lut->SetRange(0, m.vmax);
-  m.speed_lut->SetHueRange(0.667, 0.0);  // blue (slow) to red (fast)
-  m.speed_lut->SetSaturationRange(0.75, 0.75);
-  m.speed_lut->SetValueRange(0.35, 0.55);  // dim, so that the particles stand out
-  m.speed_lut->Build();
 }
 
 FrameRenderer::~FrameRenderer() = default;
@@ -88,7 +166,6 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   if (f.speed_max != m.vmax) {
     m.vmax = f.speed_max;
     m.speed_lut->SetRange(0, m.vmax);
-    m.speed_lut->Build();
   }
   {
     for (int j = 0; j < ny; ++j)
@@ -97,10 +174,9 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
         m.speed_lut->GetColor(f.speed[std::size_t(j) * nx + i], c);
         const std::uint64_t n = f.density[std::size_t(j) * nx + i];
         if (n > 0) {
-          // log density: orange for one particle, white at the fullest pixel.
-          const double u = std::log(double(n)) / log_most, a = 0.9;
-          const double d[3] = {1.0, 0.55 + 0.45 * u, 0.15 + 0.85 * u};
-          for (int k = 0; k < 3; ++k) c[k] = (1 - a) * c[k] + a * d[k];
+          // log density: the particle red for one particle, towards white at the fullest pixel.
+          const double u = std::log(double(n)) / log_most;
+          for (int k = 0; k < 3; ++k) c[k] = detail::kParticleRgb[k] + 0.8 * u * (1 - detail::kParticleRgb[k]);
         }
         unsigned char px[3];
         for (int k = 0; k < 3; ++k) px[k] = (unsigned char)std::lround(std::clamp(c[k], 0.0, 1.0) * 254.0);
@@ -113,41 +189,9 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   image_actor->InterpolateOff();
   ren->AddActor(image_actor);
 
-  // The subdomains: translucent quads tinted by load (blue below the even share, red
-  // above), and their outlines on top.
-  vtkNew<vtkPoints> pts;
-  vtkNew<vtkCellArray> quads, lines;
-  vtkNew<vtkUnsignedCharArray> tint;
-  tint->SetNumberOfComponents(4);
+  // The subdomains' outlines; their loads in the bars at the right (load_bars).
+  vtkNew<vtkCellArray> lines;
   const int P = f.px * f.py;
-  const double mean = P > 0 ? double(f.total) / P : 0;
-  for (int r = 0; r < P; ++r) {
-    const int col = r / f.py, row = r % f.py;
-    const double x0 = f.xcuts[col], x1 = f.xcuts[col + 1];
-    const double y0 = f.ycuts[col * (f.py + 1) + row], y1 = f.ycuts[col * (f.py + 1) + row + 1];
-    const vtkIdType q[4] = {pts->InsertNextPoint(x0, y0, 0.01), pts->InsertNextPoint(x1, y0, 0.01),
-                            pts->InsertNextPoint(x1, y1, 0.01), pts->InsertNextPoint(x0, y1, 0.01)};
-    quads->InsertNextCell(4, q);
-    const double load = mean > 0 ? double(f.rank_counts[std::size_t(r)]) / mean : 1.0;
-    const double d = std::min(1.0, std::fabs(load - 1.0));
-    unsigned char c[4] = {255, 255, 255, (unsigned char)std::lround(70 * d)};
-    if (load > 1) c[1] = c[2] = (unsigned char)std::lround(255 * (1 - d));
-    if (load < 1) c[0] = c[1] = (unsigned char)std::lround(255 * (1 - d));
-    tint->InsertNextTypedTuple(c);
-  }
-  vtkNew<vtkPolyData> boxes;
-  boxes->SetPoints(pts);
-  boxes->SetPolys(quads);
-  boxes->GetCellData()->SetScalars(tint);
-  vtkNew<vtkPolyDataMapper> box_mapper;
-  box_mapper->SetInputData(boxes);
-  box_mapper->SetColorModeToDirectScalars();
-  box_mapper->SetScalarModeToUseCellData();
-  vtkNew<vtkActor> box_actor;
-  box_actor->SetMapper(box_mapper);
-  box_actor->GetProperty()->LightingOff();
-  ren->AddActor(box_actor);
-
   vtkNew<vtkPoints> lpts;
   for (int r = 0; r < P; ++r) {
     const int col = r / f.py, row = r % f.py;
@@ -171,17 +215,32 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   line_actor->GetProperty()->SetLineWidth(2);
   ren->AddActor(line_actor);
 
-  // The colour bar of the speed and the text line.
+  // The colour bar of the speed (upper right), the loads (lower right), the text lines.
+  const int font = std::max(10, std::min(l.height / 45, l.width / 60));
   vtkNew<vtkScalarBarActor> bar;
   bar->SetLookupTable(m.speed_lut);
-  bar->SetTitle("speed");
+  bar->SetTitle("");  // the title as a text of its own above the bar: VTK's overlaps the top label
   bar->SetNumberOfLabels(5);
-  bar->SetPosition(0.84, 0.10);
-  bar->SetWidth(0.12);
-  bar->SetHeight(0.78);
-  bar->GetTitleTextProperty()->SetColor(1, 1, 1);
-  bar->GetLabelTextProperty()->SetColor(1, 1, 1);
+  bar->SetLabelFormat("%.2f");
+  bar->SetPosition(0.83, 0.42);
+  bar->SetWidth(0.14);
+  bar->SetHeight(0.48);
+  bar->UnconstrainedFontSizeOn();
+  for (vtkTextProperty* tp : {bar->GetTitleTextProperty(), bar->GetLabelTextProperty()}) {
+    tp->SetColor(1, 1, 1);
+    tp->BoldOff();
+    tp->ItalicOff();
+    tp->ShadowOff();
+    tp->SetFontSize(font);
+  }
   ren->AddActor2D(bar);
+  vtkNew<vtkTextActor> bar_title;
+  bar_title->SetInput("speed");
+  bar_title->SetPosition(0.83 * l.width, 0.915 * l.height);
+  bar_title->GetTextProperty()->SetFontSize(font);
+  bar_title->GetTextProperty()->SetColor(1, 1, 1);
+  ren->AddActor2D(bar_title);
+  add_load_bars(ren, f, l, font);
   char text[256];
   std::snprintf(text, sizeof text, "step %lld   t = %.4g   N = %llu   ranks = %d (%d x %d)   max/mean = %.3f",
                 static_cast<long long>(f.step), f.t, static_cast<unsigned long long>(f.total), P, f.px, f.py,
@@ -189,15 +248,13 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   vtkNew<vtkTextActor> label;
   label->SetInput(text);
   label->SetPosition(0.04 * l.width, 0.935 * l.height);
-  label->GetTextProperty()->SetFontSize(std::max(10, l.height / 45));
+  label->GetTextProperty()->SetFontSize(font);
   label->GetTextProperty()->SetColor(1, 1, 1);
   ren->AddActor2D(label);
   vtkNew<vtkTextActor> legend;
-  legend->SetInput(
-      "particles: density, log scale (orange = 1, white = fullest pixel); boxes: ranks, red = above "
-      "the even share, blue = below");
+  legend->SetInput("red: particles, lighter where denser (log scale)   white: subdomains");
   legend->SetPosition(0.04 * l.width, 0.012 * l.height);
-  legend->GetTextProperty()->SetFontSize(std::max(8, l.height / 70));
+  legend->GetTextProperty()->SetFontSize(std::max(8, std::min(l.height / 65, l.width / 90)));
   legend->GetTextProperty()->SetColor(0.85, 0.85, 0.85);
   ren->AddActor2D(legend);
 

@@ -1,7 +1,8 @@
 // Off-screen VTK rendering of one FrameData into a PNG (rank 0 only): the speed of
-// the velocity field as background with a colour bar, the particles as density on a
-// log scale, each subdomain of the slice grid outlined and tinted by its load
-// relative to the even share, and a line of text (step, t, N, ranks, max/mean).
+// the velocity field as background (viridis) with a colour bar, the particles as density
+// on a log scale (red, lighter where denser), each subdomain of the slice grid outlined,
+// each rank's load over the even share as a bar, and a line of text (step, t, N, ranks,
+// max/mean). The colours: drift/detail/palette.hpp.
 #pragma once
 
 #include <memory>
