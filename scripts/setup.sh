@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs what drift needs on Debian 12 (idempotent, non-interactive),
 # configures and builds it, and runs the default scene (the paper's vortex) on
-# 4 MPI ranks. With the CUDA toolkit (nvcc at /usr/local/cuda or on PATH) it
+# 4 MPI ranks: frames, a movie, the load chart and ParaView's series in out/vortex/. With the CUDA toolkit (nvcc at /usr/local/cuda or on PATH) it
 # builds the GPU backend too; without it, the CPU (OpenMP) backend alone, with
 # Debian's Thrust headers (libthrust-dev).
 #   scripts/setup.sh [--no-run] [build-dir]     (default build dir: build)
@@ -18,9 +18,10 @@ packages=(build-essential cmake ninja-build pkg-config
           libhdf5-openmpi-dev hdf5-tools
           xvfb xauth ffmpeg)
 # The viewer: VTK 9. Debian's python3-paraview conflicts with libvtk9-dev; where ParaView
-# is installed, drift builds without the viewer rather than remove it.
+# is installed, drift builds its viewer against ParaView's own VTK (paraview-dev) instead.
 if dpkg-query -W -f='${Status}' python3-paraview 2>/dev/null | grep -q "install ok installed"; then
-  echo "setup: python3-paraview is installed and conflicts with libvtk9-dev: building without the viewer" >&2
+  echo "setup: ParaView's Python is installed (it conflicts with libvtk9-dev): using ParaView's VTK (paraview-dev)"
+  packages+=(paraview-dev)
 else
   packages+=(libvtk9-dev)
 fi

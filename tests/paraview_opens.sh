@@ -18,17 +18,17 @@ pvbatch=${DRIFT_PVBATCH:-$(command -v pvbatch || true)}
 if [ -n "${DRIFT_PARAVIEW_PYTHONPATH:-}" ]; then
   export PYTHONPATH=$DRIFT_PARAVIEW_PYTHONPATH${PYTHONPATH:+:$PYTHONPATH}
 fi
-pvpython=$(dirname "$pvbatch")/pvpython
-"$pvpython" -c "import paraview.simple" > /dev/null 2>&1 ||
-  skip "skipped: ParaView's Python modules are missing (python3-paraview, or DRIFT_PARAVIEW_PYTHONPATH)"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-"$mpiexec" -np 2 "$drift" run "$scene" --out "$work/run" --set output.h5_every=200 --set output.pvtu_every=200 \
-  --set output.progress_seconds=0 > "$work/run.log" 2>&1 || { cat "$work/run.log"; exit 1; }
-state=()
-[ -f "$work/run/open_in_paraview.py" ] && state=("$work/run/open_in_paraview.py")
 x=()
 [ -n "${DISPLAY:-}" ] || x=(xvfb-run -a -s "-screen 0 1280x1024x24")
+printf "import os\nimport paraview.simple\nos._exit(0)\n" > "$work/check.py"
+"${x[@]}" "$pvbatch" "$work/check.py" > "$work/check.log" 2>&1 ||
+  skip "skipped: pvbatch cannot import paraview.simple (python3-paraview, or DRIFT_PARAVIEW_PYTHONPATH): $(tail -1 "$work/check.log")"
+"$mpiexec" -np 2 "$drift" run "$scene" --out "$work/run" --set output.h5_every=200 --set output.pvtu_every=200 \
+  --set viz.every=0 --set output.balance_chart=false --set output.progress_seconds=0 > "$work/run.log" 2>&1 || { cat "$work/run.log"; exit 1; }
+state=()
+[ -f "$work/run/open_in_paraview.py" ] && state=("$work/run/open_in_paraview.py")
 "${x[@]}" "$pvbatch" "$script" "$work/run" 4096 5 "$data/gyre/gyre.pvd" 21 "$work/shot.png" "${state[@]}" \
   > "$work/pv.log" 2>&1
 code=$?

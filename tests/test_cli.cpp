@@ -700,8 +700,14 @@ TEST_F(Cli, RequiredFramesWithoutAViewerAreBadInput) {
   expect_bad("--set viz.every=1 --set viz.required=true",
              "this build of drift has no viewer (configure where VTK 9 is found: libvtk9-dev) (viz.required "
              "= true)");
-  expect_bad("--set output.pvtu_every=1",
+  expect_bad("--set output.pvtu_every=1 --set viz.required=true",
              "output.pvtu_every needs VTK, but this build of drift has no viewer");
+  const Result r = drift("run " + scene_ + " --out " + out() + " --set output.pvtu_every=1");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("drift: warning: output.pvtu_every needs VTK, but this build of drift has no viewer"),
+            std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(out() + "/pvtu"));
 }
 #endif
 #else

@@ -18,6 +18,7 @@
 
 #include "bench.hpp"
 #include "drift/checkpoint.hpp"
+#include "drift/detail/program.hpp"
 #include "drift/detail/format.hpp"
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
@@ -131,6 +132,35 @@ struct RunArgs {
   bool overwrite = false;  ///< replace an earlier run's outputs in --out
 };
 
+/// The movie (viz.movie) and the balance chart (output.balance_chart) on rank 0 once the run
+/// is written: a failure is a warning, since every output of the run is already there.
+void end_of_run_pictures(const drift::Scene& scene, const std::string& out) {
+  if (scene.viz_movie && scene.viz_every > 0) {
+    if (drift::find_program("ffmpeg").empty()) {
+      std::fprintf(stderr, "drift: warning: viz.movie: no ffmpeg on PATH (Debian: apt-get install ffmpeg); no movie\n");
+    } else if (std::filesystem::is_directory(out + "/frames")) {
+      try {
+        drift::app::MovieArgs m;
+        m.out = out;
+        m.fps = scene.viz_fps;
+        drift::app::make_movie(m);
+      } catch (const drift::Error& e) {
+        std::fprintf(stderr, "drift: warning: viz.movie: %s\n", e.what());
+      }
+    }
+  }
+#ifdef DRIFT_HAVE_VIZ
+  if (scene.balance_chart) try {
+      auto display = drift::viz::Display::ensure(1024, 640);
+      drift::viz::chart_balance(out + "/balance.csv", out + "/balance.png");
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "drift: warning: output.balance_chart: %s\n", e.what());
+    }
+#else
+  if (scene.balance_chart) std::fprintf(stderr, "drift: warning: output.balance_chart: %s\n", kNoViewer);
+#endif
+}
+
 /// The first step after `step` that is a multiple of `every` (every > 0).
 std::int64_t next_multiple(std::int64_t step, std::int64_t every) {
   return (step / every + 1) * every;
@@ -159,10 +189,16 @@ int run(MPI_Comm comm, const RunArgs& a) {
                          " needs HDF5, but this build of drift has none (configure where parallel HDF5 "
                          "is found: Debian's libhdf5-openmpi-dev)");
 #ifndef DRIFT_HAVE_VIZ
-    if (scene.pvtu_every > 0)
-      throw drift::Error(std::string("output.pvtu_every needs VTK, but ") + kNoViewer);
+    // Without VTK, the pictures and ParaView's series go off with a warning, as frames
+    // do where nothing can render, unless viz.required.
+    if (scene.pvtu_every > 0 && scene.viz_required)
+      throw drift::Error(std::string("output.pvtu_every needs VTK, but ") + kNoViewer + " (viz.required = true)");
     if (scene.viz_every > 0 && scene.viz_required)
       throw drift::Error(std::string(kNoViewer) + " (viz.required = true)");
+    if (scene.pvtu_every > 0 && rank == 0)
+      std::fprintf(stderr, "drift: warning: output.pvtu_every needs VTK, but %s; ParaView's series is off\n",
+                   kNoViewer);
+    scene.pvtu_every = 0;
 #endif
   });
   if (code) return code;
@@ -352,13 +388,20 @@ int run(MPI_Comm comm, const RunArgs& a) {
       drift::write_load_csv(out + "/balance.csv", engine->load_history());
       drift::write_file_atomic(out + "/summary.json", summary);
       if (scene.pvtu_every > 0 || scene.h5_every > 0) paraview_script = drift::app::write_paraview_script(out);
+      end_of_run_pictures(scene, out);
       const double steps = double(engine->step() - first_step);
       std::fprintf(stderr, "drift: done: %lld steps in %.3f s (%.3g particle-steps/s), t = %.6g; wrote %s/\n",
                    (long long)(engine->step() - first_step), wall, wall > 0 ? n * steps / wall : 0.0,
                    engine->time(), out.c_str());
       // Where to look.
-      if (scene.viz_every > 0 && std::filesystem::is_directory(out + "/frames"))
-        std::fprintf(stderr, "drift:   frames: %s/frames/ (a movie: drift movie %s)\n", out.c_str(), out.c_str());
+      if (scene.viz_every > 0 && std::filesystem::is_directory(out + "/frames")) {
+        if (std::filesystem::exists(out + "/movie.mp4"))
+          std::fprintf(stderr, "drift:   frames: %s/frames/, movie: %s/movie.mp4\n", out.c_str(), out.c_str());
+        else
+          std::fprintf(stderr, "drift:   frames: %s/frames/ (a movie: drift movie %s)\n", out.c_str(), out.c_str());
+      }
+      if (std::filesystem::exists(out + "/balance.png") && scene.balance_chart)
+        std::fprintf(stderr, "drift:   balance chart: %s/balance.png\n", out.c_str());
       if (!paraview_script.empty())
         std::fprintf(stderr, "drift:   ParaView: paraview --script=%s\n", paraview_script.c_str());
     }

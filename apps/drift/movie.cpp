@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "drift/detail/program.hpp"
+#include "drift/error.hpp"
 
 extern char** environ;
 
@@ -18,7 +19,7 @@ namespace drift::app {
 
 namespace fs = std::filesystem;
 
-int movie(const MovieArgs& a) {
+std::string make_movie(const MovieArgs& a) {
   const std::string frames = a.out + "/frames";
   std::size_t count = 0;
   std::error_code ec;
@@ -27,24 +28,18 @@ int movie(const MovieArgs& a) {
     count += n.rfind("frame_", 0) == 0 && e.path().extension() == ".png";
   }
   if (count == 0) {
-    std::fprintf(stderr, "drift: error: no frames in '%s' (run the scene with viz.every > 0)\n",
-                 frames.c_str());
-    return 2;
+    throw Error("no frames in '" + frames + "' (run the scene with viz.every > 0)");
   }
   const std::string file_name = a.file.empty() ? std::string("movie.mp4") : a.file;
   std::string ext = fs::path(file_name).extension().string();
   for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
   static const char* const formats[] = {".mp4", ".mov", ".mkv", ".webm", ".gif"};
   if (std::find(std::begin(formats), std::end(formats), ext) == std::end(formats)) {
-    std::fprintf(stderr,
-                 "drift: error: --output '%s': drift movie writes .mp4, .mov, .mkv (H.264), .webm (VP9) or .gif\n",
-                 file_name.c_str());
-    return 2;
+    throw Error("--output '" + file_name + "': drift movie writes .mp4, .mov, .mkv (H.264), .webm (VP9) or .gif");
   }
   const std::string ffmpeg = drift::find_program("ffmpeg");
   if (ffmpeg.empty()) {
-    std::fprintf(stderr, "drift: error: drift movie needs ffmpeg on PATH (Debian: apt-get install ffmpeg)\n");
-    return 2;
+    throw Error("drift movie needs ffmpeg on PATH (Debian: apt-get install ffmpeg)");
   }
   const std::string file = a.file.empty() ? a.out + "/movie.mp4" : a.file;
   const std::string pattern = frames + "/frame_*.png", fps = std::to_string(a.fps);
@@ -71,25 +66,32 @@ int movie(const MovieArgs& a) {
   argv.push_back(nullptr);
   pid_t pid = 0;
   if (::posix_spawn(&pid, ffmpeg.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
-    std::fprintf(stderr, "drift: error: cannot start ffmpeg\n");
-    return 2;
+    throw Error("cannot start ffmpeg");
   }
   int status = 0;
   ::waitpid(pid, &status, 0);
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || !fs::exists(tmp, ec)) {
     fs::remove(tmp, ec);
-    std::fprintf(stderr, "drift: error: ffmpeg could not make '%s' from %zu frames (see its message above)\n",
-                 file.c_str(), count);
-    return 3;
+    throw Error("ffmpeg could not make '" + file + "' from " + std::to_string(count) +
+                    " frames (see its message above)",
+                3);
   }
   fs::rename(tmp, file, ec);
   if (ec) {
     fs::remove(tmp, ec);
-    std::fprintf(stderr, "drift: error: cannot write '%s': %s\n", file.c_str(), ec.message().c_str());
-    return 3;
+    throw Error("cannot write '" + file + "': " + ec.message(), 3);
   }
-  std::fprintf(stderr, "drift: wrote %s (%zu frames at %d fps)\n", file.c_str(), count, a.fps);
-  return 0;
+  return file + " (" + std::to_string(count) + " frames at " + std::to_string(a.fps) + " fps)";
+}
+
+int movie(const MovieArgs& a) {
+  try {
+    std::fprintf(stderr, "drift: wrote %s\n", make_movie(a).c_str());
+    return 0;
+  } catch (const Error& e) {
+    std::fprintf(stderr, "drift: error: %s\n", e.what());
+    return e.exit_code();
+  }
 }
 
 }  // namespace drift::app

@@ -1,4 +1,4 @@
-// `drift movie OUT`: the frames of a run (OUT/frames/frame_*.png) as an MP4, by ffmpeg.
+// `drift movie OUT`: the frames of a run (OUT/frames/frame_*.png) as a movie, by ffmpeg.
 #pragma once
 
 #include <string>
@@ -11,8 +11,13 @@ struct MovieArgs {
   std::string file;  ///< default OUT/movie.mp4
 };
 
-/// Runs ffmpeg (H.264, yuv420p; odd frame sizes padded to even). Returns the exit code:
-/// 2 when there are no frames or no ffmpeg on PATH, 3 when ffmpeg fails.
+/// Runs ffmpeg (.mp4, .mov, .mkv: H.264; .webm: VP9; .gif; odd frame sizes padded to
+/// even) into a temporary file renamed at the end. Returns what it wrote ("FILE (N frames
+/// at F fps)"); throws drift::Error: exit code 2 for no frames, an unknown extension or
+/// no ffmpeg on PATH, 3 when ffmpeg fails.
+std::string make_movie(const MovieArgs& a);
+
+/// The command: make_movie, its result or error printed. Returns the exit code.
 int movie(const MovieArgs& a);
 
 }  // namespace drift::app

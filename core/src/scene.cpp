@@ -508,6 +508,11 @@ const std::vector<KeyRule>& rules() {
       boolean("viz.required",
               "with no way to render (no display, no Xvfb): stop the run (true) or turn frames off (false)",
               REF(viz_required)),
+      boolean("viz.movie", "at the end of the run, make OUT/movie.mp4 of its frames (drift movie; needs ffmpeg)",
+              REF(viz_movie)),
+      integer("viz.fps", "an integer from 1 to 240", "the movie's frames per second", REF(viz_fps), 1, 240),
+      boolean("output.balance_chart", "at the end of the run, draw OUT/balance.png (drift chart balance)",
+              REF(balance_chart)),
       number("output.progress_seconds", "a finite number >= 0", "seconds between progress lines (0 = off)",
              REF(progress_seconds), nonneg),
   };

@@ -88,6 +88,9 @@ struct Scene {
   std::int64_t viz_every = 0;   ///< viz.every: steps between PNG frames (0 = off)
   int viz_width = 1024, viz_height = 1024;
   bool viz_required = false;  ///< viz.required: no way to render stops the run (else frames go off)
+  bool viz_movie = false;     ///< viz.movie: OUT/movie.mp4 of the frames at the end of the run
+  int viz_fps = 24;           ///< viz.fps: the movie's frames per second
+  bool balance_chart = false;  ///< output.balance_chart: OUT/balance.png at the end of the run
 
   Box domain() const { return {lo_x, lo_y, hi_x, hi_y}; }
 };
