@@ -503,13 +503,14 @@ int chart(MPI_Comm comm, const ChartArgs& a) {
                 .string();
     }
     auto display = drift::viz::Display::ensure(1024, 768);
-    if (a.kind == "balance")
-      drift::viz::chart_balance(csv, png);
-    else if (a.kind == "histogram")
+    std::string drawn;
+    if (a.kind == "balance") {
+      drawn = drift::viz::chart_balance(csv, png);
+      if (!drawn.empty()) drawn = " (" + drawn + ")";
+    } else if (a.kind == "histogram")
       drift::viz::chart_histogram(csv, png);
     else if (a.kind == "step")
       drift::viz::chart_step(csv, png, a.baseline);
-    std::string drawn;
     if (a.kind == "csv")
       drawn = ": " + drift::viz::chart_csv(csv, a.csv, png);
     else if (a.kind != "balance" && a.kind != "histogram" && a.kind != "step")

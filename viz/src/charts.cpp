@@ -173,22 +173,32 @@ vtkPlot* add_sorted_line(Canvas& cv, const std::string& name, const char* xname,
 
 }  // namespace
 
-void chart_balance(const std::string& csv, const std::string& png, int width, int height) {
+std::string chart_balance(const std::string& csv, const std::string& png, int width, int height) {
   const Csv c = read_csv(csv);
   const int step = c.column(csv, "step"), mm = c.column(csv, "max_over_min"),
             mean = c.column(csv, "max_over_mean"), bal = c.column(csv, "balanced");
   std::vector<double> s1, v1, s2, v2, sb, vb;
+  std::size_t infinite = 0;
+  double first_mean = NAN, first_min = NAN;  // step 0: the grid before any balance
+  double top = 1;                            // the largest value after step 0
   for (const auto& r : c.rows) {
-    if (int(r.size()) <= std::max({step, mm, mean, bal})) continue;
     const double s = number(r[std::size_t(step)]);
     const double a = number(r[std::size_t(mm)]), b = number(r[std::size_t(mean)]);
+    if (s == 0) {
+      first_mean = b;
+      first_min = a;
+    }
     if (std::isfinite(a)) {
       s1.push_back(s);
       v1.push_back(a);
+      if (s > 0) top = std::max(top, a);
+    } else if (std::isinf(a)) {
+      ++infinite;  // a rank without particles
     }
     if (std::isfinite(b)) {
       s2.push_back(s);
       v2.push_back(b);
+      if (s > 0) top = std::max(top, b);
       if (r[std::size_t(bal)] == "1") {
         sb.push_back(s);
         vb.push_back(b);
@@ -196,7 +206,29 @@ void chart_balance(const std::string& csv, const std::string& png, int width, in
     }
   }
   if (s2.empty()) throw Error("'" + csv + "' has no rows", 2);
-  Canvas cv(width, height, "load over the ranks (" + std::filesystem::path(csv).filename().string() + ")");
+  // What the picture leaves out, said in its title and returned.
+  std::vector<std::string> notes;
+  char buf[160];
+  const double first = std::max(std::isfinite(first_min) ? first_min : 0.0, std::isfinite(first_mean) ? first_mean : 0.0);
+  const bool clip = s2.size() > 2 && first > 1.5 * top;  // step 0 would flatten the rest
+  if (clip) {
+    std::snprintf(buf, sizeof buf, "step 0 (before any balance) off the scale: max/mean %.3g, max/min %.3g", first_mean,
+                  first_min);
+    notes.push_back(buf);
+  }
+  if (infinite) {
+    std::snprintf(buf, sizeof buf, "max/min infinite at %zu step(s), where a rank holds no particles: not drawn",
+                  infinite);
+    notes.push_back(buf);
+  }
+  const bool mark = sb.size() <= 40;  // more markers than that form a solid band
+  if (!mark) {
+    std::snprintf(buf, sizeof buf, "%zu balances, too many to mark", sb.size());
+    notes.push_back(buf);
+  }
+  std::string title = "load over the ranks (" + std::filesystem::path(csv).filename().string() + ")";
+  for (const auto& n : notes) title += "\n" + n;
+  Canvas cv(width, height, title);
   const auto add = [&](const std::vector<double>& x, const std::vector<double>& y, const char* name,
                        int colour, int type) {
     if (x.empty()) return;
@@ -204,14 +236,25 @@ void chart_balance(const std::string& csv, const std::string& png, int width, in
     p->SetInputData(table("step", name, x, y), 0, 1);
     p->SetColor(kPalette[colour][0], kPalette[colour][1], kPalette[colour][2], 255);
     p->SetWidth(2.0);
+    if (auto* pts = vtkPlotPoints::SafeDownCast(p)) pts->SetMarkerSize(7);
   };
   add(s1, v1, "max/min", 0, vtkChart::LINE);
   add(s2, v2, "max/mean", 1, vtkChart::LINE);
-  add(sb, vb, "balanced", 3, vtkChart::POINTS);
+  if (mark) add(sb, vb, "balanced", 3, vtkChart::POINTS);
   cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle("step");
-  cv.chart->GetAxis(vtkAxis::LEFT)->SetTitle("particles per rank: ratio");
-  cv.chart->GetAxis(vtkAxis::LEFT)->SetLogScale(true);
+  vtkAxis* y = cv.chart->GetAxis(vtkAxis::LEFT);
+  y->SetTitle("particles per rank: ratio");
+  y->SetLogScale(true);
+  if (clip) {
+    y->SetBehavior(vtkAxis::FIXED);
+    y->SetUnscaledRange(0.95, top * 1.15);
+  }
+  cv.chart->GetLegend()->SetHorizontalAlignment(vtkChartLegend::RIGHT);
+  cv.chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::TOP);
   cv.write(png);
+  std::string summary;
+  for (const auto& n : notes) summary += (summary.empty() ? "" : "; ") + n;
+  return summary;
 }
 
 void chart_accuracy(const std::string& csv, const std::string& scene, const std::string& png, bool against_dt,
@@ -247,18 +290,28 @@ void chart_accuracy(const std::string& csv, const std::string& scene, const std:
     if (!colours.count(by)) colours[by] = int(colours.size()) % 8;
     const int k = colours[by];
     auto& [x, y] = series[key];
-    vtkPlot* p = add_sorted_line(cv, key, against_dt ? "dt" : "s per particle-step", x, y, k);
-    if (key.find("+kahan") != std::string::npos)
+    // The legend's swatches are solid whatever the line: the line style is in the label,
+    // and the marker differs by precision too.
+    const bool kahan = key.find("+kahan") != std::string::npos, fast = key.find("+fast") != std::string::npos,
+               f32 = key.find("float32") != std::string::npos;
+    const std::string label = key + (kahan ? " (dotted)" : fast ? " (dash-dot)" : f32 ? " (dashed)" : "");
+    vtkPlot* p = add_sorted_line(cv, label, against_dt ? "dt" : "s per particle-step", x, y, k);
+    auto* pts = vtkPlotPoints::SafeDownCast(p);
+    if (kahan) {
       p->GetPen()->SetLineType(vtkPen::DOT_LINE);
-    else if (key.find("+fast") != std::string::npos)
+      if (pts) pts->SetMarkerStyle(vtkPlotPoints::CROSS);
+    } else if (fast) {
       p->GetPen()->SetLineType(vtkPen::DASH_DOT_LINE);
-    else if (key.find("float32") != std::string::npos)
+      if (pts) pts->SetMarkerStyle(vtkPlotPoints::DIAMOND);
+    } else if (f32) {
       p->GetPen()->SetLineType(vtkPen::DASH_LINE);
+      if (pts) pts->SetMarkerStyle(vtkPlotPoints::SQUARE);
+    }
   }
-  if (against_dt) {  // the errors grow to the upper right: the legend goes below them
-    cv.chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::BOTTOM);
-    cv.chart->GetLegend()->SetHorizontalAlignment(vtkChartLegend::RIGHT);
-  }
+  // The legend where the lines are not: errors fall with cost (the lower left is empty)
+  // and grow with dt (the lower right is).
+  cv.chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::BOTTOM);
+  cv.chart->GetLegend()->SetHorizontalAlignment(against_dt ? vtkChartLegend::RIGHT : vtkChartLegend::LEFT);
   cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle(against_dt ? "dt" : "wall time per particle-step (s)");
   cv.chart->GetAxis(vtkAxis::BOTTOM)->SetLogScale(true);
   cv.chart->GetAxis(vtkAxis::LEFT)->SetTitle("largest position error");
@@ -398,12 +451,11 @@ std::string chart_csv(const std::string& csv, const CsvChart& spec, const std::s
   int k = 0;
   for (const auto& key : order) {
     if (categorical) {
-      vtkPlot* p = cv.chart->AddPlot(vtkChart::POINTS);
+      // Grouped bars: a bar per series in each category, side by side.
+      vtkPlot* p = cv.chart->AddPlot(vtkChart::BAR);
       p->SetInputData(table(spec.x.c_str(), key.c_str(), lines[key].first, lines[key].second), 0, 1);
       const unsigned char* col = kPalette[k++ % 8];
       p->SetColor(col[0], col[1], col[2], 255);
-      p->SetWidth(3.0);
-      if (auto* pts = vtkPlotPoints::SafeDownCast(p)) pts->SetMarkerSize(12);
     } else {
       add_sorted_line(cv, key, spec.x.c_str(), lines[key].first, lines[key].second, k++);
     }

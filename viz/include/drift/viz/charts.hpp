@@ -8,10 +8,11 @@
 namespace drift::viz {
 
 /// Max/min and max/mean of the particles per rank against the step, from a run's
-/// balance.csv (log scale; steps where a rank is empty have no max/min and are left
-/// out of that line; balance steps are marked). Throws drift::Error (2: unreadable
-/// CSV, 3: the PNG cannot be written).
-void chart_balance(const std::string& csv, const std::string& png, int width = 1024, int height = 640);
+/// balance.csv (log scale; balance steps are marked, up to 40 of them). What it leaves
+/// out it says in the title and returns ("" when nothing): steps where a rank is empty
+/// (max/min infinite), a step 0 that would flatten the rest (off the scale), balances
+/// too many to mark. Throws drift::Error (2: unreadable CSV, 3: the PNG cannot be written).
+std::string chart_balance(const std::string& csv, const std::string& png, int width = 1024, int height = 640);
 
 /// From `drift bench accuracy --csv`: for `scene`, the largest error (log) against the
 /// wall time per particle-step (log; `against_dt`: against dt instead, where methods
@@ -32,7 +33,7 @@ void chart_step(const std::string& json, const std::string& png, double baseline
 /// Any CSV: one or more y columns against an x column, one line per value of the
 /// `group` columns (or per y column when there are several). Rows are kept when every
 /// `where` entry (COLUMN=VALUE) matches. A non-numeric x is a category: each value met
-/// gets a tick of its own, in the order met, and the series are drawn as markers.
+/// gets a tick of its own, in the order met, and the series are drawn as grouped bars.
 /// The CSV is RFC 4180 (quoted fields, LF or CRLF), read with libcsv.
 struct CsvChart {
   std::string x;
