@@ -179,6 +179,24 @@ TEST_F(Outputs, ChartsReadQuotedFieldsAndCrlfAsCsv) {
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.output.find("'" + csv + "' is not valid CSV: "), std::string::npos) << bad.output;
 }
+
+TEST_F(Outputs, TheBalanceChartSaysWhatItLeavesOut) {
+  // Step 0 far above the rest, two steps with an empty rank, a balance every step.
+  const std::string csv = (dir_ / "balance.csv").string(), png = (dir_ / "b.png").string();
+  std::ofstream f(csv);
+  f << "step,t,max_over_min,max_over_mean,balanced,step_seconds,balance_seconds\n0,0,900,3.5,1,0,0\n";
+  for (int s = 1; s <= 60; ++s)
+    f << s << "," << s * 0.01 << "," << (s == 7 || s == 8 ? "inf" : "1.2") << ",1.1,1,0.001,0.0001\n";
+  f.close();
+  const Result r = drift("chart balance " + csv + " --png " + png);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("drift: wrote " + png + " (step 0 (before any balance) off the scale: max/mean 3.5, "
+                          "max/min 900; max/min infinite at 2 step(s), where a rank holds no particles: not drawn; "
+                          "61 balances, too many to mark)"),
+            std::string::npos)
+      << r.output;
+  EXPECT_GT(fs::file_size(png), 1000u);
+}
 #endif
 
 #if defined(DRIFT_HAVE_HDF5)

@@ -244,10 +244,14 @@ std::string chart_balance(const std::string& csv, const std::string& png, int wi
   cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle("step");
   vtkAxis* y = cv.chart->GetAxis(vtkAxis::LEFT);
   y->SetTitle("particles per rank: ratio");
-  y->SetLogScale(true);
-  if (clip) {
+  // A log scale where the ratios span a decade or more; below, a log axis has no ticks
+  // to label between 1 and 10.
+  const double shown = clip ? top : std::max(top, first);
+  y->SetLogScale(shown > 10);
+  if (clip || shown <= 10) {
     y->SetBehavior(vtkAxis::FIXED);
-    y->SetUnscaledRange(0.95, top * 1.15);
+    // the ratios are 1 or more
+    y->SetRange(shown > 10 ? 0.95 : 1 - 0.04 * (shown - 1), shown > 10 ? shown * 1.15 : shown + 0.04 * (shown - 1));
   }
   cv.chart->GetLegend()->SetHorizontalAlignment(vtkChartLegend::RIGHT);
   cv.chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::TOP);
@@ -448,12 +452,24 @@ std::string chart_csv(const std::string& csv, const CsvChart& spec, const std::s
   }
   if (order.empty()) throw Error("'" + csv + "' has no rows to draw", 2);
   Canvas cv(width, height, spec.title.empty() ? std::filesystem::path(csv).filename().string() : spec.title);
+  double lo_y = HUGE_VAL, hi_y = 0;
+  for (const auto& key : order)
+    for (double v : lines[key].second) {
+      lo_y = std::min(lo_y, v);
+      hi_y = std::max(hi_y, v);
+    }
+  const double log_base = spec.log_y ? std::log10(lo_y) - 0.3 : 0.0;
   int k = 0;
   for (const auto& key : order) {
     if (categorical) {
-      // Grouped bars: a bar per series in each category, side by side.
+      // Grouped bars: a bar per series in each category, side by side. VTK draws bars on
+      // a log axis from 1, so a log scale is drawn by hand: the bars' heights are
+      // log10(value) above a base below the smallest value, the ticks name the decades.
+      std::vector<double> ys = lines[key].second;
+      if (spec.log_y)
+        for (double& v : ys) v = std::log10(v) - log_base;
       vtkPlot* p = cv.chart->AddPlot(vtkChart::BAR);
-      p->SetInputData(table(spec.x.c_str(), key.c_str(), lines[key].first, lines[key].second), 0, 1);
+      p->SetInputData(table(spec.x.c_str(), key.c_str(), lines[key].first, ys), 0, 1);
       const unsigned char* col = kPalette[k++ % 8];
       p->SetColor(col[0], col[1], col[2], 255);
     } else {
@@ -488,7 +504,24 @@ std::string chart_csv(const std::string& csv, const CsvChart& spec, const std::s
     axis->SetUnscaledRange(lo / 1.3, hi * 1.3);
   };
   if (spec.log_x && !categorical) fit_log(xa, true);
-  if (spec.log_y) fit_log(ya, false);
+  if (spec.log_y && categorical) {
+    vtkNew<vtkDoubleArray> at;
+    vtkNew<vtkStringArray> labels;
+    for (int d = int(std::ceil(log_base)); d <= int(std::ceil(std::log10(hi_y))); ++d)
+      for (const double m : {1.0, 2.0, 5.0}) {
+        const double v = m * std::pow(10.0, d);
+        if (std::log10(v) < log_base || v > hi_y * 1.5) continue;
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%g", v);
+        at->InsertNextValue(std::log10(v) - log_base);
+        labels->InsertNextValue(buf);
+      }
+    ya->SetCustomTickPositions(at, labels);
+    ya->SetBehavior(vtkAxis::FIXED);
+    ya->SetRange(0, std::log10(hi_y) - log_base + 0.15);
+  } else if (spec.log_y) {
+    fit_log(ya, false);
+  }
   cv.write(png);
   std::string names;
   for (const auto& key : order) names += (names.empty() ? "" : "; ") + key;

@@ -168,10 +168,16 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
     m.speed_lut->SetRange(0, m.vmax);
   }
   {
+    // The table's 256 colours once, then a plain index per pixel (GetColor per pixel
+    // was a tenth of a 1024² frame).
+    double table[256][4];  // rgba: GetTableValue writes four
+    for (int k = 0; k < 256; ++k) m.speed_lut->GetTableValue(k, table[k]);
+    const double scale = m.vmax > 0 ? 256.0 / m.vmax : 0.0;
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i) {
-        double c[3];
-        m.speed_lut->GetColor(f.speed[std::size_t(j) * nx + i], c);
+        const double v = f.speed[std::size_t(j) * nx + i] * scale;
+        const int k = v >= 255.0 ? 255 : v > 0 ? int(v) : 0;
+        double c[3] = {table[k][0], table[k][1], table[k][2]};
         const std::uint64_t n = f.density[std::size_t(j) * nx + i];
         if (n > 0) {
           // log density: the particle red for one particle, towards white at the fullest pixel.
@@ -278,6 +284,7 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   vtkNew<vtkPNGWriter> writer;
   const std::string tmp = png + ".tmp.png";
   writer->SetFileName(tmp.c_str());
+  writer->SetCompressionLevel(1);  // zlib's fastest: level 5 took a third of a 1024² frame
   writer->SetInputConnection(grab->GetOutputPort());
   writer->Write();
   std::error_code ec;

@@ -1,5 +1,8 @@
 #include "drift/viz/viewer.hpp"
 
+#include <malloc.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -46,6 +49,13 @@ Viewer::Viewer(const Scene& scene, const std::string& out_dir, MPI_Comm comm)
     return;
   }
   on_ = true;
+  // A frame allocates and frees images of a few bytes a pixel (counts, positions,
+  // velocities, colours): tens of megabytes at 1024². Above glibc's default threshold
+  // each comes from a fresh mmap and costs its page faults again, frame after frame (half
+  // of a 1024² frame's time); from the heap it is reused.
+  const std::size_t image = std::size_t(scene.viz_width) * std::size_t(scene.viz_height) * 8;
+  ::mallopt(M_MMAP_THRESHOLD, int(std::min<std::size_t>(std::max<std::size_t>(image * 2, 1u << 20), 32u << 20)));  // glibc's most
+  ::mallopt(M_TRIM_THRESHOLD, int(std::min<std::size_t>(image * 16, 512u << 20)));
   const FrameLayout l = layout_for(scene.viz_width, scene.viz_height, scene.domain());
   width_ = l.nx;
   height_ = l.ny;
