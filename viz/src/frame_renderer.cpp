@@ -89,14 +89,16 @@ void add_load_bars(vtkRenderer* ren, const FrameData& f, const FrameLayout& l, i
     vtkNew<vtkTextActor> t;
     t->SetInput(s.c_str());
     t->SetPosition(x, y);
-    t->GetTextProperty()->SetFontSize(std::max(8, font - 2));
+    t->GetTextProperty()->SetFontSize(std::max(6, font - 2));
     t->GetTextProperty()->SetColor(0.9, 0.9, 0.9);
     t->GetTextProperty()->SetJustification(justify);
     t->GetTextProperty()->SetVerticalJustificationToCentered();
     ren->AddActor2D(t);
   };
-  text("particles per rank", x0, y1 + 0.04 * l.height, VTK_TEXT_LEFT);
-  text("/ even share", x0, y1 + 0.015 * l.height, VTK_TEXT_LEFT);
+  if (l.width >= 480 && l.height >= 360) {  // no room for the title on small frames
+    text("particles per rank", x0, y1 + 0.04 * l.height, VTK_TEXT_LEFT);
+    text("/ even share", x0, y1 + 0.015 * l.height, VTK_TEXT_LEFT);
+  }
   text("1", x0 - 6, even, VTK_TEXT_RIGHT);
   char top_label[32];
   std::snprintf(top_label, sizeof top_label, "%.2g", top);
@@ -222,7 +224,9 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   ren->AddActor(line_actor);
 
   // The colour bar of the speed (upper right), the loads (lower right), the text lines.
-  const int font = std::max(10, std::min(l.height / 45, l.width / 60));
+  // Text that fits: smaller fonts and shorter lines on small frames.
+  const bool compact = l.width < 480 || l.height < 360;
+  const int font = std::max(compact ? 7 : 10, std::min(l.height / 45, l.width / 60));
   vtkNew<vtkScalarBarActor> bar;
   bar->SetLookupTable(m.speed_lut);
   bar->SetTitle("");  // the title as a text of its own above the bar: VTK's overlaps the top label
@@ -230,7 +234,7 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   bar->SetLabelFormat("%.2f");
   bar->SetPosition(0.83, 0.42);
   bar->SetWidth(0.14);
-  bar->SetHeight(0.48);
+  bar->SetHeight(0.45);
   bar->UnconstrainedFontSizeOn();
   for (vtkTextProperty* tp : {bar->GetTitleTextProperty(), bar->GetLabelTextProperty()}) {
     tp->SetColor(1, 1, 1);
@@ -242,15 +246,19 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   ren->AddActor2D(bar);
   vtkNew<vtkTextActor> bar_title;
   bar_title->SetInput("speed");
-  bar_title->SetPosition(0.83 * l.width, 0.915 * l.height);
+  bar_title->SetPosition(0.83 * l.width, 0.92 * l.height);
   bar_title->GetTextProperty()->SetFontSize(font);
   bar_title->GetTextProperty()->SetColor(1, 1, 1);
   ren->AddActor2D(bar_title);
   add_load_bars(ren, f, l, font);
   char text[256];
-  std::snprintf(text, sizeof text, "step %lld   t = %.4g   N = %llu   ranks = %d (%d x %d)   max/mean = %.3f",
-                static_cast<long long>(f.step), f.t, static_cast<unsigned long long>(f.total), P, f.px, f.py,
-                f.max_over_mean);
+  if (compact)
+    std::snprintf(text, sizeof text, "step %lld  t = %.4g  N = %llu  max/mean %.2f", static_cast<long long>(f.step),
+                  f.t, static_cast<unsigned long long>(f.total), f.max_over_mean);
+  else
+    std::snprintf(text, sizeof text, "step %lld   t = %.4g   N = %llu   ranks = %d (%d x %d)   max/mean = %.3f",
+                  static_cast<long long>(f.step), f.t, static_cast<unsigned long long>(f.total), P, f.px, f.py,
+                  f.max_over_mean);
   vtkNew<vtkTextActor> label;
   label->SetInput(text);
   label->SetPosition(0.04 * l.width, 0.935 * l.height);
@@ -258,9 +266,10 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   label->GetTextProperty()->SetColor(1, 1, 1);
   ren->AddActor2D(label);
   vtkNew<vtkTextActor> legend;
-  legend->SetInput("red: particles, lighter where denser (log scale)   white: subdomains");
+  legend->SetInput(compact ? "red: particles   white: subdomains"
+                           : "red: particles, lighter where denser (log scale)   white: subdomains");
   legend->SetPosition(0.04 * l.width, 0.012 * l.height);
-  legend->GetTextProperty()->SetFontSize(std::max(8, std::min(l.height / 65, l.width / 90)));
+  legend->GetTextProperty()->SetFontSize(std::max(compact ? 6 : 8, std::min(l.height / 65, l.width / 90)));
   legend->GetTextProperty()->SetColor(0.85, 0.85, 0.85);
   ren->AddActor2D(legend);
 
