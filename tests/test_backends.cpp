@@ -233,7 +233,7 @@ TEST(Backends, SortKeysIsStableOverItsBits) {
 
 // The same scene on both backends. Not bitwise: nvcc contracts a*b+c into FMAs and
 // the device's sincospi polynomial is not the host's. Measured on an H100:
-// see docs/BENCHMARKS.md; the bound here is 1e-11 after 200 steps in float64.
+// see docs/history/benchmarks-2026-12.md; the bound here is 1e-11 after 200 steps in float64.
 TEST(Backends, CudaAgreesWithOpenMp) {
   if (!gpu_visible()) {
     GTEST_SKIP() << "no CUDA device visible: the CUDA backend is compared on the GPU machine";

@@ -136,7 +136,7 @@ struct VortexField {
     // Only float32 has a fast path; float64 keeps one code path (a second copy of
     // its trigonometry behind the branch cost it a third of its speed on the H100). The exact
     // branch keeps sincospi, not sincospi_up_to_sign: the fast float32 kernel carries it
-    // untaken, and with the shorter one it ran 10 % slower on the H100 (docs/BENCHMARKS.md).
+    // untaken, and with the shorter one it ran 10 % slower on the H100 (docs/history/benchmarks-2026-12.md).
     // The near slices' anchors, the common path, take sincospi_up_to_sign.
     if (std::is_same<Real, float>::value && fast)
       fast_sincospi(x, s, c);

@@ -422,7 +422,7 @@ struct CudaBackend {
   /// the keys of a launch over the slots needs none of the slot's lowest 5 bits. (With 1 %
   /// leaving, the advance is 1.06-1.09 x slower than with none on an H100; placing them per
   /// block of 256 by a block scan, which ordered 8 bits, made it 1.12-1.16 x, and ordering
-  /// the blocks too by CUB's decoupled look-back 2.1 x on an H200: docs/BENCHMARKS.md.)
+  /// the blocks too by CUB's decoupled look-back 2.1 x on an H200: docs/history/benchmarks-2026-12.md.)
   static constexpr int select_ordered_bits = 5;
   static_assert((1 << select_ordered_bits) == 32);
 
