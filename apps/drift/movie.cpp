@@ -50,7 +50,7 @@ std::string make_movie(const MovieArgs& a) {
   std::string format;
   if (ext == ".mp4" || ext == ".mov" || ext == ".mkv") {
     format = ext == ".mp4" ? "mp4" : ext == ".mov" ? "mov" : "matroska";
-    args.insert(args.end(), {"-vf", even, "-c:v", "libx264", "-pix_fmt", "yuv420p"});
+    args.insert(args.end(), {"-vf", even, "-c:v", "libx264", "-preset", "veryfast", "-pix_fmt", "yuv420p"});
   } else if (ext == ".webm") {
     format = "webm";
     args.insert(args.end(), {"-vf", even, "-c:v", "libvpx-vp9", "-b:v", "0", "-crf", "32", "-pix_fmt", "yuv420p"});
