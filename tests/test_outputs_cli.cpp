@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -227,6 +228,22 @@ TEST_F(Outputs, ARunWithParaviewOutputsWritesItsParaviewScript) {
   for (const char* f : {"field_0000.vti", "field_0001.vti", "field_0002.vti"})
     EXPECT_NE(series.find(f), std::string::npos) << f << "\n" << series;
   EXPECT_EQ(series.find("field_0003.vti"), std::string::npos) << series;
+}
+#endif
+
+#if defined(DRIFT_HAVE_HDF5) && defined(DRIFT_HAVE_VIZ)
+TEST_F(Outputs, ARestartKeepsTheParaviewSeriesBeforeItsStep) {
+  // 6 steps with a checkpoint at the end, then on to 12 from it: one series 0, 3, ... 12.
+  ASSERT_EQ(run("--set time.steps=6 --set checkpoint.every=6 --set output.pvtu_every=3").code, 0);
+  const Result r = run("--set time.steps=12 --set checkpoint.every=6 --set output.pvtu_every=3 --restart " + out() +
+                       "/checkpoints");
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(out() + "/particles.pvd");
+  std::string pvd((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()), steps;
+  for (std::size_t at = 0; (at = pvd.find("particles_0000", at)) != std::string::npos; at += 14)
+    steps += pvd.substr(at + 14, 2) + " ";
+  EXPECT_EQ(steps, "00 03 06 09 12 ") << pvd;
+  EXPECT_EQ(std::count(pvd.begin(), pvd.end(), '\n'), 3 + 2 * 5 + 2) << pvd;  // header, 5 outputs, footer
 }
 #endif
 

@@ -274,7 +274,7 @@ int run(MPI_Comm comm, const RunArgs& a) {
   std::unique_ptr<drift::viz::PvtuSeries> pvtu;
   if (scene.pvtu_every > 0) {
     code = collective(comm, [&] {
-      pvtu = std::make_unique<drift::viz::PvtuSeries>(comm, out);
+      pvtu = std::make_unique<drift::viz::PvtuSeries>(comm, out, a.restart.empty() ? -1 : first_step);
       pvtu->write(*engine);
     });
     if (code) return code;

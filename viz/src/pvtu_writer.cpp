@@ -1,7 +1,10 @@
 #include "drift/viz/pvtu_writer.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <regex>
 
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
@@ -44,13 +47,34 @@ std::string step_name(const char* stem, std::int64_t step, const char* ext) {
 
 }  // namespace
 
-PvtuSeries::PvtuSeries(MPI_Comm comm, const std::string& out_dir)
+/// The entries of an earlier particles.pvd (as this writer writes it) before `step`; none
+/// when there is no such file.
+std::vector<PvtuSeries::Entry> PvtuSeries::entries_before(const std::string& pvd, std::int64_t step) {
+  std::vector<Entry> kept;
+  std::ifstream in(pvd);
+  const std::regex particles(R"re(timestep="([^"]+)" group="" part="0" file="(pvtu/particles_([0-9]+)\.pvtu)")re");
+  const std::regex boxes(R"re(part="1" file="(pvtu/decomposition_[0-9]+\.vtu)")re");
+  std::smatch m;
+  for (std::string line; std::getline(in, line);) {
+    if (std::regex_search(line, m, particles)) {
+      if (std::stoll(m[3].str()) < step) kept.push_back({std::stod(m[1].str()), m[2].str(), ""});
+    } else if (std::regex_search(line, m, boxes) && !kept.empty() && kept.back().decomposition.empty()) {
+      kept.back().decomposition = m[1].str();
+    }
+  }
+  kept.erase(std::remove_if(kept.begin(), kept.end(), [](const Entry& e) { return e.decomposition.empty(); }),
+             kept.end());
+  return kept;
+}
+
+PvtuSeries::PvtuSeries(MPI_Comm comm, const std::string& out_dir, std::int64_t restart_step)
     : comm_(comm), out_(out_dir), dir_(out_dir + "/pvtu") {
   int rank = 0;
   MPI_Comm_rank(comm_, &rank);
   std::string err;
   if (rank == 0) try {
       prepare_output_dir(dir_);
+      if (restart_step >= 0) entries_ = entries_before(out_ + "/particles.pvd", restart_step);
     } catch (const Error& e) {
       err = e.what();
     }

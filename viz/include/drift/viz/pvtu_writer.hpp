@@ -11,6 +11,7 @@
 
 #include <mpi.h>
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -21,7 +22,9 @@ namespace drift::viz {
 class PvtuSeries {
  public:
   /// Creates OUT/pvtu on rank 0 (collective); throws drift::Error (exit code 3) when it cannot.
-  PvtuSeries(MPI_Comm comm, const std::string& out_dir);
+  /// A restart (`restart_step` >= 0) keeps the entries of OUT/particles.pvd before its step,
+  /// so that the series stays one history, as the H5Part series does.
+  PvtuSeries(MPI_Comm comm, const std::string& out_dir, std::int64_t restart_step = -1);
   /// Writes the engine's particles and decomposition at its current step (collective).
   /// Throws drift::Error (exit code 3) on every rank when a file cannot be written.
   void write(const Engine& engine);
@@ -34,6 +37,7 @@ class PvtuSeries {
     std::string particles, decomposition;  ///< relative to OUT
   };
   std::vector<Entry> entries_;
+  static std::vector<Entry> entries_before(const std::string& pvd, std::int64_t step);
 };
 
 }  // namespace drift::viz
