@@ -164,9 +164,9 @@ TEST_F(Outputs, ChartsReadQuotedFieldsAndCrlfAsCsv) {
   const std::string csv = (dir_ / "q.csv").string(), png = (dir_ / "q.png").string();
   std::ofstream(csv, std::ios::binary) << "n,\"method\",v\r\n1,\"rk4, fused\",2\r\n2,\"rk4, fused\",4\r\n"
                                           "1,euler,3\r\n2,euler,inf\r\n3,\"say \"\"hi\"\"\",5\r\n";
-  const Result r = drift("chart csv " + csv + " --x n --y v --group method --png " + png);
+  const Result r = drift("chart csv " + csv + " --x n --y v --group method --rename 'euler=forward Euler' --png " + png);
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_NE(r.output.find("drift: wrote " + png + ": 3 lines (rk4, fused; euler; say \"hi\"), 4 points, 1 values "
+  EXPECT_NE(r.output.find("drift: wrote " + png + ": 3 lines (rk4, fused; forward Euler; say \"hi\"), 4 points, 1 values "
                           "left out (not finite)"),
             std::string::npos)
       << r.output;

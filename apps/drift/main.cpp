@@ -479,7 +479,7 @@ struct ChartArgs {
 #else
   struct {
     std::string x;
-    std::vector<std::string> y, group, where;
+    std::vector<std::string> y, group, where, rename;
     bool log_x = false, log_y = false;
     std::string title, x_label, y_label;
   } csv;
@@ -719,6 +719,7 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   chart_csv->add_option("--where", ca.csv.where,
                         "keep rows with COLUMN=VALUE or COLUMN=A|B (repeatable: all must hold)");
+  chart_csv->add_option("--rename", ca.csv.rename, "OLD=NEW: a line's name in the legend (repeatable)");
   chart_csv->add_flag("--log-x", ca.csv.log_x, "logarithmic x axis");
   chart_csv->add_flag("--log-y", ca.csv.log_y, "logarithmic y axis");
   chart_csv->add_option("--title", ca.csv.title, "the chart's title (default: the file name)");

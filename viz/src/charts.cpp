@@ -408,6 +408,13 @@ std::string chart_csv(const std::string& csv, const CsvChart& spec, const std::s
       throw Error("drift chart csv: --where wants COLUMN=VALUE, not '" + w + "'", 2);
     filters.emplace_back(c.column(csv, w.substr(0, eq)), w.substr(eq + 1));
   }
+  std::map<std::string, std::string> renames;
+  for (const auto& r : spec.rename) {
+    const auto eq = r.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw Error("drift chart csv: --rename wants OLD=NEW, not '" + r + "'", 2);
+    renames[r.substr(0, eq)] = r.substr(eq + 1);
+  }
   // A category axis when some x is not a number.
   bool categorical = false;
   for (const auto& r : c.rows)
@@ -443,8 +450,8 @@ std::string chart_csv(const std::string& csv, const CsvChart& spec, const std::s
         continue;
       }
       ++points;
-      const std::string key =
-          yc.size() > 1 || base.empty() ? (base.empty() ? spec.y[k] : base + " " + spec.y[k]) : base;
+      std::string key = yc.size() > 1 || base.empty() ? (base.empty() ? spec.y[k] : base + " " + spec.y[k]) : base;
+      if (const auto it = renames.find(key); it != renames.end()) key = it->second;
       if (!lines.count(key)) order.push_back(key);
       lines[key].first.push_back(x);
       lines[key].second.push_back(y);

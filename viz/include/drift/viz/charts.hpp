@@ -40,6 +40,7 @@ struct CsvChart {
   std::vector<std::string> y;
   std::vector<std::string> group;
   std::vector<std::string> where;
+  std::vector<std::string> rename;  ///< OLD=NEW: a line's name in the legend
   bool log_x = false, log_y = false;
   std::string title, x_label, y_label;
 };
