@@ -29,29 +29,20 @@ endfunction()
 drift_test(test_accuracy)
 add_mpi_test(accuracy test_accuracy NP 1)
 
-add_executable(test_cli test_cli.cpp)
-target_link_libraries(test_cli PRIVATE GTest::gtest_main drift_warnings)
-target_compile_definitions(test_cli PRIVATE DRIFT_BIN="$<TARGET_FILE:drift>" MPIEXEC="${MPIEXEC_EXECUTABLE}"
-  $<$<BOOL:${DRIFT_HAVE_HDF5}>:DRIFT_HAVE_HDF5> $<$<BOOL:${DRIFT_HAVE_VIZ}>:DRIFT_HAVE_VIZ>)
-add_dependencies(test_cli drift)
-add_test(NAME cli COMMAND test_cli)
-set_tests_properties(cli PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600)
-
-add_executable(test_outputs_cli test_outputs_cli.cpp)
-target_link_libraries(test_outputs_cli PRIVATE GTest::gtest_main drift_warnings)
-target_compile_definitions(test_outputs_cli PRIVATE DRIFT_BIN="$<TARGET_FILE:drift>" MPIEXEC="${MPIEXEC_EXECUTABLE}"
-  $<$<BOOL:${DRIFT_HAVE_HDF5}>:DRIFT_HAVE_HDF5> $<$<BOOL:${DRIFT_HAVE_VIZ}>:DRIFT_HAVE_VIZ>)
-add_dependencies(test_outputs_cli drift)
-add_test(NAME outputs_cli COMMAND test_outputs_cli)
-set_tests_properties(outputs_cli PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600)
-
-add_executable(test_grid_cli test_grid_cli.cpp)
-target_link_libraries(test_grid_cli PRIVATE GTest::gtest_main drift_warnings)
-target_compile_definitions(test_grid_cli PRIVATE DRIFT_BIN="$<TARGET_FILE:drift>" MPIEXEC="${MPIEXEC_EXECUTABLE}"
-  DRIFT_DATA="${PROJECT_SOURCE_DIR}/data")
-add_dependencies(test_grid_cli drift)
-add_test(NAME grid_cli COMMAND test_grid_cli)
-set_tests_properties(grid_cli PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600)
+# Tests that run the drift program (DRIFT_BIN), with the build's options as macros.
+function(drift_cli_test name source)
+  add_executable(${source} ${source}.cpp)
+  target_link_libraries(${source} PRIVATE GTest::gtest_main drift_warnings)
+  target_compile_definitions(${source} PRIVATE DRIFT_BIN="$<TARGET_FILE:drift>" MPIEXEC="${MPIEXEC_EXECUTABLE}"
+    DRIFT_DATA="${PROJECT_SOURCE_DIR}/data"
+    $<$<BOOL:${DRIFT_HAVE_HDF5}>:DRIFT_HAVE_HDF5> $<$<BOOL:${DRIFT_HAVE_VIZ}>:DRIFT_HAVE_VIZ>)
+  add_dependencies(${source} drift)
+  add_test(NAME ${name} COMMAND ${source})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600)
+endfunction()
+drift_cli_test(cli test_cli)
+drift_cli_test(outputs_cli test_outputs_cli)
+drift_cli_test(grid_cli test_grid_cli)
 
 drift_test(test_units)
 target_compile_definitions(test_units PRIVATE DRIFT_SCENES="${PROJECT_SOURCE_DIR}/data/scenes")
