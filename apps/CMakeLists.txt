@@ -1,5 +1,5 @@
 add_executable(drift drift/main.cpp drift/progress.cpp drift/bench.cpp drift/plan.cpp drift/movie.cpp drift/user_fields.cpp
-  drift/field_sample.cpp drift/grid_bench.cpp drift/paraview.cpp)
+  drift/field_sample.cpp drift/grid_bench.cpp drift/paraview.cpp drift/chart.cpp)
 # Compiled as a user's field file is: CUDA where drift has the CUDA backend.
 if(DRIFT_HAVE_CUDA)
   set_source_files_properties(drift/user_fields.cpp PROPERTIES LANGUAGE CUDA)

@@ -25,7 +25,8 @@ if ! mount -t tmpfs -o size=16m drift-full-disk "$mnt" 2>"$work/mount.err"; then
   echo "full_disk: skipped: cannot mount a tmpfs here ($(head -c 200 "$work/mount.err"))"
   exit 77
 fi
-common=(--set viz.every=0 --set output.pvtu_every=0 --set output.balance_chart=false --set balance.mode=off
+source "$(dirname "$0")/plain_vortex.sh"
+common=("${plain_vortex[@]}"
         --set particles.count=10000 --set time.steps=600 --set checkpoint.keep=2 --set checkpoint.every=1
         --set output.progress_seconds=0 --set output.final_csv=final.csv)
 "$mpiexec" -np 2 "$drift" run "$scene" --out "$work/ref" "${common[@]}" > "$work/ref.log" 2>&1 || {

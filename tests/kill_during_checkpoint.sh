@@ -7,7 +7,8 @@ set -euo pipefail
 drift=$1 mpiexec=$2 scene=$3
 work=$(mktemp -d)
 trap 'pkill -9 -f -- "--out $work/" 2>/dev/null || true; rm -rf "$work"' EXIT
-common=(--set viz.every=0 --set output.pvtu_every=0 --set output.balance_chart=false --set balance.mode=off
+source "$(dirname "$0")/plain_vortex.sh"
+common=("${plain_vortex[@]}"
         --set particles.count=200000 --set time.steps=150 --set checkpoint.keep=2
         --set output.progress_seconds=0 --set output.final_csv=final.csv)
 

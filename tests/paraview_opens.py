@@ -32,27 +32,27 @@ def at_last_time(r):
     return times, r.GetDataInformation()
 
 
-# The H5Part snapshots: points at (x, y, 0); z a coordinate of zeros, not the id.
-r = opened(run + "/particles.h5part", "H5PartReader")
-if r:
+def check_snapshots(name, r, arrays):
+    """A snapshot series: its times, every particle, points at (x, y, 0), its arrays."""
     times, info = at_last_time(r)
     b = info.GetBounds()
-    check("h5part: %d times" % written, len(times) == written, str(times))
-    check("h5part: %d points" % particles, info.GetNumberOfPoints() == particles, str(info.GetNumberOfPoints()))
-    check("h5part: z = 0", b[4] == 0.0 and b[5] == 0.0, str(b))
-    check("h5part: x, y inside the unit box", 0 <= b[0] <= b[1] <= 1 and 0 <= b[2] <= b[3] <= 1, str(b))
-    check("h5part: arrays id, x, y", {"id", "x", "y"} <= {a.Name for a in r.PointData},
+    check("%s: %d times" % (name, written), len(times) == written, str(times))
+    check("%s: %d points" % (name, particles), info.GetNumberOfPoints() == particles, str(info.GetNumberOfPoints()))
+    check("%s: z = 0" % name, b[4] == 0.0 and b[5] == 0.0, str(b))
+    check("%s: x, y inside the unit box" % name, 0 <= b[0] <= b[1] <= 1 and 0 <= b[2] <= b[3] <= 1, str(b))
+    check("%s: arrays %s" % (name, ", ".join(sorted(arrays))), set(arrays) <= {a.Name for a in r.PointData},
           str([a.Name for a in r.PointData]))
+
+
+# The H5Part snapshots: z a coordinate of zeros, not the id.
+r = opened(run + "/particles.h5part", "H5PartReader")
+if r:
+    check_snapshots("h5part", r, {"id", "x", "y"})
 
 # The XDMF sidecar, with ParaView's XDMF 2 reader (its Xdmf3 reader would crash on it).
 r = opened(run + "/particles.xdmf2", "XdmfReader")
 if r:
-    times, info = at_last_time(r)
-    b = info.GetBounds()
-    check("xdmf2: %d times" % written, len(times) == written, str(times))
-    check("xdmf2: %d points" % particles, info.GetNumberOfPoints() == particles, str(info.GetNumberOfPoints()))
-    check("xdmf2: z = 0", b[4] == 0.0 and b[5] == 0.0, str(b))
-    check("xdmf2: array id", "id" in [a.Name for a in r.PointData], str([a.Name for a in r.PointData]))
+    check_snapshots("xdmf2", r, {"id"})
 
 # The PVTU series: particles (block 0) and the decomposition (block 1) over time.
 r = opened(run + "/particles.pvd", "PVDReader")

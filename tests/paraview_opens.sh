@@ -25,8 +25,9 @@ x=()
 printf "import os\nimport paraview.simple\nos._exit(0)\n" > "$work/check.py"
 "${x[@]}" "$pvbatch" "$work/check.py" > "$work/check.log" 2>&1 ||
   skip "skipped: pvbatch cannot import paraview.simple (python3-paraview, or DRIFT_PARAVIEW_PYTHONPATH): $(tail -1 "$work/check.log")"
-"$mpiexec" -np 2 "$drift" run "$scene" --out "$work/run" --set output.h5_every=200 --set output.pvtu_every=200 \
-  --set viz.every=0 --set output.balance_chart=false --set output.progress_seconds=0 > "$work/run.log" 2>&1 || { cat "$work/run.log"; exit 1; }
+source "$(dirname "$0")/plain_vortex.sh"
+"$mpiexec" -np 2 "$drift" run "$scene" --out "$work/run" "${plain_vortex[@]}" --set output.h5_every=200 \
+  --set output.pvtu_every=200 --set output.progress_seconds=0 > "$work/run.log" 2>&1 || { cat "$work/run.log"; exit 1; }
 state=()
 [ -f "$work/run/open_in_paraview.py" ] && state=("$work/run/open_in_paraview.py")
 "${x[@]}" "$pvbatch" "$script" "$work/run" 4096 5 "$data/gyre/gyre.pvd" 21 "$work/shot.png" "${state[@]}" \

@@ -9,7 +9,8 @@ drift=$1 mpiexec=$2 scene=$3
 trials=${DRIFT_SOAK_TRIALS:-5}
 work=$(mktemp -d)
 trap 'pkill -9 -f -- "--out $work/" 2>/dev/null || true; rm -rf "$work"' EXIT
-common=(--set viz.every=0 --set output.pvtu_every=0 --set output.balance_chart=false --set balance.mode=off
+source "$(dirname "$0")/plain_vortex.sh"
+common=("${plain_vortex[@]}"
         --set particles.count=40000 --set time.steps=120 --set checkpoint.keep=2 --set checkpoint.every=3
         --set output.progress_seconds=0 --set output.final_csv=final.csv)
 "$mpiexec" -np 2 "$drift" run "$scene" --out "$work/ref" "${common[@]}" > "$work/ref.log" 2>&1 || {

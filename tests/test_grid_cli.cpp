@@ -143,10 +143,9 @@ TEST_F(GridCli, FieldSampleRefusesBadArguments) {
   EXPECT_FALSE(fs::exists(path("a.vti")));
 }
 
+#ifdef DRIFT_HAVE_HDF5
 // The same field as .vti frames and as .vtkhdf frames (HDF5) gives the same run, bit for bit.
 TEST_F(GridCli, VtkhdfFramesRunAsVtiFramesDo) {
-  if (drift::test::drift("info").output.find("HDF5 checkpoints and snapshots: yes") == std::string::npos)
-    GTEST_SKIP() << "this drift has no HDF5";
   for (const char* format : {"vti", "vtkhdf"}) {
     const Result s = drift::test::drift("field sample " + scene_ + " --nx 33 --ny 33 --frames 3 --every 1 --format " +
                                         format + " --out " + path(std::string(format) + "/v.pvd"));
@@ -161,3 +160,4 @@ TEST_F(GridCli, VtkhdfFramesRunAsVtiFramesDo) {
   ASSERT_EQ(a.size(), 300u);
   EXPECT_EQ(a, b);
 }
+#endif

@@ -28,6 +28,7 @@
 #include "drift/scene.hpp"
 #include "drift/snapshot.hpp"
 #include "drift/version.hpp"
+#include "chart.hpp"
 #include "field_sample.hpp"
 #include "movie.hpp"
 #include "paraview.hpp"
@@ -467,68 +468,6 @@ void add_precisions_option(CLI::App* cmd, std::vector<std::string>& precisions) 
       ->delimiter(',');
 }
 
-struct ChartArgs {
-  std::string kind;   ///< balance or accuracy
-  std::string input;  ///< a run's directory or a CSV
-  std::string scene = "vortex";
-  std::string against = "cost";
-  std::string png;
-  double baseline = 0;
-#ifdef DRIFT_HAVE_VIZ
-  drift::viz::CsvChart csv;  ///< drift chart csv
-#else
-  struct {
-    std::string x;
-    std::vector<std::string> y, group, where, rename;
-    bool log_x = false, log_y = false;
-    std::string title, x_label, y_label;
-  } csv;
-#endif
-};
-
-/// `drift chart`: on rank 0, a PNG drawn with VTK's charts.
-int chart(MPI_Comm comm, const ChartArgs& a) {
-  int rank = 0;
-  MPI_Comm_rank(comm, &rank);
-  if (rank != 0) return 0;
-#ifdef DRIFT_HAVE_VIZ
-  try {
-    std::string csv = a.input;
-    if (std::filesystem::is_directory(csv) && a.kind == "balance") csv += "/balance.csv";
-    std::string png = a.png;
-    if (png.empty()) {
-      std::filesystem::path p(csv);
-      png = (p.parent_path() /
-             (p.stem().string() + (a.kind == "accuracy" ? "-" + a.scene + "-" + a.against : "") + ".png"))
-                .string();
-    }
-    auto display = drift::viz::Display::ensure(1024, 768);
-    std::string drawn;
-    if (a.kind == "balance") {
-      drawn = drift::viz::chart_balance(csv, png);
-      if (!drawn.empty()) drawn = " (" + drawn + ")";
-    } else if (a.kind == "histogram")
-      drift::viz::chart_histogram(csv, png);
-    else if (a.kind == "step")
-      drift::viz::chart_step(csv, png, a.baseline);
-    if (a.kind == "csv")
-      drawn = ": " + drift::viz::chart_csv(csv, a.csv, png);
-    else if (a.kind != "balance" && a.kind != "histogram" && a.kind != "step")
-      drift::viz::chart_accuracy(csv, a.scene, png, a.against == "dt");
-    std::fprintf(stderr, "drift: wrote %s%s\n", png.c_str(), drawn.c_str());
-    return 0;
-  } catch (const drift::Error& e) {
-    std::fprintf(stderr, "drift: error: %s\n", e.what());
-    return e.exit_code();
-  }
-#else
-  (void)a;
-  std::fprintf(stderr,
-               "drift: error: drift chart needs VTK, but this build of drift has none (libvtk9-dev)\n");
-  return 2;
-#endif
-}
-
 /// For a command line whose (sub)command is not one drift has: "unknown command 'x' (the
 /// commands: ...)"; empty otherwise.
 std::string unknown_command(CLI::App& app) {
@@ -686,7 +625,7 @@ int main(int argc, char** argv) {
   auto* paraview_cmd = app.add_subcommand(
       "paraview", "write OUT/open_in_paraview.py: the run's particles, subdomains and field in ParaView, over time");
   paraview_cmd->add_option("out", pva.out, "the run's output directory")->required();
-  ChartArgs ca;
+  drift::app::ChartArgs ca;
   auto* chart_cmd = app.add_subcommand("chart", "charts (PNG) drawn with VTK from the CSVs drift writes");
   chart_cmd->require_subcommand(1);
   auto* chart_balance =
@@ -785,7 +724,7 @@ int main(int argc, char** argv) {
               : *chart_step  ? "step"
               : *chart_csv   ? "csv"
                              : "accuracy";
-    code = chart(MPI_COMM_WORLD, ca);
+    code = drift::app::chart(MPI_COMM_WORLD, ca);
   } else if (*plan_cmd)
     code = drift::app::plan(MPI_COMM_WORLD, pa);
   else if (*acc_cmd)

@@ -30,18 +30,17 @@ std::string make_movie(const MovieArgs& a) {
   if (count == 0) {
     throw Error("no frames in '" + frames + "' (run the scene with viz.every > 0)");
   }
-  const std::string file_name = a.file.empty() ? std::string("movie.mp4") : a.file;
-  std::string ext = fs::path(file_name).extension().string();
+  const std::string file = a.file.empty() ? a.out + "/movie.mp4" : a.file;
+  std::string ext = fs::path(file).extension().string();
   for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
   static const char* const formats[] = {".mp4", ".mov", ".mkv", ".webm", ".gif"};
   if (std::find(std::begin(formats), std::end(formats), ext) == std::end(formats)) {
-    throw Error("--output '" + file_name + "': drift movie writes .mp4, .mov, .mkv (H.264), .webm (VP9) or .gif");
+    throw Error("--output '" + file + "': drift movie writes .mp4, .mov, .mkv (H.264), .webm (VP9) or .gif");
   }
   const std::string ffmpeg = drift::find_program("ffmpeg");
   if (ffmpeg.empty()) {
     throw Error("drift movie needs ffmpeg on PATH (Debian: apt-get install ffmpeg)");
   }
-  const std::string file = a.file.empty() ? a.out + "/movie.mp4" : a.file;
   const std::string pattern = frames + "/frame_*.png", fps = std::to_string(a.fps);
   // The frames are named by step, so a glob (in name order) rather than a numbered sequence.
   std::vector<std::string> args = {"ffmpeg",     "-y",    "-loglevel",     "error", "-framerate",
