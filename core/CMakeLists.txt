@@ -1,5 +1,6 @@
 add_library(drift_core STATIC
   src/agree.cpp
+  src/attributes.cpp
   src/balance.cpp
   src/defrag.cpp
   src/engine.cpp
@@ -12,6 +13,7 @@ add_library(drift_core STATIC
   src/omp_engine.cpp
   src/output.cpp
   src/program.cpp
+  src/release.cpp
   src/run_directory.cpp
   src/scene.cpp
   src/slice_grid.cpp

@@ -1,6 +1,9 @@
 // Checkpoint writing and reading (parallel HDF5); layout in docs/OUTPUT.md.
 #include "drift/checkpoint.hpp"
 
+#include "drift/attributes.hpp"
+#include "drift/release.hpp"
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -42,6 +45,7 @@ struct Header {
   std::string precision, scene;
   std::vector<double> xcuts, ycuts;
   std::vector<LoadRecord> load;
+  std::int64_t version = kCheckpointFormatVersion;  ///< the layout: version 3 adds the load's counts
 
   /// FNV-1a over the fields' bytes in a fixed order.
   std::uint64_t hash() const {
@@ -66,6 +70,7 @@ struct Header {
     for (const LoadRecord& r : load) {
       num(r.step), num(r.t), num(r.max), num(r.min), num(r.max_over_mean), num(std::int64_t(r.balanced));
       num(r.step_seconds), num(r.balance_seconds);
+      if (version >= 3) num(r.alive), num(r.released), num(r.removed);
     }
     return h;
   }
@@ -175,6 +180,8 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
     sums.push_back(global_checksum(p.cx, offset, comm));
     sums.push_back(global_checksum(p.cy, offset, comm));
   }
+  std::vector<std::uint64_t> carried_sums;
+  for (const auto& c : p.carried) carried_sums.push_back(global_checksum(c, offset, comm));
 
   {
     // A full disk is found before parallel HDF5 starts (after a failure inside a parallel
@@ -183,7 +190,7 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
     std::string why;
     if (rank == 0) {
       // The arrays, the load history, the scene text and HDF5's own metadata (a few KiB).
-      const std::uint64_t bytes = total * (compensated ? 40 : 24) + st.load.size() * 64 +
+      const std::uint64_t bytes = total * (compensated ? 40 : 24) + total * 8 * p.carried.size() + st.load.size() * 88 +
                                   to_toml(engine.scene()).size() + (st.xcuts.size() + st.ycuts.size()) * 8 +
                                   (256u << 10);
       why = h5::room_for(dir, bytes, bytes);
@@ -245,6 +252,9 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
         write_array(step, g, at, "cx", H5T_NATIVE_DOUBLE, total, offset, n, p.cx.data(), dxpl, &sums[3]);
         write_array(step, g, at, "cy", H5T_NATIVE_DOUBLE, total, offset, n, p.cy.data(), dxpl, &sums[4]);
       }
+      for (std::size_t a = 0; a < p.carried.size(); ++a)
+        write_array(step, g, at, p.carried_names[a].c_str(), H5T_NATIVE_UINT64, total, offset, n,
+                    p.carried[a].data(), dxpl, &carried_sums[a]);
       step("cannot close /particles", [&] { return g.reset(); });
     }
     {
@@ -259,10 +269,13 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
     {
       // The load history, one array per column of balance.csv.
       const std::size_t L = st.load.size();
-      std::vector<std::int64_t> lstep(L), lmax(L), lmin(L), lbal(L);
+      std::vector<std::int64_t> lstep(L), lmax(L), lmin(L), lbal(L), lalive(L), lrel(L), lrem(L);
       std::vector<double> lt(L), lmean(L), lsec(L), lbsec(L);
       for (std::size_t i = 0; i < L; ++i) {
         const LoadRecord& r = st.load[i];
+        lalive[i] = r.alive;
+        lrel[i] = r.released;
+        lrem[i] = r.removed;
         lstep[i] = r.step;
         lmax[i] = r.max;
         lmin[i] = r.min;
@@ -282,6 +295,9 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
       write_small(step, g, at, "balanced", H5T_NATIVE_INT64, lbal, rank, dxpl);
       write_small(step, g, at, "step_seconds", H5T_NATIVE_DOUBLE, lsec, rank, dxpl);
       write_small(step, g, at, "balance_seconds", H5T_NATIVE_DOUBLE, lbsec, rank, dxpl);
+      write_small(step, g, at, "alive", H5T_NATIVE_INT64, lalive, rank, dxpl);
+      write_small(step, g, at, "released", H5T_NATIVE_INT64, lrel, rank, dxpl);
+      write_small(step, g, at, "removed", H5T_NATIVE_INT64, lrem, rank, dxpl);
       step("cannot close /load", [&] { return g.reset(); });
     }
 
@@ -459,7 +475,7 @@ Restart read_one(const std::string& path, const Scene& scene, MPI_Comm comm) {
     std::uint64_t stored = 0;
     Header h;
   } header;
-  std::vector<std::uint64_t> stored(5, 0);
+  std::vector<std::uint64_t> stored(5, 0), carried_stored;
   bool compensated = false;
   std::uint64_t total = 0, first = 0, n = 0;
   {
@@ -482,10 +498,14 @@ Restart read_one(const std::string& path, const Scene& scene, MPI_Comm comm) {
     });
     if (header.version >= 2)
       step(head + " lacks its header checksum", [&] { return h5::read_attr(file, "header_checksum", header.stored); });
-    // Before any allocation: a count that is not the scene's is a damaged or foreign file.
+    // Before any allocation: more particles than the scene can have had by then is a damaged
+    // or foreign file (the exact count follows from the load history, below).
+    const std::uint64_t most = scene.initial.count + released_through(scene, saved_step);
     step(head + " holds " + std::to_string(total) + " particles; the scene has " +
-             std::to_string(scene.initial.count),
-         [&] { return total == scene.initial.count; });
+             (scene.removes() || !scene.releases.empty() ? "at most " + std::to_string(most) + " by step " +
+                                                               std::to_string(saved_step)
+                                                         : std::to_string(scene.initial.count)),
+         [&] { return scene.removes() ? total <= most : total == most; });
     if (!step.ok()) throw Error(step.message(), 2);
     st.step = saved_step;
     st.resort_interval = int(interval);
@@ -501,6 +521,9 @@ Restart read_one(const std::string& path, const Scene& scene, MPI_Comm comm) {
     p.y.resize(n);
     p.cx.resize(compensated ? n : 0);
     p.cy.resize(compensated ? n : 0);
+    p.carried_names = carried_layout(scene).names;
+    p.carried.assign(p.carried_names.size(), std::vector<std::uint64_t>(n));
+    carried_stored.assign(p.carried.size(), 0);
     const std::int64_t N = std::int64_t(total);
     {
       h5::Id g = open_group(step, file, head, "particles");
@@ -512,6 +535,9 @@ Restart read_one(const std::string& path, const Scene& scene, MPI_Comm comm) {
         read_array(step, g, at, "cx", H5T_NATIVE_DOUBLE, N, first, n, p.cx.data(), dxpl, &stored[3]);
         read_array(step, g, at, "cy", H5T_NATIVE_DOUBLE, N, first, n, p.cy.data(), dxpl, &stored[4]);
       }
+      for (std::size_t a = 0; a < p.carried.size(); ++a)
+        read_array(step, g, at, p.carried_names[a].c_str(), H5T_NATIVE_UINT64, N, first, n, p.carried[a].data(),
+                   dxpl, &carried_stored[a]);
     }
     {
       h5::Id g = open_group(step, file, head, "grid");
@@ -535,14 +561,36 @@ Restart read_one(const std::string& path, const Scene& scene, MPI_Comm comm) {
       read_small(step, g, at, "balanced", H5T_NATIVE_INT64, lbal, dxpl);
       read_small(step, g, at, "step_seconds", H5T_NATIVE_DOUBLE, lsec, dxpl);
       read_small(step, g, at, "balance_seconds", H5T_NATIVE_DOUBLE, lbsec, dxpl);
+      std::vector<std::int64_t> lalive, lrel, lrem;
+      if (header.version >= 3) {
+        read_small(step, g, at, "alive", H5T_NATIVE_INT64, lalive, dxpl);
+        read_small(step, g, at, "released", H5T_NATIVE_INT64, lrel, dxpl);
+        read_small(step, g, at, "removed", H5T_NATIVE_INT64, lrem, dxpl);
+      }
       const std::size_t L = lstep.size();
+      // Version 2 has no counts: its runs kept particles.count.
+      if (header.version < 3) {
+        lalive.assign(L, std::int64_t(scene.initial.count));
+        lrel.assign(L, 0);
+        lrem.assign(L, 0);
+      }
       step(head + ": the arrays of /load differ in length", [&] {
         return lt.size() == L && lmax.size() == L && lmin.size() == L && lmean.size() == L &&
-               lbal.size() == L && lsec.size() == L && lbsec.size() == L;
+               lbal.size() == L && lsec.size() == L && lbsec.size() == L && lalive.size() == L &&
+               lrel.size() == L && lrem.size() == L;
       });
       if (step.ok())
-        for (std::size_t i = 0; i < L; ++i)
-          st.load.push_back({lstep[i], lt[i], lmax[i], lmin[i], lmean[i], lbal[i] != 0, lsec[i], lbsec[i]});
+        for (std::size_t i = 0; i < L; ++i) {
+          LoadRecord r{lstep[i], lt[i], lmax[i], lmin[i], lmean[i], lbal[i] != 0, lsec[i], lbsec[i]};
+          r.alive = lalive[i];
+          r.released = lrel[i];
+          r.removed = lrem[i];
+          st.load.push_back(r);
+        }
+      const std::uint64_t alive = st.load.empty() ? scene.initial.count : std::uint64_t(st.load.back().alive);
+      step(head + " holds " + std::to_string(total) + " particles; its load history says " +
+               std::to_string(alive) + " were alive at step " + std::to_string(saved_step),
+           [&] { return total == alive; });
     }
   }
   if (!step.ok()) throw Error(step.message(), 2);
@@ -552,7 +600,7 @@ Restart read_one(const std::string& path, const Scene& scene, MPI_Comm comm) {
     h.step = st.step, h.ranks = out.saved_ranks, h.compensated = compensated ? 1 : 0;
     h.resort_interval = st.resort_interval, h.px = st.px, h.py = st.py, h.count = total;
     h.balance_lost = st.balance_lost, h.balance_cost = st.balance_cost;
-    h.xcuts = st.xcuts, h.ycuts = st.ycuts, h.load = st.load;
+    h.xcuts = st.xcuts, h.ycuts = st.ycuts, h.load = st.load, h.version = header.version;
     if (h.hash() != header.stored)
       throw Error(head + ": checksum mismatch in the header (step, count, scene, grid or load history; the file "
                          "is damaged)",
@@ -574,6 +622,9 @@ Restart read_one(const std::string& path, const Scene& scene, MPI_Comm comm) {
   for (std::size_t f = 0; f < sums.size(); ++f)
     if (sums[f].second != stored[f])
       throw Error(head + ": checksum mismatch in /particles/" + sums[f].first + " (the file is damaged)", 2);
+  for (std::size_t a = 0; a < p.carried.size(); ++a)
+    if (global_checksum(p.carried[a], first, comm) != carried_stored[a])
+      throw Error(head + ": checksum mismatch in /particles/" + p.carried_names[a] + " (the file is damaged)", 2);
   return out;
 }
 

@@ -105,7 +105,10 @@ Scene prepare_engine(const Scene& scene, MPI_Comm comm, const EngineSetup& setup
         "(drift/user_field.hpp)");
   }
   if (setup.restart)
-    check_restart_particles(s, setup.restart->particles, comm);
+    check_restart_particles(s, setup.restart->particles, comm,
+                            (s.removes() || !s.releases.empty()) && !setup.restart->load.empty()
+                                ? setup.restart->load.back().alive
+                                : -1);
   else if (setup.particles)
     check_initial_particles(s, *setup.particles, comm);
   return s;

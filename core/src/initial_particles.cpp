@@ -113,16 +113,16 @@ std::string find_duplicates(const Share& p, MPI_Comm comm) {
 
 /// The checks of both kinds of particles; `prefix` and `given` name them in messages.
 void check(const Scene& scene, const Share& p, MPI_Comm comm, const std::string& prefix, const std::string& given,
-           const std::string& rule) {
+           const std::string& rule, std::uint64_t expected, const std::string& expected_name) {
   int rank = 0;
   MPI_Comm_rank(comm, &rank);
   std::string bad = first_failure(check_share(scene, p, rank), comm);
   if (!bad.empty()) throw Error(prefix + bad);
   unsigned long long mine = p.size(), total = 0;
   MPI_Allreduce(&mine, &total, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, comm);
-  if (total != scene.initial.count)
-    throw Error(prefix + std::to_string(total) + " " + given + ", but particles.count = " +
-                std::to_string(scene.initial.count) + " (" + rule + ")");
+  if (total != expected)
+    throw Error(prefix + std::to_string(total) + " " + given + ", but " + expected_name + " = " +
+                std::to_string(expected) + " (" + rule + ")");
   bad = find_duplicates(p, comm);
   if (!bad.empty()) throw Error(prefix + bad);
 }
@@ -131,12 +131,17 @@ void check(const Scene& scene, const Share& p, MPI_Comm comm, const std::string&
 
 void check_initial_particles(const Scene& scene, const InitialParticles& p, MPI_Comm comm) {
   check(scene, Share{p.id, p.x, p.y}, comm, "initial particles: ", "given",
-        "the count must be the number of particles given");
+        "the count must be the number of particles given", scene.initial.count, "particles.count");
 }
 
-void check_restart_particles(const Scene& scene, const ParticleState& p, MPI_Comm comm) {
-  check(scene, Share{p.id, p.x, p.y}, comm, "restart: ", "in the saved state",
-        "a run keeps its particles: the saved state is not this scene's");
+void check_restart_particles(const Scene& scene, const ParticleState& p, MPI_Comm comm, std::int64_t alive) {
+  if (alive < 0)
+    check(scene, Share{p.id, p.x, p.y}, comm, "restart: ", "in the saved state",
+          "a run keeps its particles: the saved state is not this scene's", scene.initial.count,
+          "particles.count");
+  else
+    check(scene, Share{p.id, p.x, p.y}, comm, "restart: ", "in the saved state",
+          "the saved load history's count of the particles alive", std::uint64_t(alive), "alive");
 }
 
 }  // namespace drift

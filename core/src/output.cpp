@@ -83,25 +83,34 @@ void write_file_atomic(const std::string& path, const std::string& text) {
 }
 
 void write_particles_csv(const std::string& path, const ParticleData& p) {
-  std::string out = "id,x,y\n";
-  out.reserve(out.size() + p.size() * 48);
+  std::string out = "id,x,y";
+  for (const auto& name : p.attribute_names) out += "," + name;
+  out += "\n";
+  out.reserve(out.size() + p.size() * (48 + 25 * p.attributes.size()));
   char line[96];
   for (std::size_t i = 0; i < p.size(); ++i) {
-    const int n = std::snprintf(line, sizeof line, "%llu,%.17g,%.17g\n",
-                                static_cast<unsigned long long>(p.id[i]), p.x[i], p.y[i]);
+    int n = std::snprintf(line, sizeof line, "%llu,%.17g,%.17g", static_cast<unsigned long long>(p.id[i]), p.x[i],
+                          p.y[i]);
     out.append(line, std::size_t(n));
+    for (const auto& a : p.attributes) {
+      n = std::snprintf(line, sizeof line, ",%.17g", a[i]);
+      out.append(line, std::size_t(n));
+    }
+    out += '\n';
   }
   write_file_atomic(path, out);
 }
 
 void write_load_csv(const std::string& path, const std::vector<LoadRecord>& h) {
-  std::string out = "step,t,max_over_min,max_over_mean,balanced,step_seconds,balance_seconds\n";
-  char line[192];
+  std::string out =
+      "step,t,max_over_min,max_over_mean,balanced,step_seconds,balance_seconds,alive,released,removed\n";
+  char line[256];
   for (const auto& r : h) {
     const double mm = r.min > 0 ? double(r.max) / double(r.min) : HUGE_VAL;
-    const int n = std::snprintf(line, sizeof line, "%lld,%.10g,%.6g,%.6g,%d,%.6g,%.6g\n",
+    const int n = std::snprintf(line, sizeof line, "%lld,%.10g,%.6g,%.6g,%d,%.6g,%.6g,%lld,%lld,%lld\n",
                                 static_cast<long long>(r.step), r.t, mm, r.max_over_mean, r.balanced ? 1 : 0,
-                                r.step_seconds, r.balance_seconds);
+                                r.step_seconds, r.balance_seconds, static_cast<long long>(r.alive),
+                                static_cast<long long>(r.released), static_cast<long long>(r.removed));
     out.append(line, std::size_t(n));
   }
   write_file_atomic(path, out);
@@ -143,6 +152,14 @@ std::string summary_json(const Engine& e, double wall, double setup, std::int64_
   j["ranks"] = P;
   j["decomposition"] = {{"px", e.grid().px()}, {"py", e.grid().py()}};
   j["particles"] = lsum;
+  {
+    const auto& h = e.load_history();
+    const long long released = h.empty() ? 0 : h.back().released, removed = h.empty() ? 0 : h.back().removed;
+    j["particle_counts"] = {{"initial", (long long)s.initial.count},
+                            {"released", released},
+                            {"removed", removed},
+                            {"alive", lsum}};
+  }
   j["steps"] = e.step() - first_step;
   j["first_step"] = first_step;
   j["last_step"] = e.step();

@@ -17,6 +17,7 @@
 #define TOML_EXCEPTIONS 1
 #include <toml++/toml.h>
 
+#include "drift/attributes.hpp"
 #include "drift/error.hpp"
 #include "drift/integrators.hpp"
 
@@ -26,7 +27,7 @@ const char* to_string(Precision p) {
   return p == Precision::float64 ? "float64" : "float32";
 }
 const char* to_string(Boundary b) {
-  return b == Boundary::periodic ? "periodic" : "closed";
+  return b == Boundary::periodic ? "periodic" : b == Boundary::open ? "open" : "closed";
 }
 const char* to_string(Distribution d) {
   return d == Distribution::uniform ? "uniform" : d == Distribution::gaussian ? "gaussian" : "lattice";
@@ -80,6 +81,11 @@ std::vector<std::string> field_type_names() {
 /// A value that failed its rule; the caller adds the key and the source.
 struct BadValue {
   std::string what;
+};
+/// A value inside a key's value that failed its rule (a key of a [[release]] table): the
+/// caller adds the source.
+struct BadPart {
+  std::string key, what, got;
 };
 
 std::string show_number(double v) {
@@ -294,6 +300,180 @@ KeyRule number_or_name(std::string path, std::string doc, Ref ref, Name name) {
           }};
 }
 
+/// particles.attributes: an array of distinct built-in attribute names.
+template <class Ref>
+KeyRule names(std::string path, std::string doc, Ref ref) {
+  const std::string accepted = "an array of distinct names from \"" + join(builtin_attributes(), "\", \"") + "\"";
+  return {path, accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            auto a = n.as_array();
+            if (!a) throw BadValue{accepted};
+            std::vector<std::string> v;
+            for (const auto& e : *a) {
+              auto str = e.as_string();
+              if (!str) throw BadValue{accepted};
+              const std::string name = str->get();
+              const auto& known = builtin_attributes();
+              if (std::find(known.begin(), known.end(), name) == known.end())
+                throw BadValue{accepted + "; \"" + name + "\" is not one"};
+              if (std::find(v.begin(), v.end(), name) != v.end())
+                throw BadValue{accepted + "; \"" + name + "\" is named twice"};
+              v.push_back(name);
+            }
+            ref(s) = std::move(v);
+          },
+          [=](toml::table& t, const Scene& s) {
+            Scene c = s;
+            toml::array a;
+            for (const auto& x : ref(c)) a.push_back(x);
+            insert_path(t, path, std::move(a));
+          }};
+}
+
+/// A number > 0 whose absence (0) means "off": written to the resolved scene only when set.
+template <class Ref>
+KeyRule positive_or_unset(std::string path, std::string accepted, std::string doc, Ref ref) {
+  return {path, accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            const double v = as_number(n);
+            if (!std::isfinite(v) || !(v > 0)) throw BadValue{accepted};
+            ref(s) = v;
+          },
+          [=](toml::table& t, const Scene& s) {
+            Scene c = s;
+            if (ref(c) > 0) insert_path(t, path, toml::value<double>(ref(c)));
+          }};
+}
+
+/// The [[release]] tables: each one a point (at), a segment (from, to) or a box (lo, hi),
+/// a count, a period in steps and optional start and stop times. A bad key names its
+/// table: release[2].count (counted from 1).
+KeyRule releases() {
+  const std::string accepted = "an array of tables [[release]]";
+  const std::string doc =
+      "particles released during the run: at = [x, y] (a point), from/to (a segment) or lo/hi (a box); "
+      "count, every (steps); start and stop (times; default: the whole run)";
+  return {"release", accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            auto a = n.as_array();
+            if (!a) throw BadValue{accepted};
+            s.releases.clear();
+            for (std::size_t i = 0; i < a->size(); ++i) {
+              const std::string at = "release[" + std::to_string(i + 1) + "]";
+              auto t = a->get(i)->as_table();
+              if (!t) throw BadValue{accepted + " (entry " + std::to_string(i + 1) + " is not a table)"};
+              ReleaseSpec r;
+              r.start = std::numeric_limits<double>::quiet_NaN();
+              r.stop = std::numeric_limits<double>::infinity();
+              bool has_count = false, has_every = false;
+              int shapes = 0;
+              const auto point = [&](const std::string& key, const toml::node& v, double* x, double* y) {
+                auto p = v.as_array();
+                const std::string want = "an array of two finite numbers [x, y]";
+                if (!p || p->size() != 2 || !(p->get(0)->is_number() && p->get(1)->is_number()))
+                  throw BadPart{at + "." + key, want, show(v)};
+                *x = as_number(*p->get(0));
+                *y = as_number(*p->get(1));
+                if (!std::isfinite(*x) || !std::isfinite(*y)) throw BadPart{at + "." + key, want, show(v)};
+              };
+              const auto whole = [&](const std::string& key, const toml::node& v) {
+                const std::string want = "an integer >= 1";
+                double d = 0;
+                if (auto k = v.as_integer())
+                  d = double(k->get());
+                else if (auto f = v.as_floating_point())
+                  d = f->get();
+                else
+                  throw BadPart{at + "." + key, want, show(v)};
+                if (!(std::isfinite(d) && std::floor(d) == d && d >= 1 && d < 9e15))
+                  throw BadPart{at + "." + key, want, show(v)};
+                return std::int64_t(d);
+              };
+              const auto time = [&](const std::string& key, const toml::node& v) {
+                if (!v.is_number()) throw BadPart{at + "." + key, "a finite number (a time)", show(v)};
+                const double d = as_number(v);
+                if (!std::isfinite(d)) throw BadPart{at + "." + key, "a finite number (a time)", show(v)};
+                return d;
+              };
+              bool from = false, to = false, lo = false, hi = false;
+              for (const auto& [k, v] : *t) {
+                const std::string key(k.str());
+                if (key == "at") {
+                  point(key, v, &r.x0, &r.y0);
+                  r.shape = ReleaseShape::point;
+                  ++shapes;
+                } else if (key == "from") {
+                  point(key, v, &r.x0, &r.y0);
+                  from = true;
+                } else if (key == "to") {
+                  point(key, v, &r.x1, &r.y1);
+                  to = true;
+                } else if (key == "lo") {
+                  point(key, v, &r.x0, &r.y0);
+                  lo = true;
+                } else if (key == "hi") {
+                  point(key, v, &r.x1, &r.y1);
+                  hi = true;
+                } else if (key == "count") {
+                  r.count = whole(key, v);
+                  has_count = true;
+                } else if (key == "every") {
+                  r.every = whole(key, v);
+                  has_every = true;
+                } else if (key == "start") {
+                  r.start = time(key, v);
+                } else if (key == "stop") {
+                  r.stop = time(key, v);
+                } else {
+                  throw BadPart{at + "." + key, "one of the keys at, from, to, lo, hi, count, every, start, stop",
+                                "an unknown key"};
+                }
+              }
+              if (from || to) {
+                if (!(from && to)) throw BadPart{at + (from ? ".to" : ".from"), "given with '" + at + (from ? ".from'" : ".to'") + " (a segment)", "nothing"};
+                r.shape = ReleaseShape::segment;
+                ++shapes;
+              }
+              if (lo || hi) {
+                if (!(lo && hi)) throw BadPart{at + (lo ? ".hi" : ".lo"), "given with '" + at + (lo ? ".lo'" : ".hi'") + " (a box)", "nothing"};
+                if (!(r.x0 < r.x1 && r.y0 < r.y1))
+                  throw BadPart{at + ".hi", "above '" + at + ".lo' on both axes (a box)",
+                                "[" + show_number(r.x1) + ", " + show_number(r.y1) + "]"};
+                r.shape = ReleaseShape::box;
+                ++shapes;
+              }
+              if (shapes != 1)
+                throw BadPart{at, "one place: at = [x, y], from and to (a segment) or lo and hi (a box)",
+                              shapes == 0 ? "none" : std::to_string(shapes) + " of them"};
+              if (!has_count) throw BadPart{at + ".count", "an integer >= 1 (particles per release)", "nothing"};
+              if (!has_every) throw BadPart{at + ".every", "an integer >= 1 (steps between releases)", "nothing"};
+              s.releases.push_back(r);
+            }
+          },
+          [=](toml::table& t, const Scene& s) {
+            if (s.releases.empty()) return;
+            toml::array a;
+            for (const ReleaseSpec& r : s.releases) {
+              toml::table e;
+              if (r.shape == ReleaseShape::point) {
+                e.insert("at", toml::array{r.x0, r.y0});
+              } else if (r.shape == ReleaseShape::segment) {
+                e.insert("from", toml::array{r.x0, r.y0});
+                e.insert("to", toml::array{r.x1, r.y1});
+              } else {
+                e.insert("lo", toml::array{r.x0, r.y0});
+                e.insert("hi", toml::array{r.x1, r.y1});
+              }
+              e.insert("count", std::int64_t(r.count));
+              e.insert("every", std::int64_t(r.every));
+              if (std::isfinite(r.start)) e.insert("start", r.start);
+              if (std::isfinite(r.stop)) e.insert("stop", r.stop);
+              a.push_back(std::move(e));
+            }
+            t.insert_or_assign("release", std::move(a));
+          }};
+}
+
 #define REF(member)        \
   [](Scene & s) -> auto& { \
     return s.member;       \
@@ -304,8 +484,13 @@ const std::vector<KeyRule>& rules() {
   const auto any = [](double) { return true; };
   const auto nonneg = [](double v) { return v >= 0; };
   static const std::vector<KeyRule> r = {
-      integer("particles.count", "an integer >= 1", "number of particles in the whole run",
-              REF(initial.count), 1, std::int64_t(1) << 40),
+      integer("particles.count", "an integer >= 1",
+              "number of particles at the start of the run", REF(initial.count), 0, std::int64_t(1) << 40),
+      names("particles.attributes", "what each particle carries into the outputs beside id, x and y",
+            REF(attributes)),
+      positive_or_unset("particles.max_age", "a finite number > 0",
+                        "particles older than this (time since their release) are removed (unset: never)",
+                        REF(max_age)),
       integer("particles.seed", "an integer >= 0", "seed of the initial distribution", REF(initial.seed), 0,
               std::numeric_limits<std::int64_t>::max()),
       choice(
@@ -326,9 +511,10 @@ const std::vector<KeyRule>& rules() {
       pair("domain.lo", "lower corner of the box", REF(lo_x), REF(lo_y)),
       pair("domain.hi", "upper corner of the box", REF(hi_x), REF(hi_y)),
       choice(
-          "domain.boundary", {"closed", "periodic"}, "wall behaviour",
+          "domain.boundary", {"closed", "periodic", "open"},
+          "wall behaviour (open: particles that leave the box are removed)",
           [](Scene& s, const std::string& v) {
-            s.boundary = v == "periodic" ? Boundary::periodic : Boundary::closed;
+            s.boundary = v == "periodic" ? Boundary::periodic : v == "open" ? Boundary::open : Boundary::closed;
           },
           [](const Scene& s) { return to_string(s.boundary); }),
       choice(
@@ -515,6 +701,7 @@ const std::vector<KeyRule>& rules() {
               REF(balance_chart)),
       number("output.progress_seconds", "a finite number >= 0", "seconds between progress lines (0 = off)",
              REF(progress_seconds), nonneg),
+      releases(),
   };
   return r;
 }
@@ -619,6 +806,8 @@ Scene parse_scene(const std::string& text, const std::string& source,
       rule->apply(*node, s);
     } catch (const BadValue& bad) {
       throw Error(source + ": key '" + path + "' must be " + bad.what + " (got " + show(*node) + ")");
+    } catch (const BadPart& bad) {
+      throw Error(source + ": key '" + bad.key + "' must be " + bad.what + " (got " + bad.got + ")");
     }
   }
 
@@ -689,6 +878,41 @@ Scene parse_scene(const std::string& text, const std::string& source,
       (s.balance.mode == BalanceMode::threshold || s.balance.mode == BalanceMode::auto_))
     throw Error(source + ": key 'migration.overlap' = \"on\" needs balance.mode = \"every\" or \"off\" (the " +
                 to_string(s.balance.mode) + " trigger reads each step's load before the next step starts)");
+  if (s.initial.count == 0 && s.releases.empty())
+    throw Error(source + ": key 'particles.count' must be an integer >= 1 (got 0): a run starts empty only with a [[release]] "
+                "table");
+  // Each release: inside the domain, in the run's time, resolved to its steps.
+  for (std::size_t i = 0; i < s.releases.size(); ++i) {
+    ReleaseSpec& r = s.releases[i];
+    const std::string at = "release[" + std::to_string(i + 1) + "]";
+    const bool periodic = s.boundary == Boundary::periodic;
+    const auto inside = [&](double x, double y) {
+      return x >= s.lo_x && y >= s.lo_y && (periodic ? x < s.hi_x && y < s.hi_y : x <= s.hi_x && y <= s.hi_y);
+    };
+    const char* first = r.shape == ReleaseShape::point ? ".at" : r.shape == ReleaseShape::segment ? ".from" : ".lo";
+    const char* second = r.shape == ReleaseShape::segment ? ".to" : ".hi";
+    const std::string box = "the domain [" + show_number(s.lo_x) + ", " + show_number(s.hi_x) + "] x [" +
+                            show_number(s.lo_y) + ", " + show_number(s.hi_y) + "]";
+    if (!inside(r.x0, r.y0))
+      throw Error(source + ": key '" + at + first + "' must lie inside " + box + " (got [" + show_number(r.x0) +
+                  ", " + show_number(r.y0) + "])");
+    if (r.shape != ReleaseShape::point && !inside(r.x1, r.y1))
+      throw Error(source + ": key '" + at + second + "' must lie inside " + box + " (got [" + show_number(r.x1) +
+                  ", " + show_number(r.y1) + "])");
+    const double end = s.t0 + double(s.steps) * s.dt;
+    if (std::isnan(r.start)) r.start = s.t0;
+    const std::string run = "the run's time [" + show_number(s.t0) + ", " + show_number(end) + "]";
+    if (!(r.start >= s.t0 && r.start <= end))
+      throw Error(source + ": key '" + at + ".start' must lie in " + run + " (got " + show_number(r.start) + ")");
+    if (!(r.stop >= r.start))
+      throw Error(source + ": key '" + at + ".stop' must be at or after its start " + show_number(r.start) +
+                  " (got " + show_number(r.stop) + ")");
+    // The steps: the first at or after start, the last at or before stop (to rounding).
+    r.first_step = std::int64_t(std::ceil((r.start - s.t0) / s.dt - 1e-9));
+    if (r.first_step < 0) r.first_step = 0;
+    r.last_step = std::isfinite(r.stop) ? std::int64_t(std::floor((r.stop - s.t0) / s.dt + 1e-9))
+                                        : std::numeric_limits<std::int64_t>::max();
+  }
   s.initial.box_lo_x = s.lo_x;
   s.initial.box_lo_y = s.lo_y;
   s.initial.box_hi_x = s.hi_x;
@@ -798,7 +1022,7 @@ std::string to_toml(const Scene& s) {
 std::vector<std::string> restart_mismatches(const Scene& saved, const Scene& now) {
   // Keys that shape the trajectories: the rest (steps, decomposition, balance, memory,
   // migration, output, checkpoint, accuracy) may change between a run and its restart.
-  static const std::vector<std::string> fixed = {"particles.", "domain.",      "field.",
+  static const std::vector<std::string> fixed = {"particles.", "domain.",      "field.",       "release",
                                                  "integrator", "compensation", "adaptive.",
                                                  "precision",  "time.dt",      "time.t0"};
   std::vector<std::string> out;

@@ -76,7 +76,7 @@ void SnapshotSeries::write(const Engine& engine) {
     if (rank == 0) {
       // The arrays and the group's metadata; reserved beyond the file's end, so that a disk
       // that fills meanwhile cannot fail the parallel write.
-      const std::uint64_t bytes = total * 24 + (256u << 10);
+      const std::uint64_t bytes = total * (24 + 8 * p.attributes.size()) + (256u << 10);
       std::error_code ec;
       const std::uint64_t now = fs::exists(h5_, ec) ? std::uint64_t(fs::file_size(h5_, ec)) : 0;
       why = h5::room_for(fs::path(h5_).parent_path().string(), bytes, now + bytes);
@@ -102,6 +102,9 @@ void SnapshotSeries::write(const Engine& engine) {
     h5::write_array(step, grp, "x", H5T_NATIVE_DOUBLE, total, offset, n, p.x.data(), dxpl, what);
     h5::write_array(step, grp, "y", H5T_NATIVE_DOUBLE, total, offset, n, p.y.data(), dxpl, what);
     h5::write_array(step, grp, "id", H5T_NATIVE_UINT64, total, offset, n, p.id.data(), dxpl, what);
+    for (std::size_t a = 0; a < p.attributes.size(); ++a)
+      h5::write_array(step, grp, p.attribute_names[a].c_str(), H5T_NATIVE_DOUBLE, total, offset, n,
+                      p.attributes[a].data(), dxpl, what);
     // ParaView's H5Part reader takes its z coordinate from the dataset "z"; without one it
     // takes another array (id). Zeros, stored as filled chunks: a few bytes on disk.
     step(what, [&] {
@@ -113,6 +116,7 @@ void SnapshotSeries::write(const Engine& engine) {
   }
   if (!step.ok()) throw FatalError(step.message(), 3);
   steps_.push_back({engine.step(), engine.time(), total});
+  attributes_ = p.attribute_names;
   std::string err;
   if (rank == 0) try {
       write_xdmf();
@@ -152,11 +156,20 @@ void SnapshotSeries::write_xdmf() const {
                   "    <Attribute Name=\"id\" AttributeType=\"Scalar\" Center=\"Node\">\n"
                   "     <DataItem Dimensions=\"%llu\" NumberType=\"UInt\" Precision=\"8\" "
                   "Format=\"HDF\">%s:/%s/id</DataItem>\n"
-                  "    </Attribute>\n"
-                  "   </Grid>\n",
+                  "    </Attribute>\n",
                   static_cast<long long>(e.step), e.t, n, n, n, file.c_str(), g.c_str(), n, file.c_str(),
                   g.c_str(), n, file.c_str(), g.c_str());
     x += buf;
+    for (const std::string& a : attributes_) {
+      std::snprintf(buf, sizeof buf,
+                    "    <Attribute Name=\"%s\" AttributeType=\"Scalar\" Center=\"Node\">\n"
+                    "     <DataItem Dimensions=\"%llu\" NumberType=\"Float\" Precision=\"8\" "
+                    "Format=\"HDF\">%s:/%s/%s</DataItem>\n"
+                    "    </Attribute>\n",
+                    a.c_str(), n, file.c_str(), g.c_str(), a.c_str());
+      x += buf;
+    }
+    x += "   </Grid>\n";
   }
   x += "  </Grid>\n </Domain>\n</Xdmf>\n";
   write_file_atomic(xmf_, x);

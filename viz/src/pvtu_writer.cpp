@@ -130,6 +130,13 @@ void PvtuSeries::write(const Engine& e) {
     ug->GetPointData()->AddArray(ids);
     ug->GetPointData()->AddArray(ranks);
     ug->GetPointData()->AddArray(vel);
+    for (std::size_t a = 0; a < p.attributes.size(); ++a) {  // particles.attributes
+      vtkNew<vtkDoubleArray> values;
+      values->SetName(p.attribute_names[a].c_str());
+      values->SetNumberOfTuples(n);
+      for (vtkIdType i = 0; i < n; ++i) values->SetValue(i, p.attributes[a][std::size_t(i)]);
+      ug->GetPointData()->AddArray(values);
+    }
 
     MPI_Comm world = pieces;  // the controller's communicator: the piece writers only
     vtkMPICommunicatorOpaqueComm opaque(&world);

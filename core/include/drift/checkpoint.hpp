@@ -2,7 +2,8 @@
 // the same or another number of ranks. docs/OUTPUT.md documents the layout.
 //
 // A checkpoint is one file, OUT/checkpoints/checkpoint_<step>.h5. Every rank writes
-// its particles as a slab of the global 1-D datasets /particles/{id,x,y[,cx,cy]}
+// its particles as a slab of the global 1-D datasets /particles/{id,x,y[,cx,cy]} and
+// the carried columns /particles/{release_step,x0,y0} the scene's attributes need
 // (collective writes at offsets from MPI_Exscan); each dataset carries a checksum.
 // The root group holds the format, its version, the step, t, the resolved scene, the
 // slice grid and the schedulers' state; the attribute `complete` is written last.
@@ -22,8 +23,9 @@
 namespace drift {
 
 /// The version of the checkpoint layout this build writes and reads.
-/// (Version 2 adds the header's checksum; version 1 files are read without it.)
-constexpr std::int64_t kCheckpointFormatVersion = 2;
+/// (Version 2 adds the header's checksum, version 3 the load history's particle counts;
+/// older files are read without them.)
+constexpr std::int64_t kCheckpointFormatVersion = 3;
 
 /// Whether this build has parallel HDF5 (checkpoints and snapshots).
 bool hdf5_built();

@@ -18,7 +18,9 @@ struct Box {
 ///            zero normal velocity there, so only roundoff or a too-large dt pushes a
 ///            particle outside, and it is put back on the nearest point of the wall
 ///            (clamped). No particle is ever lost or leaves the box.
-enum class Boundary { periodic, closed };
+///  open:     nothing stops a particle; one outside the box at the end of a block of
+///            steps (each step, with migration.exchange_every = 1) is removed from the run.
+enum class Boundary { periodic, closed, open };
 
 /// Which boundary rule a call applies: the domain's own, read at run time (AnyBoundary: one
 /// copy of the code that calls it, as a GPU kernel wants), or one fixed at compile time
@@ -34,17 +36,23 @@ struct Domain {
   Real lo_x, lo_y, hi_x, hi_y;
   Boundary boundary;
 
+  /// Whether p lies in the box (edges included): what an open boundary keeps.
+  DRIFT_INLINE bool contains(Vec2<Real> p) const { return p.x >= lo_x && p.x <= hi_x && p.y >= lo_y && p.y <= hi_y; }
+
   /// Maps a position after a step back into the box according to the boundary rule.
   DRIFT_INLINE Vec2<Real> apply(Vec2<Real> p, AnyBoundary = {}) const {
     return boundary == Boundary::periodic ? apply(p, BoundaryIs<Boundary::periodic>{})
-                                          : apply(p, BoundaryIs<Boundary::closed>{});
+           : boundary == Boundary::closed ? apply(p, BoundaryIs<Boundary::closed>{})
+                                          : p;
   }
   template <Boundary B>
   DRIFT_INLINE Vec2<Real> apply(Vec2<Real> p, BoundaryIs<B>) const {
     if constexpr (B == Boundary::periodic)
       return {wrap(p.x, lo_x, hi_x), wrap(p.y, lo_y, hi_y)};
-    else
+    else if constexpr (B == Boundary::closed)
       return {clamp(p.x, lo_x, hi_x), clamp(p.y, lo_y, hi_y)};
+    else
+      return p;
   }
 
   /// What the boundary rule did to the position q, as a change of a compensated
@@ -54,11 +62,12 @@ struct Domain {
   /// particle a hair below lo the image rounds to lo itself, k = 0, and without this a
   /// particle creeping across lo in steps below float spacing would stick there until
   /// its velocity turns). Closed: the particle was stopped at the wall; its
-  /// compensation goes.
+  /// compensation goes. Open: nothing moved the particle (r == q), and c stays.
   DRIFT_INLINE Real compensation_after(Real q, Real r, Real c, Real lo, Real hi, AnyBoundary = {}) const {
     return boundary == Boundary::periodic
                ? compensation_after(q, r, c, lo, hi, BoundaryIs<Boundary::periodic>{})
-               : compensation_after(q, r, c, lo, hi, BoundaryIs<Boundary::closed>{});
+           : boundary == Boundary::closed ? compensation_after(q, r, c, lo, hi, BoundaryIs<Boundary::closed>{})
+                                          : c;
   }
   template <Boundary B>
   DRIFT_INLINE Real compensation_after(Real q, Real r, Real c, Real lo, Real hi, BoundaryIs<B>) const {
@@ -71,8 +80,10 @@ struct Domain {
       const Real s = q - shift, b = s - q;
       const Real e = (q - (s - b)) + (-shift - b);
       return c + ((s - r) + e);
-    } else {
+    } else if constexpr (B == Boundary::closed) {
       return Real(0);
+    } else {
+      return c;
     }
   }
 

@@ -18,10 +18,13 @@ namespace drift {
 
 enum class BackendKind { automatic = 0, cuda, omp };
 
-/// Particles copied to the host, in float64.
+/// Particles copied to the host, in float64, with their attributes (particles.attributes):
+/// attributes[a][i] is attribute attribute_names[a] of particle i.
 struct ParticleData {
   std::vector<std::uint64_t> id;
   std::vector<double> x, y;
+  std::vector<std::string> attribute_names;
+  std::vector<std::vector<double>> attributes;
   std::size_t size() const { return id.size(); }
 };
 
@@ -37,9 +40,13 @@ struct InitialParticles {
 /// Particles exactly as stored, in float64 (a float32 value converts exactly): x and y
 /// without their compensation folded in, and cx, cy (empty unless the run compensates).
 /// Converting back to the run's precision gives the stored bits.
+/// The carried columns (CarriedLayout: the release step, x0, y0) as their words:
+/// carried[a][i] is column carried_names[a] of particle i.
 struct ParticleState {
   std::vector<std::uint64_t> id;
   std::vector<double> x, y, cx, cy;
+  std::vector<std::string> carried_names;
+  std::vector<std::vector<std::uint64_t>> carried;
   std::size_t size() const { return id.size(); }
 };
 
@@ -69,6 +76,9 @@ struct LoadRecord {
   bool balanced;               ///< the balancer ran in this step (the counts are after it)
   double step_seconds = 0;     ///< the slowest rank's wall time for the step(s) of this record
   double balance_seconds = 0;  ///< the slowest rank's wall time for the balance, when one ran
+  /// Particles in the run after this step, and those released and removed since the start
+  /// (alive = particles.count + released - removed).
+  std::int64_t alive = 0, released = 0, removed = 0;
 };
 
 /// What a restart needs to continue a run (a checkpoint holds it). The trajectories
@@ -205,8 +215,11 @@ std::unique_ptr<Engine> make_engine(const Scene& scene, BackendKind backend, MPI
 /// total that is not particles.count.
 void check_initial_particles(const Scene& scene, const InitialParticles& particles, MPI_Comm comm);
 /// The same checks of a saved state's particles (EngineSetup::restart; make_engine runs
-/// them), with messages that start "restart: ".
-void check_restart_particles(const Scene& scene, const ParticleState& particles, MPI_Comm comm);
+/// them), with messages that start "restart: ". Their total must be `alive` (the saved load
+/// history's last count, for a run whose particles come and go), or particles.count when
+/// `alive` is -1.
+void check_restart_particles(const Scene& scene, const ParticleState& particles, MPI_Comm comm,
+                             std::int64_t alive = -1);
 
 /// Whether this build contains the CUDA backend.
 bool cuda_backend_built();

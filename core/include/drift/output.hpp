@@ -24,11 +24,12 @@ std::string output_path(const std::string& out_dir, const std::string& key, cons
 /// a partial file; throws drift::Error (exit code 3) on failure.
 void write_file_atomic(const std::string& path, const std::string& text);
 
-/// Writes "id,x,y" rows with 17 significant digits (round-trip exact for float64).
+/// Writes "id,x,y" rows, then one column per attribute (particles.attributes), with 17
+/// significant digits (round-trip exact for float64).
 void write_particles_csv(const std::string& path, const ParticleData& p);
 
-/// Writes the load history as "step,t,max_over_min,max_over_mean,balanced" (max/min is inf
-/// while some rank is empty).
+/// Writes the load history as "step,t,max_over_min,max_over_mean,balanced,step_seconds,
+/// balance_seconds,alive,released,removed" (max/min is inf while some rank is empty).
 void write_load_csv(const std::string& path, const std::vector<LoadRecord>& history);
 
 /// The run summary as JSON (collective: phase times are reduced over the ranks;

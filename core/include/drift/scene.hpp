@@ -39,6 +39,24 @@ struct GridFieldKeys {
   std::string u, v;  ///< scalar arrays (both or neither); empty = the vector
 };
 
+/// Where a [[release]] table puts its particles: at one point, evenly along a segment
+/// (particle k of n at (k + 1/2) / n of the way), or uniformly at random in a box (from the
+/// scene's seed and the particle's id, as the initial uniform distribution).
+enum class ReleaseShape { point, segment, box };
+
+/// One [[release]] table: `count` particles at each of the steps `first_step`,
+/// `first_step + every`, ... up to `last_step` (drift/release.hpp numbers them).
+struct ReleaseSpec {
+  ReleaseShape shape = ReleaseShape::point;
+  double x0 = 0, y0 = 0;  ///< point: `at`; segment: `from`; box: `lo`
+  double x1 = 0, y1 = 0;  ///< segment: `to`; box: `hi`
+  std::int64_t count = 0;
+  std::int64_t every = 0;
+  double start = 0;  ///< time of the first release (default: time.t0)
+  double stop = 0;   ///< no release after this time (default: infinity, the whole run)
+  std::int64_t first_step = 0, last_step = 0;  ///< resolved from start and stop
+};
+
 struct Scene {
   std::string source;  ///< file the scene came from (for messages)
   std::string name;    ///< file stem, used for the default output directory
@@ -46,6 +64,12 @@ struct Scene {
   InitialSpec initial;  ///< particles.*; the box fields are filled from domain.*
   double lo_x = 0, lo_y = 0, hi_x = 1, hi_y = 1;
   Boundary boundary = Boundary::closed;
+
+  /// particles.attributes: the built-in values each particle carries into the outputs
+  /// (drift/attributes.hpp lists them), in the order of the outputs' columns.
+  std::vector<std::string> attributes;
+  double max_age = 0;  ///< particles.max_age: particles older than this are removed (0 = never)
+  std::vector<ReleaseSpec> releases;  ///< [[release]] tables, in the file's order
 
   std::string field_type = "vortex";
   FieldParams field;
@@ -93,6 +117,8 @@ struct Scene {
   bool balance_chart = false;  ///< output.balance_chart: OUT/balance.png at the end of the run
 
   Box domain() const { return {lo_x, lo_y, hi_x, hi_y}; }
+  /// Whether particles can leave the run: an open boundary or a largest age.
+  bool removes() const { return boundary == Boundary::open || max_age > 0; }
 };
 
 /// Parses and validates TOML text; `overrides` are "dotted.key=value" strings applied

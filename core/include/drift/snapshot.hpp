@@ -43,6 +43,7 @@ class SnapshotSeries {
   MPI_Comm comm_;
   std::string h5_, xmf_;
   std::vector<Entry> steps_;
+  std::vector<std::string> attributes_;  ///< the particles' attribute datasets of every step
 };
 
 }  // namespace drift

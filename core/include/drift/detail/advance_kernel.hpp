@@ -180,8 +180,10 @@ struct AdvanceKernel {
   void block(std::size_t first, int m, int* out) const {
     if (domain.boundary == Boundary::periodic)
       block_as(first, m, out, BoundaryIs<Boundary::periodic>{});
-    else
+    else if (domain.boundary == Boundary::closed)
       block_as(first, m, out, BoundaryIs<Boundary::closed>{});
+    else
+      block_as(first, m, out, BoundaryIs<Boundary::open>{});
   }
 
  private:

@@ -46,9 +46,11 @@ struct PackOne {
   PackedRecord<Real> rec;
   std::uint64_t* out;
   std::size_t first = 0;
+  CarriedColumns carried{};
   DRIFT_INLINE void operator()(std::size_t k) const {
     const std::uint32_t i = idx[k];
     rec.put(out, k - first, x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]);
+    if (rec.carried) rec.put_carried(out, k - first, carried, i);
   }
 };
 
@@ -72,6 +74,7 @@ struct PackSorted {
   int* offsets;
   std::uint32_t* holes;
   int shift;  ///< keys are (owner << shift | slot)
+  CarriedColumns carried{};
   DRIFT_INLINE void operator()(std::size_t k) const {
     const std::uint64_t key = keys[k];
     const std::uint32_t i = std::uint32_t(key & ((std::uint64_t(1) << shift) - 1));
@@ -86,6 +89,7 @@ struct PackSorted {
     }
 #endif
     rec.put(out, k, x[i], y[i], cx ? cx[i] : Real(0), cy ? cy[i] : Real(0), id[i]);
+    if (rec.carried) rec.put_carried(out, k, carried, i);
     dest[i] = kHole;
     holes[k] = i;
     const int before = k == 0 ? -1 : int(keys[k - 1] >> shift);
@@ -114,6 +118,11 @@ struct UnpackOne {
   Slots slots;
   int rank;
   std::size_t first = 0;
+  CarriedColumns carried{};
+  /// Arrival i's carried words into slot j.
+  DRIFT_INLINE void carry(std::size_t i, std::size_t j) const {
+    if (rec.carried) rec.get_carried(in, i - first, carried, j);
+  }
   /// Arrival i's record; on the host the slots a few arrivals ahead are prefetched too.
   DRIFT_INLINE Arrival<Real> read(std::size_t i) const {
     Arrival<Real> a{Real(0), Real(0), Real(0), Real(0), 0};
@@ -140,6 +149,7 @@ struct UnpackOne {
     }
     id[j] = a.id;
     dest[j] = rank;
+    carry(i, j);
   }
 };
 

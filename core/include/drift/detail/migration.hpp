@@ -82,15 +82,9 @@ class Migrator {
       throw Error("migration.node_copy = \"on\" needs the CUDA backend (device buffers to copy)", 2);
     }
     stats_.node_copy = bool(node_);
-    // Last: a constructor that throws above runs no destructor to free the types.
-    for (int c = 0; c < 2; ++c) {
-      MPI_Type_contiguous(int(Record{c == 1}.bytes()), MPI_BYTE, &type_[c]);
-      MPI_Type_commit(&type_[c]);
-    }
   }
   ~Migrator() {
-    MPI_Type_free(&type_[0]);
-    MPI_Type_free(&type_[1]);
+    if (type_ != MPI_DATATYPE_NULL) MPI_Type_free(&type_);
   }
   Migrator(const Migrator&) = delete;
   Migrator& operator=(const Migrator&) = delete;
@@ -158,7 +152,7 @@ class Migrator {
   void begin(ParticleStore<Real, Backend>& s, bool compact, PhaseTimers& timers, std::int64_t leavers = -1,
              LeaverKeys keys = LeaverKeys::other, bool defer = false) {
     refuse_unwritten();
-    rec_ = Record{s.compensated};
+    rec_ = Record{s.compensated, int(s.columns.size())};
     {
       ScopedPhase t(timers, Phase::pack);
       send_ptr_ = pack(s, leavers, keys, &nl_, defer && !compact, !compact);
@@ -233,7 +227,8 @@ class Migrator {
   /// for a launch of the caller's own (complete(..., by_caller)); the store's arrays as
   /// they are now, with room for the arrivals.
   detail::UnpackOne<Real, Arrivals> unpacker(ParticleStore<Real, Backend>& s, const Arrivals& a) {
-    return {raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), raw(s.dest), a, rank_};
+    return {raw(recv_), rec_, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), raw(s.dest), a, rank_, 0,
+            s.carried()};
   }
   /// The caller's launch that writes the arrivals (unpacker()) is queued on the default
   /// stream: the next exchange waits for it before it receives into recv_ again.
@@ -441,7 +436,8 @@ class Migrator {
                       std::size_t last, Word* out) {
     thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(first),
                      thrust::counting_iterator<std::size_t>(last),
-                     detail::PackOne<Real>{idx, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), rec_, out, first});
+                     detail::PackOne<Real>{idx, raw(s.x), raw(s.y), comp_x(s), comp_y(s), raw(s.id), rec_, out, first,
+                                           s.carried()});
   }
 
   /// A sort and gather of collected keys, as pack() prepared it.
@@ -469,7 +465,7 @@ class Migrator {
                        thrust::counting_iterator<std::size_t>(p.nl),
                        detail::PackSorted<Real>{sorted, p.nl, size_, raw(s.x), raw(s.y), comp_x(s), comp_y(s),
                                                 raw(s.id), raw(s.dest), rec_, p.send, raw(dev_offsets_),
-                                                raw(hole_list_), p.shift});
+                                                raw(hole_list_), p.shift, s.carried()});
     }
     copy_offsets();
   }
@@ -553,7 +549,7 @@ class Migrator {
       room_made_ = true;
     }
     Word* recv_ptr = recv_host_ ? recv_host_ : raw(recv_);
-    const MPI_Datatype type = type_[rec_.compensated ? 1 : 0];
+    const MPI_Datatype type = record_type();
     requests_.clear();
     bool copies = false;
     for (int r = 0; r < size_; ++r) {
@@ -706,7 +702,17 @@ class Migrator {
   MPI_Comm comm_;
   int rank_ = 0, size_ = 1;
   bool gpu_aware_;
-  MPI_Datatype type_[2];  ///< one record without and one with compensation
+  /// One record as an MPI type (record_type()), made again when the record's size changes.
+  MPI_Datatype type_ = MPI_DATATYPE_NULL;
+  std::size_t type_bytes_ = 0;
+  MPI_Datatype record_type() {
+    if (type_ != MPI_DATATYPE_NULL && type_bytes_ == rec_.bytes()) return type_;
+    if (type_ != MPI_DATATYPE_NULL) MPI_Type_free(&type_);
+    type_bytes_ = rec_.bytes();
+    MPI_Type_contiguous(int(type_bytes_), MPI_BYTE, &type_);
+    MPI_Type_commit(&type_);
+    return type_;
+  }
   int owner_bits_ = 1;    ///< bits of the largest rank (at least 1)
   int key_shift_ = 32;    ///< the advance's keys are (owner << key_shift_ | slot)
   /// The advance's keys, two buffers: the exchange sorts one while the next advance

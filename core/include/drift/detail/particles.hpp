@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include <thrust/copy.h>
 #include <thrust/for_each.h>
@@ -33,17 +34,29 @@ auto raw(V& v) {
 /// Destination flag of an empty slot: larger than any rank (paper §2).
 constexpr int kHole = INT_MAX;
 
+/// The most columns a store carries beside the particle's own arrays (attributes.hpp).
+inline constexpr int kMaxCarried = 8;
+
+/// A store's carried columns for a kernel: column a of slot i is col[a][i], a word that
+/// travels with the particle bit for bit.
+struct CarriedColumns {
+  std::uint64_t* col[kMaxCarried] = {};
+  int n = 0;
+};
+
 /// One particle as it travels between ranks, in whole 8-byte words: x and y, then cx and
-/// cy (its position's compensation) only when the run compensates, then the id. Float32
-/// positions share words: a record is 3 or 5 words in float64, 2 or 3 in float32.
+/// cy (its position's compensation) only when the run compensates, then the id, then its
+/// carried columns' words. Float32 positions share words: without carried columns a record
+/// is 3 or 5 words in float64, 2 or 3 in float32.
 template <class Real>
 struct PackedRecord {
   using Word = std::uint64_t;
   bool compensated = false;
+  int carried = 0;  ///< carried columns
 
   DRIFT_INLINE int reals() const { return compensated ? 4 : 2; }
   /// Words per particle.
-  DRIFT_INLINE int words() const { return int((reals() * sizeof(Real) + 7) / 8) + 1; }
+  DRIFT_INLINE int words() const { return int((reals() * sizeof(Real) + 7) / 8) + 1 + carried; }
   std::size_t bytes() const { return std::size_t(words()) * sizeof(Word); }
 
   /// Writes particle k of a buffer of records. Word by word, as the reals' bytes lie in
@@ -62,7 +75,17 @@ struct PackedRecord {
       r[0] = pair(x, y);
       if (compensated) r[1] = pair(cx, cy);
     }
-    r[words() - 1] = id;
+    r[words() - 1 - carried] = id;
+  }
+  /// Writes slot i's carried words into record k.
+  DRIFT_INLINE void put_carried(Word* buf, std::size_t k, const CarriedColumns& c, std::size_t i) const {
+    Word* r = buf + k * std::size_t(words()) + std::size_t(words() - carried);
+    for (int a = 0; a < carried; ++a) r[a] = c.col[a][i];
+  }
+  /// Writes record k's carried words into slot j.
+  DRIFT_INLINE void get_carried(const Word* buf, std::size_t k, const CarriedColumns& c, std::size_t j) const {
+    const Word* r = buf + k * std::size_t(words()) + std::size_t(words() - carried);
+    for (int a = 0; a < carried; ++a) c.col[a][j] = r[a];
   }
   /// Reads particle k (cx, cy untouched unless compensated).
   DRIFT_INLINE void get(const Word* buf, std::size_t k, Real* x, Real* y, Real* cx, Real* cy,
@@ -79,7 +102,7 @@ struct PackedRecord {
       unpair(r[0], x, y);
       if (compensated) unpair(r[1], cx, cy);
     }
-    *id = r[words() - 1];
+    *id = r[words() - 1 - carried];
   }
 
  private:
@@ -148,13 +171,23 @@ struct ParticleStore {
   /// the steps). Empty otherwise.
   vec<Real> cx, cy;
   bool compensated = false;
+  /// Carried columns (CarriedLayout): one word a slot each, moved with the particle.
+  std::vector<vec<std::uint64_t>> columns;
   std::int64_t holes = 0;
+
+  /// The carried columns' arrays now (they move when the store grows or is re-sorted).
+  CarriedColumns carried() {
+    CarriedColumns c;
+    c.n = int(columns.size());
+    for (int a = 0; a < c.n; ++a) c.col[a] = raw(columns[std::size_t(a)]);
+    return c;
+  }
 
   /// Slots in use: [0, slots()) of every array. The arrays are the store's capacity, so
   /// that appending arrivals writes them once instead of first filling them with zeros.
   std::size_t slots() const { return used_; }
   std::size_t bytes_per_slot() const {
-    return (compensated ? 4 : 2) * sizeof(Real) + sizeof(std::uint64_t) + sizeof(int);
+    return (compensated ? 4 : 2) * sizeof(Real) + (1 + columns.size()) * sizeof(std::uint64_t) + sizeof(int);
   }
   std::int64_t live() const { return std::int64_t(slots()) - holes; }
 
@@ -184,6 +217,7 @@ struct ParticleStore {
   /// Slots every array has room for (x.size() where none failed to grow).
   std::size_t capacity() const {
     std::size_t c = std::min({x.size(), y.size(), id.size(), dest.size()});
+    for (const auto& col : columns) c = std::min(c, col.size());
     return compensated ? std::min({c, cx.size(), cy.size()}) : c;
   }
 
@@ -206,6 +240,7 @@ struct ParticleStore {
   /// Removes every hole, keeping the order of the live particles (a stable partition).
   void remove_holes() {
     if (holes == 0) return;
+    if (!columns.empty()) return remove_holes_by_gather();
     std::size_t n = 0;
     if (compensated) {
       auto first = thrust::make_zip_iterator(
@@ -248,6 +283,20 @@ struct ParticleStore {
     const bool in_alt = Backend::sort_pairs(raw(key), raw(key_alt), raw(slot), raw(slot_alt), n, bits);
     const std::uint32_t* order = in_alt ? raw(slot_alt) : raw(slot);
     const std::size_t live = std::size_t(this->live());
+    permute_all(order, live);
+    return true;
+  }
+
+  struct IsHole {
+    template <class Tuple>
+    DRIFT_INLINE bool operator()(const Tuple& t) const {
+      return thrust::get<3>(t) == kHole;
+    }
+  };
+
+ private:
+  /// Every array in the order of slots order[0, live): the re-sorted store of `live` slots.
+  void permute_all(const std::uint32_t* order, std::size_t live) {
     const auto permute = [&](auto& a) {
       std::decay_t<decltype(a)> t(a.size());
       thrust::gather(Backend::policy(), order, order + live, raw(a), raw(t));
@@ -261,19 +310,24 @@ struct ParticleStore {
       permute(cx);
       permute(cy);
     }
+    for (auto& c : columns) permute(c);
     used_ = live;
     holes = 0;
-    return true;
   }
-
-  struct IsHole {
-    template <class Tuple>
-    DRIFT_INLINE bool operator()(const Tuple& t) const {
-      return thrust::get<3>(t) == kHole;
-    }
+  /// remove_holes() for a store with carried columns, which a zip of its arrays cannot
+  /// hold: the live slots' list, then each array gathered in that order.
+  void remove_holes_by_gather() {
+    const std::size_t live = std::size_t(this->live());
+    typename Backend::template buffer<std::uint32_t> order(live);
+    thrust::copy_if(Backend::policy(), thrust::counting_iterator<std::uint32_t>(0),
+                    thrust::counting_iterator<std::uint32_t>(std::uint32_t(slots())), dest.begin(), order.begin(),
+                    NotHole{});
+    permute_all(raw(order), live);
+  }
+  struct NotHole {
+    DRIFT_INLINE bool operator()(int d) const { return d != kHole; }
   };
 
- private:
   /// Every array (cx and cy with compensation) at least `room` long.
   void grow_to(std::size_t room) {
     const auto each = [&](auto& v) {
@@ -287,6 +341,7 @@ struct ParticleStore {
       each(cx);
       each(cy);
     }
+    for (auto& c : columns) each(c);
   }
   /// Exactly `room` elements (Thrust's own growth would double the allocation), of which
   /// only the slots in use are copied: the rest of the old capacity holds nothing.

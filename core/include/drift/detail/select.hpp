@@ -33,6 +33,7 @@ struct ArriveThenAdvance {
     const auto a = unpack.read(i);
     const std::size_t j = slot(i);
     unpack.id[j] = a.id;
+    unpack.carry(i, j);
     return k.arrive(j, a.x, a.y, a.cx, a.cy);
   }
 };

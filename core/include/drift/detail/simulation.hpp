@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <memory>
 #include <numeric>
 
@@ -19,6 +20,7 @@
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 
+#include "drift/attributes.hpp"
 #include "drift/detail/advance_kernel.hpp"
 #include "drift/detail/agree.hpp"
 #include "drift/detail/balancer.hpp"
@@ -29,9 +31,11 @@
 #include "drift/detail/frame.hpp"
 #include "drift/initial.hpp"
 #include "drift/integrators.hpp"
+#include "drift/detail/lifecycle_kernels.hpp"
 #include "drift/detail/migration.hpp"
 #include "drift/detail/particles.hpp"
 #include "drift/detail/select.hpp"
+#include "drift/release.hpp"
 #include "drift/slice_grid.hpp"
 
 namespace drift {
@@ -67,17 +71,27 @@ class Simulation final : public Base {
         scene_(scene),
         comm_(dup(comm)),
         grid_(make_grid(scene, comm_)),
-        resort_(scene.defrag, scene.sort_interval) {
+        resort_(scene.defrag, scene.sort_interval),
+        layout_(carried_layout(scene)) {
     MPI_Comm_rank(comm_, &rank_);
     MPI_Comm_size(comm_, &size_);
+    store_.columns.resize(std::size_t(layout_.count()));
     upload_grid();
     order_ = resolve_order(scene.order, size_);
     // Overlap needs triggers that do not read the load of the step before the next starts.
     const bool load_free = scene.balance.mode == BalanceMode::off || scene.balance.mode == BalanceMode::every;
-    overlap_ = scene.overlap == Overlap::on || (scene.overlap == Overlap::auto_ && !Backend::memory_is_host && load_free);
+    // Releases and removals change the store between blocks: it must be whole there.
+    const bool comes_and_goes = scene.removes() || !scene.releases.empty();
+    overlap_ = scene.overlap == Overlap::on ||
+               (scene.overlap == Overlap::auto_ && !Backend::memory_is_host && load_free && !comes_and_goes);
     if (overlap_ && !load_free) {
       MPI_Comm_free(&comm_);  // no destructor runs for a constructor that throws
       throw Error("migration.overlap = \"on\" needs balance.mode = \"every\" or \"off\"", 2);
+    }
+    if (overlap_ && comes_and_goes) {
+      MPI_Comm_free(&comm_);
+      throw Error("migration.overlap = \"on\" cannot be used with [[release]] tables, domain.boundary = \"open\" "
+                  "or particles.max_age (particles join and leave between the steps)", 2);
     }
     migrator_ = std::make_unique<Migrator<Real, Backend>>(comm_, gpu_aware, scene.node_copy);
     migrator_->set_overlap(overlap_);
@@ -101,7 +115,10 @@ class Simulation final : public Base {
     while (n > 0) {
       // Up to the next exchange, at most kMaxFusedSteps per launch.
       const std::int64_t k = scene_.exchange_every, to_exchange = k - step_ % k;
-      const int m = int(std::min<std::int64_t>({n, to_exchange, std::int64_t(kMaxFusedSteps)}));
+      // Releases come between blocks: a block ends at each release step.
+      const std::int64_t next = next_release_step(scene_, step_);
+      const std::int64_t to_release = next < 0 ? n : next - step_;
+      const int m = int(std::min<std::int64_t>({n, to_exchange, to_release, std::int64_t(kMaxFusedSteps)}));
       advance_block(m);
       n -= m;
     }
@@ -133,7 +150,12 @@ class Simulation final : public Base {
       Backend::copy_to_host(cx.data(), raw(store_.cx), n * sizeof(Real));
       Backend::copy_to_host(cy.data(), raw(store_.cy), n * sizeof(Real));
     }
+    std::vector<std::vector<std::uint64_t>> cols(store_.columns.size(), std::vector<std::uint64_t>(n));
+    for (std::size_t a = 0; a < cols.size(); ++a)
+      Backend::copy_to_host(cols[a].data(), raw(store_.columns[a]), n * sizeof(std::uint64_t));
     ParticleState out;
+    out.carried_names = layout_.names;
+    out.carried.resize(cols.size());
     const std::size_t live = std::size_t(store_.live());
     out.id.reserve(live);
     out.x.reserve(live);
@@ -149,6 +171,7 @@ class Simulation final : public Base {
           out.cx.push_back(double(cx[i]));
           out.cy.push_back(double(cy[i]));
         }
+        for (std::size_t a = 0; a < cols.size(); ++a) out.carried[a].push_back(cols[a][i]);
       }
     return out;
   }
@@ -163,6 +186,7 @@ class Simulation final : public Base {
       out.x[i] += s.cx[i];
       out.y[i] += s.cy[i];
     }
+    add_attributes(s, &out);
     return out;
   }
 
@@ -250,6 +274,12 @@ class Simulation final : public Base {
                 comm_);
     MPI_Gatherv(mine.y.data(), n, MPI_DOUBLE, all.y.data(), counts.data(), displs.data(), MPI_DOUBLE, root,
                 comm_);
+    all.attributes.resize(mine.attributes.size());
+    for (std::size_t a = 0; a < mine.attributes.size(); ++a) {
+      all.attributes[a].resize(total);
+      MPI_Gatherv(mine.attributes[a].data(), n, MPI_DOUBLE, all.attributes[a].data(), counts.data(),
+                  displs.data(), MPI_DOUBLE, root, comm_);
+    }
     if (rank_ != root) return {};
     std::vector<std::size_t> order(total);
     std::iota(order.begin(), order.end(), std::size_t(0));
@@ -259,10 +289,13 @@ class Simulation final : public Base {
     sorted.id.resize(total);
     sorted.x.resize(total);
     sorted.y.resize(total);
+    sorted.attribute_names = mine.attribute_names;
+    sorted.attributes.assign(all.attributes.size(), std::vector<double>(total));
     for (std::size_t i = 0; i < total; ++i) {
       sorted.id[i] = all.id[order[i]];
       sorted.x[i] = all.x[order[i]];
       sorted.y[i] = all.y[order[i]];
+      for (std::size_t a = 0; a < all.attributes.size(); ++a) sorted.attributes[a][i] = all.attributes[a][order[i]];
     }
     return sorted;
   }
@@ -390,10 +423,12 @@ class Simulation final : public Base {
                      InitKernel<Real>{raw(store_.x), raw(store_.y), store_.compensated ? raw(store_.cx) : nullptr,
                                       store_.compensated ? raw(store_.cy) : nullptr, raw(store_.id),
                                       raw(store_.dest), scene_.initial, domain_, grid_view_, first});
+    start_columns(0, std::size_t(last - first), 0);
     // Every particle goes straight to its owner, however far (multi-hop in one exchange).
     PhaseTimers setup;
     migrator_->exchange(store_, true, setup);
     reorder();  // no holes after a compacting exchange: the order only
+    release_at(0);
     total_ = std::uint64_t(global_count());
     record_load(false);
   }
@@ -417,12 +452,14 @@ class Simulation final : public Base {
     }
     Backend::copy_to_device(raw(store_.id), p.id.data(), n * sizeof(std::uint64_t));
     thrust::fill(Backend::policy(), store_.dest.begin(), store_.dest.begin() + std::ptrdiff_t(n), rank_);
+    start_columns(0, n, 0);
     const std::size_t leavers = Backend::transform_select(
         n, RelabelKernel<Real>{raw(store_.x), raw(store_.y), raw(store_.dest), grid_view_, rank_}, nullptr,
         0);
     PhaseTimers setup;
     migrator_->exchange(store_, true, setup, std::int64_t(leavers));
     reorder();
+    release_at(0);
     total_ = std::uint64_t(global_count());
     record_load(false);
   }
@@ -436,6 +473,10 @@ class Simulation final : public Base {
     const std::size_t n = p.size();
     if (store_.compensated && p.cx.size() != n)
       throw Error("restart: the saved particles carry no compensation, but the scene asks for it");
+    if (p.carried_names != layout_.names)
+      throw Error("restart: the saved particles carry the columns [" + join_names(p.carried_names) +
+                  "], but the scene's particles.attributes and particles.max_age need [" +
+                  join_names(layout_.names) + "]");
     const bool same_layout = r.px == grid_.px() && r.py == grid_.py();
     if (same_layout) {
       grid_ = SliceGrid(r.px, r.py, r.xcuts, r.ycuts);
@@ -453,6 +494,8 @@ class Simulation final : public Base {
       upload(store_.cx, p.cx);
       upload(store_.cy, p.cy);
     }
+    for (std::size_t a = 0; a < store_.columns.size(); ++a)
+      Backend::copy_to_device(raw(store_.columns[a]), p.carried[a].data(), n * sizeof(std::uint64_t));
     Backend::copy_to_device(raw(store_.id), p.id.data(), n * sizeof(std::uint64_t));
     thrust::fill(Backend::policy(), store_.dest.begin(), store_.dest.begin() + std::ptrdiff_t(n), rank_);
     const std::size_t leavers = Backend::transform_select(
@@ -463,6 +506,7 @@ class Simulation final : public Base {
     reorder();  // as after the initial exchange
     step_ = r.step;
     total_ = std::uint64_t(global_count());
+    removed_ = r.load.empty() ? 0 : std::uint64_t(r.load.back().removed);
     if (r.resort_interval > 0) resort_.restore(r.resort_interval);
     auto_rule_.restore(r.balance_lost, r.balance_cost);
     load_ = r.load;
@@ -509,8 +553,12 @@ class Simulation final : public Base {
     MPI_Allreduce(v, r, 4, MPI_DOUBLE, MPI_MAX, comm_);
     any_nonfinite_ = r[3] > 0;
     const double mean = double(total_) / size_;
-    return {step_,    time(), std::int64_t(r[0]), std::int64_t(-r[1]), mean > 0 ? r[0] / mean : 1.0,
-            balanced, r[2]};
+    LoadRecord l{step_,    time(), std::int64_t(r[0]), std::int64_t(-r[1]), mean > 0 ? r[0] / mean : 1.0,
+                 balanced, r[2]};
+    l.alive = std::int64_t(total_);
+    l.released = std::int64_t(released_through(scene_, step_));
+    l.removed = std::int64_t(removed_);
+    return l;
   }
   void record_load(bool balanced) { load_.push_back(measure_load(balanced)); }
 
@@ -670,6 +718,7 @@ class Simulation final : public Base {
       migrator_->complete(store_, timers_);
       in_flight_ = false;
     }
+    if (scene_.removes()) remove_leaving();
     // The cost model weighs time only: holes also cost memory, so the store is re-sorted
     // as well once they outnumber the live particles (at most twice the slots needed).
     if (scene_.defrag != DefragMode::compact && (resort_.due() || store_.holes > store_.live())) {
@@ -677,6 +726,7 @@ class Simulation final : public Base {
       reorder();
       resort_.record_sort(t.stop());
     }
+    release_at(step_);
     finish_block(flight_m_, std::chrono::duration<double>(std::chrono::steady_clock::now() - flight_start_).count());
   }
 
@@ -695,6 +745,110 @@ class Simulation final : public Base {
       auto_rule_.balanced(load.balance_seconds);
     }
     load_.push_back(load);
+  }
+
+  static std::string join_names(const std::vector<std::string>& v) {
+    std::string out;
+    for (std::size_t i = 0; i < v.size(); ++i) out += (i ? ", " : "") + v[i];
+    return out;
+  }
+
+  /// The carried columns of slots [first, last), particles released at `step` where they
+  /// are now (StartColumns).
+  void start_columns(std::size_t first, std::size_t last, std::int64_t step) {
+    if (store_.columns.empty() || last <= first) return;
+    thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(first),
+                     thrust::counting_iterator<std::size_t>(last),
+                     StartColumns<Real>{raw(store_.x), raw(store_.y), store_.carried(), layout_.release_step,
+                                        layout_.x0, layout_.y0, step});
+  }
+
+  /// The particles the [[release]] tables release at `step` that this rank owns, appended
+  /// to its store (drift/release.hpp: every rank computes the same particles and keeps its
+  /// own). No collective.
+  void release_at(std::int64_t step) {
+    if (scene_.releases.empty() || !any_release_at(scene_, step)) return;
+    total_ += released_through(scene_, step) - released_through(scene_, step - 1);
+    std::vector<Real> hx, hy;
+    std::vector<std::uint64_t> hid;
+    for (std::size_t r = 0; r < scene_.releases.size(); ++r) {
+      const ReleaseSpec& spec = scene_.releases[r];
+      if (!releases_at(spec, step)) continue;
+      const std::uint64_t first = first_release_id(scene_, r, step);
+      for (std::int64_t k = 0; k < spec.count; ++k) {
+        const std::uint64_t id = first + std::uint64_t(k);
+        const Vec2<double> p0 = release_position(spec, scene_.initial.seed, k, id);
+        const Vec2<Real> p = domain_.apply(Vec2<Real>{Real(p0.x), Real(p0.y)});
+        if (grid_.owner(double(p.x), double(p.y)) != rank_) continue;
+        hx.push_back(p.x);
+        hy.push_back(p.y);
+        hid.push_back(id);
+      }
+    }
+    const std::size_t m = hx.size(), at = store_.slots();
+    if (m == 0) return;
+    store_.resize(at + m, rank_);
+    Backend::copy_to_device(raw(store_.x) + at, hx.data(), m * sizeof(Real));
+    Backend::copy_to_device(raw(store_.y) + at, hy.data(), m * sizeof(Real));
+    Backend::copy_to_device(raw(store_.id) + at, hid.data(), m * sizeof(std::uint64_t));
+    const auto end = std::ptrdiff_t(at + m);
+    thrust::fill(Backend::policy(), store_.dest.begin() + std::ptrdiff_t(at), store_.dest.begin() + end, rank_);
+    if (store_.compensated) {
+      thrust::fill(Backend::policy(), store_.cx.begin() + std::ptrdiff_t(at), store_.cx.begin() + end, Real(0));
+      thrust::fill(Backend::policy(), store_.cy.begin() + std::ptrdiff_t(at), store_.cy.begin() + end, Real(0));
+    }
+    start_columns(at, at + m, step);
+  }
+
+  /// Removes the particles that left an open box or grew older than particles.max_age
+  /// (collective: the run's count of them). Their slots become holes, as a leaver's do.
+  void remove_leaving() {
+    const Real* cx = store_.compensated ? raw(store_.cx) : nullptr;
+    const Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
+    const std::uint64_t* rs = layout_.release_step >= 0 ? raw(store_.columns[std::size_t(layout_.release_step)]) : nullptr;
+    const std::size_t mine = Backend::transform_select(
+        store_.slots(),
+        RemoveKernel<Real>{raw(store_.x), raw(store_.y), cx, cy, raw(store_.dest), rs, domain_,
+                           scene_.boundary == Boundary::open, step_, scene_.dt, scene_.max_age},
+        nullptr, 0);
+    store_.holes += std::int64_t(mine);
+    if (mine && scene_.defrag == DefragMode::compact) store_.remove_holes();
+    unsigned long long here = mine, all = 0;
+    MPI_Allreduce(&here, &all, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, comm_);
+    removed_ += all;
+    total_ -= all;
+  }
+
+  /// The particle attributes of the outputs (particles.attributes) for the particles of
+  /// `s` (this rank's live ones, in storage order), into `out`, whose positions they are.
+  void add_attributes(const ParticleState& s, ParticleData* out) const {
+    const std::size_t n = out->size();  // s has given its id, x and y to out
+    std::vector<double> u, v;
+    for (const std::string& name : scene_.attributes)
+      if ((name == "u" || name == "v" || name == "speed") && u.empty() && n) sample_velocity(out->x, out->y, time(), &u, &v);
+    const auto word_as_double = [](std::uint64_t w) {
+      double d;
+      std::memcpy(&d, &w, sizeof d);
+      return d;
+    };
+    for (const std::string& name : scene_.attributes) {
+      std::vector<double> a(n);
+      if (name == "age") {
+        const auto& rs = s.carried[std::size_t(layout_.release_step)];
+        for (std::size_t i = 0; i < n; ++i) a[i] = double(step_ - std::int64_t(rs[i])) * scene_.dt;
+      } else if (name == "x0" || name == "y0") {
+        const auto& c = s.carried[std::size_t(name == "x0" ? layout_.x0 : layout_.y0)];
+        for (std::size_t i = 0; i < n; ++i) a[i] = word_as_double(c[i]);
+      } else if (name == "u") {
+        a = u;
+      } else if (name == "v") {
+        a = v;
+      } else if (name == "speed") {
+        for (std::size_t i = 0; i < n; ++i) a[i] = std::hypot(u[i], v[i]);
+      }
+      out->attribute_names.push_back(name);
+      out->attributes.push_back(std::move(a));
+    }
   }
 
   Scene scene_;
@@ -720,7 +874,9 @@ class Simulation final : public Base {
   std::chrono::steady_clock::time_point flight_start_{};  ///< when the last block started
   int flight_m_ = 0;             ///< the last block's steps
   double flight_seconds_ = 0;    ///< the last block's time, start to the next block's start
-  std::uint64_t total_ = 0;
+  std::uint64_t total_ = 0;    ///< particles in the run (every rank)
+  std::uint64_t removed_ = 0;  ///< particles removed from the run since its start (every rank)
+  CarriedLayout layout_;       ///< the store's carried columns
   std::vector<LoadRecord> load_;
   AutoBalanceRule auto_rule_;
   std::string nonfinite_;       ///< this rank's first non-finite position, as a message ("" = none)
