@@ -43,6 +43,8 @@ endfunction()
 drift_cli_test(cli test_cli)
 drift_cli_test(outputs_cli test_outputs_cli)
 drift_cli_test(grid_cli test_grid_cli)
+drift_cli_test(lifecycle_cli test_lifecycle_cli)
+target_link_libraries(test_lifecycle_cli PRIVATE nlohmann_json::nlohmann_json)
 
 drift_test(test_units)
 target_compile_definitions(test_units PRIVATE DRIFT_SCENES="${PROJECT_SOURCE_DIR}/data/scenes")
@@ -50,6 +52,9 @@ add_mpi_test(units test_units NP 1)
 
 drift_test(test_migration)
 add_mpi_test(migration test_migration NP 1 2 3 4 6)
+
+drift_test(test_lifecycle)
+add_mpi_test(lifecycle test_lifecycle NP 1 3 4 6)
 
 drift_test(test_node_copies)
 add_mpi_test(node_copies test_node_copies NP 1 2 3 4 6)

@@ -1,9 +1,11 @@
 // Running the drift executable from a test: its exit code and output.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <string>
 
 namespace drift::test {
@@ -26,6 +28,14 @@ inline Result shell(const std::string& cmd) {
 /// Runs `drift ARGS` (the binary CMake names in DRIFT_BIN).
 inline Result drift(const std::string& args) {
   return shell(std::string(DRIFT_BIN) + " " + args);
+}
+
+/// Runs `drift ARGS` and expects exit code 2, `message` in its output and nothing at `out`.
+inline void expect_refused(const std::string& args, const std::string& out, const std::string& message) {
+  const Result r = drift(args);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(message), std::string::npos) << "expected: " << message << "\ngot: " << r.output;
+  EXPECT_FALSE(std::filesystem::exists(out)) << "partial output written for: " << args;
 }
 
 }  // namespace drift::test

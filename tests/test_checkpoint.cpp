@@ -140,6 +140,10 @@ void expect_bitwise(const ParticleData& a, const ParticleData& b) {
   EXPECT_EQ(std::memcmp(a.x.data(), b.x.data(), a.size() * sizeof(double)), 0) << "x differs";
   EXPECT_EQ(std::memcmp(a.y.data(), b.y.data(), a.size() * sizeof(double)), 0) << "y differs";
   EXPECT_EQ(max_distance(a, b), 0.0);
+  ASSERT_EQ(a.attribute_names, b.attribute_names);
+  for (std::size_t k = 0; k < a.attributes.size(); ++k)
+    EXPECT_EQ(std::memcmp(a.attributes[k].data(), b.attributes[k].data(), a.size() * sizeof(double)), 0)
+        << a.attribute_names[k] << " differs";
 }
 
 /// 2N steps straight, against N steps + checkpoint (2 ranks) + restart (all ranks) + N steps.
@@ -152,7 +156,10 @@ void check_restart(const Scene& s, std::int64_t N, const std::string& ckpt) {
   EXPECT_EQ(r.saved_ranks, std::min(2, world_size()));
   auto e = make_engine(full, BackendKind::omp, MPI_COMM_WORLD, &r.state);
   EXPECT_EQ(e->step(), N);
-  EXPECT_EQ(e->global_count(), std::int64_t(s.initial.count));
+  EXPECT_EQ(e->global_count(), r.state.load.back().alive);
+  if (s.releases.empty() && !s.removes()) {
+    EXPECT_EQ(e->global_count(), std::int64_t(s.initial.count));
+  }
   e->advance(N);
   ParticleData resumed = e->gather_particles(0);
   if (world_rank() == 0) expect_bitwise(straight, resumed);
@@ -172,6 +179,35 @@ TEST_F(Checkpoints, RestartIsBitwiseForCompensatedFloat32AndAdaptiveSteps) {
     const std::string path = checkpoint_after(s, 15);
     check_restart(s, 15, path);
   }
+}
+
+TEST_F(Checkpoints, RestartWithReleasesRemovalsAndAttributesIsBitwise) {
+  // Particles released at a point and in a box drift out of an open box or grow too old;
+  // the restart carries their release steps and release points (2 ranks -> all ranks).
+  const Scene s = scene(std::string(kVortex) + R"(
+[[release]]
+at = [0.5, 0.8]
+count = 40
+every = 4
+[[release]]
+lo = [0.1, 0.1]
+hi = [0.3, 0.3]
+count = 25
+every = 7
+)",
+                        {"field.type=\"uniform\"", "field.u=0.6", "field.v=-0.2", "domain.boundary=\"open\"",
+                         "particles.max_age=0.25", "particles.attributes=[\"age\", \"x0\", \"y0\", \"speed\"]",
+                         "memory.defrag=\"interval\""});
+  const std::string path = checkpoint_after(s, 30);
+  check_restart(s, 30, path);
+}
+
+TEST_F(Checkpoints, ARestartWithOtherAttributesIsRefusedNamingThem) {
+  const Scene s = scene(kVortex, {"particles.attributes=[\"age\"]"});
+  const std::string path = checkpoint_after(s, 5);
+  const auto [msg, code] = refusal(path, scene(kVortex, {"particles.attributes=[\"x0\"]"}));
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(msg.find("particles.attributes: [\"age\"] in the checkpoint, [\"x0\"] now"), std::string::npos) << msg;
 }
 
 TEST_F(Checkpoints, RanksWithoutParticlesWriteAndRead) {
@@ -235,7 +271,7 @@ TEST_F(Checkpoints, AnotherFormatVersionIsRefused) {
   });
   const auto [msg, code] = refusal(path, s);
   EXPECT_EQ(code, 2);
-  EXPECT_EQ(msg, "checkpoint '" + path + "' has format version 99; this drift reads versions 1 to 2");
+  EXPECT_EQ(msg, "checkpoint '" + path + "' has format version 99; this drift reads versions 1 to 3");
 }
 
 TEST_F(Checkpoints, AnEditedHeaderIsAChecksumMismatch) {
@@ -292,7 +328,7 @@ TEST_F(Checkpoints, ADirectoryRestartSkipsDamagedCheckpointsForTheNewestThatVeri
     msg = e.what();
   }
   EXPECT_EQ(msg, "no checkpoint in directory '" + dir_ + "' verifies (checkpoint '" + paths[2] +
-                     "' has format version 99; this drift reads versions 1 to 2; checkpoint '" + paths[1] +
+                     "' has format version 99; this drift reads versions 1 to 3; checkpoint '" + paths[1] +
                      "': checksum mismatch in the header (step, count, scene, grid or load history; the file is "
                      "damaged); checkpoint '" + paths[0] +
                      "': checksum mismatch in the header (step, count, scene, grid or load history; the file is "

@@ -53,10 +53,7 @@ class Cli : public ::testing::Test {
   std::string out() const { return (dir_ / "out").string(); }
   /// Runs `drift run` on the scene and expects exit code 2, `message`, and no output directory.
   void expect_bad(const std::string& extra, const std::string& message) {
-    const Result r = drift("run " + scene_ + " --out " + out() + " " + extra);
-    EXPECT_EQ(r.code, 2) << r.output;
-    EXPECT_NE(r.output.find(message), std::string::npos) << "expected: " << message << "\ngot: " << r.output;
-    EXPECT_FALSE(fs::exists(out())) << "partial output written for: " << extra;
+    drift::test::expect_refused("run " + scene_ + " --out " + out() + " " + extra, out(), message);
   }
   fs::path dir_;
   std::string scene_;

@@ -94,6 +94,13 @@ std::string show_number(double v) {
   return os.str();
 }
 
+/// A number as a message shows it: 10 significant digits, no trailing zeros (0.2, 1, 1e-07).
+std::string short_number(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.10g", v);
+  return b;
+}
+
 std::string show(const toml::node& n) {
   std::ostringstream os;
   if (auto str = n.as_string()) {
@@ -438,7 +445,7 @@ KeyRule releases() {
                 if (!(lo && hi)) throw BadPart{at + (lo ? ".hi" : ".lo"), "given with '" + at + (lo ? ".lo'" : ".hi'") + " (a box)", "nothing"};
                 if (!(r.x0 < r.x1 && r.y0 < r.y1))
                   throw BadPart{at + ".hi", "above '" + at + ".lo' on both axes (a box)",
-                                "[" + show_number(r.x1) + ", " + show_number(r.y1) + "]"};
+                                "[" + short_number(r.x1) + ", " + short_number(r.y1) + "]"};
                 r.shape = ReleaseShape::box;
                 ++shapes;
               }
@@ -891,22 +898,22 @@ Scene parse_scene(const std::string& text, const std::string& source,
     };
     const char* first = r.shape == ReleaseShape::point ? ".at" : r.shape == ReleaseShape::segment ? ".from" : ".lo";
     const char* second = r.shape == ReleaseShape::segment ? ".to" : ".hi";
-    const std::string box = "the domain [" + show_number(s.lo_x) + ", " + show_number(s.hi_x) + "] x [" +
-                            show_number(s.lo_y) + ", " + show_number(s.hi_y) + "]";
+    const std::string box = "the domain [" + short_number(s.lo_x) + ", " + short_number(s.hi_x) + "] x [" +
+                            short_number(s.lo_y) + ", " + short_number(s.hi_y) + "]";
     if (!inside(r.x0, r.y0))
-      throw Error(source + ": key '" + at + first + "' must lie inside " + box + " (got [" + show_number(r.x0) +
-                  ", " + show_number(r.y0) + "])");
+      throw Error(source + ": key '" + at + first + "' must lie inside " + box + " (got [" + short_number(r.x0) +
+                  ", " + short_number(r.y0) + "])");
     if (r.shape != ReleaseShape::point && !inside(r.x1, r.y1))
-      throw Error(source + ": key '" + at + second + "' must lie inside " + box + " (got [" + show_number(r.x1) +
-                  ", " + show_number(r.y1) + "])");
+      throw Error(source + ": key '" + at + second + "' must lie inside " + box + " (got [" + short_number(r.x1) +
+                  ", " + short_number(r.y1) + "])");
     const double end = s.t0 + double(s.steps) * s.dt;
     if (std::isnan(r.start)) r.start = s.t0;
-    const std::string run = "the run's time [" + show_number(s.t0) + ", " + show_number(end) + "]";
+    const std::string run = "the run's time [" + short_number(s.t0) + ", " + short_number(end) + "]";
     if (!(r.start >= s.t0 && r.start <= end))
-      throw Error(source + ": key '" + at + ".start' must lie in " + run + " (got " + show_number(r.start) + ")");
+      throw Error(source + ": key '" + at + ".start' must lie in " + run + " (got " + short_number(r.start) + ")");
     if (!(r.stop >= r.start))
-      throw Error(source + ": key '" + at + ".stop' must be at or after its start " + show_number(r.start) +
-                  " (got " + show_number(r.stop) + ")");
+      throw Error(source + ": key '" + at + ".stop' must be at or after its start " + short_number(r.start) +
+                  " (got " + short_number(r.stop) + ")");
     // The steps: the first at or after start, the last at or before stop (to rounding).
     r.first_step = std::int64_t(std::ceil((r.start - s.t0) / s.dt - 1e-9));
     if (r.first_step < 0) r.first_step = 0;

@@ -287,6 +287,9 @@ struct ParticleStore {
     return true;
   }
 
+  struct NotHole {
+    DRIFT_INLINE bool operator()(int d) const { return d != kHole; }
+  };
   struct IsHole {
     template <class Tuple>
     DRIFT_INLINE bool operator()(const Tuple& t) const {
@@ -324,10 +327,6 @@ struct ParticleStore {
                     NotHole{});
     permute_all(raw(order), live);
   }
-  struct NotHole {
-    DRIFT_INLINE bool operator()(int d) const { return d != kHole; }
-  };
-
   /// Every array (cx and cy with compensation) at least `room` long.
   void grow_to(std::size_t room) {
     const auto each = [&](auto& v) {
