@@ -390,10 +390,10 @@ int run(MPI_Comm comm, const RunArgs& a) {
       drift::write_file_atomic(out + "/summary.json", summary);
       if (scene.pvtu_every > 0 || scene.h5_every > 0) paraview_script = drift::app::write_paraview_script(out);
       end_of_run_pictures(scene, out);
-      const double steps = double(engine->step() - first_step);
+      const double work = drift::particle_steps(engine->load_history(), first_step);
       std::fprintf(stderr, "drift: done: %lld steps in %.3f s (%.3g particle-steps/s), t = %.6g; wrote %s/\n",
-                   (long long)(engine->step() - first_step), wall, wall > 0 ? n * steps / wall : 0.0,
-                   engine->time(), out.c_str());
+                   (long long)(engine->step() - first_step), wall, wall > 0 ? work / wall : 0.0, engine->time(),
+                   out.c_str());
       // Where to look.
       if (scene.viz_every > 0 && std::filesystem::is_directory(out + "/frames")) {
         if (std::filesystem::exists(out + "/movie.mp4"))

@@ -116,6 +116,13 @@ void write_load_csv(const std::string& path, const std::vector<LoadRecord>& h) {
   write_file_atomic(path, out);
 }
 
+double particle_steps(const std::vector<LoadRecord>& h, std::int64_t first_step) {
+  double sum = 0;
+  for (std::size_t i = 1; i < h.size(); ++i)
+    if (h[i - 1].step >= first_step) sum += double(h[i - 1].alive) * double(h[i].step - h[i - 1].step);
+  return sum;
+}
+
 std::string summary_json(const Engine& e, double wall, double setup, std::int64_t first_step) {
   MPI_Comm comm = e.comm();
   const int P = e.nranks();
@@ -170,7 +177,7 @@ std::string summary_json(const Engine& e, double wall, double setup, std::int64_
   j["field"] = s.field_type;
   j["wall_seconds"] = wall;
   j["setup_seconds"] = setup;
-  j["particle_steps_per_second"] = wall > 0 ? double(lsum) * steps / wall : 0.0;
+  j["particle_steps_per_second"] = wall > 0 ? particle_steps(e.load_history(), first_step) / wall : 0.0;
   nlohmann::json phases;
   for (int p = 0; p < kPhaseCount; ++p) {
     const double mean = sumv[p] / P;

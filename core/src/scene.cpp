@@ -1057,7 +1057,7 @@ std::string describe_keys() {
     toml::table one;
     r.emit(one, defaults);
     const toml::node* n = one.at_path(r.path).node();
-    os << r.path << " = " << (n ? show(*n) : "") << "\n    " << r.doc << "; " << r.accepted << "\n";
+    os << r.path << " = " << (n ? show(*n) : "(none)") << "\n    " << r.doc << "; " << r.accepted << "\n";
   }
   return os.str();
 }

@@ -32,6 +32,10 @@ void write_particles_csv(const std::string& path, const ParticleData& p);
 /// balance_seconds,alive,released,removed" (max/min is inf while some rank is empty).
 void write_load_csv(const std::string& path, const std::vector<LoadRecord>& history);
 
+/// The particle-steps of the steps after `first_step` in a load history: each record's
+/// particles in the run times the steps to the next record (N x steps while N is fixed).
+double particle_steps(const std::vector<LoadRecord>& history, std::int64_t first_step);
+
 /// The run summary as JSON (collective: phase times are reduced over the ranks;
 /// the result is meaningful on rank 0). `wall_seconds` is the stepping time of the steps
 /// from `first_step` (a restart's step, else 0) to the engine's step.
