@@ -341,7 +341,7 @@ int run(MPI_Comm comm, const RunArgs& a) {
         const std::int64_t every = scene.exchange_every;
         chunk = std::clamp<std::int64_t>(std::int64_t(std::min(fit, 1e12)) / every, 1, 128) * every;
       }
-      progress.update(engine->step(), engine->time());
+      progress.update(engine->step(), engine->time(), drift::particle_steps(engine->load_history(), first_step));
       const bool final = engine->step() == scene.steps;
       if (scene.h5_every > 0 || scene.checkpoint_every > 0 || scene.viz_every > 0 || scene.pvtu_every > 0)
         code = collective(comm, [&] {

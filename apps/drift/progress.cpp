@@ -17,17 +17,18 @@ Progress::Progress(std::int64_t total, double particles, double period, std::FIL
       start_(std::chrono::steady_clock::now()),
       next_(period) {}
 
-void Progress::update(std::int64_t step, double t) {
+void Progress::update(std::int64_t step, double t, double particle_steps) {
   if (period_ <= 0) return;
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   if (elapsed < next_) return;
   next_ = elapsed + period_;
-  print(step, t, elapsed);
+  print(step, t, elapsed, particle_steps);
 }
 
-void Progress::print(std::int64_t step, double t, double elapsed) {
+void Progress::print(std::int64_t step, double t, double elapsed, double particle_steps) {
   const double done = double(step - first_);
-  const double rate = elapsed > 0 ? particles_ * done / elapsed : 0;
+  const double work = particle_steps >= 0 ? particle_steps : particles_ * done;
+  const double rate = elapsed > 0 ? work / elapsed : 0;
   const double eta = done > 0 ? elapsed * double(total_ - step) / done : 0;
   const long e = std::lround(eta);
   std::fprintf(out_, "%sstep %lld/%lld  t = %.6g  %.3g particle-steps/s  ETA %ld:%02ld:%02ld%s",
