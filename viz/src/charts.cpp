@@ -250,8 +250,10 @@ std::string chart_balance(const std::string& csv, const std::string& png, int wi
   y->SetLogScale(shown > 10);
   if (clip || shown <= 10) {
     y->SetBehavior(vtkAxis::FIXED);
-    // the ratios are 1 or more
-    y->SetRange(shown > 10 ? 0.95 : 1 - 0.04 * (shown - 1), shown > 10 ? shown * 1.15 : shown + 0.04 * (shown - 1));
+    // the ratios are 1 or more; a run on one rank has them all 1, and an empty range
+    // makes VTK's axis fail (vtkMath::Jacobi warnings)
+    const double pad = std::max(0.04 * (shown - 1), 0.02);
+    y->SetRange(shown > 10 ? 0.95 : 1 - pad, shown > 10 ? shown * 1.15 : shown + pad);
   }
   cv.chart->GetLegend()->SetHorizontalAlignment(vtkChartLegend::RIGHT);
   cv.chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::TOP);
