@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -95,6 +96,10 @@ inline void expect_bitwise_equal(const ParticleData& a, const ParticleData& b) {
     ASSERT_EQ(a.x[i], b.x[i]) << "id " << a.id[i];
     ASSERT_EQ(a.y[i], b.y[i]) << "id " << a.id[i];
   }
+  ASSERT_EQ(a.attribute_names, b.attribute_names);
+  for (std::size_t k = 0; k < a.attributes.size(); ++k)
+    EXPECT_EQ(std::memcmp(a.attributes[k].data(), b.attributes[k].data(), a.size() * sizeof(double)), 0)
+        << a.attribute_names[k] << " differs";
 }
 
 }  // namespace drift::test

@@ -139,11 +139,7 @@ void expect_bitwise(const ParticleData& a, const ParticleData& b) {
   EXPECT_EQ(a.id, b.id);
   EXPECT_EQ(std::memcmp(a.x.data(), b.x.data(), a.size() * sizeof(double)), 0) << "x differs";
   EXPECT_EQ(std::memcmp(a.y.data(), b.y.data(), a.size() * sizeof(double)), 0) << "y differs";
-  EXPECT_EQ(max_distance(a, b), 0.0);
-  ASSERT_EQ(a.attribute_names, b.attribute_names);
-  for (std::size_t k = 0; k < a.attributes.size(); ++k)
-    EXPECT_EQ(std::memcmp(a.attributes[k].data(), b.attributes[k].data(), a.size() * sizeof(double)), 0)
-        << a.attribute_names[k] << " differs";
+  expect_bitwise_equal(a, b);  // and the attributes
 }
 
 /// 2N steps straight, against N steps + checkpoint (2 ranks) + restart (all ranks) + N steps.

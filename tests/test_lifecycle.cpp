@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 
 #include "drift/attributes.hpp"
 #include "drift/error.hpp"
@@ -175,17 +174,6 @@ time.steps = 37
   }
 }
 
-void expect_bitwise(const ParticleData& a, const ParticleData& b) {
-  ASSERT_EQ(a.size(), b.size());
-  EXPECT_EQ(a.id, b.id);
-  EXPECT_EQ(std::memcmp(a.x.data(), b.x.data(), a.size() * sizeof(double)), 0) << "x differs";
-  EXPECT_EQ(std::memcmp(a.y.data(), b.y.data(), a.size() * sizeof(double)), 0) << "y differs";
-  ASSERT_EQ(a.attribute_names, b.attribute_names);
-  for (std::size_t k = 0; k < a.attributes.size(); ++k)
-    EXPECT_EQ(std::memcmp(a.attributes[k].data(), b.attributes[k].data(), a.size() * sizeof(double)), 0)
-        << a.attribute_names[k] << " differs";
-}
-
 TEST(Lifecycle, TheRunIsBitwiseTheOneRankRun) {
   // Release, removal, balancing, re-sorts and attributes together; a vortex that a box
   // source feeds and that an open boundary drains through its rotating corners.
@@ -194,10 +182,10 @@ TEST(Lifecycle, TheRunIsBitwiseTheOneRankRun) {
     const Scene s = scene(kComeAndGo, {std::string("memory.defrag=") + defrag, "memory.order=\"cells\""});
     const ParticleData many = run_and_gather(s, MPI_COMM_WORLD);
     const ParticleData one = run_and_gather(s, MPI_COMM_SELF);
-    expect_bitwise(many, one);
+    expect_bitwise_equal(many, one);
     const Scene k = scene(kComeAndGo, {std::string("memory.defrag=") + defrag, "migration.exchange_every=4",
                                        "compensation=\"kahan\"", "precision=\"float32\""});
-    expect_bitwise(run_and_gather(k, MPI_COMM_WORLD), run_and_gather(k, MPI_COMM_SELF));
+    expect_bitwise_equal(run_and_gather(k, MPI_COMM_WORLD), run_and_gather(k, MPI_COMM_SELF));
   }
 }
 
