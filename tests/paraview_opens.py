@@ -47,12 +47,12 @@ def check_snapshots(name, r, arrays):
 # The H5Part snapshots: z a coordinate of zeros, not the id.
 r = opened(run + "/particles.h5part", "H5PartReader")
 if r:
-    check_snapshots("h5part", r, {"id", "x", "y"})
+    check_snapshots("h5part", r, {"id", "x", "y", "age", "speed"})
 
 # The XDMF sidecar, with ParaView's XDMF 2 reader (its Xdmf3 reader would crash on it).
 r = opened(run + "/particles.xdmf2", "XdmfReader")
 if r:
-    check_snapshots("xdmf2", r, {"id"})
+    check_snapshots("xdmf2", r, {"id", "age", "speed"})
 
 # The PVTU series: particles (block 0) and the decomposition (block 1) over time.
 r = opened(run + "/particles.pvd", "PVDReader")
@@ -63,7 +63,8 @@ if r:
     p.UpdatePipeline(times[-1])
     check("pvd: %d particles" % particles, p.GetDataInformation().GetNumberOfPoints() == particles,
           str(p.GetDataInformation().GetNumberOfPoints()))
-    check("pvd: particle arrays id, rank, velocity", {"id", "rank", "velocity"} <= {a.Name for a in p.PointData},
+    check("pvd: particle arrays id, rank, velocity, age, speed",
+          {"id", "rank", "velocity", "age", "speed"} <= {a.Name for a in p.PointData},
           str([a.Name for a in p.PointData]))
     d = ExtractBlock(Input=r, Selectors=["/Root/Block1"])
     d.UpdatePipeline(times[-1])

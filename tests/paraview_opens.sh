@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # ParaView itself opens a run's outputs (tests/paraview_opens.py): a 2-rank vortex run
-# with H5Part snapshots and the PVTU series, a gridded field (data/gyre), the run's
+# with H5Part snapshots and the PVTU series (with the attributes age and speed), a gridded field (data/gyre), the run's
 # ParaView script, and a screenshot. Needs ParaView's pvbatch with its Python modules:
 # python3-paraview, or its files unpacked into a folder named by DRIFT_PARAVIEW_PYTHONPATH
 # (where python3-paraview cannot be installed next to libvtk9-dev: docs/TESTING.md).
@@ -27,7 +27,7 @@ printf "import os\nimport paraview.simple\nos._exit(0)\n" > "$work/check.py"
   skip "skipped: pvbatch cannot import paraview.simple (python3-paraview, or DRIFT_PARAVIEW_PYTHONPATH): $(tail -1 "$work/check.log")"
 source "$(dirname "$0")/plain_vortex.sh"
 "$mpiexec" -np 2 "$drift" run "$scene" --out "$work/run" "${plain_vortex[@]}" --set output.h5_every=200 \
-  --set output.pvtu_every=200 --set output.progress_seconds=0 > "$work/run.log" 2>&1 || { cat "$work/run.log"; exit 1; }
+  --set output.pvtu_every=200 --set output.progress_seconds=0 --set 'particles.attributes=["age", "speed"]' > "$work/run.log" 2>&1 || { cat "$work/run.log"; exit 1; }
 state=()
 [ -f "$work/run/open_in_paraview.py" ] && state=("$work/run/open_in_paraview.py")
 "${x[@]}" "$pvbatch" "$script" "$work/run" 4096 5 "$data/gyre/gyre.pvd" 21 "$work/shot.png" "${state[@]}" \
