@@ -40,9 +40,15 @@ struct Csv {
   std::vector<std::string> names;
   std::vector<std::vector<std::string>> rows;
   int column(const std::string& path, const std::string& name) const {
+    const int c = find(name);
+    if (c < 0) throw Error("'" + path + "' has no column '" + name + "'", 2);
+    return c;
+  }
+  /// The column's index, or -1 where the file has none.
+  int find(const std::string& name) const {
     for (std::size_t i = 0; i < names.size(); ++i)
       if (names[i] == name) return int(i);
-    throw Error("'" + path + "' has no column '" + name + "'", 2);
+    return -1;
   }
 };
 
@@ -177,7 +183,8 @@ std::string chart_balance(const std::string& csv, const std::string& png, int wi
   const Csv c = read_csv(csv);
   const int step = c.column(csv, "step"), mm = c.column(csv, "max_over_min"),
             mean = c.column(csv, "max_over_mean"), bal = c.column(csv, "balanced");
-  std::vector<double> s1, v1, s2, v2, sb, vb;
+  std::vector<double> s1, v1, s2, v2, sb, vb, sa, va;
+  const int alive = c.find("alive");  // the particles in the run (balance.csv from 2026-12 on)
   std::size_t infinite = 0;
   double first_mean = NAN, first_min = NAN;  // step 0: the grid before any balance
   double top = 1;                            // the largest value after step 0
@@ -194,6 +201,10 @@ std::string chart_balance(const std::string& csv, const std::string& png, int wi
       if (s > 0) top = std::max(top, a);
     } else if (std::isinf(a)) {
       ++infinite;  // a rank without particles
+    }
+    if (alive >= 0 && std::size_t(alive) < r.size()) {
+      sa.push_back(s);
+      va.push_back(number(r[std::size_t(alive)]));
     }
     if (std::isfinite(b)) {
       s2.push_back(s);
@@ -241,6 +252,18 @@ std::string chart_balance(const std::string& csv, const std::string& png, int wi
   add(s1, v1, "max/min", 0, vtkChart::LINE);
   add(s2, v2, "max/mean", 1, vtkChart::LINE);
   if (mark) add(sb, vb, "balanced", 3, vtkChart::POINTS);
+  // Particles that come and go: their count on the right axis, where it changes.
+  if (!va.empty() && *std::min_element(va.begin(), va.end()) != *std::max_element(va.begin(), va.end())) {
+    vtkPlot* p = cv.chart->AddPlot(vtkChart::LINE);
+    p->SetInputData(table("step", "particles in the run", sa, va), 0, 1);
+    p->SetColor(kPalette[2][0], kPalette[2][1], kPalette[2][2], 255);
+    p->SetWidth(2.0);
+    cv.chart->SetPlotCorner(p, 1);
+    vtkAxis* right = cv.chart->GetAxis(vtkAxis::RIGHT);
+    right->SetTitle("particles in the run");
+    right->SetBehavior(vtkAxis::FIXED);
+    right->SetRange(0, 1.05 * *std::max_element(va.begin(), va.end()));
+  }
   cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle("step");
   vtkAxis* y = cv.chart->GetAxis(vtkAxis::LEFT);
   y->SetTitle("particles per rank: ratio");
