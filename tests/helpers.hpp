@@ -31,7 +31,7 @@ inline ParticleData gather_everywhere(Engine& e, MPI_Comm comm) {
   MPI_Bcast(p.id.data(), int(n), MPI_UINT64_T, 0, comm);
   MPI_Bcast(p.x.data(), int(n), MPI_DOUBLE, 0, comm);
   MPI_Bcast(p.y.data(), int(n), MPI_DOUBLE, 0, comm);
-  const std::vector<std::string> names = e.scene().attributes;  // the same on every rank
+  const std::vector<std::string> names = output_attributes(e.scene());  // the same on every rank
   p.attribute_names = names;
   p.attributes.resize(names.size());
   for (auto& a : p.attributes) {

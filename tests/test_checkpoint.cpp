@@ -206,6 +206,19 @@ TEST_F(Checkpoints, ARestartWithOtherAttributesIsRefusedNamingThem) {
   EXPECT_NE(msg.find("particles.attributes: [\"age\"] in the checkpoint, [\"x0\"] now"), std::string::npos) << msg;
 }
 
+TEST_F(Checkpoints, ARestartWithOtherUserAttributesIsRefusedNamingThem) {
+  const std::string c = std::string(kVortex) + "\n[[attribute]]\nname = \"C\"\ninitial = 1.0\n";
+  const std::string path = checkpoint_after(scene(c, {"particles.attributes=[\"distance\"]"}), 5);
+  const auto [msg, code] =
+      refusal(path, scene(std::string(kVortex) + "\n[[attribute]]\nname = \"C\"\ntype = \"float32\"\ninitial = 1.0\n",
+                          {"particles.attributes=[\"distance\"]"}));
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(msg.find("attribute: [{ initial = 1, name = \"C\", type = \"float64\" }] in the checkpoint, [{ initial = 1, "
+                     "name = \"C\", type = \"float32\" }] now"),
+            std::string::npos)
+      << msg;
+}
+
 TEST_F(Checkpoints, RanksWithoutParticlesWriteAndRead) {
   // A tight blob in a corner and no balancing: most ranks hold nothing.
   const Scene s =

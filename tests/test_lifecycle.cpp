@@ -17,12 +17,13 @@ namespace drift::test {
 namespace {
 
 /// A flow that carries particles out of the right and bottom sides, a point source, a
-/// box source that starts late and stops early, and every built-in attribute.
+/// box source that starts late and stops early, every built-in attribute and two user
+/// attributes that keep their initial values.
 const char* kComeAndGo = R"(
 particles.count = 2000
 particles.distribution = "uniform"
 particles.seed = 7
-particles.attributes = ["age", "x0", "y0", "u", "v", "speed"]
+particles.attributes = ["age", "x0", "y0", "distance", "u", "v", "speed"]
 particles.max_age = 0.9
 domain.boundary = "open"
 field.type = "uniform"
@@ -53,6 +54,16 @@ from = [0.05, 0.1]
 to = [0.05, 0.9]
 count = 8
 every = 11
+
+[[attribute]]
+name = "mass"
+type = "float32"
+initial = 2.5
+
+[[attribute]]
+name = "tag"
+type = "int64"
+initial = -7
 )";
 
 std::int64_t attribute(const ParticleData& p, const std::string& name) {
@@ -110,13 +121,15 @@ TEST(Lifecycle, AttributesHaveTheirExactValues) {
   auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
   e->advance(s.steps);
   const ParticleData p = gather_everywhere(*e, MPI_COMM_WORLD);
-  ASSERT_EQ(p.attribute_names, s.attributes);
+  ASSERT_EQ(p.attribute_names,
+            (std::vector<std::string>{"age", "x0", "y0", "distance", "u", "v", "speed", "mass", "tag"}));
   const auto& age = p.attributes[0];
   const auto& x0 = p.attributes[1];
   const auto& y0 = p.attributes[2];
-  const auto& u = p.attributes[3];
-  const auto& v = p.attributes[4];
-  const auto& speed = p.attributes[5];
+  const auto& distance = p.attributes[3];
+  const auto& u = p.attributes[4];
+  const auto& v = p.attributes[5];
+  const auto& speed = p.attributes[6];
   ASSERT_GT(p.size(), 100u);
   for (std::size_t i = 0; i < p.size(); ++i) {
     const std::uint64_t id = p.id[i];
@@ -143,6 +156,9 @@ TEST(Lifecycle, AttributesHaveTheirExactValues) {
     EXPECT_EQ(u[i], 0.7);
     EXPECT_EQ(v[i], -0.3);
     EXPECT_DOUBLE_EQ(speed[i], std::hypot(0.7, 0.3));
+    EXPECT_NEAR(distance[i], std::hypot(0.7, 0.3) * age[i], 1e-12) << id;
+    EXPECT_EQ(p.attributes[7][i], 2.5);
+    EXPECT_EQ(p.attributes[8][i], -7.0);
   }
 }
 
@@ -189,6 +205,46 @@ TEST(Lifecycle, TheRunIsBitwiseTheOneRankRun) {
   }
 }
 
+TEST(Lifecycle, DistanceIsTheSumOfTheStepsLengths) {
+  // The rotation field turns a uniform velocity of speed a at angular rate w = pi / T. RK4
+  // integrates a velocity uniform in space by Simpson's rule: each step's displacement is
+  // dt/6 (u(t) + 4 u(t + dt/2) + u(t + dt)), whose length is the same at every step. Each
+  // path of the step (the host's blocks, fused steps, arrivals advanced from their records,
+  // Kahan summation) adds those lengths.
+  const char* rotation = R"(
+particles.count = 1000
+particles.distribution = "uniform"
+particles.attributes = ["distance"]
+domain.boundary = "periodic"
+field.type = "rotation"
+field.amplitude = 0.8
+field.period = 2.0
+time.dt = 0.01
+time.steps = 120
+balance.mode = "every"
+balance.every = 25
+)";
+  const double pi = std::acos(-1.0), w = pi / 2.0, dt = 0.01;
+  const auto u = [&](double t) { return Vec2<double>{-0.8 * std::cos(w * t), 0.8 * std::sin(w * t)}; };
+  const Vec2<double> a = u(0), b = u(dt / 2), c = u(dt);
+  const double expect = 120 * dt / 6 * std::hypot(a.x + 4 * b.x + c.x, a.y + 4 * b.y + c.y);
+  // ... which is the exact chord's, 2 a sin(w dt / 2) / w, to within Simpson's error,
+  // (w dt)^4 / 2880 of it. (The path itself, a t, is longer by (w dt)^2 / 24 of it.)
+  const double chords = 120 * 0.8 * 2 * std::sin(w * dt / 2) / w;
+  EXPECT_NEAR(expect, chords, chords * std::pow(w * dt, 4) / 2000);
+  for (const std::vector<std::string>& extra :
+       {std::vector<std::string>{}, {"migration.exchange_every=4"}, {"migration.overlap=\"on\""},
+        {"compensation=\"kahan\""}, {"precision=\"float32\""}}) {
+    SCOPED_TRACE(extra.empty() ? "plain" : extra[0]);
+    const Scene s = scene(rotation, extra);
+    const ParticleData p = run_and_gather(s, MPI_COMM_WORLD);
+    const double tol = s.precision == Precision::float32 ? 1e-5 : 1e-12;
+    ASSERT_EQ(p.size(), 1000u);
+    for (std::size_t i = 0; i < p.size(); ++i) EXPECT_NEAR(p.attributes[0][i], expect, tol * expect) << p.id[i];
+    expect_bitwise_equal(p, run_and_gather(s, MPI_COMM_SELF));
+  }
+}
+
 TEST(Lifecycle, ARunMayStartEmptyAndFillFromASource) {
   const Scene s = scene(R"(
 particles.count = 0
@@ -219,6 +275,12 @@ TEST(Lifecycle, TheCarriedColumnsAreOnlyThoseTheAttributesNeed) {
   const CarriedLayout l = carried_layout(scene("particles.attributes = [\"y0\", \"age\"]"));
   EXPECT_EQ(l.names, (std::vector<std::string>{"release_step", "y0"}));
   EXPECT_EQ(carried_layout(scene("particles.max_age = 2.0")).names, (std::vector<std::string>{"release_step"}));
+  const CarriedLayout u = carried_layout(scene(
+      "particles.attributes = [\"distance\", \"x0\"]\n[[attribute]]\nname = \"C\"\ntype = \"float32\""));
+  EXPECT_EQ(u.names, (std::vector<std::string>{"x0", "distance", "C:float32"}));
+  EXPECT_EQ(u.distance, 1);
+  EXPECT_EQ(u.user, 2);
+  EXPECT_EQ(u.user_count, 1);
 }
 
 TEST(Lifecycle, OverlapCannotBeForcedWhileParticlesComeAndGo) {

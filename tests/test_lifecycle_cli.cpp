@@ -87,7 +87,7 @@ TEST_F(LifecycleCli, TheCountsAndAttributesReachTheOutputs) {
 
 TEST_F(LifecycleCli, BadAttributesAreRefusedNamingTheKey) {
   const std::string known = "key 'particles.attributes' must be an array of distinct names from \"age\", \"x0\", "
-                            "\"y0\", \"u\", \"v\", \"speed\"";
+                            "\"y0\", \"distance\", \"u\", \"v\", \"speed\"";
   expect_bad("--set 'particles.attributes=[\"age\", \"temperature\"]'", known + "; \"temperature\" is not one");
   expect_bad("--set 'particles.attributes=[\"age\", \"age\"]'", known + "; \"age\" is named twice");
   expect_bad("--set 'particles.attributes=[1]'", known + " (got [1])");
@@ -116,6 +116,55 @@ TEST_F(LifecycleCli, BadReleasesAreRefusedNamingTheTable) {
                      "(got an unknown key)");
   expect_bad_release("from = [0.5, 0.5]\ncount = 5\nevery = 2",
                      "key 'release[2].to' must be given with 'release[2].from' (a segment) (got nothing)");
+}
+
+TEST_F(LifecycleCli, UserAttributesReachFinalCsvWithTheirInitialValues) {
+  write(std::string(kSource) +
+        "\n[[attribute]]\nname = \"mass\"\ninitial = 0.25\n[[attribute]]\nname = \"tag\"\ntype = \"int32\"\n"
+        "initial = 3\n");
+  const Result r = drift("run " + scene_ + " --out " + out() + " --set 'particles.attributes=[\"distance\"]'");
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream f(out() + "/final.csv");
+  std::string header, row;
+  std::getline(f, header);
+  EXPECT_EQ(header, "id,x,y,distance,mass,tag");
+  int rows = 0;
+  while (std::getline(f, row)) {
+    std::stringstream ss(row);
+    std::string cell[6];
+    for (auto& c : cell) std::getline(ss, c, ',');
+    EXPECT_EQ(cell[4], "0.25") << row;
+    EXPECT_EQ(cell[5], "3") << row;
+    ++rows;
+  }
+  EXPECT_GT(rows, 10);
+}
+
+TEST_F(LifecycleCli, BadUserAttributesAreRefusedNamingTheTable) {
+  const auto bad = [&](const std::string& table, const std::string& message) {
+    write(std::string(kSource) + "\n[[attribute]]\nname = \"C\"\n[[attribute]]\n" + table + "\n");
+    expect_bad("", message);
+  };
+  bad("name = \"m\"\ntype = \"float16\"",
+      "key 'attribute[2].type' must be one of \"float64\", \"float32\", \"int64\", \"int32\" (got \"float16\")");
+  bad("name = \"C\"", "key 'attribute[2].name' must differ from the other attributes' names (got \"C\", also "
+                      "attribute[1].name)");
+  bad("name = \"age\"", "key 'attribute[2].name' must differ from id, x, y and the built-in attributes \"age\", "
+                        "\"x0\", \"y0\", \"distance\", \"u\", \"v\", \"speed\" (got \"age\")");
+  bad("name = \"x\"", "key 'attribute[2].name' must differ from id, x, y");
+  bad("name = \"2nd\"",
+      "key 'attribute[2].name' must be a name of letters, digits and '_' that starts with a letter (got \"2nd\")");
+  bad("type = \"int32\"", "key 'attribute[2].name' must be given (the attribute's name in the outputs) (got nothing)");
+  bad("name = \"n\"\ntype = \"int32\"\ninitial = 1.5",
+      "key 'attribute[2].initial' must be an integer of magnitude at most 2147483647 (a int32 attribute) (got 1.5)");
+  bad("name = \"n\"\ntype = \"float32\"\ninitial = 1e300",
+      "key 'attribute[2].initial' must be a finite number a float32 holds (got 1e+300)");
+  bad("name = \"n\"\nunit = \"kg\"",
+      "key 'attribute[2].unit' must be one of the keys name, type, initial (got an unknown key)");
+  std::string many = kSource;
+  for (int k = 0; k < 17; ++k) many += "\n[[attribute]]\nname = \"a" + std::to_string(k) + "\"\n";
+  write(many);
+  expect_bad("", "key 'attribute' must leave at most 16 carried columns (got 19: release_step, x0, a0:float64, a1:float64");
 }
 
 TEST_F(LifecycleCli, AnEmptyStartNeedsASource) {

@@ -3,6 +3,7 @@
 #include "drift/scene.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <filesystem>
@@ -109,6 +110,14 @@ std::string show(const toml::node& n) {
     os << '[';
     for (std::size_t i = 0; i < a->size(); ++i) os << (i ? ", " : "") << show(*a->get(i));
     os << ']';
+  } else if (auto t = n.as_table()) {  // inline, as one line: { name = "C", type = "float64" }
+    os << "{ ";
+    bool first = true;
+    for (const auto& [k, v] : *t) {
+      os << (first ? "" : ", ") << k.str() << " = " << show(v);
+      first = false;
+    }
+    os << " }";
   } else if (auto f = n.as_floating_point()) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.10g", f->get());
@@ -481,6 +490,84 @@ KeyRule releases() {
           }};
 }
 
+/// The [[attribute]] tables: each one a user attribute with a name, a type (float64,
+/// float32, int64, int32) and the value each particle starts with. A bad key names its
+/// table: attribute[2].type (counted from 1).
+KeyRule user_attribute_tables() {
+  const std::string accepted = "an array of tables [[attribute]]";
+  const std::string doc =
+      "values each particle carries beside the built-ins: name, type (\"float64\", \"float32\", \"int64\", "
+      "\"int32\"; default float64) and initial (the value a particle starts with; default 0)";
+  return {"attribute", accepted, doc,
+          [=](const toml::node& n, Scene& s) {
+            auto a = n.as_array();
+            if (!a) throw BadValue{accepted};
+            s.user_attributes.clear();
+            for (std::size_t i = 0; i < a->size(); ++i) {
+              const std::string at = "attribute[" + std::to_string(i + 1) + "]";
+              auto t = a->get(i)->as_table();
+              if (!t) throw BadValue{accepted + " (entry " + std::to_string(i + 1) + " is not a table)"};
+              AttributeSpec spec;
+              bool has_name = false;
+              const toml::node* initial = nullptr;
+              for (const auto& [k, v] : *t) {
+                const std::string key(k.str());
+                if (key == "name") {
+                  const std::string want = "a name of letters, digits and '_' that starts with a letter";
+                  auto str = v.as_string();
+                  if (!str) throw BadPart{at + ".name", want, show(v)};
+                  const std::string name = str->get();
+                  bool ok = !name.empty() && std::isalpha(static_cast<unsigned char>(name[0]));
+                  for (char c : name) ok = ok && (std::isalnum(static_cast<unsigned char>(c)) || c == '_');
+                  if (!ok) throw BadPart{at + ".name", want, show(v)};
+                  spec.name = name;
+                  has_name = true;
+                } else if (key == "type") {
+                  const std::string want = "one of \"float64\", \"float32\", \"int64\", \"int32\"";
+                  auto str = v.as_string();
+                  if (!str || !parse_attribute_type(str->get(), &spec.type)) throw BadPart{at + ".type", want, show(v)};
+                } else if (key == "initial") {
+                  if (!v.is_number()) throw BadPart{at + ".initial", "a number", show(v)};
+                  initial = &v;
+                } else {
+                  throw BadPart{at + "." + key, "one of the keys name, type, initial", "an unknown key"};
+                }
+              }
+              if (!has_name) throw BadPart{at + ".name", "given (the attribute's name in the outputs)", "nothing"};
+              if (initial) {  // after the type, whichever order the table has
+                const double v = as_number(*initial);
+                const bool integral = spec.type == AttributeType::int64 || spec.type == AttributeType::int32;
+                const double limit = spec.type == AttributeType::int32   ? 2147483647.0
+                                     : spec.type == AttributeType::int64 ? 9007199254740992.0
+                                     : spec.type == AttributeType::float32 ? double(std::numeric_limits<float>::max())
+                                                                           : std::numeric_limits<double>::max();
+                const std::string want = integral ? std::string("an integer of magnitude at most ") + short_number(limit) +
+                                                        " (a " + to_string(spec.type) + " attribute)"
+                                                  : std::string("a finite number a ") + to_string(spec.type) + " holds";
+                if (!(std::isfinite(v) && std::fabs(v) <= limit && (!integral || std::floor(v) == v)))
+                  throw BadPart{at + ".initial", want, show(*initial)};
+                spec.initial = v;
+              }
+              s.user_attributes.push_back(spec);
+            }
+          },
+          [=](toml::table& t, const Scene& s) {
+            if (s.user_attributes.empty()) return;
+            toml::array a;
+            for (const AttributeSpec& u : s.user_attributes) {
+              toml::table e;
+              e.insert("name", u.name);
+              e.insert("type", std::string(to_string(u.type)));
+              if (u.type == AttributeType::int64 || u.type == AttributeType::int32)
+                e.insert("initial", std::int64_t(u.initial));
+              else
+                e.insert("initial", u.initial);
+              a.push_back(std::move(e));
+            }
+            t.insert_or_assign("attribute", std::move(a));
+          }};
+}
+
 #define REF(member)        \
   [](Scene & s) -> auto& { \
     return s.member;       \
@@ -709,6 +796,7 @@ const std::vector<KeyRule>& rules() {
       number("output.progress_seconds", "a finite number >= 0", "seconds between progress lines (0 = off)",
              REF(progress_seconds), nonneg),
       releases(),
+      user_attribute_tables(),
   };
   return r;
 }
@@ -888,6 +976,23 @@ Scene parse_scene(const std::string& text, const std::string& source,
   if (s.initial.count == 0 && s.releases.empty())
     throw Error(source + ": key 'particles.count' must be an integer >= 1 (got 0): a run starts empty only with a [[release]] "
                 "table");
+  // User attributes: names apart from the outputs' other columns, and room for their columns.
+  for (std::size_t i = 0; i < s.user_attributes.size(); ++i) {
+    const std::string& name = s.user_attributes[i].name;
+    const std::string key = "attribute[" + std::to_string(i + 1) + "].name";
+    const auto& builtin = builtin_attributes();
+    if (name == "id" || name == "x" || name == "y" || std::find(builtin.begin(), builtin.end(), name) != builtin.end())
+      throw Error(source + ": key '" + key + "' must differ from id, x, y and the built-in attributes \"" +
+                  join(builtin, "\", \"") + "\" (got \"" + name + "\")");
+    for (std::size_t j = 0; j < i; ++j)
+      if (s.user_attributes[j].name == name)
+        throw Error(source + ": key '" + key + "' must differ from the other attributes' names (got \"" + name +
+                    "\", also attribute[" + std::to_string(j + 1) + "].name)");
+  }
+  if (carried_layout(s).count() > kMaxCarriedColumns)
+    throw Error(source + ": key 'attribute' must leave at most " + std::to_string(kMaxCarriedColumns) +
+                " carried columns (got " + std::to_string(carried_layout(s).count()) + ": " +
+                join(carried_layout(s).names, ", ") + ")");
   // Each release: inside the domain, in the run's time, resolved to its steps.
   for (std::size_t i = 0; i < s.releases.size(); ++i) {
     ReleaseSpec& r = s.releases[i];
@@ -1029,7 +1134,7 @@ std::string to_toml(const Scene& s) {
 std::vector<std::string> restart_mismatches(const Scene& saved, const Scene& now) {
   // Keys that shape the trajectories: the rest (steps, decomposition, balance, memory,
   // migration, output, checkpoint, accuracy) may change between a run and its restart.
-  static const std::vector<std::string> fixed = {"particles.", "domain.",      "field.",       "release",
+  static const std::vector<std::string> fixed = {"particles.", "domain.",      "field.",       "release",     "attribute",
                                                  "integrator", "compensation", "adaptive.",
                                                  "precision",  "time.dt",      "time.t0"};
   std::vector<std::string> out;

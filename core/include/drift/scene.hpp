@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "drift/attributes.hpp"
 #include "drift/balance.hpp"
 #include "drift/defrag.hpp"
 #include "drift/domain.hpp"
@@ -70,6 +71,9 @@ struct Scene {
   std::vector<std::string> attributes;
   double max_age = 0;  ///< particles.max_age: particles older than this are removed (0 = never)
   std::vector<ReleaseSpec> releases;  ///< [[release]] tables, in the file's order
+  /// [[attribute]] tables: the user attributes each particle carries (after the built-ins
+  /// in the outputs), in the file's order.
+  std::vector<AttributeSpec> user_attributes;
 
   std::string field_type = "vortex";
   FieldParams field;

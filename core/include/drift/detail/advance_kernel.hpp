@@ -6,8 +6,10 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <optional>
 
+#include "drift/attribute_row.hpp"
 #include "drift/domain.hpp"
 #include "drift/fields.hpp"
 #include "drift/initial.hpp"
@@ -44,13 +46,25 @@ std::optional<Reach> near_stages_reach(const F& field, double dt, bool device) {
     return std::nullopt;
 }
 
+/// A distance attribute's word (float64 bits) plus a length, as a word.
+DRIFT_INLINE std::uint64_t plus_length(std::uint64_t w, double len) {
+  double d;
+  std::memcpy(&d, &w, sizeof d);
+  d += len;
+  std::memcpy(&w, &d, sizeof d);
+  return w;
+}
+
 /// `count` steps of one particle (integrate, apply the walls, each step), then the
 /// owner lookup. Returns the new owner of a particle that now belongs to another rank
 /// and -1 otherwise, so the launch collects the leavers as it goes
 /// (Backend::transform_select) and the exchange needs no pass over the store of its own.
 /// Holes are advanced too and not stored: one path for every slot, all loads of a slot
 /// issued together (the GPU waits for memory once, not twice).
-template <class Real, class Field, class Slice, class Integrator>
+/// With the distance attribute carried, each step adds its displacement's length to the
+/// particle's column; with a user update (Update, not NoUpdate), the update runs after
+/// each step of each particle (drift/attribute_row.hpp).
+template <class Real, class Field, class Slice, class Integrator, class Update = NoUpdate>
 struct AdvanceKernel {
   Real *x, *y;
   Real *cx, *cy;  ///< compensation of x and y (Kahan); null when the run does not compensate
@@ -70,6 +84,23 @@ struct AdvanceKernel {
   /// Where a slot whose new position is not finite is noted (1 + the slot; any one of
   /// them): Backend::nonfinite_slot, read with the selection's counts. Null: not noted.
   unsigned long long* nonfinite = nullptr;
+  /// The distance attribute's column (float64 bits); null when it is not carried.
+  std::uint64_t* travelled = nullptr;
+  /// The user's update, the store's carried columns and the first user attribute's
+  /// column (used only when Update is not NoUpdate), and the step as float64.
+  Update update{};
+  CarriedColumns columns{};
+  int user = 0;
+  double dt_exact = 0;
+
+  DRIFT_INLINE static double length(Vec2<Real> d) { return sqrt(double(d.x) * double(d.x) + double(d.y) * double(d.y)); }
+  /// Adds a path's length to slot i's distance.
+  DRIFT_INLINE void add_travelled(std::size_t i, double len) const { travelled[i] = plus_length(travelled[i], len); }
+  /// Runs the user's update on slot i, now at p at the end of step k.
+  DRIFT_INLINE void update_after(std::size_t i, int k, Vec2<Real> p) const {
+    if constexpr (detail::updates<Update>)
+      update.update(AttributeRow(columns.col + user, i), p, steps.t[k] + dt_exact, dt_exact);
+  }
 
   /// Whether v is a finite number (v - v is NaN for NaN and the infinities).
   DRIFT_INLINE static bool finite(Real v) { return v - v == Real(0); }
@@ -90,17 +121,21 @@ struct AdvanceKernel {
 
   /// The step with stages s from time t at p; the boundary rule read at run time (Rule =
   /// AnyBoundary) or fixed (BoundaryIs<B>; domain.hpp).
+  /// `len`, when not null, gains the step's length.
   template <class Rule = AnyBoundary>
-  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Rule rule = {}) const {
+  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Rule rule = {},
+                               double* len = nullptr) const {
     const Vec2<Real> d = integrator.increment(field, s, p, t, dt);
+    if (len) *len += length(d);
     return domain.apply(Vec2<Real>{p.x + d.x, p.y + d.y}, rule);
   }
   /// The same with Kahan summation: c holds what the last additions lost, and is put back
   /// first.
   template <class Rule = AnyBoundary>
   DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Vec2<Real>& c,
-                               Rule rule = {}) const {
+                               Rule rule = {}, double* len = nullptr) const {
     const Vec2<Real> d = integrator.increment(field, s, Vec2<Real>{p.x + c.x, p.y + c.y}, t, dt);
+    if (len) *len += length(d);
     const Vec2<Real> u{d.x + c.x, d.y + c.y}, q{p.x + u.x, p.y + u.y};
     c = {u.x - (q.x - p.x), u.y - (q.y - p.y)};
     const Vec2<Real> r = domain.apply(q, rule);
@@ -135,16 +170,25 @@ struct AdvanceKernel {
   /// on the GPU, and a shared helper compiles both differently.)
   DRIFT_INLINE int arrive(std::size_t i, Real px, Real py, Real pcx, Real pcy) const {
     Vec2<Real> p{px, py};
+    double len = 0;
+    double* const lp = travelled ? &len : nullptr;
     if (cx) {
       Vec2<Real> c{pcx, pcy};
-      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p, c);
+      for (int k = 0; k < steps.count; ++k) {
+        p = step(steps.step[k], Real(steps.t[k]), p, c, AnyBoundary{}, lp);
+        update_after(i, k, p);
+      }
       cx[i] = c.x;
       cy[i] = c.y;
     } else {
-      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p);
+      for (int k = 0; k < steps.count; ++k) {
+        p = step(steps.step[k], Real(steps.t[k]), p, AnyBoundary{}, lp);
+        update_after(i, k, p);
+      }
     }
     x[i] = p.x;
     y[i] = p.y;
+    if (travelled) add_travelled(i, len);
     check_finite(i, p);
     const int d = grid.owner(double(p.x), double(p.y));
     dest[i] = d;
@@ -155,19 +199,28 @@ struct AdvanceKernel {
     const int before = dest[i];
     const bool hole = skipped(before);
     Vec2<Real> p{x[i], y[i]};
+    double len = 0;
+    double* const lp = travelled ? &len : nullptr;
     if (cx) {
       Vec2<Real> c{cx[i], cy[i]};
-      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p, c);
+      for (int k = 0; k < steps.count; ++k) {
+        p = step(steps.step[k], Real(steps.t[k]), p, c, AnyBoundary{}, lp);
+        if (!hole) update_after(i, k, p);
+      }
       if (!hole) {
         cx[i] = c.x;
         cy[i] = c.y;
       }
     } else {
-      for (int k = 0; k < steps.count; ++k) p = step(steps.step[k], Real(steps.t[k]), p);
+      for (int k = 0; k < steps.count; ++k) {
+        p = step(steps.step[k], Real(steps.t[k]), p, AnyBoundary{}, lp);
+        if (!hole) update_after(i, k, p);
+      }
     }
     if (!hole) {  // stored only where it moved: nothing of the start stays live
       x[i] = p.x;
       y[i] = p.y;
+      if (travelled) add_travelled(i, len);
       check_finite(i, p);
     }
     return relabel(i, before, p);
@@ -178,20 +231,30 @@ struct AdvanceKernel {
   /// loop inside, which the compiler vectorises (the block stays in cache between the
   /// steps), then the owner lookups.
   void block(std::size_t first, int m, int* out) const {
-    if (domain.boundary == Boundary::periodic)
-      block_as(first, m, out, BoundaryIs<Boundary::periodic>{});
-    else if (domain.boundary == Boundary::closed)
-      block_as(first, m, out, BoundaryIs<Boundary::closed>{});
+    if (travelled)
+      block_tracked<true>(first, m, out);
     else
-      block_as(first, m, out, BoundaryIs<Boundary::open>{});
+      block_tracked<false>(first, m, out);
   }
 
  private:
-  template <class Rule>
+  template <bool Tracked>
+  void block_tracked(std::size_t first, int m, int* out) const {
+    if (domain.boundary == Boundary::periodic)
+      block_as<Tracked>(first, m, out, BoundaryIs<Boundary::periodic>{});
+    else if (domain.boundary == Boundary::closed)
+      block_as<Tracked>(first, m, out, BoundaryIs<Boundary::closed>{});
+    else
+      block_as<Tracked>(first, m, out, BoundaryIs<Boundary::open>{});
+  }
+  /// Tracked: the distance is carried (its lengths summed per step, a vectorised loop of
+  /// its own kind: the untracked loops stay as they are).
+  template <bool Tracked, class Rule>
   void block_as(std::size_t first, int m, int* out, Rule rule) const {
     const AdvanceKernel self = *this;  // a local copy: the stores below cannot alias it
     Real *x = self.x, *y = self.y, *cx = self.cx, *cy = self.cy;
     int* dest = self.dest;
+    std::uint64_t* tr = self.travelled;
     for (int k = 0; k < self.steps.count; ++k) {
       const Stages<Slice> s = self.steps.step[k];
       const Real t = Real(self.steps.t[k]);
@@ -200,23 +263,32 @@ struct AdvanceKernel {
         for (int j = 0; j < m; ++j) {
           const std::size_t i = first + std::size_t(j);
           Vec2<Real> c{cx[i], cy[i]};
-          const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, c, rule);
+          double len = 0;
+          const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, c, rule, Tracked ? &len : nullptr);
           const bool hole = self.skipped(dest[i]);
           x[i] = hole ? x[i] : p.x;
           y[i] = hole ? y[i] : p.y;
           cx[i] = hole ? cx[i] : c.x;
           cy[i] = hole ? cy[i] : c.y;
+          if constexpr (Tracked) tr[i] = hole ? tr[i] : plus_length(tr[i], len);
         }
       } else {
 #pragma omp simd
         for (int j = 0; j < m; ++j) {
           const std::size_t i = first + std::size_t(j);
-          const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, rule);
+          double len = 0;
+          const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, rule, Tracked ? &len : nullptr);
           const bool hole = self.skipped(dest[i]);
           x[i] = hole ? x[i] : p.x;
           y[i] = hole ? y[i] : p.y;
+          if constexpr (Tracked) tr[i] = hole ? tr[i] : plus_length(tr[i], len);
         }
       }
+      if constexpr (detail::updates<Update>)
+        for (int j = 0; j < m; ++j) {
+          const std::size_t i = first + std::size_t(j);
+          if (!self.skipped(dest[i])) self.update_after(i, k, Vec2<Real>{x[i], y[i]});
+        }
     }
     if (self.nonfinite) {  // a position that is not finite, noted before the owners change
       int bad = 0;

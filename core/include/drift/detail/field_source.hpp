@@ -10,6 +10,7 @@
 #include <type_traits>
 #include <utility>
 
+#include "drift/attribute_row.hpp"
 #include "drift/engine.hpp"
 #include "drift/fields.hpp"
 
@@ -110,23 +111,29 @@ struct UserFieldSource {
 class BuiltinEngineBase : public Engine {
  public:
   using Source = BuiltinFieldSource;
+  using Update = NoUpdate;  ///< user attributes stay as they start
 
  protected:
   explicit BuiltinEngineBase(Source s) : source_(std::move(s)) {}
+  Update user_update() const { return {}; }
   Source source_;
 };
 
-/// The interface an engine of a user's field implements (FieldEngine<F>), with its source.
-template <class F>
+/// The interface an engine of a user's field implements (FieldEngine<F>), with its source
+/// and the user's update of the user attributes (U; NoUpdate: none).
+template <class F, class U = NoUpdate>
 class UserEngineBase : public FieldEngine<F> {
  public:
   using Source = UserFieldSource<F>;
+  using Update = U;
   void set_field(const F& f) override { source_.field = f; }
   const F& field() const override { return source_.field; }
 
  protected:
-  explicit UserEngineBase(Source s) : source_(std::move(s)) {}
+  explicit UserEngineBase(Source s, U u = {}) : source_(std::move(s)), update_(u) {}
+  const U& user_update() const { return update_; }
   Source source_;
+  U update_;
 };
 
 }  // namespace drift::detail

@@ -340,6 +340,7 @@ template <class Real, class Backend>
 class GridEngineBase : public GridEngine {
  public:
   using Source = GridFieldSource<Real, Backend>;
+  using Update = NoUpdate;  ///< user attributes stay as they start
   const GridGeometry& grid_geometry() const override { return source_.frames->series().geometry(); }
   const std::vector<double>& grid_times() const override { return source_.frames->series().times(); }
   void set_frame(std::size_t k, const GridFrame& frame) override { source_.frames->replace(k, frame); }
@@ -351,6 +352,7 @@ class GridEngineBase : public GridEngine {
 
  protected:
   explicit GridEngineBase(Source s) : source_(std::move(s)) {}
+  Update user_update() const { return {}; }
   Source source_;
 };
 

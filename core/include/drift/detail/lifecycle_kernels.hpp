@@ -15,12 +15,15 @@
 namespace drift {
 
 /// The carried columns of slot i for a particle released at `step` at its position now:
-/// the release step, and x0, y0 as float64 bits (each one where the layout carries it).
+/// the release step, x0 and y0 as float64 bits, a distance of 0 (each one where the layout
+/// carries it), and the user attributes' initial words.
 template <class Real>
 struct StartColumns {
   const Real *x, *y;
   CarriedColumns c;
-  int release_step, x0, y0;  ///< columns, -1 when not carried
+  int release_step, x0, y0, distance;  ///< columns, -1 when not carried
+  int user, user_count;                ///< the first user attribute's column, and how many
+  std::uint64_t initial[kMaxCarried];  ///< each user attribute's initial word
   std::int64_t step;
   DRIFT_INLINE static std::uint64_t bits(double v) {
     std::uint64_t w;
@@ -31,6 +34,8 @@ struct StartColumns {
     if (release_step >= 0) c.col[release_step][i] = std::uint64_t(step);
     if (x0 >= 0) c.col[x0][i] = bits(double(x[i]));
     if (y0 >= 0) c.col[y0][i] = bits(double(y[i]));
+    if (distance >= 0) c.col[distance][i] = 0;  // the bits of 0.0
+    for (int a = 0; a < user_count; ++a) c.col[user + a][i] = initial[a];
   }
 };
 

@@ -19,6 +19,7 @@
 #include <thrust/remove.h>
 #include <thrust/tuple.h>
 
+#include "drift/attributes.hpp"
 #include "drift/domain.hpp"
 #include "drift/error.hpp"
 #include "drift/macros.hpp"
@@ -35,7 +36,7 @@ auto raw(V& v) {
 constexpr int kHole = INT_MAX;
 
 /// The most columns a store carries beside the particle's own arrays (attributes.hpp).
-inline constexpr int kMaxCarried = 8;
+inline constexpr int kMaxCarried = kMaxCarriedColumns;
 
 /// A store's carried columns for a kernel: column a of slot i is col[a][i], a word that
 /// travels with the particle bit for bit.

@@ -65,9 +65,11 @@ class Simulation final : public Base {
 
   /// `given`: the user's initial particles (checked: check_initial_particles), instead of
   /// those particles.* generates; ignored with `restart`.
+  /// `base` goes to Base with the source (a user engine's update).
+  template <class... BaseArgs>
   Simulation(const Scene& scene, MPI_Comm comm, bool gpu_aware, const EngineState* restart,
-             const InitialParticles* given, Source source)
-      : Base(std::move(source)),
+             const InitialParticles* given, Source source, BaseArgs&&... base)
+      : Base(std::move(source), std::forward<BaseArgs>(base)...),
         scene_(scene),
         comm_(dup(comm)),
         grid_(make_grid(scene, comm_)),
@@ -597,7 +599,7 @@ class Simulation final : public Base {
       using F = decltype(field);
       using Kind = decltype(kind);
       using S = decltype(stage_slice_at<Real, Kind>(field, 0.0));
-      using K = AdvanceKernel<Real, F, S, decltype(integrator)>;
+      using K = AdvanceKernel<Real, F, S, decltype(integrator), typename Base::Update>;
       StepTable<S> table{};
       table.count = m;
       for (int k = 0; k < m; ++k) {
@@ -607,9 +609,17 @@ class Simulation final : public Base {
       const auto kernel = [&] {  // the store's arrays now (the arrivals may move them)
         Real* cx = store_.compensated ? raw(store_.cx) : nullptr;
         Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
-        return K{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
-                 integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_,
-                 after_exchange, Backend::nonfinite_slot()};
+        K k{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
+            integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_,
+            after_exchange, Backend::nonfinite_slot()};
+        if (layout_.distance >= 0) k.travelled = raw(store_.columns[std::size_t(layout_.distance)]);
+        if constexpr (detail::updates<typename Base::Update>) {
+          k.update = this->user_update();
+          k.columns = store_.carried();
+          k.user = layout_.user;
+          k.dt_exact = scene_.dt;
+        }
+        return k;
       };
       // The leavers' (owner, slot) keys go straight to the exchange's buffer.
       std::size_t room = 0;
@@ -757,10 +767,14 @@ class Simulation final : public Base {
   /// are now (StartColumns).
   void start_columns(std::size_t first, std::size_t last, std::int64_t step) {
     if (store_.columns.empty() || last <= first) return;
+    StartColumns<Real> k{raw(store_.x), raw(store_.y), store_.carried(), layout_.release_step, layout_.x0,
+                         layout_.y0, layout_.distance, layout_.user, layout_.user_count, {}, step};
+    for (int a = 0; a < layout_.user_count; ++a) {
+      const AttributeSpec& u = scene_.user_attributes[std::size_t(a)];
+      k.initial[a] = attribute_word(u.type, u.initial);
+    }
     thrust::for_each(Backend::policy(), thrust::counting_iterator<std::size_t>(first),
-                     thrust::counting_iterator<std::size_t>(last),
-                     StartColumns<Real>{raw(store_.x), raw(store_.y), store_.carried(), layout_.release_step,
-                                        layout_.x0, layout_.y0, step});
+                     thrust::counting_iterator<std::size_t>(last), k);
   }
 
   /// The particles the [[release]] tables release at `step` that this rank owns, appended
@@ -839,6 +853,9 @@ class Simulation final : public Base {
       } else if (name == "x0" || name == "y0") {
         const auto& c = s.carried[std::size_t(name == "x0" ? layout_.x0 : layout_.y0)];
         for (std::size_t i = 0; i < n; ++i) a[i] = word_as_double(c[i]);
+      } else if (name == "distance") {
+        const auto& c = s.carried[std::size_t(layout_.distance)];
+        for (std::size_t i = 0; i < n; ++i) a[i] = word_as_double(c[i]);
       } else if (name == "u") {
         a = u;
       } else if (name == "v") {
@@ -847,6 +864,14 @@ class Simulation final : public Base {
         for (std::size_t i = 0; i < n; ++i) a[i] = std::hypot(u[i], v[i]);
       }
       out->attribute_names.push_back(name);
+      out->attributes.push_back(std::move(a));
+    }
+    for (int k = 0; k < layout_.user_count; ++k) {
+      const AttributeSpec& spec = scene_.user_attributes[std::size_t(k)];
+      const auto& c = s.carried[std::size_t(layout_.user + k)];
+      std::vector<double> a(n);
+      for (std::size_t i = 0; i < n; ++i) a[i] = attribute_value(spec.type, c[i]);
+      out->attribute_names.push_back(spec.name);
       out->attributes.push_back(std::move(a));
     }
   }
