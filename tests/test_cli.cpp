@@ -77,7 +77,7 @@ TEST_F(Cli, NonFinitePositionsStopTheRunWithExitCode3) {
                          " --set field.type=uniform --set field.u=1e300 --set time.dt=1e10 "
                          "--set domain.boundary=periodic --set output.final_csv=final.csv");
   EXPECT_EQ(r.code, 3) << r.output;
-  EXPECT_NE(r.output.find("drift: error: rank 0: step 1: particle "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("drift: error: rank 0: steps 1 to 2: particle "), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("has a non-finite position (x = "), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(out() + "/final.csv"));
 }

@@ -156,7 +156,7 @@ TEST_F(LifecycleCli, BadUserAttributesAreRefusedNamingTheTable) {
       "key 'attribute[2].name' must be a name of letters, digits and '_' that starts with a letter (got \"2nd\")");
   bad("type = \"int32\"", "key 'attribute[2].name' must be given (the attribute's name in the outputs) (got nothing)");
   bad("name = \"n\"\ntype = \"int32\"\ninitial = 1.5",
-      "key 'attribute[2].initial' must be an integer of magnitude at most 2147483647 (a int32 attribute) (got 1.5)");
+      "key 'attribute[2].initial' must be an integer of magnitude at most 2147483647 (an int32 attribute) (got 1.5)");
   bad("name = \"n\"\ntype = \"float32\"\ninitial = 1e300",
       "key 'attribute[2].initial' must be a finite number a float32 holds (got 1e+300)");
   bad("name = \"n\"\nunit = \"kg\"",

@@ -339,26 +339,46 @@ TEST(Migration, LeaversOfNoRankAreRefused) {
 
 // A position that is not finite (here the uniform field's x velocity times dt overflows
 // to infinity, which the periodic wrap makes NaN) stops the run on every rank with exit
-// code 3, naming the step and a particle; fused steps name their range.
+// code 3, naming a particle and the steps since the last look (every 32 steps, at the
+// steps an output is written at, at the run's last step and before gather_particles).
 TEST(Migration, NonFinitePositionsStopTheRunOnEveryRank) {
-  for (const char* every : {"1", "4"}) {
-    const Scene s = test::scene(
-        "[particles]\ncount = 2000\ndistribution = \"uniform\"\n[domain]\nboundary = \"periodic\"\n"
-        "[field]\ntype = \"uniform\"\nu = 1e300\nv = 0.5\n[time]\ndt = 1e10\n",
-        {std::string("migration.exchange_every=") + every});
+  const std::string bad =
+      "[particles]\ncount = 2000\ndistribution = \"uniform\"\n[domain]\nboundary = \"periodic\"\n"
+      "[field]\ntype = \"uniform\"\nu = 1e300\nv = 0.5\n[time]\ndt = 1e10\n";
+  struct Case {
+    std::vector<std::string> sets;
+    std::int64_t steps;
+    const char* message;
+  };
+  for (const Case& c : {Case{{"migration.exchange_every=1"}, 40, "steps 1 to 32: particle "},
+                        Case{{"migration.exchange_every=4"}, 40, "steps 1 to 32: particle "},
+                        Case{{"output.h5_every=5"}, 40, "steps 1 to 5: particle "},
+                        Case{{"time.steps=3"}, 3, "steps 1 to 3: particle "},
+                        Case{{"checkpoint.every=1"}, 3, "step 1: particle "}}) {
+    const Scene s = test::scene(bad, c.sets);
+    SCOPED_TRACE(c.sets[0]);
     auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
     try {
-      e->advance(8);
+      e->advance(c.steps);
       ADD_FAILURE() << "a run with non-finite positions went on";
     } catch (const Error& err) {
       const std::string m = err.what();
       EXPECT_EQ(err.exit_code(), 3);
-      EXPECT_EQ(m.rfind(std::string(every) == "1" ? "step 1: particle " : "steps 1 to 4: particle ", 0), 0u) << m;
+      EXPECT_EQ(m.rfind(c.message, 0), 0u) << m;
       EXPECT_NE(m.find(" has a non-finite position (x = "), std::string::npos) << m;
       EXPECT_NE(m.find(" on rank 0: the velocity times time.dt overflows, or the field is not finite there"),
                 std::string::npos)
           << m;
     }
+  }
+  // Before the particles leave the engine.
+  auto g = make_engine(test::scene(bad), BackendKind::omp, MPI_COMM_WORLD);
+  g->advance(2);
+  try {
+    g->gather_particles(0);
+    ADD_FAILURE() << "non-finite positions were gathered";
+  } catch (const Error& err) {
+    EXPECT_EQ(std::string(err.what()).rfind("steps 1 to 2: particle ", 0), 0u) << err.what();
   }
   // A finite run is left alone.
   const Scene ok = test::scene("[particles]\ncount = 500\n[time]\nsteps = 20\n");

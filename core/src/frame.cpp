@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace drift {
 
@@ -31,6 +32,32 @@ FrameData gather_frame(const Engine& e, int width, int height, int root) {
   if (here) f.density.resize(mine.size());
   MPI_Reduce(mine.data(), here ? f.density.data() : nullptr, int(mine.size()), MPI_UINT64_T, MPI_SUM, root,
              comm);
+  // The attribute of viz.color_by: summed per pixel on each rank from its particles (on
+  // the host: O(N) a rank, where the density is binned on the device), then over ranks.
+  const std::string& by = e.scene().viz_color_by;
+  std::vector<double> sums, all_sums;
+  double range[2] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+  if (!by.empty()) {
+    const ParticleData p = e.local_particles();
+    const auto at = std::find(p.attribute_names.begin(), p.attribute_names.end(), by);
+    if (at == p.attribute_names.end()) throw Error("frame: the particles have no attribute '" + by + "'", 3);
+    const std::vector<double>& a = p.attributes[std::size_t(at - p.attribute_names.begin())];
+    sums.assign(mine.size(), 0.0);
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const int cx = cell_of(p.x[i], box.lo_x, box.hi_x, box.hi_x, width);
+      const int cy = cell_of(p.y[i], box.lo_y, box.hi_y, box.hi_y, height);
+      if (cx < 0 || cy < 0) continue;
+      sums[std::size_t(cy) * std::size_t(width) + std::size_t(cx)] += a[i];
+      range[0] = std::min(range[0], a[i]);
+      range[1] = std::min(range[1], -a[i]);
+    }
+    if (here) all_sums.resize(sums.size());
+    MPI_Reduce(sums.data(), here ? all_sums.data() : nullptr, int(sums.size()), MPI_DOUBLE, MPI_SUM, root, comm);
+    double r[2];
+    MPI_Reduce(range, r, 2, MPI_DOUBLE, MPI_MIN, root, comm);
+    range[0] = r[0];
+    range[1] = -r[1];
+  }
   long long n = e.local_count();
   std::vector<long long> counts(here ? std::size_t(e.nranks()) : 0);
   MPI_Gather(&n, 1, MPI_LONG_LONG, here ? counts.data() : nullptr, 1, MPI_LONG_LONG, root, comm);
@@ -64,6 +91,20 @@ FrameData gather_frame(const Engine& e, int width, int height, int root) {
   f.speed_max = 0;
   for (double s : speeds(64, 64, e.scene().t0)) f.speed_max = std::max(f.speed_max, s);
   if (!(f.speed_max > 0)) f.speed_max = 1;  // a still field
+  if (!by.empty()) {
+    f.color_by = by;
+    f.attribute.assign(all_sums.size(), std::numeric_limits<double>::quiet_NaN());
+    for (std::size_t k = 0; k < all_sums.size(); ++k)
+      if (f.density[k] > 0) f.attribute[k] = all_sums[k] / double(f.density[k]);
+    // No particle: any range. One value: a range around it, so that the bar has labels.
+    f.attribute_lo = std::isfinite(range[0]) ? range[0] : 0.0;
+    f.attribute_hi = std::isfinite(range[1]) ? range[1] : 1.0;
+    if (!(f.attribute_hi > f.attribute_lo)) {
+      const double pad = std::max(1e-12, 0.05 * std::fabs(f.attribute_lo));
+      f.attribute_lo -= pad;
+      f.attribute_hi += pad;
+    }
+  }
   return f;
 }
 

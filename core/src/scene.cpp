@@ -542,7 +542,7 @@ KeyRule user_attribute_tables() {
                                      : spec.type == AttributeType::float32 ? double(std::numeric_limits<float>::max())
                                                                            : std::numeric_limits<double>::max();
                 const std::string want = integral ? std::string("an integer of magnitude at most ") + short_number(limit) +
-                                                        " (a " + to_string(spec.type) + " attribute)"
+                                                        " (an " + to_string(spec.type) + " attribute)"
                                                   : std::string("a finite number a ") + to_string(spec.type) + " holds";
                 if (!(std::isfinite(v) && std::fabs(v) <= limit && (!integral || std::floor(v) == v)))
                   throw BadPart{at + ".initial", want, show(*initial)};
@@ -790,6 +790,10 @@ const std::vector<KeyRule>& rules() {
               REF(viz_required)),
       boolean("viz.movie", "at the end of the run, make OUT/movie.mp4 of its frames (drift movie; needs ffmpeg)",
               REF(viz_movie)),
+      text("viz.color_by",
+           "colour the frames' particles by this attribute (of particles.attributes or an [[attribute]]; its mean in "
+           "each pixel, with its own colour bar) instead of their density (\"\")",
+           REF(viz_color_by), "an attribute's name (a string; \"\" = the particles' density)"),
       integer("viz.fps", "an integer from 1 to 240", "the movie's frames per second", REF(viz_fps), 1, 240),
       boolean("output.balance_chart", "at the end of the run, draw OUT/balance.png (drift chart balance)",
               REF(balance_chart)),
@@ -988,6 +992,14 @@ Scene parse_scene(const std::string& text, const std::string& source,
       if (s.user_attributes[j].name == name)
         throw Error(source + ": key '" + key + "' must differ from the other attributes' names (got \"" + name +
                     "\", also attribute[" + std::to_string(j + 1) + "].name)");
+  }
+  if (!s.viz_color_by.empty()) {
+    const std::vector<std::string> names = output_attributes(s);
+    if (std::find(names.begin(), names.end(), s.viz_color_by) == names.end())
+      throw Error(source + ": key 'viz.color_by' must name an attribute of the run (" +
+                  (names.empty() ? std::string("it has none: list one in particles.attributes or an [[attribute]]")
+                                 : "\"" + join(names, "\", \"") + "\"") +
+                  ") (got \"" + s.viz_color_by + "\")");
   }
   if (carried_layout(s).count() > kMaxCarriedColumns)
     throw Error(source + ": key 'attribute' must leave at most " + std::to_string(kMaxCarriedColumns) +

@@ -112,8 +112,26 @@ struct FrameRenderer::Impl {
   vtkNew<vtkRenderWindow> window;
   vtkNew<vtkRenderer> renderer;
   vtkNew<vtkLookupTable> speed_lut;
+  vtkNew<vtkLookupTable> attribute_lut;  ///< viz.color_by's colours (kPlasma), over each frame's range
   double vmax = 1;
 };
+
+namespace {
+/// A piecewise-linear colour map of 9 control points into `lut`'s 256 colours, times `dim`.
+void fill_lut(vtkLookupTable* lut, const double (&points)[9][4], double dim) {
+  lut->SetNumberOfTableValues(256);
+  for (int i = 0; i < 256; ++i) {
+    const double u = i / 255.0;
+    int k = 0;
+    while (k < 7 && points[k + 1][0] < u) ++k;
+    const double* a = points[k];
+    const double* c = points[k + 1];
+    const double w = (u - a[0]) / (c[0] - a[0]);
+    lut->SetTableValue(i, dim * ((1 - w) * a[1] + w * c[1]), dim * ((1 - w) * a[2] + w * c[2]),
+                       dim * ((1 - w) * a[3] + w * c[3]), 1.0);
+  }
+}
+}  // namespace
 
 
 FrameRenderer::FrameRenderer(const Scene& scene, int width, int height)
@@ -128,18 +146,9 @@ FrameRenderer::FrameRenderer(const Scene& scene, int width, int height)
   // The colour range of the speed: set from each frame's speed_max (the field's largest
   // speed at the start, the same for every frame of a run).
   // Viridis (perceptually uniform), a little dimmed so that the particles stand out.
-  m.speed_lut->SetNumberOfTableValues(256);
-  for (int i = 0; i < 256; ++i) {
-    const double u = i / 255.0;
-    int k = 0;
-    while (k < 7 && detail::kViridis[k + 1][0] < u) ++k;
-    const double* a = detail::kViridis[k];
-    const double* c = detail::kViridis[k + 1];
-    const double w = (u - a[0]) / (c[0] - a[0]);
-    m.speed_lut->SetTableValue(i, kDim * ((1 - w) * a[1] + w * c[1]), kDim * ((1 - w) * a[2] + w * c[2]),
-                               kDim * ((1 - w) * a[3] + w * c[3]), 1.0);
-  }
+  fill_lut(m.speed_lut, detail::kViridis, kDim);
   m.speed_lut->SetRange(0, m.vmax);
+  fill_lut(m.attribute_lut, detail::kPlasma, 1.0);
 }
 
 FrameRenderer::~FrameRenderer() = default;
@@ -169,19 +178,34 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
     m.vmax = f.speed_max;
     m.speed_lut->SetRange(0, m.vmax);
   }
+  const bool by_attribute = !f.color_by.empty();
+  if (by_attribute && f.attribute.size() != f.density.size())
+    throw Error("frame: the attribute and density images differ in size", 3);
+  if (by_attribute) m.attribute_lut->SetRange(f.attribute_lo, f.attribute_hi);
   {
-    // The table's 256 colours once, then a plain index per pixel (GetColor per pixel
+    // The tables' 256 colours once, then a plain index per pixel (GetColor per pixel
     // was a tenth of a 1024² frame).
-    double table[256][4];  // rgba: GetTableValue writes four
+    double table[256][4], attribute[256][4];  // rgba: GetTableValue writes four
     for (int k = 0; k < 256; ++k) m.speed_lut->GetTableValue(k, table[k]);
+    for (int k = 0; k < 256; ++k) m.attribute_lut->GetTableValue(k, attribute[k]);
     const double scale = m.vmax > 0 ? 256.0 / m.vmax : 0.0;
+    const double ascale = 256.0 / (f.attribute_hi - f.attribute_lo);
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i) {
         const double v = f.speed[std::size_t(j) * nx + i] * scale;
         const int k = v >= 255.0 ? 255 : v > 0 ? int(v) : 0;
         double c[3] = {table[k][0], table[k][1], table[k][2]};
+        if (by_attribute) {  // the speed in grey, so that only the particles have colour
+          const double g = 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+          c[0] = c[1] = c[2] = 0.6 * g;
+        }
         const std::uint64_t n = f.density[std::size_t(j) * nx + i];
-        if (n > 0) {
+        if (n > 0 && by_attribute) {
+          // the attribute's mean in the pixel, from the plasma table over the frame's range.
+          const double a = (f.attribute[std::size_t(j) * nx + i] - f.attribute_lo) * ascale;
+          const int q = a >= 255.0 ? 255 : a > 0 ? int(a) : 0;
+          for (int k = 0; k < 3; ++k) c[k] = attribute[q][k];
+        } else if (n > 0) {
           // log density: the particle red for one particle, towards white at the fullest pixel.
           const double u = std::log(double(n)) / log_most;
           for (int k = 0; k < 3; ++k) c[k] = detail::kParticleRgb[k] + 0.8 * u * (1 - detail::kParticleRgb[k]);
@@ -227,11 +251,12 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   // Text that fits: smaller fonts and shorter lines on small frames.
   const bool compact = l.width < 480 || l.height < 360;
   const int font = std::max(compact ? 7 : 10, std::min(l.height / 45, l.width / 60));
+  // With viz.color_by the bar is the attribute's (the speed is then the grey background).
   vtkNew<vtkScalarBarActor> bar;
-  bar->SetLookupTable(m.speed_lut);
+  bar->SetLookupTable(by_attribute ? m.attribute_lut.GetPointer() : m.speed_lut.GetPointer());
   bar->SetTitle("");  // the title as a text of its own above the bar: VTK's overlaps the top label
   bar->SetNumberOfLabels(5);
-  bar->SetLabelFormat("%.2f");
+  bar->SetLabelFormat(by_attribute ? "%.3g" : "%.2f");
   bar->SetPosition(0.83, 0.42);
   bar->SetWidth(0.14);
   bar->SetHeight(0.45);
@@ -245,7 +270,7 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   }
   ren->AddActor2D(bar);
   vtkNew<vtkTextActor> bar_title;
-  bar_title->SetInput("speed");
+  bar_title->SetInput(by_attribute ? f.color_by.c_str() : "speed");
   bar_title->SetPosition(0.83 * l.width, 0.92 * l.height);
   bar_title->GetTextProperty()->SetFontSize(font);
   bar_title->GetTextProperty()->SetColor(1, 1, 1);
@@ -266,8 +291,12 @@ void FrameRenderer::render(const FrameData& f, const std::string& png) {
   label->GetTextProperty()->SetColor(1, 1, 1);
   ren->AddActor2D(label);
   vtkNew<vtkTextActor> legend;
-  legend->SetInput(compact ? "red: particles   white: subdomains"
-                           : "red: particles, lighter where denser (log scale)   white: subdomains");
+  const std::string by_legend =
+      compact ? "particles: " + f.color_by + "   grey: speed   white: subdomains"
+              : "particles: " + f.color_by + " (mean per pixel)   grey: the field's speed   white: subdomains";
+  legend->SetInput(by_attribute ? by_legend.c_str()
+                   : compact    ? "red: particles   white: subdomains"
+                                : "red: particles, lighter where denser (log scale)   white: subdomains");
   legend->SetPosition(0.04 * l.width, 0.012 * l.height);
   legend->GetTextProperty()->SetFontSize(std::max(compact ? 6 : 8, std::min(l.height / 65, l.width / 90)));
   legend->GetTextProperty()->SetColor(0.85, 0.85, 0.85);

@@ -117,6 +117,9 @@ struct Scene {
   int viz_width = 1024, viz_height = 1024;
   bool viz_required = false;  ///< viz.required: no way to render stops the run (else frames go off)
   bool viz_movie = false;     ///< viz.movie: OUT/movie.mp4 of the frames at the end of the run
+  /// viz.color_by: an attribute the frames colour the particles by (its mean in each
+  /// pixel); "" = their density.
+  std::string viz_color_by;
   int viz_fps = 24;           ///< viz.fps: the movie's frames per second
   bool balance_chart = false;  ///< output.balance_chart: OUT/balance.png at the end of the run
 

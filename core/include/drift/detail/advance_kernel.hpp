@@ -81,9 +81,6 @@ struct AdvanceKernel {
   /// launch (Migrator::begin), and is neither stored nor relabelled, as a hole is not.
   /// Otherwise (between exchanges, exchange_every > 1) only holes are.
   bool owned_only = false;
-  /// Where a slot whose new position is not finite is noted (1 + the slot; any one of
-  /// them): Backend::nonfinite_slot, read with the selection's counts. Null: not noted.
-  unsigned long long* nonfinite = nullptr;
   /// The distance attribute's column (float64 bits); null when it is not carried.
   std::uint64_t* travelled = nullptr;
   /// The user's update, the store's carried columns and the first user attribute's
@@ -100,20 +97,6 @@ struct AdvanceKernel {
   DRIFT_INLINE void update_after(std::size_t i, int k, Vec2<Real> p) const {
     if constexpr (detail::updates<Update>)
       update.update(AttributeRow(columns.col + user, i), p, steps.t[k] + dt_exact, dt_exact);
-  }
-
-  /// Whether v is a finite number (v - v is NaN for NaN and the infinities).
-  DRIFT_INLINE static bool finite(Real v) { return v - v == Real(0); }
-  /// Notes slot i when its new position p is not finite (rare: a plain store, any writer wins).
-  DRIFT_INLINE void check_finite(std::size_t i, Vec2<Real> p) const {
-    if (nonfinite && !(finite(p.x) && finite(p.y))) note_nonfinite(i);
-  }
-  DRIFT_INLINE void note_nonfinite(std::size_t i) const {
-#if defined(__CUDA_ARCH__)
-    *nonfinite = i + 1;
-#else
-    __atomic_store_n(nonfinite, static_cast<unsigned long long>(i + 1), __ATOMIC_RELAXED);
-#endif
   }
 
   /// Whether slot i, whose owner was `before`, is left alone (not stored, not relabelled).
@@ -189,7 +172,6 @@ struct AdvanceKernel {
     x[i] = p.x;
     y[i] = p.y;
     if (travelled) add_travelled(i, len);
-    check_finite(i, p);
     const int d = grid.owner(double(p.x), double(p.y));
     dest[i] = d;
     return d == rank ? -1 : d;
@@ -221,7 +203,6 @@ struct AdvanceKernel {
       x[i] = p.x;
       y[i] = p.y;
       if (travelled) add_travelled(i, len);
-      check_finite(i, p);
     }
     return relabel(i, before, p);
   }
@@ -290,21 +271,6 @@ struct AdvanceKernel {
           if (!self.skipped(dest[i])) self.update_after(i, k, Vec2<Real>{x[i], y[i]});
         }
     }
-    if (self.nonfinite) {  // a position that is not finite, noted before the owners change
-      int bad = 0;
-#pragma omp simd reduction(| : bad)
-      for (int j = 0; j < m; ++j) {
-        const std::size_t i = first + std::size_t(j);
-        bad |= int(!self.skipped(dest[i]) && !(finite(x[i]) && finite(y[i])));
-      }
-      for (int j = 0; bad && j < m; ++j) {
-        const std::size_t i = first + std::size_t(j);
-        if (!self.skipped(dest[i]) && !(finite(x[i]) && finite(y[i]))) {
-          self.note_nonfinite(i);
-          break;
-        }
-      }
-    }
     if (self.grid.small()) {  // up to 4 ranks: the owner lookup vectorises too
 #pragma omp simd
       for (int j = 0; j < m; ++j) {
@@ -317,6 +283,18 @@ struct AdvanceKernel {
         out[j] = self.relabel(i, dest[i], Vec2<Real>{x[i], y[i]});
       }
     }
+  }
+};
+
+/// Whether the particle of slot i has a position that is not finite (v - v is NaN for NaN
+/// and the infinities); holes are not looked at. Simulation looks for one every
+/// kNonFiniteEvery steps: a position that overflowed stays NaN or infinite.
+template <class Real>
+struct NotFinite {
+  const Real *x, *y;
+  const int* dest;
+  DRIFT_INLINE bool operator()(std::size_t i) const {
+    return dest[i] != kHole && !(x[i] - x[i] == Real(0) && y[i] - y[i] == Real(0));
   }
 };
 

@@ -179,19 +179,15 @@ struct CudaBackend {
   static auto policy_nosync() { return thrust::cuda::par_nosync(scratch()); }
   static constexpr bool memory_is_host = false;
 
-  /// The counts of a selection's two parts (select_begin .. selected), in device memory,
-  /// and after them the advance's non-finite flag (nonfinite_slot).
+  /// The counts of a selection's two parts (select_begin .. selected), in device memory.
   static unsigned long long* select_total() {
     static unsigned long long* total = [] {
       unsigned long long* p = nullptr;
-      cuda_check(cudaMalloc(&p, 3 * sizeof(unsigned long long)), "cudaMalloc (counter)");
+      cuda_check(cudaMalloc(&p, 2 * sizeof(unsigned long long)), "cudaMalloc (counter)");
       return p;
     }();
     return total;
   }
-  /// Where the advance writes 1 + a slot whose new position is not finite (0: none); read
-  /// by selected() with the counts, in the same copy.
-  static unsigned long long* nonfinite_slot() { return select_total() + 2; }
 
   /// A point in the work queued so far (a CUDA event on the default stream): wait() blocks
   /// the host until the work before the last record() has finished, and not for what was
@@ -398,7 +394,7 @@ struct CudaBackend {
   /// launches' (`cap` in all), and selected() waits for all that was queued before it and
   /// returns part 0's count (and part 1's in *other).
   static void select_begin() {
-    cuda_check(cudaMemsetAsync(select_total(), 0, 3 * sizeof(unsigned long long)), "cudaMemsetAsync");
+    cuda_check(cudaMemsetAsync(select_total(), 0, 2 * sizeof(unsigned long long)), "cudaMemsetAsync");
   }
   template <class F, class Slot = SlotIsIndex>
   static void select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap, int shift,
@@ -410,11 +406,10 @@ struct CudaBackend {
                                                                   shift);
     cuda_check(cudaGetLastError(), "advance kernel launch");
   }
-  static std::size_t selected(std::size_t* other = nullptr, unsigned long long* nonfinite = nullptr) {
-    unsigned long long host[3] = {0, 0, 0};
+  static std::size_t selected(std::size_t* other = nullptr) {
+    unsigned long long host[2] = {0, 0};
     cuda_check(cudaMemcpy(host, select_total(), sizeof host, cudaMemcpyDeviceToHost), "advance kernel");
     if (other) *other = std::size_t(host[1]);
-    if (nonfinite) *nonfinite = host[2];
     return std::size_t(host[0]);
   }
   /// A launch's keys come in slot order within each warp of 2^5 = 32 indices (a ballot),

@@ -161,15 +161,7 @@ struct OmpBackend {
   /// to part `part`, after that part's earlier launches' (`cap` in all), and selected()
   /// returns part 0's count (and part 1's in *other). On the host each launch has finished
   /// when it returns.
-  /// Where the advance writes 1 + a slot whose new position is not finite (0: none).
-  static unsigned long long* nonfinite_slot() {
-    static unsigned long long slot = 0;
-    return &slot;
-  }
-  static void select_begin() {
-    select_total()[0] = select_total()[1] = 0;
-    *nonfinite_slot() = 0;
-  }
+  static void select_begin() { select_total()[0] = select_total()[1] = 0; }
   template <class F, class Slot = SlotIsIndex>
   static void select(std::size_t n, const F& f, std::uint64_t* keys, std::size_t cap, int shift,
                      Slot slot = {}, int part = 0) {
@@ -233,9 +225,8 @@ struct OmpBackend {
       }
     part_total = total;
   }
-  static std::size_t selected(std::size_t* other = nullptr, unsigned long long* nonfinite = nullptr) {
+  static std::size_t selected(std::size_t* other = nullptr) {
     if (other) *other = select_total()[1];
-    if (nonfinite) *nonfinite = *nonfinite_slot();
     return select_total()[0];
   }
 

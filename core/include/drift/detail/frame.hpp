@@ -49,6 +49,12 @@ struct FrameData {
   /// range, the same in every frame of a run); evaluated by the engine on its backend.
   std::vector<double> speed;
   double speed_max = 1;
+  /// With viz.color_by: the attribute's name, its mean over the particles of each pixel
+  /// (row-major, as density; NaN where there are none) and its least and largest value
+  /// over all particles now (the colour range).
+  std::string color_by;
+  std::vector<double> attribute;
+  double attribute_lo = 0, attribute_hi = 1;
 };
 
 /// Where the domain lands in the frame: pixel (x0 + (X - lo_x) * scale, y0 + (Y - lo_y)

@@ -17,6 +17,7 @@
 #include <numeric>
 
 #include <thrust/fill.h>
+#include <thrust/find.h>
 #include <thrust/for_each.h>
 #include <thrust/iterator/counting_iterator.h>
 
@@ -260,6 +261,7 @@ class Simulation final : public Base {
   }
 
   ParticleData gather_particles(int root) const override {
+    stop_if_nonfinite_now();
     const ParticleData mine = local_particles();
     int n = int(mine.size());
     std::vector<int> counts(size_), displs(size_ + 1, 0);
@@ -507,6 +509,7 @@ class Simulation final : public Base {
     migrator_->exchange(store_, true, setup, std::int64_t(leavers));
     reorder();  // as after the initial exchange
     step_ = r.step;
+    looked_step_ = r.step;
     total_ = std::uint64_t(global_count());
     removed_ = r.load.empty() ? 0 : std::uint64_t(r.load.back().removed);
     if (r.resort_interval > 0) resort_.restore(r.resort_interval);
@@ -520,19 +523,56 @@ class Simulation final : public Base {
     }
   }
 
-  /// A particle of slot `slot` whose position the advance of the block of `m` steps from
-  /// step_ made non-finite: what the run stops with (stop_if_nonfinite).
-  void note_nonfinite(std::size_t slot, int m) {
+  /// Steps between the looks for a non-finite position (one pass over the positions, apart
+  /// from the advance, so that the step itself carries no check). A position that
+  /// overflowed stays NaN or infinite through the later steps and wraps, so the look finds
+  /// it. The run also looks at the steps its outputs are written at (the scene's periods of
+  /// snapshots, ParaView files, frames and checkpoints), at its last step and when
+  /// gather_particles is called.
+  static constexpr std::int64_t kNonFiniteEvery = 32;
+
+  /// This rank's first slot (the lowest) whose particle has a non-finite position, noted as
+  /// the message the run stops with (stop_if_nonfinite); none: nothing noted. Covers the
+  /// steps since the last look.
+  void look_for_nonfinite() const {
+    if (nonfinite_.empty() && store_.slots()) {
+      const auto first = thrust::counting_iterator<std::size_t>(0);
+      const auto at = thrust::find_if(Backend::policy(), first, first + std::ptrdiff_t(store_.slots()),
+                                      NotFinite<Real>{raw(store_.x), raw(store_.y), raw(store_.dest)});
+      const std::size_t slot = std::size_t(at - first);
+      if (slot < store_.slots()) note_nonfinite(slot);
+    }
+    looked_step_ = step_;
+  }
+  /// Whether a look is due after a block that ended at step_.
+  bool nonfinite_look_due() const {
+    if (step_ - looked_step_ >= kNonFiniteEvery || step_ >= scene_.steps) return true;
+    for (std::int64_t every : {scene_.h5_every, scene_.pvtu_every, scene_.viz_every, scene_.checkpoint_every})
+      if (every > 0 && step_ % every == 0) return true;
+    return false;
+  }
+  /// Collective: looks now and stops every rank when any holds a non-finite position
+  /// (before an output).
+  void stop_if_nonfinite_now() const {
+    if (looked_step_ != step_) look_for_nonfinite();
+    int here = nonfinite_.empty() ? 0 : 1, any = 0;
+    MPI_Allreduce(&here, &any, 1, MPI_INT, MPI_MAX, comm_);
+    if (any) throw Error(first_failure(nonfinite_, comm_), 3);
+  }
+
+  /// The particle of slot `slot`, whose position is not finite after the steps since the
+  /// last look: what the run stops with.
+  void note_nonfinite(std::size_t slot) const {
     std::uint64_t id = 0;
     Real p[2] = {0, 0};
     Backend::copy_to_host(&id, raw(store_.id) + slot, sizeof id);
     Backend::copy_to_host(&p[0], raw(store_.x) + slot, sizeof(Real));
     Backend::copy_to_host(&p[1], raw(store_.y) + slot, sizeof(Real));
     char when[64], b[320];
-    if (m == 1)
-      std::snprintf(when, sizeof when, "step %lld", (long long)(step_ + 1));
+    if (step_ == looked_step_ + 1)
+      std::snprintf(when, sizeof when, "step %lld", (long long)step_);
     else
-      std::snprintf(when, sizeof when, "steps %lld to %lld", (long long)(step_ + 1), (long long)(step_ + m));
+      std::snprintf(when, sizeof when, "steps %lld to %lld", (long long)(looked_step_ + 1), (long long)step_);
     std::snprintf(b, sizeof b,
                   "%s: particle %llu has a non-finite position (x = %g, y = %g) on rank %d: the velocity "
                   "times time.dt overflows, or the field is not finite there",
@@ -611,7 +651,7 @@ class Simulation final : public Base {
         Real* cy = store_.compensated ? raw(store_.cy) : nullptr;
         K k{raw(store_.x), raw(store_.y), cx,      cy,         raw(store_.dest), field,
             integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_,
-            after_exchange, Backend::nonfinite_slot()};
+            after_exchange};
         if (layout_.distance >= 0) k.travelled = raw(store_.columns[std::size_t(layout_.distance)]);
         if constexpr (detail::updates<typename Base::Update>) {
           k.update = this->user_update();
@@ -655,9 +695,7 @@ class Simulation final : public Base {
       }
       ScopedPhase t(timers_, Phase::integrate);
       std::size_t again = 0;
-      unsigned long long bad = 0;
-      const std::size_t stayed = Backend::selected(&again, &bad);
-      if (bad && nonfinite_.empty()) note_nonfinite(std::size_t(bad - 1), m);
+      const std::size_t stayed = Backend::selected(&again);
       leavers = stayed + again;
       keys_collected_ = stayed <= room && again <= arrival_room && migrator_->join_arrival_keys(stayed, again);
       work_seconds_ += t.stop();
@@ -743,6 +781,7 @@ class Simulation final : public Base {
   /// The load after a block of `m` steps that took `seconds`, and the balance its trigger
   /// asks for.
   void finish_block(int m, double seconds) {
+    if (nonfinite_look_due()) look_for_nonfinite();
     LoadRecord load = measure_load(false, seconds);
     stop_if_nonfinite();
     if (balance_due(load, m)) {
@@ -904,7 +943,8 @@ class Simulation final : public Base {
   CarriedLayout layout_;       ///< the store's carried columns
   std::vector<LoadRecord> load_;
   AutoBalanceRule auto_rule_;
-  std::string nonfinite_;       ///< this rank's first non-finite position, as a message ("" = none)
+  mutable std::string nonfinite_;      ///< this rank's first non-finite position, as a message ("" = none)
+  mutable std::int64_t looked_step_ = 0;  ///< the step of the last look for one (look_for_nonfinite)
   bool any_nonfinite_ = false;  ///< the last measure_load found one on some rank
 };
 
