@@ -728,6 +728,9 @@ class Simulation final : public Base {
     if (in_flight_) flight_seconds_ = std::chrono::duration<double>(start - flight_start_).count();
     const std::size_t leavers = integrate(m);
     step_ += m;
+    // The store is whole here (an exchange completed behind the advance has written its
+    // arrivals); the look's finding travels in the next load measurement.
+    if (nonfinite_look_due()) look_for_nonfinite();
     const bool exchange = step_ % scene_.exchange_every == 0;
     if (exchange)
       migrator_->begin(store_, scene_.defrag == DefragMode::compact, timers_, std::int64_t(leavers),
@@ -781,7 +784,6 @@ class Simulation final : public Base {
   /// The load after a block of `m` steps that took `seconds`, and the balance its trigger
   /// asks for.
   void finish_block(int m, double seconds) {
-    if (nonfinite_look_due()) look_for_nonfinite();
     LoadRecord load = measure_load(false, seconds);
     stop_if_nonfinite();
     if (balance_due(load, m)) {
