@@ -4,7 +4,7 @@
 #     the vortex at dt 0.001, near stages, and the rotation): PRE, before the advance checked
 #     positions; CHECK, the advance checking every position; NEW, positions looked at in a
 #     pass of their own every 32 steps, and the distance attribute's hook in the advance;
-#  2. the whole step with 0, 2 and 8 carried attributes (none; x0, y0; age, x0, y0, distance
+#  2. the whole step, once, with 0, 2 and 8 carried attributes (none; x0, y0; age, x0, y0, distance
 #     and four user attributes): the vortex on 1 rank (2e7 particles) and on 4 ranks sharing
 #     the GPU (1e7, balancing on its threshold), summary.json of each;
 #  3. test_user_attributes compiled by nvcc (the update functor on the CUDA backend) on 1
@@ -47,7 +47,7 @@ run_a() {  # np, particles, name, extra args
     --set particles.count="$n" "$@" 2>&1 | grep -E "done|error" | sed "s/^/np$np $name: /"
   cp "$W/x-$np-$name/summary.json" "$W/r/run-np$np-$name.json" 2>/dev/null
 }
-for rep in 1 2; do
+for rep in 1; do
   for np in 1 4; do
     n=2e7
     [ "$np" = 4 ] && n=1e7
