@@ -7,10 +7,11 @@
 #  2. the whole step, once, with 0, 2 and 8 carried attributes (none; x0, y0; age, x0, y0, distance
 #     and four user attributes): the vortex on 1 rank (2e7 particles) and on 4 ranks sharing
 #     the GPU (1e7, balancing on its threshold), summary.json of each;
-#  3. test_user_attributes compiled by nvcc (the update functor on the CUDA backend) on 1
+#  0. (first) test_user_attributes compiled by nvcc (the update functor on the CUDA backend) on 1
 #     and 3 ranks.
 # Everything lands in OUT_DIR/results.tgz (one file comes back).
-#   bench/attributes_gpu.sh PRE_BIN CHECK_BIN NEW_BIN TEST_BIN OUT_DIR
+#   ROUNDS=2 bench/attributes_gpu.sh PRE_BIN CHECK_BIN NEW_BIN TEST_BIN OUT_DIR
+# (ROUNDS: how often the builds' advance runs in turn; default 2)
 set -uo pipefail
 PRE=$1
 CHECK=$2
@@ -22,7 +23,10 @@ mkdir -p "$OUT" "$W/r"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$W/r/device.txt"
 pack() { tar czf "$OUT/results.tgz" -C "$W/r" .; }
-for rep in 1 2; do
+for np in 1 3; do
+  timeout 120 mpirun -np $np "$TEST" 2>&1 | tail -3 | sed "s/^/test_user_attributes np$np: /" | tee -a "$W/r/tests.txt"
+done
+for rep in $(seq "${ROUNDS:-2}"); do
   for c in vortex:0.001 rotation:0.001; do
     f=${c%%:*} dt=${c#*:}
     for which in pre check new; do
@@ -56,9 +60,6 @@ for rep in 1; do
     run_a "$np" "$n" "eight-$rep" --set 'particles.attributes=["age","x0","y0","distance"]'
   done
   pack
-done
-for np in 1 3; do
-  timeout 120 mpirun -np $np "$TEST" 2>&1 | tail -3 | sed "s/^/test_user_attributes np$np: /"
 done
 pack
 rm -rf "$W"
