@@ -2,6 +2,7 @@ add_library(drift_core STATIC
   src/agree.cpp
   src/attributes.cpp
   src/balance.cpp
+  src/compensation.cpp
   src/defrag.cpp
   src/engine.cpp
   src/frame.cpp

@@ -10,6 +10,7 @@
 #include <set>
 #include <vector>
 
+#include "drift/compensation.hpp"
 #include "drift/detail/backend_omp.hpp"
 #include "drift/detail/benchmarks.hpp"
 #include "drift/domain.hpp"
@@ -248,6 +249,36 @@ TEST(Domain, PeriodicWrapKeepsTheCompensatedValue) {
     EXPECT_GT(wrapped, 19000) << lo << " " << hi;
     EXPECT_LT(worst, 1e-13) << "domain [" << lo << ", " << hi << ")";  // a float spacing near 1: 1.2e-7
   }
+}
+
+// The compensation rule (drift/compensation.hpp): a step of d near the largest coordinate
+// X keeps log2(d / spacing(X)) bits; fewer than half the significand's bits stall.
+TEST(Compensation, RuleCountsTheBitsAStepKeeps) {
+  Scene s;
+  s.precision = Precision::float32;
+  s.dt = 0x1p-11;  // 2^-11 / 2^-23: exactly 12 bits at X = 1
+  CompensationJudgement j = judge_compensation(s, 1.0);
+  EXPECT_EQ(j.spacing, 0x1p-23);
+  EXPECT_EQ(j.bits, 12.0);
+  EXPECT_FALSE(j.stalls);
+  j = judge_compensation(s, 0.9);
+  EXPECT_TRUE(j.stalls);
+  EXPECT_EQ(j.reason,
+            "a step moves up to 0.000439 (the field's top speed 0.9 times dt), 3.69e+03 float32 spacings at 1, "
+            "and keeps 11.8 bits of it: fewer than 12");
+  s.lo_x = -4;  // the largest |coordinate| decides: 4's spacing is 2^-21
+  j = judge_compensation(s, 1.0);
+  EXPECT_EQ(j.spacing, 0x1p-21);
+  EXPECT_EQ(j.bits, 10.0);
+  EXPECT_TRUE(j.stalls);
+  s.precision = Precision::float64;
+  j = judge_compensation(s, 1.0);
+  EXPECT_EQ(j.needed, 26);
+  EXPECT_EQ(j.bits, 39.0);
+  EXPECT_FALSE(j.stalls);
+  j = judge_compensation(s, 0.0);  // a still field: nothing to judge, so off
+  EXPECT_FALSE(j.stalls);
+  EXPECT_EQ(j.reason, "the field is still at the start (top speed 0): no step to judge");
 }
 
 TEST(SliceGrid, FirstGridTakesTheGivenCuts) {

@@ -41,6 +41,7 @@ nlohmann::json report(const char* benchmark, BackendKind b) {
 /// The benchmark scene: the RK4 vortex, particles spread over the middle of the box.
 const char* kStepScene = R"(
 integrator = "rk4"
+compensation = "off"
 [particles]
 distribution = "uniform"
 region_lo = [0.25, 0.25]
@@ -172,7 +173,7 @@ int bench_accuracy(MPI_Comm comm, const AccuracyBenchArgs& a) {
                                                "precision=" + base, "integrator=" + integ,
                                                "time.steps=" + std::to_string(steps)};
               if (prec == "float32+fast") sets.push_back("field.math=fast");
-              if (prec == "float32+kahan") sets.push_back("compensation=kahan");
+              sets.push_back(prec == "float32+kahan" ? "compensation=kahan" : "compensation=off");
               Scene s = parse_scene(sc->toml, std::string("drift bench accuracy: ") + sc->name, sets);
               s.dt = sc->t_end / steps_per_span;
               auto e = make_engine(s, backend, comm);

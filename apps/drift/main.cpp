@@ -163,6 +163,24 @@ void end_of_run_pictures(const drift::Scene& scene, const std::string& out) {
 }
 
 /// The first step after `step` that is a multiple of `every` (every > 0).
+/// The start's line on compensation: what "auto" chose and why (float32, or a stall), or a
+/// warning where an explicit "off" leaves a stall (drift/compensation.hpp).
+void say_compensation(const drift::Scene& scene, const drift::Engine& e, bool restarted) {
+  const drift::CompensationJudgement& j = e.compensation_judgement();
+  const char* used = e.compensates() ? "kahan" : "off";
+  if (scene.compensation == drift::Compensation::auto_ && restarted)
+    std::fprintf(stderr, "drift: compensation: %s (auto: as the checkpoint ran)\n", used);
+  else if (scene.compensation == drift::Compensation::auto_ &&
+           (scene.precision == drift::Precision::float32 || j.stalls))  // float64 plain: nothing to say
+    std::fprintf(stderr, "drift: compensation: %s (auto: %s)\n", used, j.reason.c_str());
+  else if (scene.compensation == drift::Compensation::off && j.stalls)
+    std::fprintf(stderr,
+                 "drift: warning: compensation = \"off\": %s, so every position update rounds away a "
+                 "sizeable part of its step and the particles lag or stop; compensation = \"auto\" or "
+                 "\"kahan\" keeps it\n",
+                 j.reason.c_str());
+}
+
 std::int64_t next_multiple(std::int64_t step, std::int64_t every) {
   return (step / every + 1) * every;
 }
@@ -295,6 +313,7 @@ int run(MPI_Comm comm, const RunArgs& a) {
     std::fprintf(stderr, "drift: %s: %.0f particles, %lld steps, %s backend on %s, %d rank(s) as %d x %d\n",
                  scene.source.c_str(), n, (long long)scene.steps, engine->backend_name().c_str(),
                  engine->device_name().c_str(), engine->nranks(), engine->grid().px(), engine->grid().py());
+  if (rank == 0) say_compensation(scene, *engine, !a.restart.empty());
   drift::app::Progress progress(scene.steps, n, rank == 0 ? scene.progress_seconds : 0.0, stderr, first_step);
   // Outputs that fail stop the run on every rank (collectively, with the writer's
   // message); the last complete checkpoint is kept.
@@ -525,6 +544,10 @@ int main(int argc, char** argv) {
   plan_cmd->add_option("--pilot-particles", pa.pilot_particles, "particles of each pilot run")
       ->transform(whole_number())
       ->check(CLI::Range(1, 100000000));
+  plan_cmd->add_option("--dt-min", pa.dt_min, "the finest dt to try (default: no bound but the pilots' time)")
+      ->check(CLI::PositiveNumber);
+  plan_cmd->add_option("--dt-max", pa.dt_max, "the coarsest dt to try (default: the whole span in one step)")
+      ->check(CLI::PositiveNumber);
   add_backend_option(plan_cmd, pa.backend);
   plan_cmd->add_option("--write", pa.write, "write the scene with the recommendation applied to this file");
   drift::app::HistogramBenchArgs hb;

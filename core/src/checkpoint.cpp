@@ -157,7 +157,7 @@ std::string write_checkpoint(const Engine& engine, const std::string& dir, int k
   const int rank = engine.rank();
   const EngineState st = engine.state();
   const ParticleState& p = st.particles;
-  const bool compensated = engine.scene().compensation == Compensation::kahan;
+  const bool compensated = st.compensated;
   const std::string path = dir + "/" + checkpoint_name(st.step), tmp = path + ".tmp";
 
   // Checks before HDF5 starts fail cleanly; so does the rename after it closed the file.
@@ -512,6 +512,7 @@ Restart read_one(const std::string& path, const Scene& scene, MPI_Comm comm) {
     out.count = total;
     out.saved_ranks = int(ranks);
     compensated = comp != 0;
+    st.compensated = compensated;
 
     first = total * std::uint64_t(rank) / std::uint64_t(size);
     n = total * std::uint64_t(rank + 1) / std::uint64_t(size) - first;

@@ -173,6 +173,14 @@ std::string summary_json(const Engine& e, double wall, double setup, std::int64_
   j["dt"] = s.dt;
   j["final_time"] = e.time();
   j["precision"] = to_string(s.precision);
+  {
+    const CompensationJudgement& c = e.compensation_judgement();
+    j["compensation"] = {{"used", e.compensates() ? "kahan" : "off"},
+                         {"step", c.step},
+                         {"spacing", c.spacing},
+                         {"bits_kept", std::isfinite(c.bits) ? c.bits : 0.0},
+                         {"bits_needed", c.needed}};
+  }
   j["integrator"] = s.integrator;
   j["field"] = s.field_type;
   j["wall_seconds"] = wall;

@@ -55,7 +55,7 @@ const char* to_string(BalanceMode m) {
 }
 
 const char* to_string(Compensation c) {
-  return c == Compensation::kahan ? "kahan" : "off";
+  return c == Compensation::kahan ? "kahan" : c == Compensation::off ? "off" : "auto";
 }
 
 const char* to_string(HistogramMethod m) {
@@ -643,11 +643,14 @@ const std::vector<KeyRule>& rules() {
           [](Scene& s, const std::string& v) { s.integrator = v; },
           [](const Scene& s) { return s.integrator; }),
       choice(
-          "compensation", {"off", "kahan"},
+          "compensation", {"auto", "off", "kahan"},
           "position updates: plain, or Kahan-compensated (an extra number per coordinate keeps "
-          "the rounding error; float32 with steps near the float spacing needs it)",
+          "the rounding error; float32 with steps near the float spacing needs it), or auto: "
+          "compensated where a step keeps fewer than half the precision's bits",
           [](Scene& s, const std::string& v) {
-            s.compensation = v == "kahan" ? Compensation::kahan : Compensation::off;
+            s.compensation = v == "kahan" ? Compensation::kahan
+                             : v == "off" ? Compensation::off
+                                          : Compensation::auto_;
           },
           [](const Scene& s) { return to_string(s.compensation); }),
       number("adaptive.tolerance", "a finite number > 0",

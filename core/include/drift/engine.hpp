@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "drift/compensation.hpp"
 #include "drift/defrag.hpp"
 #include "drift/scene.hpp"
 #include "drift/slice_grid.hpp"
@@ -87,6 +88,7 @@ struct LoadRecord {
 struct EngineState {
   std::int64_t step = 0;
   ParticleState particles;  ///< this rank's share: any split of the run's particles
+  bool compensated = false;  ///< the run compensates its positions (particles carry cx, cy)
   /// The slice grid; used when it has the layout the ranks of the restart choose, else the
   /// restart balances afresh.
   int px = 0, py = 0;
@@ -183,6 +185,13 @@ class Engine {
   virtual int nranks() const = 0;
   /// The engine's own duplicate of the communicator it was given.
   virtual MPI_Comm comm() const = 0;
+
+  /// The compensation rule's figures for this run (drift/compensation.hpp), with the field's
+  /// top speed sampled at the start.
+  virtual const CompensationJudgement& compensation_judgement() const = 0;
+  /// Whether the positions are compensated: compensation = "kahan", or "auto" where the rule
+  /// finds a stall (on a restart: as the checkpoint ran).
+  virtual bool compensates() const = 0;
 
   virtual std::string backend_name() const = 0;
   virtual std::string device_name() const = 0;

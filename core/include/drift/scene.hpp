@@ -19,8 +19,9 @@ namespace drift {
 
 enum class Precision { float64, float32 };
 /// Position updates: plain additions, or Kahan-compensated ones (a second number per
-/// coordinate carries the rounding error; for float32 with tiny steps).
-enum class Compensation { off, kahan };
+/// coordinate carries the rounding error; for float32 with tiny steps), or whichever the
+/// scene needs (auto_: drift/compensation.hpp; an engine runs with off or kahan).
+enum class Compensation { off, kahan, auto_ };
 /// Whether MPI is handed device buffers directly (CUDA-aware MPI) or host staging buffers.
 enum class GpuAwareMpi { auto_, on, off };
 /// Whether the ranks of one node copy each other's exchange buffers device to device.
@@ -82,7 +83,7 @@ struct Scene {
   std::string integrator = "rk4";
   IntegratorParams integrator_params;  ///< adaptive.*
   Precision precision = Precision::float64;
-  Compensation compensation = Compensation::off;
+  Compensation compensation = Compensation::auto_;
 
   double dt = 0.01;
   double t0 = 0.0;

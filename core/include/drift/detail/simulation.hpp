@@ -101,6 +101,7 @@ class Simulation final : public Base {
     balancer_ = std::make_unique<SliceGridBalancer<Real, Backend>>(comm_, grid_);
     domain_ =
         Domain<Real>{Real(scene.lo_x), Real(scene.lo_y), Real(scene.hi_x), Real(scene.hi_y), scene.boundary};
+    resolve_compensation(restart);
     if (restart)
       restore(*restart);
     else if (given)
@@ -249,6 +250,7 @@ class Simulation final : public Base {
     EngineState e;
     e.step = step_;
     e.particles = local_state();
+    e.compensated = store_.compensated;
     e.px = grid_.px();
     e.py = grid_.py();
     e.xcuts = grid_.xcuts();
@@ -330,6 +332,8 @@ class Simulation final : public Base {
   int rank() const override { return rank_; }
   int nranks() const override { return size_; }
   MPI_Comm comm() const override { return comm_; }
+  const CompensationJudgement& compensation_judgement() const override { return judgement_; }
+  bool compensates() const override { return compensates_; }
   std::string backend_name() const override { return Backend::name; }
   std::string device_name() const override { return Backend::device_name(); }
 
@@ -415,8 +419,37 @@ class Simulation final : public Base {
     store_.reserve(std::size_t(std::ceil(kBalanceRoom * double(mean))));
   }
 
+  /// The field's top speed at time t over kTopSpeedPoints^2 points spread over the domain
+  /// (cell centres), the largest over the ranks (collective).
+  static constexpr int kTopSpeedPoints = 33;
+  double top_speed(double t) {
+    const int m = kTopSpeedPoints;
+    std::vector<double> xs, ys, us, vs;
+    for (int j = 0; j < m; ++j)
+      for (int i = 0; i < m; ++i) {
+        xs.push_back(scene_.lo_x + (scene_.hi_x - scene_.lo_x) * (i + 0.5) / m);
+        ys.push_back(scene_.lo_y + (scene_.hi_y - scene_.lo_y) * (j + 0.5) / m);
+      }
+    sample_velocity(xs, ys, t, &us, &vs);
+    double top = 0;
+    for (std::size_t k = 0; k < us.size(); ++k) top = std::max(top, std::hypot(us[k], vs[k]));
+    if (!std::isfinite(top)) top = 0;
+    MPI_Allreduce(MPI_IN_PLACE, &top, 1, MPI_DOUBLE, MPI_MAX, comm_);
+    return top;
+  }
+
+  /// Judges the scene by the compensation rule (drift/compensation.hpp) at the run's start,
+  /// and decides compensation = "auto" by it; a restart continues as its checkpoint ran.
+  /// (scene_ keeps "auto": checkpoints store the scene as given.)
+  void resolve_compensation(const EngineState* restart) {
+    const double t = scene_.t0 + (restart ? double(restart->step) * scene_.dt : 0.0);
+    judgement_ = judge_compensation(scene_, top_speed(t));
+    compensates_ = scene_.compensation == Compensation::kahan ||
+                   (scene_.compensation == Compensation::auto_ && (restart ? restart->compensated : judgement_.stalls));
+  }
+
   void initialise() {
-    store_.compensated = scene_.compensation == Compensation::kahan;
+    store_.compensated = compensates_;
     const std::uint64_t n = scene_.initial.count;
     const std::uint64_t first = n * std::uint64_t(rank_) / std::uint64_t(size_);
     const std::uint64_t last = n * std::uint64_t(rank_ + 1) / std::uint64_t(size_);
@@ -440,7 +473,7 @@ class Simulation final : public Base {
   /// Starts from the user's particles (checked before: check_initial_particles): this
   /// rank's share to its owner, as the generated ones go.
   void initialise_from(const InitialParticles& p) {
-    store_.compensated = scene_.compensation == Compensation::kahan;
+    store_.compensated = compensates_;
     const std::size_t n = p.size();
     reserve_for_balances(std::size_t(scene_.initial.count / std::uint64_t(size_)));
     store_.resize(n, rank_);
@@ -472,7 +505,7 @@ class Simulation final : public Base {
   /// to its owner under the saved grid when the layout is the same, else under the even
   /// grid followed by one balance when the scene balances.
   void restore(const EngineState& r) {
-    store_.compensated = scene_.compensation == Compensation::kahan;
+    store_.compensated = compensates_;
     const ParticleState& p = r.particles;
     const std::size_t n = p.size();
     if (store_.compensated && p.cx.size() != n)
@@ -930,6 +963,8 @@ class Simulation final : public Base {
   ResortScheduler resort_;
   MemoryOrder order_ = MemoryOrder::slots;  ///< memory.order as this run resolved it
   bool order_warned_ = false;  ///< the cell order's lack of memory was said
+  CompensationJudgement judgement_;  ///< the compensation rule for this run (resolve_compensation)
+  bool compensates_ = false;         ///< positions compensated: compensation, "auto" resolved
   PhaseTimers timers_;
   PhaseTimers balance_exchange_timers_;  ///< the exchanges inside balances
   std::int64_t step_ = 0;
