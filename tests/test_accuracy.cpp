@@ -2,6 +2,7 @@
 // rotation-field path and against a fine-step vortex reference.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "helpers.hpp"
@@ -112,28 +113,61 @@ TEST(Convergence, VortexReturnToStartAtFullPeriod) {
 
 // Adaptive Dormand-Prince 5(4) with large global steps (dt = 0.2, 20 steps to T/2):
 // each particle refines its own sub-steps, so the error follows the tolerance, not dt.
-// The tolerance bounds each sub-step's local error; the global error at T/2 is their
-// sum over the sub-steps: measured 30x, 36x and 45x the tolerance for 1e-6, 1e-8 and
-// 1e-10, against 4.7e-3 for the fixed-step method at the same dt.
+// The tolerance bounds each sub-step's local error estimate; the global error at T/2 is
+// their sum over the sub-steps: measured 30x to 48x the tolerance from 1e-4 to 1e-12, so
+// a tolerance 100x tighter gives an error 76x to 151x smaller (the test asks for 30x),
+// against 4.7e-3 for the fixed-step method at the same dt (bench/rk45_tolerance.cpp).
 TEST(Accuracy, Rk45ErrorFollowsItsToleranceOnTheVortex) {
   const double t_end = 4.0;
   const ParticleData ref = run(kVortex, "dp5", t_end, 12800);
   const ParticleData fixed = run(kVortex, "dp5", t_end, 20);
   const double err_fixed = max_distance(fixed, ref);
-  double previous = 1.0;
-  for (double tol : {1e-6, 1e-8, 1e-10}) {
+  std::vector<double> errs;
+  const std::vector<double> tols = {1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11};
+  for (double tol : tols) {
     char t[32];
     std::snprintf(t, sizeof t, "adaptive.tolerance=%g", tol);
     Scene s = scene(kVortex, {"integrator=rk45", "time.steps=20", t});
     s.dt = t_end / 20;
     s.integrator_params.tolerance = tol;
     const double err = max_distance(run_and_gather(s, MPI_COMM_WORLD), ref);
-    std::printf("rk45 tol %.0e, dt %.2f: max error at T/2 %.3e (dp5 with fixed dt: %.3e)\n", tol, s.dt, err,
-                err_fixed);
+    std::printf("rk45 tol %.0e, dt %.2f: max error at T/2 %.3e = %.1f x tol (dp5 with fixed dt: %.3e)\n", tol,
+                s.dt, err, err / tol, err_fixed);
     EXPECT_LT(err, 100 * tol) << "tolerance " << tol;
-    EXPECT_LT(err, previous) << "a tighter tolerance must not be less accurate";
-    previous = err;
+    EXPECT_GT(err, 10 * tol) << "tolerance " << tol;  // the factor is calibrated: docs/ACCURACY.md
+    errs.push_back(err);
   }
+  for (std::size_t k = 0; k + 2 < errs.size(); ++k)
+    EXPECT_GT(errs[k] / errs[k + 2], 30) << "tolerance " << tols[k] << " tightened 100x";
+}
+
+// The rotation field is uniform in space, so DP5's error is the time quadrature's alone and
+// its estimate overstates it: rk45's global error at t = 0.8 is 0.14x to 0.18x the
+// tolerance from 1e-7 to 1e-12 (dt = 0.2; above 1e-7 the global step alone is accurate
+// to 9.9e-8), and a tolerance 100x tighter gives 87x to 100x less error.
+TEST(Accuracy, Rk45ErrorFollowsItsToleranceOnTheRotation) {
+  const double T = 1.0, t_end = 0.8;
+  Scene s0 = scene(kRotation, {"time.steps=0"});
+  const ParticleData p0 = run_and_gather(s0, MPI_COMM_WORLD);
+  ParticleData exact = p0;
+  for (std::size_t i = 0; i < exact.size(); ++i) {
+    exact.x[i] = p0.x[i] - (T / M_PI) * std::sin(M_PI * t_end / T);
+    exact.y[i] = p0.y[i] + (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
+  }
+  std::vector<double> errs;
+  const std::vector<double> tols = {1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12};
+  for (double tol : tols) {
+    Scene s = scene(kRotation, {"integrator=rk45", "time.steps=4"});
+    s.dt = t_end / 4;
+    s.integrator_params.tolerance = tol;
+    const double err = max_distance(run_and_gather(s, MPI_COMM_WORLD), exact, 1.0);
+    std::printf("rk45 rotation tol %.0e, dt 0.2: error at t = 0.8 %.3e = %.3f x tol\n", tol, err, err / tol);
+    EXPECT_LT(err, tol) << "tolerance " << tol;
+    EXPECT_GT(err, 0.05 * tol) << "tolerance " << tol;
+    errs.push_back(err);
+  }
+  for (std::size_t k = 0; k + 2 < errs.size(); ++k)
+    EXPECT_GT(errs[k] / errs[k + 2], 30) << "tolerance " << tols[k] << " tightened 100x";
 }
 
 // Error growth over ten vortex periods (RK4, dt = T/800): after every period the
@@ -205,7 +239,7 @@ TEST(Stability, ExplicitMethodsOnTheVortexCentre) {
 TEST(Accuracy, Float32StallIsFixedByCompensatedUpdates) {
   const double T = 1.0, t_end = 0.02;  // 20,000 steps of 1e-6
   const std::vector<std::string> base = {"precision=float32", "time.dt=1e-6", "time.steps=20000",
-                                         "particles.count=64"};
+                                         "particles.count=64", "compensation=off"};
   Scene s0 = scene(kRotation, {"precision=float32", "time.steps=0"});
   const ParticleData p0 = run_and_gather(s0, MPI_COMM_WORLD);
   ParticleData exact = p0;
@@ -221,6 +255,52 @@ TEST(Accuracy, Float32StallIsFixedByCompensatedUpdates) {
   EXPECT_GT(plain, 1e-5);  // the stall is there ...
   EXPECT_LT(fixed, 1e-6);  // ... and the compensation removes it
   EXPECT_LT(fixed * 100, plain);
+}
+
+// compensation = "auto" (the default) judges the scene: with dt = 1e-6 a step keeps 3.1
+// bits of float32 near 1, so the rule turns compensation on and the stall is gone; with the
+// vortex's dt = 0.01 a step keeps 16.6 bits and the run stays plain (what "off" gives, bit
+// for bit); float64 stays plain at dt = 1e-6 (33.3 bits kept, 26 needed).
+TEST(Accuracy, AutoCompensationTurnsOnWhereFloat32Stalls) {
+  const double T = 1.0, t_end = 0.02;
+  Scene s = scene(kRotation, {"precision=float32", "time.dt=1e-6", "time.steps=20000", "particles.count=64"});
+  ASSERT_EQ(s.compensation, Compensation::auto_);
+  auto e = make_engine(s, BackendKind::omp, MPI_COMM_WORLD);
+  EXPECT_TRUE(e->compensates());
+  const CompensationJudgement& j = e->compensation_judgement();
+  EXPECT_TRUE(j.stalls);
+  EXPECT_DOUBLE_EQ(j.step, 1e-6);
+  EXPECT_DOUBLE_EQ(j.spacing, 0x1p-23);
+  EXPECT_NEAR(j.bits, std::log2(1e-6 / 0x1p-23), 1e-12);
+  EXPECT_EQ(j.needed, 12);
+  const ParticleData p0 = e->gather_particles(0);
+  e->advance(20000);
+  const ParticleData p1 = e->gather_particles(0);
+  if (e->rank() == 0) {
+    ParticleData exact = p0;
+    for (std::size_t i = 0; i < exact.size(); ++i) {
+      exact.x[i] = p0.x[i] - (T / M_PI) * std::sin(M_PI * t_end / T);
+      exact.y[i] = p0.y[i] + (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
+    }
+    const double err = max_distance(p1, exact, 1.0);
+    std::printf("float32, dt = 1e-6, compensation = auto: error %.3e\n", err);
+    EXPECT_LT(err, 1e-6);  // plain float32 is off by more than 1e-5 here (the test above)
+  }
+
+  Scene v = scene(kVortex, {"precision=float32", "time.dt=0.01", "time.steps=100"});
+  auto ev = make_engine(v, BackendKind::omp, MPI_COMM_WORLD);
+  EXPECT_FALSE(ev->compensates());
+  EXPECT_FALSE(ev->compensation_judgement().stalls);
+  EXPECT_GT(ev->compensation_judgement().bits, 12);
+  ev->advance(100);
+  Scene off = scene(kVortex, {"precision=float32", "time.dt=0.01", "time.steps=100", "compensation=off"});
+  expect_bitwise_equal(ev->gather_particles(0), run_and_gather(off, MPI_COMM_WORLD));
+
+  Scene d = scene(kRotation, {"time.dt=1e-6", "time.steps=10"});
+  auto ed = make_engine(d, BackendKind::omp, MPI_COMM_WORLD);
+  EXPECT_FALSE(ed->compensates());
+  EXPECT_EQ(ed->compensation_judgement().needed, 26);
+  EXPECT_NEAR(ed->compensation_judgement().bits, std::log2(1e-6 / 0x1p-52), 1e-9);
 }
 
 // A compensated particle whose path turns around just at the periodic edge x = 0: its
