@@ -95,6 +95,12 @@ if(DRIFT_HAVE_HDF5)
             ${MPIEXEC_EXECUTABLE} ${PROJECT_SOURCE_DIR}/data/scenes/vortex.toml)
   set_tests_properties(full_disk PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 1200 SKIP_RETURN_CODE 77)
 endif()
+# drift plan's pick is within 10 % of the cheapest candidate it lists, all run in full; alone,
+# since it times runs.
+add_test(NAME plan_cheapest
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plan_cheapest.sh $<TARGET_FILE:drift>
+          ${PROJECT_SOURCE_DIR}/data/scenes/vortex.toml 1e-4)
+set_tests_properties(plan_cheapest PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600 RUN_SERIAL TRUE)
 # ParaView itself reads the outputs (skipped where pvbatch and its Python modules are missing).
 if(DRIFT_HAVE_HDF5 AND DRIFT_HAVE_VIZ)
   set(DRIFT_PARAVIEW_PYTHONPATH "" CACHE PATH

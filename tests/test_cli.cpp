@@ -191,6 +191,12 @@ TEST_F(Cli, PlanRecommendsARunThatMeetsTheTolerance) {
   const Result p = drift("plan " + scene_ + " --backend omp --pilot-particles 64 --write " + planned);
   ASSERT_EQ(p.code, 0) << p.output;
   EXPECT_NE(p.output.find("<- recommended"), std::string::npos) << p.output;
+  // From the span in one step down, with a verdict for every candidate that lost.
+  EXPECT_NE(p.output.find("searched dt from 8 to "), std::string::npos) << p.output;
+  EXPECT_NE(p.output.find("outside the error model: the pilots left the flow"), std::string::npos) << p.output;
+  EXPECT_NE(p.output.find("outside the error model: the error fell "), std::string::npos) << p.output;
+  EXPECT_NE(p.output.find("error above half the tolerance"), std::string::npos) << p.output;
+  EXPECT_NE(p.output.find("x the recommended cost"), std::string::npos) << p.output;
   const Result r = drift("run " + planned + " --backend omp --out " + out() +
                          " --set output.initial_csv=i.csv --set output.final_csv=f.csv");
   ASSERT_EQ(r.code, 0) << r.output;
@@ -205,6 +211,33 @@ TEST_F(Cli, PlanNeedsATolerance) {
   EXPECT_NE(r.output.find("drift plan needs accuracy.tolerance > 0 (in the scene or --set)"),
             std::string::npos)
       << r.output;
+}
+
+TEST_F(Cli, PlanRefusesBadRangesAndTolerances) {
+  const std::string plan = "plan " + scene_ + " --backend omp --set accuracy.tolerance=1e-6 ";
+  Result r = drift(plan + "--dt-min 0.1 --dt-max 0.01");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("drift plan: the dt range is empty: --dt-min 0.1 is above --dt-max 0.01"),
+            std::string::npos)
+      << r.output;
+  r = drift(plan + "--dt-min 0.006 --dt-max 0.009");  // between the levels 0.01 and 0.005
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("drift plan: no dt of the search lies within --dt-min 0.006 and --dt-max 0.009 "
+                          "(the span is 0.02)"),
+            std::string::npos)
+      << r.output;
+  r = drift(plan + "--dt-min 0");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--dt-min"), std::string::npos) << r.output;
+  r = drift(plan + "--pilot-particles 0");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--pilot-particles"), std::string::npos) << r.output;
+  for (const char* bad : {"inf", "nan", "-1e-6"}) {
+    r = drift("plan " + scene_ + " --backend omp --set accuracy.tolerance=" + bad);
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find("key 'accuracy.tolerance' must be a finite number >= 0"), std::string::npos)
+        << r.output;
+  }
 }
 
 TEST_F(Cli, PlanSaysWhenNoCandidateMeetsTheTolerance) {

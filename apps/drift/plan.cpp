@@ -1,14 +1,21 @@
-// How `drift plan` predicts. For each candidate (integrator of order p, precision,
-// dt = the scene's dt times a power of two) the pilot runs the scene's whole time
-// span with a few of its particles:
-//   float64: Richardson's estimate from dt and dt/2, |x(dt) - x(dt/2)| / (1 - 2^-p);
-//   float32 (plain, and with compensated positions): the distance to the float64
-//            run at dt/2 (truncation and rounding together), plus that run's own
-//            estimate.
+// How `drift plan` predicts. For each integrator of order p it walks dt from coarse to
+// fine, halving it: from the whole span in one step to the span over the scene's steps
+// times 2^-k, within --dt-min and --dt-max. At each dt the pilot runs the scene's whole time span with a
+// few of its particles:
+//   float64: Richardson's estimate from dt and dt/2, |x(dt) - x(dt/2)| / (1 - 2^-p) (the
+//            dt/2 run is the next finer dt's own coarse run);
+//   float32 (plain, and with compensated positions): the distance to the float64 run at
+//            dt/2 (truncation and rounding together), plus that run's own estimate.
+// A dt is outside the error model where the pilots left the flow (the estimate is not
+// finite or exceeds the domain) or where halving the dt before it shrank the estimate by
+// less than a quarter of 2^p. The walk stops two dt after the first whose float64 error
+// meets the tolerance (finer ones take more steps; two allow for a cost per step that
+// changes with dt), or where the pilots would take too long (kPilotWork).
 // rk45 is tried at a per-sub-step tolerance of 1/50 of the target, against a DP5 run
-// at dt/16. The cost is the scene's particles times the candidate's steps over the
-// particle-steps per second measured for that variant on this backend. The cheapest
-// candidate predicted within half the tolerance (kMargin) is recommended.
+// at dt/16. Each candidate's cost is the scene's particles times its steps over the
+// particle-steps per second measured for that variant at its own dt on this backend (the
+// fastest of repeated timings). The cheapest candidate predicted within half the tolerance
+// (kMargin) is recommended; the table says why each other one lost.
 #include "plan.hpp"
 
 #include "distance.hpp"
@@ -36,6 +43,8 @@ namespace {
 /// largest error over all of them is larger (measured up to 1.15x on the vortex with
 /// 64 of 512 particles).
 constexpr double kMargin = 0.5;
+/// The most particle-steps one pilot may take; finer dt are not tried past it.
+constexpr double kPilotWork = 2e8;
 
 struct Candidate {
   std::string integrator, precision;
@@ -44,6 +53,7 @@ struct Candidate {
   std::int64_t steps;
   double error = 0, seconds = 0;
   double adaptive_tolerance = 0;  ///< rk45 only
+  std::string outside;            ///< why the error estimate cannot be trusted here (empty: it can)
 };
 
 /// "float64", "float32", or "float32+kahan" (float32 with compensated positions).
@@ -67,23 +77,40 @@ Scene variant(const Scene& base, const std::string& integ, const std::string& pr
   return s;
 }
 
+std::string g4(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.4g", v);
+  return b;
+}
+
 ParticleData run_pilot(const Scene& s, BackendKind b) {
   auto e = make_engine(s, b, MPI_COMM_SELF);
   e->advance(s.steps);
   return e->gather_particles(0);
 }
 
-/// Particle-steps per second of a scene variant on the backend (12 steps of up to 1e5
-/// of its particles; the first two untimed).
+/// Particle-steps per second of a scene variant at its own dt on the backend: up to 1e5 of
+/// its particles, blocks of up to 4 steps after one untimed step, the fastest block of at
+/// least 3 and at most 12, stopping once the two fastest are within 5 % (a busy machine only
+/// adds time). A variant of few steps starts again from its first step where its span ends.
 double measure_rate(Scene s, BackendKind b) {
   const std::uint64_t n = std::clamp<std::uint64_t>(s.initial.count, 1000, 100000);
   s.initial.count = n;
-  auto e = make_engine(s, b, MPI_COMM_SELF);
-  e->advance(2);
-  const auto t0 = std::chrono::steady_clock::now();
-  e->advance(10);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return double(n) * 10 / std::max(wall, 1e-9);
+  const std::int64_t block = std::clamp<std::int64_t>(s.steps - 1, 1, 4);
+  std::unique_ptr<Engine> e;
+  std::vector<double> times;
+  for (int rep = 0; rep < 12; ++rep) {
+    if (!e || e->step() + block > s.steps) {
+      e = make_engine(s, b, MPI_COMM_SELF);
+      if (s.steps > block) e->advance(1);
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    e->advance(block);
+    times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    std::sort(times.begin(), times.end());
+    if (times.size() >= 3 && times[1] <= 1.05 * times[0]) break;
+  }
+  return double(n) * double(block) / std::max(times.front(), 1e-9);
 }
 
 }  // namespace
@@ -94,82 +121,137 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
     if (!(scene.accuracy_tolerance > 0))
       throw Error(scene.source + ": drift plan needs accuracy.tolerance > 0 (in the scene or --set)", 2);
     if (scene.steps < 1) throw Error(scene.source + ": drift plan needs time.steps >= 1", 2);
-    const BackendKind backend = resolve_backend(parse_backend_kind(a.backend));
     const double span = scene.dt * double(scene.steps);
+    const double dt_max = a.dt_max > 0 ? a.dt_max : span;
+    const double dt_min = a.dt_min > 0 ? a.dt_min : 0.0;
+    if (!(dt_min <= dt_max))
+      throw Error("drift plan: the dt range is empty: --dt-min " + g4(dt_min) + " is above --dt-max " +
+                      g4(dt_max),
+                  2);
+    const BackendKind backend = resolve_backend(parse_backend_kind(a.backend));
     const std::uint64_t pilot_n = std::min<std::uint64_t>(a.pilot_particles, scene.initial.count);
     std::printf(
         "drift plan: %s: %llu particles over t = %.6g (%lld steps of %.4g), tolerance %.3g; pilots of %llu "
         "particles on the %s backend\n",
         scene.source.c_str(), (unsigned long long)scene.initial.count, span, (long long)scene.steps, scene.dt,
         scene.accuracy_tolerance, (unsigned long long)pilot_n, to_string(backend));
+    const double size = std::hypot(scene.hi_x - scene.lo_x, scene.hi_y - scene.lo_y);
 
     const std::vector<std::pair<std::string, int>> methods = {
         {"euler", 1}, {"heun", 2}, {"rk4", 4}, {"dp5", 5}};
     std::vector<Candidate> cands;
+    double finest = 0, coarsest = 0;
     for (const auto& [integ, order] : methods) {
-      const auto rate = [&](const char* prec) {
-        return measure_rate(variant(scene, integ, prec, scene.dt, 12, scene.initial.count), backend);
-      };
-      const double rate64 = rate("float64"), rate32 = rate("float32"), rate32k = rate("float32+kahan");
-      for (int k = 3; k >= -3; --k) {
-        const std::int64_t steps = std::int64_t(std::llround(double(scene.steps) / std::ldexp(1.0, k)));
-        if (steps < 1 || steps > 100000000) continue;
+      ParticleData coarse;  // the float64 run of coarse_steps (the level before's fine run)
+      std::int64_t coarse_steps = -1, before_steps = -1;
+      double before = -1;         // the float64 estimate one level coarser (of before_steps)
+      std::size_t before_at = 0;  // where that level's candidates start in cands
+      int met = 0;
+      // From the whole span in one step: the scene's steps times 2^-k, k from log2(steps) down.
+      for (int k = int(std::ceil(std::log2(double(scene.steps))));; --k) {
+        const std::int64_t steps =
+            std::max<std::int64_t>(1, std::llround(double(scene.steps) * std::ldexp(1.0, -k)));
+        if (steps == before_steps) continue;  // the same level again: coarse levels round to 1 step
         const double dt = span / double(steps);
-        const ParticleData coarse = run_pilot(variant(scene, integ, "float64", dt, steps, pilot_n), backend);
-        const ParticleData fine =
-            run_pilot(variant(scene, integ, "float64", dt / 2, 2 * steps, pilot_n), backend);
+        if (dt > dt_max * (1 + 1e-12)) continue;
+        if (dt < dt_min * (1 - 1e-12) || 2.0 * double(steps) * double(pilot_n) > kPilotWork) break;
+        if (coarse_steps != steps) coarse = run_pilot(variant(scene, integ, "float64", dt, steps, pilot_n), backend);
+        const ParticleData fine = run_pilot(variant(scene, integ, "float64", dt / 2, 2 * steps, pilot_n), backend);
         const ParticleData f32 = run_pilot(variant(scene, integ, "float32", dt, steps, pilot_n), backend);
-        const ParticleData f32k =
-            run_pilot(variant(scene, integ, "float32+kahan", dt, steps, pilot_n), backend);
+        const ParticleData f32k = run_pilot(variant(scene, integ, "float32+kahan", dt, steps, pilot_n), backend);
         const double rich = max_distance(coarse, fine, scene) / (1 - std::ldexp(1.0, -order));
         const double fine_err = rich * std::ldexp(1.0, -order);
+        std::string outside;
+        if (!std::isfinite(rich) || rich > size) outside = "the pilots left the flow";
+        // The level before was outside the model unless refining its dt by r (about 2) shrank
+        // the estimate by a quarter of r^p or more (or this one is at float64's rounding floor).
+        const double r = double(steps) / double(before_steps), expected = std::pow(r, order);
+        if (before >= 0 && rich > 1e-13 * size && before < 0.25 * expected * rich) {
+          char why[96];
+          std::snprintf(why, sizeof why, "the error fell %.2gx to dt/%.3g (order %d: %.3gx)", before / rich, r,
+                        order, expected);
+          for (std::size_t i = before_at; i < cands.size(); ++i)
+            if (cands[i].outside.empty()) cands[i].outside = why;
+        }
         const double work = double(scene.initial.count) * double(steps);
-        cands.push_back({integ, "float64", order, dt, steps, rich, work / rate64});
-        cands.push_back(
-            {integ, "float32", order, dt, steps, max_distance(f32, fine, scene) + fine_err, work / rate32});
+        const auto rate = [&](const char* prec) {
+          return measure_rate(variant(scene, integ, prec, dt, steps, scene.initial.count), backend);
+        };
+        before_at = cands.size();
+        cands.push_back({integ, "float64", order, dt, steps, rich, work / rate("float64"), 0, outside});
+        cands.push_back({integ, "float32", order, dt, steps, max_distance(f32, fine, scene) + fine_err,
+                         work / rate("float32"), 0, outside});
         cands.push_back({integ, "float32+kahan", order, dt, steps, max_distance(f32k, fine, scene) + fine_err,
-                         work / rate32k});
+                         work / rate("float32+kahan"), 0, outside});
+        finest = finest > 0 ? std::min(finest, dt) : dt;
+        coarsest = std::max(coarsest, dt);
+        before = rich;
+        before_steps = steps;
+        coarse = fine;
+        coarse_steps = 2 * steps;
+        if (outside.empty() && rich <= kMargin * scene.accuracy_tolerance && ++met == 2) break;
       }
     }
-    // rk45: its error follows its tolerance, not dt (the global error measured 30-45x the
+    if (coarsest > 0)
+      std::printf("searched dt from %.4g to %.4g (each method from coarse to fine, to two dt within the tolerance)\n",
+                  coarsest, finest);
+    // rk45: its error follows its tolerance, not dt (the global error measured 30-89x the
     // per-sub-step tolerance), so it is tried at a per-sub-step tolerance of 1/50 of the
     // target, at 8x and 2x the scene's dt, against a DP5 run at dt/16.
     // Below about 1e-13 per sub-step float64 rounding decides, and rk45 would only
     // spend its max_substeps: it is not tried there.
-    if (scene.accuracy_tolerance / 50 >= 1e-13) {
+    std::vector<std::int64_t> rk45_steps;
+    for (int k : {3, 1}) {
+      const std::int64_t steps = std::max<std::int64_t>(1, std::llround(double(scene.steps) / std::ldexp(1.0, k)));
+      const double dt = span / double(steps);
+      if (dt <= dt_max * (1 + 1e-12) && dt >= dt_min * (1 - 1e-12)) rk45_steps.push_back(steps);
+    }
+    if (scene.accuracy_tolerance / 50 >= 1e-13 && !rk45_steps.empty()) {
       const double tol = scene.accuracy_tolerance / 50;
       const ParticleData ref = run_pilot(
           variant(scene, "dp5", "float64", span / double(16 * scene.steps), 16 * scene.steps, pilot_n),
           backend);
-      for (int k : {3, 1}) {
-        const std::int64_t steps =
-            std::max<std::int64_t>(1, std::llround(double(scene.steps) / std::ldexp(1.0, k)));
+      for (const std::int64_t steps : rk45_steps) {
         const double dt = span / double(steps);
         Scene v = variant(scene, "rk45", "float64", dt, steps, pilot_n);
         v.integrator_params.tolerance = tol;
         const double err = max_distance(run_pilot(v, backend), ref, scene);
         v.initial.count = scene.initial.count;
-        v.steps = 12;
         const double r = measure_rate(v, backend);
-        Candidate c{"rk45", "float64", 5, dt, steps, err, double(scene.initial.count) * double(steps) / r};
-        c.adaptive_tolerance = tol;
+        Candidate c{"rk45", "float64", 5, dt, steps, err, double(scene.initial.count) * double(steps) / r, tol, ""};
         cands.push_back(c);
       }
     }
+    if (cands.empty())
+      throw Error("drift plan: no dt of the search lies within --dt-min " + g4(dt_min) +
+                      " and --dt-max " + g4(dt_max) + " (the span is " + g4(span) + ")",
+                  2);
     std::sort(cands.begin(), cands.end(),
               [](const Candidate& x, const Candidate& y) { return x.seconds < y.seconds; });
     const Candidate* best = nullptr;
-    const Candidate* most_accurate = &cands.front();
+    const Candidate* most_accurate = nullptr;
     for (const auto& c : cands) {
+      if (!c.outside.empty()) continue;
       if (!best && c.error <= kMargin * scene.accuracy_tolerance) best = &c;
-      if (c.error < most_accurate->error) most_accurate = &c;
+      if (!most_accurate || c.error < most_accurate->error) most_accurate = &c;
     }
-    std::printf("%-6s %-13s %12s %10s %14s %12s\n", "method", "prec", "dt", "steps", "pred. error",
-                "pred. s");
-    for (const auto& c : cands)
-      std::printf("%-6s %-13s %12.5g %10lld %14.3e %12.4g%s\n", c.integrator.c_str(), c.precision.c_str(),
-                  c.dt, (long long)c.steps, c.error, c.seconds, &c == best ? "  <- recommended" : "");
+    std::printf("%-6s %-13s %12s %10s %14s %12s  %s\n", "method", "prec", "dt", "steps", "pred. error",
+                "pred. s", "verdict");
+    for (const auto& c : cands) {
+      char verdict[160];
+      if (&c == best)
+        std::snprintf(verdict, sizeof verdict, "<- recommended");
+      else if (!c.outside.empty())
+        std::snprintf(verdict, sizeof verdict, "outside the error model: %s", c.outside.c_str());
+      else if (c.error > kMargin * scene.accuracy_tolerance)
+        std::snprintf(verdict, sizeof verdict, "error above half the tolerance");
+      else
+        std::snprintf(verdict, sizeof verdict, "meets it at %.2fx the recommended cost", c.seconds / best->seconds);
+      std::printf("%-6s %-13s %12.5g %10lld %14.3e %12.4g  %s\n", c.integrator.c_str(), c.precision.c_str(), c.dt,
+                  (long long)c.steps, c.error, c.seconds, verdict);
+    }
     if (!best) {
+      if (!most_accurate) most_accurate = &cands.front();
       std::fprintf(
           stderr,
           "drift: error: no candidate meets accuracy.tolerance = %.3g; the most accurate is %s %s with "

@@ -15,6 +15,7 @@ struct PlanArgs {
   std::vector<std::string> sets;
   std::uint64_t pilot_particles = 256;  ///< particles of the pilot runs (the scene's first ids)
   std::string backend = "auto";
+  double dt_min = 0, dt_max = 0;  ///< the dt searched (0: no bound; dt_max 0 = the whole span)
   std::string write;  ///< write the scene with the recommendation applied here (empty = no file)
 };
 
