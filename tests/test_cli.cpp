@@ -255,6 +255,42 @@ TEST_F(Cli, HistogramBenchmarkRejectsZeroCells) {
   EXPECT_NE(r.output.find("--cells"), std::string::npos) << r.output;
 }
 
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST_F(Cli, CompensationAutoSaysWhatItChoseAndWhy) {
+  write(scene_,
+        "precision = \"float32\"\n[particles]\ncount = 16\n[domain]\nboundary = \"periodic\"\n[field]\n"
+        "type = \"rotation\"\nperiod = 1.0\n[time]\ndt = 1e-6\nsteps = 2\n");
+  Result r = drift("run " + scene_ + " --out " + out());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("drift: compensation: kahan (auto: a step moves up to 1e-06 (the field's top speed 1 "
+                          "times dt), 8.39 float32 spacings at 1, and keeps 3.1 bits of it: fewer than 12)\n"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(slurp(out() + "/summary.json").find("\"used\": \"kahan\""), std::string::npos);
+  r = drift("run " + scene_ + " --out " + out() + " --overwrite --set compensation=off");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("drift: warning: compensation = \"off\": a step moves up to 1e-06 (the field's top "
+                          "speed 1 times dt), 8.39 float32 spacings at 1, and keeps 3.1 bits of it: fewer than 12, "
+                          "so every position update rounds away a sizeable part of its step and the particles lag "
+                          "or stop; compensation = \"auto\" or \"kahan\" keeps it\n"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(slurp(out() + "/summary.json").find("\"used\": \"off\""), std::string::npos);
+  r = drift("run " + scene_ + " --out " + out() + " --overwrite --set time.dt=0.001");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("drift: compensation: off (auto: a step moves up to 0.001 (the field's top speed 1 "
+                          "times dt), 8.39e+03 float32 spacings at 1, and keeps 13.0 bits of it: at least 12)\n"),
+            std::string::npos)
+      << r.output;
+  r = drift("run " + scene_ + " --out " + out() + " --overwrite --set precision=float64");  // nothing to say
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find("compensation"), std::string::npos) << r.output;
+}
+
 TEST_F(Cli, GoodRunWritesConfigAndSummary) {
   const Result r = drift("run " + scene_ + " --out " + out() + " --set output.final_csv=final.csv");
   ASSERT_EQ(r.code, 0) << r.output;
@@ -571,10 +607,6 @@ TEST_F(Cli, InfoNamesBackendsAndMpi) {
 }
 
 #ifdef DRIFT_HAVE_HDF5
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 class Restart : public Cli {
  protected:

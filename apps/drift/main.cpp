@@ -168,8 +168,10 @@ void end_of_run_pictures(const drift::Scene& scene, const std::string& out) {
 void say_compensation(const drift::Scene& scene, const drift::Engine& e, bool restarted) {
   const drift::CompensationJudgement& j = e.compensation_judgement();
   const char* used = e.compensates() ? "kahan" : "off";
-  if (scene.compensation == drift::Compensation::auto_ && restarted)
-    std::fprintf(stderr, "drift: compensation: %s (auto: as the checkpoint ran)\n", used);
+  if (scene.compensation == drift::Compensation::auto_ && restarted) {
+    if (scene.precision == drift::Precision::float32 || e.compensates())
+      std::fprintf(stderr, "drift: compensation: %s (auto: as the checkpoint ran)\n", used);
+  }
   else if (scene.compensation == drift::Compensation::auto_ &&
            (scene.precision == drift::Precision::float32 || j.stalls))  // float64 plain: nothing to say
     std::fprintf(stderr, "drift: compensation: %s (auto: %s)\n", used, j.reason.c_str());

@@ -10,7 +10,8 @@
 // finite or exceeds the domain) or where halving the dt before it shrank the estimate by
 // less than a quarter of 2^p. The walk stops two dt after the first whose float64 error
 // meets the tolerance (finer ones take more steps; two allow for a cost per step that
-// changes with dt), or where the pilots would take too long (kPilotWork).
+// changes with dt), where the float64 estimate stops falling (float64's rounding floor), or
+// where the pilots would take too long (kPilotWork).
 // rk45 is tried at a per-sub-step tolerance of 1/50 of the target, against a DP5 run
 // at dt/16. Each candidate's cost is the scene's particles times its steps over the
 // particle-steps per second measured for that variant at its own dt on this backend (the
@@ -43,8 +44,9 @@ namespace {
 /// largest error over all of them is larger (measured up to 1.15x on the vortex with
 /// 64 of 512 particles).
 constexpr double kMargin = 0.5;
-/// The most particle-steps one pilot may take; finer dt are not tried past it.
-constexpr double kPilotWork = 2e8;
+/// The most particle-steps one pilot may take, a step counting as 1,000 particles at least
+/// (its fixed cost); finer dt are not tried past it.
+constexpr double kPilotWork = 5e7;
 
 struct Candidate {
   std::string integrator, precision;
@@ -145,6 +147,7 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
       ParticleData coarse;  // the float64 run of coarse_steps (the level before's fine run)
       std::int64_t coarse_steps = -1, before_steps = -1;
       double before = -1;         // the float64 estimate one level coarser (of before_steps)
+      double previous = -1;       // and the one before that
       std::size_t before_at = 0;  // where that level's candidates start in cands
       int met = 0;
       // From the whole span in one step: the scene's steps times 2^-k, k from log2(steps) down.
@@ -154,7 +157,8 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
         if (steps == before_steps) continue;  // the same level again: coarse levels round to 1 step
         const double dt = span / double(steps);
         if (dt > dt_max * (1 + 1e-12)) continue;
-        if (dt < dt_min * (1 - 1e-12) || 2.0 * double(steps) * double(pilot_n) > kPilotWork) break;
+        if (dt < dt_min * (1 - 1e-12) || 2.0 * double(steps) * double(std::max<std::uint64_t>(pilot_n, 1000)) > kPilotWork)
+          break;
         if (coarse_steps != steps) coarse = run_pilot(variant(scene, integ, "float64", dt, steps, pilot_n), backend);
         const ParticleData fine = run_pilot(variant(scene, integ, "float64", dt / 2, 2 * steps, pilot_n), backend);
         const ParticleData f32 = run_pilot(variant(scene, integ, "float32", dt, steps, pilot_n), backend);
@@ -185,11 +189,15 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
                          work / rate("float32+kahan"), 0, outside});
         finest = finest > 0 ? std::min(finest, dt) : dt;
         coarsest = std::max(coarsest, dt);
+        previous = before;
         before = rich;
         before_steps = steps;
         coarse = fine;
         coarse_steps = 2 * steps;
         if (outside.empty() && rich <= kMargin * scene.accuracy_tolerance && ++met == 2) break;
+        // Past float64's rounding floor a finer dt only costs more: the estimate is tiny (below
+        // 1e-9 of the domain) and no smaller than that of the dt before.
+        if (previous >= 0 && rich >= previous && rich < 1e-9 * size) break;
       }
     }
     if (coarsest > 0)
