@@ -35,6 +35,17 @@ type = "vortex"
 period = 8.0
 )";
 
+/// The rotation field's exact path (period T, amplitude 1) from p0 at time t_end:
+///   x = x0 - (T/pi) sin(pi t/T),  y = y0 + (T/pi)(1 - cos(pi t/T)).
+ParticleData rotation_exact(const ParticleData& p0, double T, double t_end) {
+  ParticleData exact = p0;
+  for (std::size_t i = 0; i < exact.size(); ++i) {
+    exact.x[i] = p0.x[i] - (T / M_PI) * std::sin(M_PI * t_end / T);
+    exact.y[i] = p0.y[i] + (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
+  }
+  return exact;
+}
+
 ParticleData run(const char* toml, const std::string& integ, double t_end, int steps) {
   Scene s = scene(toml, {"integrator=\"" + integ + "\"", "time.steps=" + std::to_string(steps),
                          "time.dt=" + std::to_string(t_end / steps)});
@@ -71,11 +82,7 @@ TEST(Convergence, RotationFieldAgainstExactSolution) {
   const double T = 1.0, t_end = 0.7;  // t_end away from the symmetric points of the field
   Scene s0 = scene(kRotation, {"time.steps=0"});
   const ParticleData p0 = run_and_gather(s0, MPI_COMM_WORLD);
-  ParticleData exact = p0;
-  for (std::size_t i = 0; i < exact.size(); ++i) {
-    exact.x[i] = p0.x[i] - (T / M_PI) * std::sin(M_PI * t_end / T);
-    exact.y[i] = p0.y[i] + (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
-  }
+  const ParticleData exact = rotation_exact(p0, T, t_end);
   for (const Case& c : kCases) {
     const double k = measured_order("rotation", kRotation, c.integrator, t_end, {8, 16, 32, 64}, exact, 1.0);
     EXPECT_NEAR(k, c.order, 0.3) << c.integrator;
@@ -149,11 +156,7 @@ TEST(Accuracy, Rk45ErrorFollowsItsToleranceOnTheRotation) {
   const double T = 1.0, t_end = 0.8;
   Scene s0 = scene(kRotation, {"time.steps=0"});
   const ParticleData p0 = run_and_gather(s0, MPI_COMM_WORLD);
-  ParticleData exact = p0;
-  for (std::size_t i = 0; i < exact.size(); ++i) {
-    exact.x[i] = p0.x[i] - (T / M_PI) * std::sin(M_PI * t_end / T);
-    exact.y[i] = p0.y[i] + (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
-  }
+  const ParticleData exact = rotation_exact(p0, T, t_end);
   std::vector<double> errs;
   const std::vector<double> tols = {1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12};
   for (double tol : tols) {
@@ -242,11 +245,7 @@ TEST(Accuracy, Float32StallIsFixedByCompensatedUpdates) {
                                          "particles.count=64", "compensation=off"};
   Scene s0 = scene(kRotation, {"precision=float32", "time.steps=0"});
   const ParticleData p0 = run_and_gather(s0, MPI_COMM_WORLD);
-  ParticleData exact = p0;
-  for (std::size_t i = 0; i < exact.size(); ++i) {
-    exact.x[i] = p0.x[i] - (T / M_PI) * std::sin(M_PI * t_end / T);
-    exact.y[i] = p0.y[i] + (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
-  }
+  const ParticleData exact = rotation_exact(p0, T, t_end);
   std::vector<std::string> kahan = base;
   kahan.push_back("compensation=kahan");
   const double plain = max_distance(run_and_gather(scene(kRotation, base), MPI_COMM_WORLD), exact, 1.0);
@@ -277,11 +276,7 @@ TEST(Accuracy, AutoCompensationTurnsOnWhereFloat32Stalls) {
   e->advance(20000);
   const ParticleData p1 = e->gather_particles(0);
   if (e->rank() == 0) {
-    ParticleData exact = p0;
-    for (std::size_t i = 0; i < exact.size(); ++i) {
-      exact.x[i] = p0.x[i] - (T / M_PI) * std::sin(M_PI * t_end / T);
-      exact.y[i] = p0.y[i] + (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
-    }
+    const ParticleData exact = rotation_exact(p0, T, t_end);
     const double err = max_distance(p1, exact, 1.0);
     std::printf("float32, dt = 1e-6, compensation = auto: error %.3e\n", err);
     EXPECT_LT(err, 1e-6);  // plain float32 is off by more than 1e-5 here (the test above)
@@ -324,11 +319,7 @@ TEST(Accuracy, CompensatedParticlesDoNotStickAtAPeriodicEdge) {
                                          region_hi};
   Scene s0 = scene(kRotation, {"precision=float32", "time.steps=0", "particles.count=16", region, region_hi});
   const ParticleData p0 = run_and_gather(s0, MPI_COMM_WORLD);
-  ParticleData exact = p0;
-  for (std::size_t i = 0; i < exact.size(); ++i) {
-    exact.x[i] = p0.x[i] - (T / M_PI) * std::sin(M_PI * t_end / T);
-    exact.y[i] = p0.y[i] + (T / M_PI) * (1 - std::cos(M_PI * t_end / T));
-  }
+  const ParticleData exact = rotation_exact(p0, T, t_end);
   const double err = max_distance(run_and_gather(scene(kRotation, sets), MPI_COMM_WORLD), exact, 1.0);
   std::printf("compensated float32 turning at the periodic edge: error %.3e\n", err);
   EXPECT_LT(err, 1e-6);
