@@ -55,6 +55,12 @@ DRIFT_INLINE std::uint64_t plus_length(std::uint64_t w, double len) {
   return w;
 }
 
+/// Whether an AdvanceKernel adds each step's length to the distance attribute: fixed when
+/// it is compiled (the device's launches: a launch without the distance would otherwise
+/// hold the registers of the one with it, 4-9 more per thread) or read from `travelled`
+/// at run time (the host, which chooses per block of slots).
+enum class Track { at_run_time, never, always };
+
 /// `count` steps of one particle (integrate, apply the walls, each step), then the
 /// owner lookup. Returns the new owner of a particle that now belongs to another rank
 /// and -1 otherwise, so the launch collects the leavers as it goes
@@ -64,7 +70,8 @@ DRIFT_INLINE std::uint64_t plus_length(std::uint64_t w, double len) {
 /// With the distance attribute carried, each step adds its displacement's length to the
 /// particle's column; with a user update (Update, not NoUpdate), the update runs after
 /// each step of each particle (drift/attribute_row.hpp).
-template <class Real, class Field, class Slice, class Integrator, class Update = NoUpdate>
+template <class Real, class Field, class Slice, class Integrator, class Update = NoUpdate,
+          Track Tracking = Track::at_run_time>
 struct AdvanceKernel {
   Real *x, *y;
   Real *cx, *cy;  ///< compensation of x and y (Kahan); null when the run does not compensate
@@ -81,7 +88,8 @@ struct AdvanceKernel {
   /// launch (Migrator::begin), and is neither stored nor relabelled, as a hole is not.
   /// Otherwise (between exchanges, exchange_every > 1) only holes are.
   bool owned_only = false;
-  /// The distance attribute's column (float64 bits); null when it is not carried.
+  /// The distance attribute's column (float64 bits); null when it is not carried (then
+  /// Tracking is never or at_run_time; with always it is not null).
   std::uint64_t* travelled = nullptr;
   /// The user's update, the store's carried columns and the first user attribute's
   /// column (used only when Update is not NoUpdate), and the step as float64.
@@ -103,22 +111,22 @@ struct AdvanceKernel {
   DRIFT_INLINE bool skipped(int before) const { return owned_only ? before != rank : before == kHole; }
 
   /// The step with stages s from time t at p; the boundary rule read at run time (Rule =
-  /// AnyBoundary) or fixed (BoundaryIs<B>; domain.hpp).
-  /// `len`, when not null, gains the step's length.
-  template <class Rule = AnyBoundary>
-  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Rule rule = {},
-                               double* len = nullptr) const {
+  /// AnyBoundary) or fixed (BoundaryIs<B>; domain.hpp). Tracked: `len` gains the step's
+  /// length (a flag of the code, not of the run: a pointer that may be null would keep `len`
+  /// in memory rather than in a register on the device).
+  template <bool Tracked, class Rule = AnyBoundary>
+  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, double& len, Rule rule = {}) const {
     const Vec2<Real> d = integrator.increment(field, s, p, t, dt);
-    if (len) *len += length(d);
+    if constexpr (Tracked) len += length(d);
     return domain.apply(Vec2<Real>{p.x + d.x, p.y + d.y}, rule);
   }
   /// The same with Kahan summation: c holds what the last additions lost, and is put back
   /// first.
-  template <class Rule = AnyBoundary>
-  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Vec2<Real>& c,
-                               Rule rule = {}, double* len = nullptr) const {
+  template <bool Tracked, class Rule = AnyBoundary>
+  DRIFT_INLINE Vec2<Real> step(const Stages<Slice>& s, Real t, Vec2<Real> p, Vec2<Real>& c, double& len,
+                               Rule rule = {}) const {
     const Vec2<Real> d = integrator.increment(field, s, Vec2<Real>{p.x + c.x, p.y + c.y}, t, dt);
-    if (len) *len += length(d);
+    if constexpr (Tracked) len += length(d);
     const Vec2<Real> u{d.x + c.x, d.y + c.y}, q{p.x + u.x, p.y + u.y};
     c = {u.x - (q.x - p.x), u.y - (q.y - p.y)};
     const Vec2<Real> r = domain.apply(q, rule);
@@ -149,62 +157,18 @@ struct AdvanceKernel {
   /// An arrival at (px, py) (compensation (pcx, pcy)) moved into slot i: what
   /// operator() does for a slot that holds it and belongs to this rank, without reading
   /// the slot (ArriveThenAdvance). Its owner is always stored: the slot held a leaver's.
-  /// (The steps are written out here and in operator() alike: each is the code measured
-  /// on the GPU, and a shared helper compiles both differently.)
   DRIFT_INLINE int arrive(std::size_t i, Real px, Real py, Real pcx, Real pcy) const {
-    Vec2<Real> p{px, py};
-    double len = 0;
-    double* const lp = travelled ? &len : nullptr;
-    if (cx) {
-      Vec2<Real> c{pcx, pcy};
-      for (int k = 0; k < steps.count; ++k) {
-        p = step(steps.step[k], Real(steps.t[k]), p, c, AnyBoundary{}, lp);
-        update_after(i, k, p);
-      }
-      cx[i] = c.x;
-      cy[i] = c.y;
-    } else {
-      for (int k = 0; k < steps.count; ++k) {
-        p = step(steps.step[k], Real(steps.t[k]), p, AnyBoundary{}, lp);
-        update_after(i, k, p);
-      }
-    }
-    x[i] = p.x;
-    y[i] = p.y;
-    if (travelled) add_travelled(i, len);
-    const int d = grid.owner(double(p.x), double(p.y));
-    dest[i] = d;
-    return d == rank ? -1 : d;
+    if constexpr (Tracking == Track::at_run_time)
+      return travelled ? arrive_as<true>(i, px, py, pcx, pcy) : arrive_as<false>(i, px, py, pcx, pcy);
+    else
+      return arrive_as<Tracking == Track::always>(i, px, py, pcx, pcy);
   }
-
+  /// Advances slot i by the table's steps; returns its new owner if another rank's, else -1.
   DRIFT_INLINE int operator()(std::size_t i) const {
-    const int before = dest[i];
-    const bool hole = skipped(before);
-    Vec2<Real> p{x[i], y[i]};
-    double len = 0;
-    double* const lp = travelled ? &len : nullptr;
-    if (cx) {
-      Vec2<Real> c{cx[i], cy[i]};
-      for (int k = 0; k < steps.count; ++k) {
-        p = step(steps.step[k], Real(steps.t[k]), p, c, AnyBoundary{}, lp);
-        if (!hole) update_after(i, k, p);
-      }
-      if (!hole) {
-        cx[i] = c.x;
-        cy[i] = c.y;
-      }
-    } else {
-      for (int k = 0; k < steps.count; ++k) {
-        p = step(steps.step[k], Real(steps.t[k]), p, AnyBoundary{}, lp);
-        if (!hole) update_after(i, k, p);
-      }
-    }
-    if (!hole) {  // stored only where it moved: nothing of the start stays live
-      x[i] = p.x;
-      y[i] = p.y;
-      if (travelled) add_travelled(i, len);
-    }
-    return relabel(i, before, p);
+    if constexpr (Tracking == Track::at_run_time)
+      return travelled ? advance_as<true>(i) : advance_as<false>(i);
+    else
+      return advance_as<Tracking == Track::always>(i);
   }
 
   /// The same as operator() over slots [first, first + m), writing its values to out[0, m),
@@ -219,6 +183,64 @@ struct AdvanceKernel {
   }
 
  private:
+  // (The steps are written out in arrive_as and advance_as alike: each is the code measured
+  // on the GPU, and a shared helper compiles both differently.)
+  template <bool Tracked>
+  DRIFT_INLINE int arrive_as(std::size_t i, Real px, Real py, Real pcx, Real pcy) const {
+    Vec2<Real> p{px, py};
+    double len = 0;
+    if (cx) {
+      Vec2<Real> c{pcx, pcy};
+      for (int k = 0; k < steps.count; ++k) {
+        p = step<Tracked>(steps.step[k], Real(steps.t[k]), p, c, len);
+        update_after(i, k, p);
+      }
+      cx[i] = c.x;
+      cy[i] = c.y;
+    } else {
+      for (int k = 0; k < steps.count; ++k) {
+        p = step<Tracked>(steps.step[k], Real(steps.t[k]), p, len);
+        update_after(i, k, p);
+      }
+    }
+    x[i] = p.x;
+    y[i] = p.y;
+    if constexpr (Tracked) add_travelled(i, len);
+    const int d = grid.owner(double(p.x), double(p.y));
+    dest[i] = d;
+    return d == rank ? -1 : d;
+  }
+
+  template <bool Tracked>
+  DRIFT_INLINE int advance_as(std::size_t i) const {
+    const int before = dest[i];
+    const bool hole = skipped(before);
+    Vec2<Real> p{x[i], y[i]};
+    double len = 0;
+    if (cx) {
+      Vec2<Real> c{cx[i], cy[i]};
+      for (int k = 0; k < steps.count; ++k) {
+        p = step<Tracked>(steps.step[k], Real(steps.t[k]), p, c, len);
+        if (!hole) update_after(i, k, p);
+      }
+      if (!hole) {
+        cx[i] = c.x;
+        cy[i] = c.y;
+      }
+    } else {
+      for (int k = 0; k < steps.count; ++k) {
+        p = step<Tracked>(steps.step[k], Real(steps.t[k]), p, len);
+        if (!hole) update_after(i, k, p);
+      }
+    }
+    if (!hole) {  // stored only where it moved: nothing of the start stays live
+      x[i] = p.x;
+      y[i] = p.y;
+      if constexpr (Tracked) add_travelled(i, len);
+    }
+    return relabel(i, before, p);
+  }
+
   template <bool Tracked>
   void block_tracked(std::size_t first, int m, int* out) const {
     if (domain.boundary == Boundary::periodic)
@@ -245,7 +267,7 @@ struct AdvanceKernel {
           const std::size_t i = first + std::size_t(j);
           Vec2<Real> c{cx[i], cy[i]};
           double len = 0;
-          const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, c, rule, Tracked ? &len : nullptr);
+          const Vec2<Real> p = self.template step<Tracked>(s, t, Vec2<Real>{x[i], y[i]}, c, len, rule);
           const bool hole = self.skipped(dest[i]);
           x[i] = hole ? x[i] : p.x;
           y[i] = hole ? y[i] : p.y;
@@ -258,7 +280,7 @@ struct AdvanceKernel {
         for (int j = 0; j < m; ++j) {
           const std::size_t i = first + std::size_t(j);
           double len = 0;
-          const Vec2<Real> p = self.step(s, t, Vec2<Real>{x[i], y[i]}, rule, Tracked ? &len : nullptr);
+          const Vec2<Real> p = self.template step<Tracked>(s, t, Vec2<Real>{x[i], y[i]}, len, rule);
           const bool hole = self.skipped(dest[i]);
           x[i] = hole ? x[i] : p.x;
           y[i] = hole ? y[i] : p.y;

@@ -15,6 +15,7 @@
 #include <cstring>
 #include <memory>
 #include <numeric>
+#include <type_traits>
 
 #include <thrust/fill.h>
 #include <thrust/find.h>
@@ -668,11 +669,11 @@ class Simulation final : public Base {
     // not claim it.
     const bool after_exchange = step_ % scene_.exchange_every == 0;
     std::size_t leavers = 0;
-    const auto launch = [&](auto field, auto integrator, auto kind) {
+    const auto launch_as = [&](auto field, auto integrator, auto kind, auto track) {
       using F = decltype(field);
       using Kind = decltype(kind);
       using S = decltype(stage_slice_at<Real, Kind>(field, 0.0));
-      using K = AdvanceKernel<Real, F, S, decltype(integrator), typename Base::Update>;
+      using K = AdvanceKernel<Real, F, S, decltype(integrator), typename Base::Update, decltype(track)::value>;
       StepTable<S> table{};
       table.count = m;
       for (int k = 0; k < m; ++k) {
@@ -732,6 +733,15 @@ class Simulation final : public Base {
       leavers = stayed + again;
       keys_collected_ = stayed <= room && again <= arrival_room && migrator_->join_arrival_keys(stayed, again);
       work_seconds_ += t.stop();
+    };
+    // The device's launches know whether they carry the distance when compiled (Track).
+    const auto launch = [&](auto field, auto integrator, auto kind) {
+      if constexpr (Backend::memory_is_host)
+        launch_as(field, integrator, kind, std::integral_constant<Track, Track::at_run_time>{});
+      else if (layout_.distance >= 0)
+        launch_as(field, integrator, kind, std::integral_constant<Track, Track::always>{});
+      else
+        launch_as(field, integrator, kind, std::integral_constant<Track, Track::never>{});
     };
     this->source_.prepare(time(), time() + double(m) * scene_.dt);
     bool ok = this->source_.template visit<Real>([&](auto field) {
