@@ -101,6 +101,12 @@ add_test(NAME plan_cheapest
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plan_cheapest.sh $<TARGET_FILE:drift>
           ${PROJECT_SOURCE_DIR}/data/scenes/vortex.toml 1e-4)
 set_tests_properties(plan_cheapest PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600 RUN_SERIAL TRUE)
+# drift plan on a gridded field (the double gyre, 1,000 particles to t = 0.5): its models
+# and its pick's error against bicubic on every node at DP5 and dt/8.
+add_test(NAME plan_grid
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plan_grid.sh $<TARGET_FILE:drift>
+          ${PROJECT_SOURCE_DIR}/data/scenes/gyre_grid.toml 1e-3 --set particles.count=1000 --set time.steps=100)
+set_tests_properties(plan_grid PROPERTIES ENVIRONMENT "${DRIFT_TEST_ENV}" TIMEOUT 600)
 # ParaView itself reads the outputs (skipped where pvbatch and its Python modules are missing).
 if(DRIFT_HAVE_HDF5 AND DRIFT_HAVE_VIZ)
   set(DRIFT_PARAVIEW_PYTHONPATH "" CACHE PATH

@@ -13,18 +13,23 @@ W=$(mktemp -d)
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 "$BIN" plan "$SCENE" --backend omp --set accuracy.tolerance="$TOL" "$@" > "$W/plan.txt"
 head -2 "$W/plan.txt"
-# method prec dt steps error seconds verdict...: the pick and those that meet the tolerance
-awk '/<- recommended|meets it at/ {print $1, $2, $3, $4, $5, $6, ($7 == "<-") ? "pick" : "-"}' "$W/plan.txt" > "$W/cands.txt"
+# method prec [field] dt steps error seconds verdict...: the pick and those that meet the
+# tolerance (a grid's plan has the field column: interpolation/stride; "-" elsewhere)
+awk '$1 == "method" {g = ($3 == "field")}
+     /<- recommended|meets it at/ {f = g ? $3 : "-"; o = g ? 1 : 0
+       print $1, $2, f, $(3 + o), $(4 + o), $(5 + o), $(6 + o), ($(7 + o) == "<-") ? "pick" : "-"}' \
+  "$W/plan.txt" > "$W/cands.txt"
 tol_of() { grep -o 'adaptive.tolerance=[^ ]*' "$W/plan.txt" | head -1 | cut -d= -f2; }
 declare -A best
 for rep in $(seq "$REPS"); do
   i=0
-  while read -r m p dt steps err secs pick; do
+  while read -r m p field dt steps err secs pick; do
     i=$((i + 1))
     prec=${p%+kahan} comp=off
     [ "$p" = float32+kahan ] && comp=kahan
     extra=()
     [ "$m" = rk45 ] && extra=(--set adaptive.tolerance="$(awk -v t="$TOL" 'BEGIN{print t/50}')")
+    [ "$field" != - ] && extra+=(--set field.interpolation="${field%/*}" --set field.stride="${field#*/}")
     "$BIN" run "$SCENE" --out "$W/run" --overwrite --backend omp "$@" --set integrator="$m" --set precision="$prec" \
       --set compensation="$comp" --set time.dt="$dt" --set time.steps="$steps" --set viz.every=0 \
       --set output.pvtu_every=0 --set output.h5_every=0 --set output.balance_chart=false \
@@ -35,10 +40,10 @@ for rep in $(seq "$REPS"); do
   done < "$W/cands.txt"
 done
 i=0
-printf "%-6s %-13s %10s %8s %12s %12s %s\n" method prec dt steps "pred. s" "measured s" ""
-while read -r m p dt steps err secs pick; do
+printf "%-6s %-13s %-9s %10s %8s %12s %12s %s\n" method prec field dt steps "pred. s" "measured s" ""
+while read -r m p field dt steps err secs pick; do
   i=$((i + 1))
-  printf "%-6s %-13s %10s %8s %12s %12.4g %s\n" "$m" "$p" "$dt" "$steps" "$secs" "${best[$i]}" "$pick"
+  printf "%-6s %-13s %-9s %10s %8s %12s %12.4g %s\n" "$m" "$p" "$field" "$dt" "$steps" "$secs" "${best[$i]}" "$pick"
   echo "${best[$i]} $pick" >> "$W/m.txt"
 done < "$W/cands.txt"
 python3 - "$W/m.txt" "${LIMIT:-1.10}" <<'PY'

@@ -341,6 +341,60 @@ TEST(GridScene, GridMustCoverDomainAndSeriesTheRun) {
             "\"vortex\" takes numbers)");
 }
 
+TEST(GridFiles, StrideKeepsEveryNthNodeOfTheFile) {
+  const std::string d = temp_dir("stride");
+  GridGeometry g = unit_grid(9);
+  g.ny = 7;  // 9 x 7 nodes, spacing 1/8: every 2nd keeps 5 x 4, every 4th 3 x 2
+  g.hy = 1.0 / 6;
+  const std::vector<double> times = {0.0, 1.0};
+  const std::vector<GridFrame> frames = {sample(g, vortex), sample(g, cellular)};
+  if (world_rank() == 0) {
+    write_vti(d + "/a.vti", g, frames[0]);
+    write_vti(d + "/b.vti", g, frames[1]);
+    write_pvd(d + "/s.pvd", times, {"a.vti", "b.vti"});
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+  const GridSeries fine = read_grid_series(d + "/s.pvd");
+  const GridSeries two = coarsen_grid(fine, 2);
+  EXPECT_EQ(two.geometry().nx, 5);
+  EXPECT_EQ(two.geometry().ny, 4);
+  EXPECT_DOUBLE_EQ(two.geometry().hx, 0.25);
+  EXPECT_DOUBLE_EQ(two.geometry().hy, 1.0 / 3);
+  EXPECT_EQ(two.times(), times);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const GridFrame f = two.load(k);
+    for (std::int64_t j = 0; j < 4; ++j)
+      for (std::int64_t i = 0; i < 5; ++i) {
+        EXPECT_EQ(f.u[std::size_t(i + 5 * j)], frames[k].u[std::size_t(2 * i + 9 * 2 * j)]);
+        EXPECT_EQ(f.v[std::size_t(i + 5 * j)], frames[k].v[std::size_t(2 * i + 9 * 2 * j)]);
+      }
+  }
+  EXPECT_EQ(two.where(1), "field.file '" + d + "/s.pvd', frame '" + d + "/b.vti' at field.stride = 2");
+  EXPECT_EQ(coarsen_grid(fine, 1).geometry(), g);
+  EXPECT_EQ(error_of([&] { coarsen_grid(fine, 7); }),
+            "field.file '" + d + "/s.pvd', frame '" + d + "/a.vti' at field.stride = 7: every 7th node of its 9 x 7 "
+            "leaves 2 x 1 (a grid needs at least 2 x 2)");
+  // From a scene: the engine runs the coarse grid; every 3rd node of 9 (0, 3, 6) stops short of
+  // the wall at 1, which the message says.
+  if (world_rank() == 0) write_vti(d + "/c.vti", unit_grid(9), sample(unit_grid(9), vortex));
+  MPI_Barrier(MPI_COMM_WORLD);
+  const std::string file = "field.file=\"" + d + "/c.vti\"";
+  auto e = make_engine(grid_scene({file, "field.stride=4"}), MPI_COMM_WORLD);
+  auto* grid = dynamic_cast<GridEngine*>(e.get());
+  ASSERT_NE(grid, nullptr);
+  EXPECT_EQ(grid->grid_geometry().nx, 3);
+  EXPECT_DOUBLE_EQ(grid->grid_geometry().hx, 0.5);
+  int code = 0;
+  EXPECT_EQ(error_of([&] { make_engine(grid_scene({file, "field.stride=3"}), MPI_COMM_WORLD); }, &code),
+            "field.file '" + d + "/c.vti' at field.stride = 3: the grid [0, 0.75] x [0, 0.75] (3 x 3 nodes) does not "
+            "cover the domain [0, 1] x [0, 1]");
+  EXPECT_EQ(code, 2);
+  EXPECT_EQ(error_of([&] { test::scene("[field]\nstride = 0\n"); }),
+            "test: key 'field.stride' must be an integer from 1 to 1024 (got 0)");
+  // The resolved scene keeps the stride.
+  EXPECT_EQ(parse_scene(to_toml(grid_scene({file, "field.stride=4"})), "again").grid_field.stride, 4);
+}
+
 TEST(GridScene, FieldFileIsFoundBesideTheSceneFile) {
   const std::string d = temp_dir("beside");
   if (world_rank() == 0) write_text(d + "/s.toml", "[field]\ntype = \"grid\"\nfile = \"data/g.vti\"\n");

@@ -198,6 +198,45 @@ TEST_F(Outputs, TheBalanceChartSaysWhatItLeavesOut) {
       << r.output;
   EXPECT_GT(fs::file_size(png), 1000u);
 }
+
+TEST_F(Outputs, TheAccuracyChartMarksThePlansPicks) {
+  const std::string csv = (dir_ / "acc.csv").string(), png = (dir_ / "acc.png").string();
+  std::ofstream(csv) << "scene,integrator,precision,backend,steps,dt,particles,seconds,seconds_per_particle_step,"
+                        "max_error,periods,ranks\n"
+                        "vortex,rk4,float64,omp,100,0.08,2000,0.01,5e-08,0.00031,1,1\n"
+                        "vortex,rk4,float64,omp,200,0.04,2000,0.02,5e-08,9.9e-06,1,1\n"
+                        "vortex,heun,float32,omp,200,0.04,2000,0.01,2.5e-08,0.0062,1,1\n"
+                        "rotation,rk4,float64,omp,200,0.0035,2000,0.01,5e-08,1e-12,1,1\n";
+  // A pick the CSV ran (measured), one it did not (the plan's prediction), and no pick.
+  const auto plan = [&](const std::string& name, double tol, const std::string& rec) {
+    const std::string path = (dir_ / name).string();
+    std::ofstream(path) << "{\"tolerance\": " << tol << ", \"particles\": 1000, \"recommended\": " << rec << "}\n";
+    return path;
+  };
+  const std::string measured = plan("a.json", 1e-4,
+                                    "{\"integrator\": \"rk4\", \"precision\": \"float64\", \"dt\": 0.04, "
+                                    "\"steps\": 200, \"predicted_error\": 2e-05, \"predicted_seconds\": 0.01}");
+  const std::string predicted = plan("b.json", 1e-6,
+                                     "{\"integrator\": \"dp5\", \"precision\": \"float64\", \"dt\": 0.16, "
+                                     "\"steps\": 50, \"predicted_error\": 4e-07, \"predicted_seconds\": 0.005}");
+  const std::string none = plan("c.json", 1e-13, "null");
+  const Result r =
+      drift("chart accuracy " + csv + " --scene vortex --plans " + measured + "," + predicted + "," + none + " --png " + png);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("drift: wrote " + png + " (tolerance 0.0001: rk4 float64, 200 steps, error 9.9e-06 measured; "
+                          "tolerance 1e-06: dp5 float64, 50 steps, error 4e-07 predicted; tolerance 1e-13: no pick (" +
+                          none + "))"),
+            std::string::npos)
+      << r.output;
+  EXPECT_GT(fs::file_size(png), 1000u);
+  // A file that is not a plan's is named.
+  const std::string bad = plan("d.json", 1e-4, "{\"integrator\": \"rk4\"}");
+  const Result b = drift("chart accuracy " + csv + " --scene vortex --plans " + bad + " --png " + png);
+  EXPECT_EQ(b.code, 2) << b.output;
+  EXPECT_NE(b.output.find("drift: error: '" + bad + "' is not drift plan --json output: no 'precision'"),
+            std::string::npos)
+      << b.output;
+}
 #endif
 
 #if defined(DRIFT_HAVE_HDF5)

@@ -38,7 +38,8 @@ int chart(MPI_Comm comm, const ChartArgs& a) {
     } else if (a.kind == "csv") {
       drawn = ": " + drift::viz::chart_csv(csv, a.csv, png);
     } else {
-      drift::viz::chart_accuracy(csv, a.scene, png, a.against == "dt");
+      drawn = drift::viz::chart_accuracy(csv, a.scene, png, a.against == "dt", a.plans);
+      if (!drawn.empty()) drawn = " (" + drawn + ")";
     }
     std::fprintf(stderr, "drift: wrote %s%s\n", png.c_str(), drawn.c_str());
     return 0;

@@ -18,6 +18,7 @@ struct ChartArgs {
   std::string input;  ///< a run's directory or a CSV
   std::string scene = "vortex";
   std::string against = "cost";
+  std::vector<std::string> plans;  ///< chart accuracy: drift plan --json files whose picks it marks
   std::string png;
   double baseline = 0;
 #ifdef DRIFT_HAVE_VIZ

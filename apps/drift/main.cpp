@@ -552,6 +552,7 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   add_backend_option(plan_cmd, pa.backend);
   plan_cmd->add_option("--write", pa.write, "write the scene with the recommendation applied to this file");
+  plan_cmd->add_option("--json", pa.json, "write every candidate and the recommendation to this JSON file");
   drift::app::HistogramBenchArgs hb;
   auto* bench_cmd = app.add_subcommand("bench", "micro-benchmarks of the library's kernels (rank 0)");
   bench_cmd->require_subcommand(1);
@@ -664,6 +665,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"vortex", "rotation", "uniform"}));
   chart_acc->add_option("--against", ca.against, "cost (wall time per particle-step) or dt")
       ->check(CLI::IsMember({"cost", "dt"}));
+  chart_acc->add_option("--plans", ca.plans, "drift plan --json files whose picks to mark (comma separated)")
+      ->delimiter(',');
   chart_acc->add_option("--png", ca.png, "the PNG to write (default: beside the CSV)");
   auto* chart_hist = chart_cmd->add_subcommand(
       "histogram", "time of each counting method against cells (bench histogram --json)");

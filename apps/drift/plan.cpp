@@ -17,6 +17,10 @@
 // particle-steps per second measured for that variant at its own dt on this backend (the
 // fastest of repeated timings). The cheapest candidate predicted within half the tolerance
 // (kMargin) is recommended; the table says why each other one lost.
+// A gridded field adds its model to the search: bilinear and bicubic interpolation of every
+// node, every 2nd, 4th and 8th (field.stride), as far as the grid allows. Each model gets the
+// whole search above; its error then also counts its distance from the most faithful model
+// (cubic, every node), measured at that model's most accurate float64 candidate.
 #include "plan.hpp"
 
 #include "distance.hpp"
@@ -27,13 +31,17 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <memory>
+#include <optional>
 
 #include "drift/engine.hpp"
 #include "drift/error.hpp"
 #include "drift/integrators.hpp"
 #include "drift/output.hpp"
 #include "drift/scene.hpp"
+
+#include <nlohmann/json.hpp>
 
 namespace drift::app {
 
@@ -48,6 +56,15 @@ constexpr double kMargin = 0.5;
 /// (its fixed cost); finer dt are not tried past it.
 constexpr double kPilotWork = 5e7;
 
+/// A gridded field's model: its interpolation and the nodes it keeps (field.stride).
+struct GridModel {
+  Interpolation interpolation = Interpolation::cubic;
+  int stride = 1;
+  std::string name() const {
+    return std::string(interpolation == Interpolation::cubic ? "cubic" : "linear") + "/" + std::to_string(stride);
+  }
+};
+
 struct Candidate {
   std::string integrator, precision;
   int order;
@@ -56,6 +73,15 @@ struct Candidate {
   double error = 0, seconds = 0;
   double adaptive_tolerance = 0;  ///< rk45 only
   std::string outside;            ///< why the error estimate cannot be trusted here (empty: it can)
+  std::optional<GridModel> model;  ///< a gridded field's model; none for other fields
+  double model_error = 0;          ///< the model's distance from the most faithful one (within error)
+};
+
+/// What every search shares: the span, the dt range, the pilots and the box's diagonal.
+struct SearchRange {
+  double span, dt_min, dt_max, size;
+  std::uint64_t pilot_n;
+  BackendKind backend;
 };
 
 /// "float64", "float32", or "float32+kahan" (float32 with compensated positions).
@@ -115,6 +141,176 @@ double measure_rate(Scene s, BackendKind b) {
   return double(n) * double(block) / std::max(times.front(), 1e-9);
 }
 
+/// The dt walk of every fixed-step method and rk45's two tries for `scene`, appended to
+/// cands; finest and coarsest widen to the dt tried; `refused` gathers the engine's
+/// messages for the dt it refused, with the smallest and largest such dt.
+void search(const Scene& scene, const SearchRange& q, std::vector<Candidate>& cands, double& finest,
+            double& coarsest, std::map<std::string, std::pair<double, double>>& refused) {
+  const std::vector<std::pair<std::string, int>> methods = {
+      {"euler", 1}, {"heun", 2}, {"rk4", 4}, {"dp5", 5}};
+  for (const auto& [integ, order] : methods) {
+    ParticleData coarse;  // the float64 run of coarse_steps (the level before's fine run)
+    std::int64_t coarse_steps = -1, before_steps = -1;
+    double before = -1;         // the float64 estimate one level coarser (of before_steps)
+    double previous = -1;       // and the one before that
+    std::size_t before_at = 0;  // where that level's candidates start in cands
+    int met = 0;
+    // From the whole span in one step: the scene's steps times 2^-k, k from log2(steps) down.
+    for (int k = int(std::ceil(std::log2(double(scene.steps))));; --k) {
+      const std::int64_t steps =
+          std::max<std::int64_t>(1, std::llround(double(scene.steps) * std::ldexp(1.0, -k)));
+      if (steps == before_steps) continue;  // the same level again: coarse levels round to 1 step
+      const double dt = q.span / double(steps);
+      if (dt > q.dt_max * (1 + 1e-12)) continue;
+      if (dt < q.dt_min * (1 - 1e-12) || 2.0 * double(steps) * double(std::max<std::uint64_t>(q.pilot_n, 1000)) > kPilotWork)
+        break;
+      ParticleData fine, f32, f32k;
+      try {
+        if (coarse_steps != steps) coarse = run_pilot(variant(scene, integ, "float64", dt, steps, q.pilot_n), q.backend);
+        fine = run_pilot(variant(scene, integ, "float64", dt / 2, 2 * steps, q.pilot_n), q.backend);
+        f32 = run_pilot(variant(scene, integ, "float32", dt, steps, q.pilot_n), q.backend);
+        f32k = run_pilot(variant(scene, integ, "float32+kahan", dt, steps, q.pilot_n), q.backend);
+      } catch (const Error& e) {
+        // A dt the engine refuses (a step across more of a series' frames than it holds) is
+        // no candidate; the walk goes on to finer ones, and the plan says which it left out.
+        auto [at, fresh] = refused.try_emplace(e.what(), dt, dt);
+        at->second.first = std::min(at->second.first, dt);
+        at->second.second = std::max(at->second.second, dt);
+        before = previous = -1;
+        before_steps = steps;
+        coarse_steps = -1;
+        continue;
+      }
+      const double rich = max_distance(coarse, fine, scene) / (1 - std::ldexp(1.0, -order));
+      const double fine_err = rich * std::ldexp(1.0, -order);
+      std::string outside;
+      if (!std::isfinite(rich) || rich > q.size) outside = "the pilots left the flow";
+      // The level before was outside the model unless refining its dt by r (about 2) shrank
+      // the estimate by a quarter of r^p or more (or this one is at float64's rounding floor).
+      const double r = double(steps) / double(before_steps), expected = std::pow(r, order);
+      if (before >= 0 && rich > 1e-13 * q.size && before < 0.25 * expected * rich) {
+        char why[96];
+        std::snprintf(why, sizeof why, "the error fell %.2gx to dt/%.3g (order %d: %.3gx)", before / rich, r,
+                      order, expected);
+        for (std::size_t i = before_at; i < cands.size(); ++i)
+          if (cands[i].outside.empty()) cands[i].outside = why;
+      }
+      const double work = double(scene.initial.count) * double(steps);
+      const auto rate = [&](const char* prec) {
+        return measure_rate(variant(scene, integ, prec, dt, steps, scene.initial.count), q.backend);
+      };
+      before_at = cands.size();
+      cands.push_back({integ, "float64", order, dt, steps, rich, work / rate("float64"), 0, outside, std::nullopt, 0});
+      cands.push_back({integ, "float32", order, dt, steps, max_distance(f32, fine, scene) + fine_err,
+                       work / rate("float32"), 0, outside, std::nullopt, 0});
+      cands.push_back({integ, "float32+kahan", order, dt, steps, max_distance(f32k, fine, scene) + fine_err,
+                       work / rate("float32+kahan"), 0, outside, std::nullopt, 0});
+      finest = finest > 0 ? std::min(finest, dt) : dt;
+      coarsest = std::max(coarsest, dt);
+      previous = before;
+      before = rich;
+      before_steps = steps;
+      coarse = fine;
+      coarse_steps = 2 * steps;
+      if (outside.empty() && rich <= kMargin * scene.accuracy_tolerance && ++met == 2) break;
+      // Past float64's rounding floor a finer dt only costs more: the estimate is tiny (below
+      // 1e-9 of the domain) and no smaller than that of the dt before.
+      if (previous >= 0 && rich >= previous && rich < 1e-9 * q.size) break;
+    }
+  }
+  // rk45: its error follows its tolerance, not dt (the global error measured 30-89x the
+  // per-sub-step tolerance), so it is tried at a per-sub-step tolerance of 1/50 of the
+  // target, at 8x and 2x the scene's dt, against a DP5 run at dt/16.
+  // Below about 1e-13 per sub-step float64 rounding decides, and rk45 would only
+  // spend its max_substeps: it is not tried there.
+  std::vector<std::int64_t> rk45_steps;
+  for (int k : {3, 1}) {
+    const std::int64_t steps = std::max<std::int64_t>(1, std::llround(double(scene.steps) / std::ldexp(1.0, k)));
+    const double dt = q.span / double(steps);
+    if (dt <= q.dt_max * (1 + 1e-12) && dt >= q.dt_min * (1 - 1e-12)) rk45_steps.push_back(steps);
+  }
+  if (scene.accuracy_tolerance / 50 >= 1e-13 && !rk45_steps.empty()) {
+    const double tol = scene.accuracy_tolerance / 50;
+    const ParticleData ref = run_pilot(
+        variant(scene, "dp5", "float64", q.span / double(16 * scene.steps), 16 * scene.steps, q.pilot_n),
+        q.backend);
+    for (const std::int64_t steps : rk45_steps) {
+      const double dt = q.span / double(steps);
+      Scene v = variant(scene, "rk45", "float64", dt, steps, q.pilot_n);
+      v.integrator_params.tolerance = tol;
+      const double err = max_distance(run_pilot(v, q.backend), ref, scene);
+      v.initial.count = scene.initial.count;
+      const double r = measure_rate(v, q.backend);
+      Candidate c{"rk45", "float64", 5, dt, steps, err, double(scene.initial.count) * double(steps) / r, tol,
+                  "",     std::nullopt, 0};
+      cands.push_back(c);
+    }
+  }
+}
+
+/// The scene with a gridded field's model.
+Scene with_model(const Scene& scene, const GridModel& m) {
+  Scene s = scene;
+  s.interpolation = m.interpolation;
+  s.grid_field.stride = m.stride;
+  return s;
+}
+
+/// The models of the scene's grid the plan tries: cubic, then linear, each at strides 1, 2, 4
+/// and 8 as long as the pilots' engine accepts them (the kept nodes cover the domain, cubic
+/// has 4 x 4 of them); what it refused goes to `skipped`.
+std::vector<GridModel> grid_models(const Scene& scene, BackendKind b, std::vector<std::string>& skipped) {
+  std::vector<GridModel> models;
+  for (Interpolation in : {Interpolation::cubic, Interpolation::linear})
+    for (int stride : {1, 2, 4, 8}) {
+      const GridModel m{in, stride};
+      Scene s = variant(with_model(scene, m), scene.integrator, "float64", scene.dt, 1, 1);
+      try {
+        make_engine(s, b, MPI_COMM_SELF);
+      } catch (const Error& e) {
+        skipped.push_back(m.name() + ": " + e.what());
+        break;  // a coarser one fails too
+      }
+      models.push_back(m);
+    }
+  if (models.empty()) throw Error(skipped.empty() ? "drift plan: the grid has no model" : skipped.front(), 2);
+  return models;
+}
+
+/// Adds to each grid model's candidates its distance from the most faithful model (the
+/// first): both run with the most accurate float64 candidate of the first, in the error
+/// model, and the same pilots. Prints each model's distance.
+void add_model_errors(const Scene& scene, const std::vector<GridModel>& models, const SearchRange& q,
+                      std::vector<Candidate>& cands) {
+  const Candidate* ref = nullptr;
+  for (const auto& c : cands)
+    if (c.model && c.model->name() == models.front().name() && c.precision == "float64" && c.outside.empty() &&
+        (!ref || c.error < ref->error))
+      ref = &c;
+  if (!ref) {
+    for (auto& c : cands)
+      if (c.outside.empty()) c.outside = "no candidate of the " + models.front().name() + " model to measure against";
+    return;
+  }
+  const Candidate r = *ref;
+  const auto pilot = [&](const GridModel& m) {
+    Scene v = variant(with_model(scene, m), r.integrator, "float64", r.dt, r.steps, q.pilot_n);
+    if (r.adaptive_tolerance > 0) v.integrator_params.tolerance = r.adaptive_tolerance;
+    return run_pilot(v, q.backend);
+  };
+  const ParticleData best = pilot(models.front());
+  std::printf("grid models: the pilots' distance from %s (every node, cubic where it has 4 x 4) with %s float64 at dt %.4g:",
+              models.front().name().c_str(), r.integrator.c_str(), r.dt);
+  for (const GridModel& m : models) {
+    const double e = m.name() == models.front().name() ? 0.0 : max_distance(pilot(m), best, scene);
+    std::printf(" %s %.3g%s", m.name().c_str(), e, &m == &models.back() ? "\n" : ",");
+    for (auto& c : cands)
+      if (c.model && c.model->name() == m.name()) {
+        c.model_error = e;
+        c.error += e;
+      }
+  }
+}
 }  // namespace
 
 int plan(MPI_Comm comm, const PlanArgs& a) {
@@ -139,97 +335,30 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
         scene.accuracy_tolerance, (unsigned long long)pilot_n, to_string(backend));
     const double size = std::hypot(scene.hi_x - scene.lo_x, scene.hi_y - scene.lo_y);
 
-    const std::vector<std::pair<std::string, int>> methods = {
-        {"euler", 1}, {"heun", 2}, {"rk4", 4}, {"dp5", 5}};
+    std::vector<GridModel> models;  // a gridded field's models, the most faithful first
+    std::vector<std::string> skipped;
+    if (scene.field_type == kGridFieldType) models = grid_models(scene, backend, skipped);
+    const SearchRange q{span, dt_min, dt_max, size, pilot_n, backend};
     std::vector<Candidate> cands;
     double finest = 0, coarsest = 0;
-    for (const auto& [integ, order] : methods) {
-      ParticleData coarse;  // the float64 run of coarse_steps (the level before's fine run)
-      std::int64_t coarse_steps = -1, before_steps = -1;
-      double before = -1;         // the float64 estimate one level coarser (of before_steps)
-      double previous = -1;       // and the one before that
-      std::size_t before_at = 0;  // where that level's candidates start in cands
-      int met = 0;
-      // From the whole span in one step: the scene's steps times 2^-k, k from log2(steps) down.
-      for (int k = int(std::ceil(std::log2(double(scene.steps))));; --k) {
-        const std::int64_t steps =
-            std::max<std::int64_t>(1, std::llround(double(scene.steps) * std::ldexp(1.0, -k)));
-        if (steps == before_steps) continue;  // the same level again: coarse levels round to 1 step
-        const double dt = span / double(steps);
-        if (dt > dt_max * (1 + 1e-12)) continue;
-        if (dt < dt_min * (1 - 1e-12) || 2.0 * double(steps) * double(std::max<std::uint64_t>(pilot_n, 1000)) > kPilotWork)
-          break;
-        if (coarse_steps != steps) coarse = run_pilot(variant(scene, integ, "float64", dt, steps, pilot_n), backend);
-        const ParticleData fine = run_pilot(variant(scene, integ, "float64", dt / 2, 2 * steps, pilot_n), backend);
-        const ParticleData f32 = run_pilot(variant(scene, integ, "float32", dt, steps, pilot_n), backend);
-        const ParticleData f32k = run_pilot(variant(scene, integ, "float32+kahan", dt, steps, pilot_n), backend);
-        const double rich = max_distance(coarse, fine, scene) / (1 - std::ldexp(1.0, -order));
-        const double fine_err = rich * std::ldexp(1.0, -order);
-        std::string outside;
-        if (!std::isfinite(rich) || rich > size) outside = "the pilots left the flow";
-        // The level before was outside the model unless refining its dt by r (about 2) shrank
-        // the estimate by a quarter of r^p or more (or this one is at float64's rounding floor).
-        const double r = double(steps) / double(before_steps), expected = std::pow(r, order);
-        if (before >= 0 && rich > 1e-13 * size && before < 0.25 * expected * rich) {
-          char why[96];
-          std::snprintf(why, sizeof why, "the error fell %.2gx to dt/%.3g (order %d: %.3gx)", before / rich, r,
-                        order, expected);
-          for (std::size_t i = before_at; i < cands.size(); ++i)
-            if (cands[i].outside.empty()) cands[i].outside = why;
-        }
-        const double work = double(scene.initial.count) * double(steps);
-        const auto rate = [&](const char* prec) {
-          return measure_rate(variant(scene, integ, prec, dt, steps, scene.initial.count), backend);
-        };
-        before_at = cands.size();
-        cands.push_back({integ, "float64", order, dt, steps, rich, work / rate("float64"), 0, outside});
-        cands.push_back({integ, "float32", order, dt, steps, max_distance(f32, fine, scene) + fine_err,
-                         work / rate("float32"), 0, outside});
-        cands.push_back({integ, "float32+kahan", order, dt, steps, max_distance(f32k, fine, scene) + fine_err,
-                         work / rate("float32+kahan"), 0, outside});
-        finest = finest > 0 ? std::min(finest, dt) : dt;
-        coarsest = std::max(coarsest, dt);
-        previous = before;
-        before = rich;
-        before_steps = steps;
-        coarse = fine;
-        coarse_steps = 2 * steps;
-        if (outside.empty() && rich <= kMargin * scene.accuracy_tolerance && ++met == 2) break;
-        // Past float64's rounding floor a finer dt only costs more: the estimate is tiny (below
-        // 1e-9 of the domain) and no smaller than that of the dt before.
-        if (previous >= 0 && rich >= previous && rich < 1e-9 * size) break;
+    std::map<std::string, std::pair<double, double>> refused;
+    if (models.empty()) {
+      search(scene, q, cands, finest, coarsest, refused);
+    } else {
+      for (const GridModel& m : models) {
+        const std::size_t first = cands.size();
+        search(with_model(scene, m), q, cands, finest, coarsest, refused);
+        for (std::size_t i = first; i < cands.size(); ++i) cands[i].model = m;
       }
+      add_model_errors(scene, models, q, cands);
     }
     if (coarsest > 0)
       std::printf("searched dt from %.4g to %.4g (each method from coarse to fine, to two dt within the tolerance)\n",
                   coarsest, finest);
-    // rk45: its error follows its tolerance, not dt (the global error measured 30-89x the
-    // per-sub-step tolerance), so it is tried at a per-sub-step tolerance of 1/50 of the
-    // target, at 8x and 2x the scene's dt, against a DP5 run at dt/16.
-    // Below about 1e-13 per sub-step float64 rounding decides, and rk45 would only
-    // spend its max_substeps: it is not tried there.
-    std::vector<std::int64_t> rk45_steps;
-    for (int k : {3, 1}) {
-      const std::int64_t steps = std::max<std::int64_t>(1, std::llround(double(scene.steps) / std::ldexp(1.0, k)));
-      const double dt = span / double(steps);
-      if (dt <= dt_max * (1 + 1e-12) && dt >= dt_min * (1 - 1e-12)) rk45_steps.push_back(steps);
-    }
-    if (scene.accuracy_tolerance / 50 >= 1e-13 && !rk45_steps.empty()) {
-      const double tol = scene.accuracy_tolerance / 50;
-      const ParticleData ref = run_pilot(
-          variant(scene, "dp5", "float64", span / double(16 * scene.steps), 16 * scene.steps, pilot_n),
-          backend);
-      for (const std::int64_t steps : rk45_steps) {
-        const double dt = span / double(steps);
-        Scene v = variant(scene, "rk45", "float64", dt, steps, pilot_n);
-        v.integrator_params.tolerance = tol;
-        const double err = max_distance(run_pilot(v, backend), ref, scene);
-        v.initial.count = scene.initial.count;
-        const double r = measure_rate(v, backend);
-        Candidate c{"rk45", "float64", 5, dt, steps, err, double(scene.initial.count) * double(steps) / r, tol, ""};
-        cands.push_back(c);
-      }
-    }
+    for (const auto& [why, range] : refused)
+      std::printf("not tried: dt %.4g%s%s: %s\n", range.second, range.first < range.second ? " to " : "",
+                  range.first < range.second ? g4(range.first).c_str() : "", why.c_str());
+    if (cands.empty() && !refused.empty()) throw Error("drift plan: the engine refused every dt: " + refused.begin()->first, 2);
     if (cands.empty())
       throw Error("drift plan: no dt of the search lies within --dt-min " + g4(dt_min) +
                       " and --dt-max " + g4(dt_max) + " (the span is " + g4(span) + ")",
@@ -243,8 +372,16 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
       if (!best && c.error <= kMargin * scene.accuracy_tolerance) best = &c;
       if (!most_accurate || c.error < most_accurate->error) most_accurate = &c;
     }
-    std::printf("%-6s %-13s %12s %10s %14s %12s  %s\n", "method", "prec", "dt", "steps", "pred. error",
-                "pred. s", "verdict");
+    // A grid's plan has a column more: the model (interpolation/stride).
+    const bool grid = !models.empty();
+    if (grid) {
+      std::printf("grid models tried:");
+      for (const GridModel& m : models) std::printf(" %s", m.name().c_str());
+      std::printf(" (interpolation/stride)\n");
+      for (const auto& why : skipped) std::printf("not tried: %s\n", why.c_str());
+    }
+    std::printf("%-6s %-13s %s%12s %10s %14s %12s  %s\n", "method", "prec", grid ? "field     " : "", "dt", "steps",
+                "pred. error", "pred. s", "verdict");
     for (const auto& c : cands) {
       char verdict[160];
       if (&c == best)
@@ -255,8 +392,40 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
         std::snprintf(verdict, sizeof verdict, "error above half the tolerance");
       else
         std::snprintf(verdict, sizeof verdict, "meets it at %.2fx the recommended cost", c.seconds / best->seconds);
-      std::printf("%-6s %-13s %12.5g %10lld %14.3e %12.4g  %s\n", c.integrator.c_str(), c.precision.c_str(), c.dt,
-                  (long long)c.steps, c.error, c.seconds, verdict);
+      char field[16] = "";
+      if (c.model) std::snprintf(field, sizeof field, "%-9s ", c.model->name().c_str());
+      std::printf("%-6s %-13s %s%12.5g %10lld %14.3e %12.4g  %s\n", c.integrator.c_str(), c.precision.c_str(), field,
+                  c.dt, (long long)c.steps, c.error, c.seconds, verdict);
+    }
+    if (!a.json.empty()) {
+      nlohmann::json j;
+      j["scene"] = scene.source;
+      j["backend"] = to_string(backend);
+      j["tolerance"] = scene.accuracy_tolerance;
+      j["particles"] = scene.initial.count;
+      j["span"] = span;
+      j["pilot_particles"] = pilot_n;
+      const auto entry = [&](const Candidate& c) {
+        nlohmann::json e = {{"integrator", c.integrator},
+                            {"precision", c.precision},
+                            {"order", c.order},
+                            {"dt", c.dt},
+                            {"steps", c.steps},
+                            {"predicted_error", c.error},
+                            {"predicted_seconds", c.seconds}};
+        if (c.adaptive_tolerance > 0) e["adaptive_tolerance"] = c.adaptive_tolerance;
+        if (c.model) {
+          e["interpolation"] = c.model->interpolation == Interpolation::cubic ? "cubic" : "linear";
+          e["stride"] = c.model->stride;
+          e["model_error"] = c.model_error;
+        }
+        if (!c.outside.empty()) e["outside_error_model"] = c.outside;
+        return e;
+      };
+      j["candidates"] = nlohmann::json::array();
+      for (const auto& c : cands) j["candidates"].push_back(entry(c));
+      j["recommended"] = best ? entry(*best) : nlohmann::json(nullptr);
+      write_file_atomic(a.json, j.dump(2) + "\n");
     }
     if (!best) {
       if (!most_accurate) most_accurate = &cands.front();
@@ -272,10 +441,15 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
     char adaptive[64] = "";
     if (best->adaptive_tolerance > 0)
       std::snprintf(adaptive, sizeof adaptive, " --set adaptive.tolerance=%.3g", best->adaptive_tolerance);
+    std::string model;
+    if (best->model)
+      model = std::string(" --set field.interpolation=") +
+              (best->model->interpolation == Interpolation::cubic ? "cubic" : "linear") +
+              " --set field.stride=" + std::to_string(best->model->stride);
     std::printf(
-        "recommended: --set integrator=%s --set precision=%s%s%s --set time.dt=%.17g --set time.steps=%lld\n",
+        "recommended: --set integrator=%s --set precision=%s%s%s%s --set time.dt=%.17g --set time.steps=%lld\n",
         best->integrator.c_str(), kahan ? "float32" : best->precision.c_str(),
-        kahan ? " --set compensation=kahan" : "", adaptive, best->dt, (long long)best->steps);
+        kahan ? " --set compensation=kahan" : "", adaptive, model.c_str(), best->dt, (long long)best->steps);
     if (!a.write.empty()) {
       Scene out = scene;
       out.integrator = best->integrator;
@@ -283,6 +457,7 @@ int plan(MPI_Comm comm, const PlanArgs& a) {
       if (best->adaptive_tolerance > 0) out.integrator_params.tolerance = best->adaptive_tolerance;
       out.dt = best->dt;
       out.steps = best->steps;
+      if (best->model) out = with_model(out, *best->model);
       write_file_atomic(a.write, to_toml(out));
       std::printf("wrote %s (run it with: drift run %s)\n", a.write.c_str(), a.write.c_str());
     }

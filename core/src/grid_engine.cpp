@@ -20,7 +20,10 @@ std::unique_ptr<GridEngine> make_engine(const Scene& scene, GridSeries series, M
                                         const EngineSetup& setup) {
   Scene s = detail::prepare_engine(scene, comm, setup, false);
   s.field_type = kGridFieldType;
-  const std::string where = s.grid_field.file.empty() ? "field" : "field.file '" + s.grid_field.file + "'";
+  const std::string where =
+      (s.grid_field.file.empty() ? "field" : "field.file '" + s.grid_field.file + "'") +
+      (s.grid_field.stride > 1 && !s.grid_field.file.empty() ? " at field.stride = " + std::to_string(s.grid_field.stride)
+                                                              : "");
   // The same series on every rank: the checks agree without a collective.
   detail::check_grid_covers(series.geometry(), s, where);
   detail::check_grid_times(series, s, where);

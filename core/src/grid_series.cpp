@@ -1,6 +1,7 @@
 // GridSeries and the checks of a gridded field against its scene (drift/grid.hpp).
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <utility>
 
 #include "drift/detail/format.hpp"
@@ -11,6 +12,12 @@ namespace drift {
 
 namespace {
 std::string num(double v) { return detail::format_number(v, 9); }
+/// "2nd", "3rd", "4th", "11th", "21st".
+std::string ordinal(int n) {
+  const int last = n % 10, tens = n % 100;
+  const char* suffix = tens >= 11 && tens <= 13 ? "th" : last == 1 ? "st" : last == 2 ? "nd" : last == 3 ? "rd" : "th";
+  return std::to_string(n) + suffix;
+}
 }  // namespace
 
 std::string GridGeometry::describe() const {
@@ -113,6 +120,40 @@ void GridSeries::replace(std::size_t k, GridFrame frame) {
                 std::to_string(held_->size()) + ")");
   check_grid_frame(geometry_, frame, "field: frame " + std::to_string(k));
   (*held_)[k] = std::move(frame);
+}
+
+GridSeries coarsen_grid(const GridSeries& fine, int stride) {
+  if (stride == 1) return fine;
+  const GridGeometry& g = fine.geometry();
+  const std::string at = " at field.stride = " + std::to_string(stride);
+  if (stride < 1) throw Error(fine.where(0) + ": field.stride must be >= 1 (got " + std::to_string(stride) + ")");
+  GridGeometry c = g;
+  c.nx = (g.nx - 1) / stride + 1;
+  c.ny = (g.ny - 1) / stride + 1;
+  c.hx = g.hx * stride;
+  c.hy = g.hy * stride;
+  if (c.nx < 2 || c.ny < 2)
+    throw Error(fine.where(0) + at + ": every " + ordinal(stride) + " node of its " + std::to_string(g.nx) +
+                " x " + std::to_string(g.ny) + " leaves " + std::to_string(c.nx) + " x " + std::to_string(c.ny) +
+                " (a grid needs at least 2 x 2)");
+  auto src = std::make_shared<const GridSeries>(fine);
+  return GridSeries::on_demand(
+      c, fine.times(),
+      [src, c, stride](std::size_t k) {
+        const GridFrame f = src->load(k);
+        const std::size_t fx = std::size_t(src->geometry().nx);
+        GridFrame out;
+        out.u.resize(c.nodes());
+        out.v.resize(c.nodes());
+        for (std::size_t j = 0; j < std::size_t(c.ny); ++j)
+          for (std::size_t i = 0; i < std::size_t(c.nx); ++i) {
+            const std::size_t from = i * std::size_t(stride) + fx * j * std::size_t(stride);
+            out.u[i + std::size_t(c.nx) * j] = f.u[from];
+            out.v[i + std::size_t(c.nx) * j] = f.v[from];
+          }
+        return out;
+      },
+      [src, at](std::size_t k) { return src->where(k) + at; });
 }
 
 namespace detail {

@@ -623,6 +623,9 @@ const std::vector<KeyRule>& rules() {
            REF(grid_field.file), "a file name (a string)"),
       text("field.vector", "grid: the point-data vector array of the velocity (2 or 3 components)",
            REF(grid_field.vector), "an array name (a string)"),
+      integer("field.stride", "an integer from 1 to 1024",
+              "grid: keep every stride-th node of field.file in x and y (a coarser grid of the same data)",
+              REF(grid_field.stride), 1, 1024),
       choice(
           "field.interpolation", {"linear", "cubic"},
           "grid: in space, bilinear (second order) or bicubic Catmull-Rom (third order); linear in time",

@@ -526,7 +526,7 @@ GridSeries read_scene_grid(const Scene& scene) {
   a.vector = scene.grid_field.vector;
   a.u = scene.grid_field.u;
   a.v = scene.grid_field.v;
-  return read_grid_series(scene.grid_field.file, a);
+  return coarsen_grid(read_grid_series(scene.grid_field.file, a), scene.grid_field.stride);
 }
 
 }  // namespace drift

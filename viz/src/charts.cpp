@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -286,18 +288,49 @@ std::string chart_balance(const std::string& csv, const std::string& png, int wi
   return summary;
 }
 
-void chart_accuracy(const std::string& csv, const std::string& scene, const std::string& png, bool against_dt,
-                    int width, int height) {
+namespace {
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error("cannot read '" + path + "'", 2);
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw Error("'" + path + "' is not JSON: " + e.what(), 2);
+  }
+}
+
+std::string short_number(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v);
+  return b;
+}
+
+/// A plan's pick where the chart draws it: the CSV's run of the same integrator, precision
+/// and steps (measured), or, without one, the plan's own prediction.
+struct Pick {
+  std::string label;
+  double x = 0, y = 0, tolerance = 0;
+  bool measured = false;
+};
+}  // namespace
+
+std::string chart_accuracy(const std::string& csv, const std::string& scene, const std::string& png,
+                           bool against_dt, const std::vector<std::string>& plans, int width, int height) {
   const Csv c = read_csv(csv);
   const int sc = c.column(csv, "scene"), in = c.column(csv, "integrator"), pr = c.column(csv, "precision"),
-            cost = c.column(csv, "seconds_per_particle_step"), dt = c.column(csv, "dt"),
+            secs = c.column(csv, "seconds"), np = c.column(csv, "particles"), dt = c.column(csv, "dt"),
             err = c.column(csv, "max_error"), be = c.column(csv, "backend");
+  // The cost of a run: its wall time per particle over the whole span (what a user waits
+  // for), or its dt.
+  const auto x_of = [&](const std::vector<std::string>& r) {
+    return against_dt ? number(r[std::size_t(dt)]) : number(r[std::size_t(secs)]) / number(r[std::size_t(np)]);
+  };
   std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> series;
   std::vector<std::string> order;
   std::string backend;
   for (const auto& r : c.rows) {
     if (int(r.size()) < int(c.names.size()) || r[std::size_t(sc)] != scene) continue;
-    const double x = number(r[std::size_t(against_dt ? dt : cost)]), y = number(r[std::size_t(err)]);
+    const double x = x_of(r), y = number(r[std::size_t(err)]);
     if (!(x > 0) || !(y > 0) || !std::isfinite(y)) continue;  // log axes
     const std::string key = r[std::size_t(in)] + " " + r[std::size_t(pr)];
     if (!series.count(key)) order.push_back(key);
@@ -306,6 +339,55 @@ void chart_accuracy(const std::string& csv, const std::string& scene, const std:
     backend = r[std::size_t(be)];
   }
   if (order.empty()) throw Error("'" + csv + "' has no rows for scene '" + scene + "'", 2);
+  // The plans' picks on the chart, and what the summary says of each.
+  const int st = c.column(csv, "steps");
+  std::vector<Pick> picks;
+  std::string summary;
+  double x_lo = HUGE_VAL, x_hi = 0;
+  for (const auto& [key, xy] : series)
+    for (double x : xy.first) {
+      x_lo = std::min(x_lo, x);
+      x_hi = std::max(x_hi, x);
+    }
+  for (const auto& path : plans) {
+    const nlohmann::json j = read_json(path);
+    const auto need = [&](const nlohmann::json& o, const char* k) -> const nlohmann::json& {
+      if (!o.is_object() || !o.contains(k)) throw Error("'" + path + "' is not drift plan --json output: no '" + k + "'", 2);
+      return o[k];
+    };
+    const double tol = need(j, "tolerance").get<double>();
+    const nlohmann::json& rec = need(j, "recommended");
+    std::string said = "tolerance " + short_number(tol) + ": ";
+    if (rec.is_null()) {
+      summary += (summary.empty() ? "" : "; ") + said + "no pick (" + path + ")";
+      continue;
+    }
+    Pick k;
+    k.tolerance = tol;
+    const std::string integ = need(rec, "integrator").get<std::string>(), prec = need(rec, "precision").get<std::string>();
+    const std::int64_t steps = need(rec, "steps").get<std::int64_t>();
+    const double dt_pick = need(rec, "dt").get<double>();
+    for (const auto& r : c.rows) {
+      if (int(r.size()) < int(c.names.size()) || r[std::size_t(sc)] != scene) continue;
+      if (r[std::size_t(in)] != integ || r[std::size_t(pr)] != prec || number(r[std::size_t(st)]) != double(steps))
+        continue;
+      k.x = x_of(r);
+      k.y = number(r[std::size_t(err)]);
+      k.measured = k.x > 0 && k.y > 0 && std::isfinite(k.y);
+      if (k.measured) break;
+    }
+    if (!k.measured) {  // the plan's prediction: its error, and its time per particle
+      const double n = need(j, "particles").get<double>();
+      k.x = against_dt ? dt_pick : need(rec, "predicted_seconds").get<double>() / n;
+      k.y = need(rec, "predicted_error").get<double>();
+    }
+    k.label = "plan, tolerance " + short_number(tol) + ": " + integ + " " + prec + ", " + std::to_string(steps) +
+              " steps" + (k.measured ? "" : " (predicted)");
+    said += integ + " " + prec + ", " + std::to_string(steps) + " steps, error " + short_number(k.y) +
+            (k.measured ? " measured" : " predicted");
+    summary += (summary.empty() ? "" : "; ") + said;
+    picks.push_back(k);
+  }
   Canvas cv(width, height,
             (against_dt ? "error against dt: " : "work against precision: ") + scene + " (" + backend + ")");
   // Colour by integrator (by precision when there is one integrator); the line says
@@ -324,7 +406,7 @@ void chart_accuracy(const std::string& csv, const std::string& scene, const std:
     const bool kahan = key.find("+kahan") != std::string::npos, fast = key.find("+fast") != std::string::npos,
                f32 = key.find("float32") != std::string::npos;
     const std::string label = key + (kahan ? " (dotted)" : fast ? " (dash-dot)" : f32 ? " (dashed)" : "");
-    vtkPlot* p = add_sorted_line(cv, label, against_dt ? "dt" : "s per particle-step", x, y, k);
+    vtkPlot* p = add_sorted_line(cv, label, against_dt ? "dt" : "s per particle", x, y, k);
     auto* pts = vtkPlotPoints::SafeDownCast(p);
     if (kahan) {
       p->GetPen()->SetLineType(vtkPen::DOT_LINE);
@@ -337,27 +419,40 @@ void chart_accuracy(const std::string& csv, const std::string& scene, const std:
       if (pts) pts->SetMarkerStyle(vtkPlotPoints::SQUARE);
     }
   }
-  // The legend where the lines are not: errors fall with cost (the lower left is empty)
-  // and grow with dt (the lower right is).
-  cv.chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::BOTTOM);
-  cv.chart->GetLegend()->SetHorizontalAlignment(against_dt ? vtkChartLegend::RIGHT : vtkChartLegend::LEFT);
-  cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle(against_dt ? "dt" : "wall time per particle-step (s)");
+  // Each pick a large black marker (a plus where it is the plan's prediction), its
+  // tolerance a thin grey line across the chart: the pick is the leftmost point below it.
+  for (std::size_t i = 0; i < picks.size(); ++i) {
+    const Pick& k = picks[i];
+    vtkPlot* line = cv.chart->AddPlot(vtkChart::LINE);
+    line->SetInputData(table("x", ("tolerance " + short_number(k.tolerance)).c_str(), {x_lo, x_hi},
+                             {k.tolerance, k.tolerance}),
+                       0, 1);
+    line->SetColor(120, 120, 120, 255);
+    line->SetWidth(1.0);
+    line->GetPen()->SetLineType(vtkPen::DASH_LINE);
+    line->SetLegendVisibility(false);
+    vtkPlot* p = cv.chart->AddPlot(vtkChart::POINTS);
+    p->SetInputData(table("x", k.label.c_str(), {k.x}, {k.y}), 0, 1);
+    p->SetColor(0, 0, 0, 255);
+    p->SetWidth(3.0);
+    if (auto* pts = vtkPlotPoints::SafeDownCast(p)) {
+      pts->SetMarkerStyle(k.measured ? vtkPlotPoints::DIAMOND : vtkPlotPoints::PLUS);
+      pts->SetMarkerSize(16);
+    }
+  }
+  // The legend beside the chart, where it hides no line or pick.
+  cv.chart->GetLegend()->SetInline(false);
+  cv.chart->GetLegend()->SetVerticalAlignment(vtkChartLegend::CENTER);
+  cv.chart->GetLegend()->SetHorizontalAlignment(vtkChartLegend::RIGHT);
+  cv.chart->GetAxis(vtkAxis::BOTTOM)->SetTitle(against_dt ? "dt" : "wall time per particle over the run (s)");
   cv.chart->GetAxis(vtkAxis::BOTTOM)->SetLogScale(true);
   cv.chart->GetAxis(vtkAxis::LEFT)->SetTitle("largest position error");
   cv.chart->GetAxis(vtkAxis::LEFT)->SetLogScale(true);
   cv.write(png);
+  return summary;
 }
 
 namespace {
-nlohmann::json read_json(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw Error("cannot read '" + path + "'", 2);
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const std::exception& e) {
-    throw Error("'" + path + "' is not JSON: " + e.what(), 2);
-  }
-}
 
 /// One line per key, in the order met.
 void add_lines(Canvas& cv, std::map<std::string, std::pair<std::vector<double>, std::vector<double>>>& lines,

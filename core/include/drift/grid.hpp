@@ -97,6 +97,13 @@ void check_grid_frame(const GridGeometry& g, const GridFrame& f, const std::stri
 /// naming the file and the problem.
 GridSeries read_grid_series(const std::string& path, const GridArrays& arrays = {});
 
+/// Every stride-th node of `fine` in x and y, from node (0, 0): (nx - 1) / stride + 1 nodes
+/// a side spaced stride h, the same frames (each loaded through `fine` when needed). Its
+/// frames are named "gyre_0003.vti at field.stride = 2". stride 1 gives `fine` itself.
+/// Throws drift::Error (exit code 2) for a stride below 1 or one that leaves fewer than 2
+/// nodes a side.
+GridSeries coarsen_grid(const GridSeries& fine, int stride);
+
 /// Writes one frame as a VTK ImageData file (.vti: the 3-component point-data vector
 /// `name` (w = 0), Float64, appended raw), which ParaView opens with its defaults.
 void write_vti(const std::string& path, const GridGeometry& g, const GridFrame& frame,
@@ -110,8 +117,8 @@ void write_vtkhdf(const std::string& path, const GridGeometry& g, const GridFram
 void write_pvd(const std::string& path, const std::vector<double>& times, const std::vector<std::string>& files);
 
 /// A field on a grid as the engine runs it: where `load_scene` found field.file, the
-/// series read from it (read_grid_series with the scene's arrays); scene keys documented
-/// in docs/FIELDS.md.
+/// series read from it (read_grid_series with the scene's arrays), coarsened to
+/// field.stride (coarsen_grid); scene keys documented in docs/FIELDS.md.
 GridSeries read_scene_grid(const Scene& scene);
 
 namespace detail {

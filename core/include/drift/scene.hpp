@@ -34,11 +34,13 @@ enum class Overlap { auto_, on, off };
 /// order) or bicubic Catmull-Rom (third order).
 enum class Interpolation { linear, cubic };
 
-/// A gridded field's file and arrays (field.file, field.vector, field.u, field.v).
+/// A gridded field's file, arrays and the nodes kept (field.file, field.vector, field.u,
+/// field.v, field.stride).
 struct GridFieldKeys {
   std::string file;  ///< resolved against the scene file's folder when relative
   std::string vector = "velocity";
   std::string u, v;  ///< scalar arrays (both or neither); empty = the vector
+  int stride = 1;    ///< field.stride: every stride-th node of the file in x and y is kept
 };
 
 /// Where a [[release]] table puts its particles: at one point, evenly along a segment

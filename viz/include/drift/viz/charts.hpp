@@ -15,10 +15,16 @@ namespace drift::viz {
 std::string chart_balance(const std::string& csv, const std::string& png, int width = 1024, int height = 640);
 
 /// From `drift bench accuracy --csv`: for `scene`, the largest error (log) against the
-/// wall time per particle-step (log; `against_dt`: against dt instead, where methods
-/// fail as dt grows), one line per integrator and precision (float32 dashed).
-void chart_accuracy(const std::string& csv, const std::string& scene, const std::string& png,
-                    bool against_dt = false, int width = 1024, int height = 720);
+/// run's wall time per particle (seconds / particles, log; `against_dt`: against dt
+/// instead, where methods fail as dt grows), one line per integrator and precision
+/// (float32 dashed), the legend beside the chart.
+/// `plans` (files of `drift plan --json`) each mark their pick: at the CSV's run of the same
+/// integrator, precision and steps (measured), else at the plan's prediction; with its
+/// tolerance as a line. Returns what it marked ("tolerance 1e-06: rk4 float64, 400 steps,
+/// error 3.1e-07 measured; ..."; "" for no plans).
+std::string chart_accuracy(const std::string& csv, const std::string& scene, const std::string& png,
+                           bool against_dt = false, const std::vector<std::string>& plans = {}, int width = 1400,
+                           int height = 760);
 
 /// From `drift bench histogram --json` (paper Fig. 16): the time of each counting
 /// method against the number of cells (log-log).
