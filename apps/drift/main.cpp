@@ -162,27 +162,35 @@ void end_of_run_pictures(const drift::Scene& scene, const std::string& out) {
 #endif
 }
 
-/// The first step after `step` that is a multiple of `every` (every > 0).
 /// The start's line on compensation: what "auto" chose and why (float32, or a stall), or a
 /// warning where an explicit "off" leaves a stall (drift/compensation.hpp).
 void say_compensation(const drift::Scene& scene, const drift::Engine& e, bool restarted) {
   const drift::CompensationJudgement& j = e.compensation_judgement();
   const char* used = e.compensates() ? "kahan" : "off";
-  if (scene.compensation == drift::Compensation::auto_ && restarted) {
-    if (scene.precision == drift::Precision::float32 || e.compensates())
-      std::fprintf(stderr, "drift: compensation: %s (auto: as the checkpoint ran)\n", used);
+  // Plain float64, the common case, says nothing; float32 says what it chose.
+  const bool worth_saying = scene.precision == drift::Precision::float32 || e.compensates();
+  switch (scene.compensation) {
+    case drift::Compensation::auto_:
+      if (!worth_saying) break;
+      if (restarted)
+        std::fprintf(stderr, "drift: compensation: %s (auto: as the checkpoint ran)\n", used);
+      else
+        std::fprintf(stderr, "drift: compensation: %s (auto: %s)\n", used, j.reason.c_str());
+      break;
+    case drift::Compensation::off:
+      if (j.stalls)
+        std::fprintf(stderr,
+                     "drift: warning: compensation = \"off\": %s, so every position update rounds away a "
+                     "sizeable part of its step and the particles lag or stop; compensation = \"auto\" or "
+                     "\"kahan\" keeps it\n",
+                     j.reason.c_str());
+      break;
+    case drift::Compensation::kahan:
+      break;
   }
-  else if (scene.compensation == drift::Compensation::auto_ &&
-           (scene.precision == drift::Precision::float32 || j.stalls))  // float64 plain: nothing to say
-    std::fprintf(stderr, "drift: compensation: %s (auto: %s)\n", used, j.reason.c_str());
-  else if (scene.compensation == drift::Compensation::off && j.stalls)
-    std::fprintf(stderr,
-                 "drift: warning: compensation = \"off\": %s, so every position update rounds away a "
-                 "sizeable part of its step and the particles lag or stop; compensation = \"auto\" or "
-                 "\"kahan\" keeps it\n",
-                 j.reason.c_str());
 }
 
+/// The first step after `step` that is a multiple of `every` (every > 0).
 std::int64_t next_multiple(std::int64_t step, std::int64_t every) {
   return (step / every + 1) * every;
 }

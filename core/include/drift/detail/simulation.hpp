@@ -12,7 +12,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <memory>
 #include <numeric>
 #include <type_traits>
@@ -334,7 +333,7 @@ class Simulation final : public Base {
   int nranks() const override { return size_; }
   MPI_Comm comm() const override { return comm_; }
   const CompensationJudgement& compensation_judgement() const override { return judgement_; }
-  bool compensates() const override { return compensates_; }
+  bool compensates() const override { return store_.compensated; }
   std::string backend_name() const override { return Backend::name; }
   std::string device_name() const override { return Backend::device_name(); }
 
@@ -445,12 +444,12 @@ class Simulation final : public Base {
   void resolve_compensation(const EngineState* restart) {
     const double t = scene_.t0 + (restart ? double(restart->step) * scene_.dt : 0.0);
     judgement_ = judge_compensation(scene_, top_speed(t));
-    compensates_ = scene_.compensation == Compensation::kahan ||
-                   (scene_.compensation == Compensation::auto_ && (restart ? restart->compensated : judgement_.stalls));
+    store_.compensated = scene_.compensation == Compensation::kahan ||
+                         (scene_.compensation == Compensation::auto_ &&
+                          (restart ? restart->compensated : judgement_.stalls));
   }
 
   void initialise() {
-    store_.compensated = compensates_;
     const std::uint64_t n = scene_.initial.count;
     const std::uint64_t first = n * std::uint64_t(rank_) / std::uint64_t(size_);
     const std::uint64_t last = n * std::uint64_t(rank_ + 1) / std::uint64_t(size_);
@@ -474,7 +473,6 @@ class Simulation final : public Base {
   /// Starts from the user's particles (checked before: check_initial_particles): this
   /// rank's share to its owner, as the generated ones go.
   void initialise_from(const InitialParticles& p) {
-    store_.compensated = compensates_;
     const std::size_t n = p.size();
     reserve_for_balances(std::size_t(scene_.initial.count / std::uint64_t(size_)));
     store_.resize(n, rank_);
@@ -506,7 +504,6 @@ class Simulation final : public Base {
   /// to its owner under the saved grid when the layout is the same, else under the even
   /// grid followed by one balance when the scene balances.
   void restore(const EngineState& r) {
-    store_.compensated = compensates_;
     const ParticleState& p = r.particles;
     const std::size_t n = p.size();
     if (store_.compensated && p.cx.size() != n)
@@ -924,11 +921,6 @@ class Simulation final : public Base {
     std::vector<double> u, v;
     for (const std::string& name : scene_.attributes)
       if ((name == "u" || name == "v" || name == "speed") && u.empty() && n) sample_velocity(out->x, out->y, time(), &u, &v);
-    const auto word_as_double = [](std::uint64_t w) {
-      double d;
-      std::memcpy(&d, &w, sizeof d);
-      return d;
-    };
     for (const std::string& name : scene_.attributes) {
       std::vector<double> a(n);
       if (name == "age") {
@@ -936,10 +928,10 @@ class Simulation final : public Base {
         for (std::size_t i = 0; i < n; ++i) a[i] = double(step_ - std::int64_t(rs[i])) * scene_.dt;
       } else if (name == "x0" || name == "y0") {
         const auto& c = s.carried[std::size_t(name == "x0" ? layout_.x0 : layout_.y0)];
-        for (std::size_t i = 0; i < n; ++i) a[i] = word_as_double(c[i]);
+        for (std::size_t i = 0; i < n; ++i) a[i] = attribute_value(AttributeType::float64, c[i]);
       } else if (name == "distance") {
         const auto& c = s.carried[std::size_t(layout_.distance)];
-        for (std::size_t i = 0; i < n; ++i) a[i] = word_as_double(c[i]);
+        for (std::size_t i = 0; i < n; ++i) a[i] = attribute_value(AttributeType::float64, c[i]);
       } else if (name == "u") {
         a = u;
       } else if (name == "v") {
@@ -974,7 +966,6 @@ class Simulation final : public Base {
   MemoryOrder order_ = MemoryOrder::slots;  ///< memory.order as this run resolved it
   bool order_warned_ = false;  ///< the cell order's lack of memory was said
   CompensationJudgement judgement_;  ///< the compensation rule for this run (resolve_compensation)
-  bool compensates_ = false;         ///< positions compensated: compensation, "auto" resolved
   PhaseTimers timers_;
   PhaseTimers balance_exchange_timers_;  ///< the exchanges inside balances
   std::int64_t step_ = 0;
