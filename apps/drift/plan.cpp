@@ -21,6 +21,8 @@
 // node, every 2nd, 4th and 8th (field.stride), as far as the grid allows. Each model gets the
 // whole search above; its error then also counts its distance from the most faithful model
 // (cubic, every node), measured at that model's most accurate float64 candidate.
+// A dt the engine refuses (a step across more of a series' frames than it holds) is left
+// out, and the plan lists it with the engine's message.
 #include "plan.hpp"
 
 #include "distance.hpp"
