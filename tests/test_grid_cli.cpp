@@ -104,6 +104,21 @@ TEST_F(GridCli, ShippedGyreSceneRuns) {
   }
 }
 
+TEST_F(GridCli, PlanLeavesOutTheDtTheEngineRefuses) {
+  // Frames every 0.05: one step of 0.5/3 spans 4 intervals, more than the engine holds. The
+  // walk and rk45's try at 8 x dt both meet it; the plan goes on without that dt.
+  const Result r = drift::test::drift("plan " + std::string(DRIFT_DATA) +
+                                      "/scenes/gyre_grid.toml --backend omp --pilot-particles 16 --set "
+                                      "particles.count=200 --set time.dt=0.02 --set time.steps=25 --set "
+                                      "accuracy.tolerance=1e-2");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("not tried: dt 0.1667: field: one launch of steps spans 4 frame intervals of the series, "
+                          "at most 3 are held at once"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("recommended: "), std::string::npos) << r.output;
+}
+
 TEST_F(GridCli, BadGridInputWritesNothing) {
   const auto expect_bad = [&](const std::string& sets, const std::string& message) {
     const Result r = drift::test::shell(mpirun(2) + " run " + scene_ + " --out " + path("out") + " " + sets);

@@ -65,6 +65,7 @@ struct GridModel {
   std::string name() const {
     return std::string(interpolation == Interpolation::cubic ? "cubic" : "linear") + "/" + std::to_string(stride);
   }
+  bool operator==(const GridModel& o) const { return interpolation == o.interpolation && stride == o.stride; }
 };
 
 struct Candidate {
@@ -148,6 +149,13 @@ double measure_rate(Scene s, BackendKind b) {
 /// messages for the dt it refused, with the smallest and largest such dt.
 void search(const Scene& scene, const SearchRange& q, std::vector<Candidate>& cands, double& finest,
             double& coarsest, std::map<std::string, std::pair<double, double>>& refused) {
+  // A dt the engine refuses (a step across more of a series' frames than it holds) is no
+  // candidate: the search goes on without it, and the plan says which it left out.
+  const auto refuse = [&](const Error& e, double dt) {
+    auto& range = refused.try_emplace(e.what(), dt, dt).first->second;
+    range.first = std::min(range.first, dt);
+    range.second = std::max(range.second, dt);
+  };
   const std::vector<std::pair<std::string, int>> methods = {
       {"euler", 1}, {"heun", 2}, {"rk4", 4}, {"dp5", 5}};
   for (const auto& [integ, order] : methods) {
@@ -173,11 +181,7 @@ void search(const Scene& scene, const SearchRange& q, std::vector<Candidate>& ca
         f32 = run_pilot(variant(scene, integ, "float32", dt, steps, q.pilot_n), q.backend);
         f32k = run_pilot(variant(scene, integ, "float32+kahan", dt, steps, q.pilot_n), q.backend);
       } catch (const Error& e) {
-        // A dt the engine refuses (a step across more of a series' frames than it holds) is
-        // no candidate; the walk goes on to finer ones, and the plan says which it left out.
-        auto [at, fresh] = refused.try_emplace(e.what(), dt, dt);
-        at->second.first = std::min(at->second.first, dt);
-        at->second.second = std::max(at->second.second, dt);
+        refuse(e, dt);  // the walk goes on to finer dt
         before = previous = -1;
         before_steps = steps;
         coarse_steps = -1;
@@ -240,7 +244,14 @@ void search(const Scene& scene, const SearchRange& q, std::vector<Candidate>& ca
       const double dt = q.span / double(steps);
       Scene v = variant(scene, "rk45", "float64", dt, steps, q.pilot_n);
       v.integrator_params.tolerance = tol;
-      const double err = max_distance(run_pilot(v, q.backend), ref, scene);
+      ParticleData run;
+      try {
+        run = run_pilot(v, q.backend);
+      } catch (const Error& e) {
+        refuse(e, dt);
+        continue;
+      }
+      const double err = max_distance(run, ref, scene);
       v.initial.count = scene.initial.count;
       const double r = measure_rate(v, q.backend);
       Candidate c{"rk45", "float64", 5, dt, steps, err, double(scene.initial.count) * double(steps) / r, tol,
@@ -275,7 +286,7 @@ std::vector<GridModel> grid_models(const Scene& scene, BackendKind b, std::vecto
       }
       models.push_back(m);
     }
-  if (models.empty()) throw Error(skipped.empty() ? "drift plan: the grid has no model" : skipped.front(), 2);
+  if (models.empty()) throw Error(skipped.front(), 2);  // even linear on every node was refused
   return models;
 }
 
@@ -286,7 +297,7 @@ void add_model_errors(const Scene& scene, const std::vector<GridModel>& models, 
                       std::vector<Candidate>& cands) {
   const Candidate* ref = nullptr;
   for (const auto& c : cands)
-    if (c.model && c.model->name() == models.front().name() && c.precision == "float64" && c.outside.empty() &&
+    if (c.model == models.front() && c.precision == "float64" && c.outside.empty() &&
         (!ref || c.error < ref->error))
       ref = &c;
   if (!ref) {
@@ -304,10 +315,10 @@ void add_model_errors(const Scene& scene, const std::vector<GridModel>& models, 
   std::printf("grid models: the pilots' distance from %s (every node, cubic where it has 4 x 4) with %s float64 at dt %.4g:",
               models.front().name().c_str(), r.integrator.c_str(), r.dt);
   for (const GridModel& m : models) {
-    const double e = m.name() == models.front().name() ? 0.0 : max_distance(pilot(m), best, scene);
+    const double e = m == models.front() ? 0.0 : max_distance(pilot(m), best, scene);
     std::printf(" %s %.3g%s", m.name().c_str(), e, &m == &models.back() ? "\n" : ",");
     for (auto& c : cands)
-      if (c.model && c.model->name() == m.name()) {
+      if (c.model == m) {
         c.model_error = e;
         c.error += e;
       }

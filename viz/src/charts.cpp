@@ -421,8 +421,7 @@ std::string chart_accuracy(const std::string& csv, const std::string& scene, con
   }
   // Each pick a large black marker (a plus where it is the plan's prediction), its
   // tolerance a thin grey line across the chart: the pick is the leftmost point below it.
-  for (std::size_t i = 0; i < picks.size(); ++i) {
-    const Pick& k = picks[i];
+  for (const Pick& k : picks) {
     vtkPlot* line = cv.chart->AddPlot(vtkChart::LINE);
     line->SetInputData(table("x", ("tolerance " + short_number(k.tolerance)).c_str(), {x_lo, x_hi},
                              {k.tolerance, k.tolerance}),
