@@ -8,12 +8,15 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "drift/detail/backend_omp.hpp"
+#include "drift/detail/grid_engine.hpp"
 #include "drift/detail/grid_field.hpp"
 #include "drift/error.hpp"
 #include "drift/fields.hpp"
@@ -489,7 +492,9 @@ TEST(GridEngine, CellularFlowKeepsPsiAlongPathsToTheInterpolationsOrder) {
 
 TEST(GridEngine, ResultsDoNotDependOnTheRankCount) {
   // A series (frames spanning launches) with Kahan compensation off and on, both schemes:
-  // every rank count gives the bits of one rank.
+  // every rank count gives the bits of one rank. One rank advances more particles than a
+  // frame has nodes (2000, 33^2) and blends the frames once for each stage time; on three
+  // ranks each particle blends the nodes it loads.
   for (const char* scheme : {"linear", "cubic"})
     for (const char* comp : {"off", "kahan"}) {
       const Scene s = grid_scene({"time.dt=0.01", "time.steps=150", "particles.count=2000",
@@ -586,12 +591,14 @@ TEST(GridEngine, ASeriesHoldsOnlyTheFramesAroundTheTimeAndSamplesAnyTime) {
   std::vector<double> u0, v0, u, v;
   e->sample_velocity({0.3}, {0.6}, 0.0, &u0, &v0);
   e->advance(100);
-  EXPECT_LE(grid->grid_bytes(), 2 * g.nodes() * 2 * sizeof(double));
+  // Of 21 frames at most 8 in memory: the two around the time, two read ahead, three
+  // blended for the step's stage times (500 particles, 289 nodes) and one spare.
+  EXPECT_LE(grid->grid_bytes(), 8 * g.nodes() * 2 * sizeof(double));
   // A time far from the frames held: loaded for the call, the same value.
   e->sample_velocity({0.3}, {0.6}, 0.0, &u, &v);
   EXPECT_EQ(u, u0);
   EXPECT_EQ(v, v0);
-  // A frame that vanishes before the run reads it (beyond the frames read ahead: up to 4
+  // A frame that vanishes before the run reads it (beyond the frames read ahead: up to 2
   // after the two held) stops the run with exit code 3, on every rank, at the step that
   // needs it.
   MPI_Barrier(MPI_COMM_WORLD);
@@ -603,4 +610,57 @@ TEST(GridEngine, ASeriesHoldsOnlyTheFramesAroundTheTimeAndSamplesAnyTime) {
   EXPECT_EQ(m, "field.file '" + d + "/s.pvd', frame '" + d + "/f19.vti': cannot read '" + d +
                    "/f19.vti': No such file or directory");
   EXPECT_EQ(e->step(), 180);
+}
+
+/// Two frames blended once for a stage time (GridFrames::blend_for, when a launch advances
+/// at least as many particles as a frame has nodes) give the velocities of the two frames
+/// blended at each node a particle loads, to the last bit: in both precisions, bilinear and
+/// bicubic, closed and periodic. A stage time on a frame reads that frame alone.
+template <class Real>
+void expect_blends_agree(bool cubic, bool periodic) {
+  const GridGeometry g = unit_grid(periodic ? 16 : 17);
+  GridGeometry gp = g;
+  if (periodic) gp.hx = gp.hy = 1.0 / 16;  // 16 spacings a period, without the repeated node
+  const GridGeometry& geo = periodic ? gp : g;
+  std::vector<GridFrame> frames;
+  for (double a : {1.0, -0.7, 0.4}) frames.push_back(sample(geo, vortex, a));
+  const GridSeries series = GridSeries::in_memory(geo, {0.0, 0.3, 1.0}, std::move(frames));
+  std::vector<std::string> sets = {std::string("field.interpolation=\"") + (cubic ? "cubic" : "linear") + "\""};
+  if (periodic) sets.push_back("domain.boundary=\"periodic\"");
+  const Scene s = grid_scene(sets);
+  detail::GridFrames<Real, OmpBackend> held(series, s, MPI_COMM_SELF);
+  detail::LaunchSpan span;
+  span.t0 = 0.2;
+  span.t1 = 0.3;
+  span.stage_times = {0.2, 0.25, 0.3};
+  for (std::size_t slots : {std::size_t(10), std::size_t(geo.nodes())}) {
+    span.slots = slots;
+    held.prepare(span);
+    const bool blended = slots >= geo.nodes();
+    EXPECT_EQ(held.single_frame_slices(), blended);
+    const detail::GridField<Real> f = held.view();
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> u(0, 1);
+    for (double t : span.stage_times) {
+      const auto once = f.at(t);  // blended once when `blended`; at t = 0.3 frame 1 alone
+      EXPECT_EQ(once.f.nodes.two, !blended && t != 0.3) << "t = " << t;
+      detail::GridSlice<Real, false, true> at_nodes{f.g, {f.around(t)}};
+      detail::GridSlice<Real, true, true> at_nodes_cubic{f.g, {f.around(t)}};
+      for (int k = 0; k < 500; ++k) {
+        const Real x = Real(u(rng)), y = Real(u(rng));
+        const Vec2<Real> a = cubic ? f.template as<true>().at(t).velocity(x, y) : once.velocity(x, y);
+        const Vec2<Real> b = cubic ? at_nodes_cubic.velocity(x, y) : at_nodes.velocity(x, y);
+        ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << "t = " << t << " at (" << x << ", " << y << ")";
+      }
+    }
+  }
+}
+
+TEST(GridEngine, FramesBlendedOnceGiveTheVelocitiesOfFramesBlendedAtEachNode) {
+  for (bool cubic : {false, true})
+    for (bool periodic : {false, true}) {
+      SCOPED_TRACE(std::string(cubic ? "cubic" : "linear") + (periodic ? ", periodic" : ", closed"));
+      expect_blends_agree<double>(cubic, periodic);
+      expect_blends_agree<float>(cubic, periodic);
+    }
 }

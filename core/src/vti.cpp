@@ -15,6 +15,8 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <string_view>
 
 #include <pugixml.hpp>
 
@@ -35,12 +37,16 @@ std::string lower(std::string s) {
 }
 
 std::string read_bytes(const std::string& path, const std::string& where) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw Error(where + ": cannot read '" + path + "': " + std::strerror(errno));
-  std::ostringstream os;
-  os << in.rdbuf();
-  if (in.bad()) throw Error(where + ": cannot read '" + path + "'");
-  return os.str();
+  // One allocation of the file's size and one read into it (a frame of a series is read
+  // every few steps).
+  const std::streamoff size = in.tellg();
+  in.seekg(0);
+  std::string bytes(size > 0 ? std::size_t(size) : 0, '\0');
+  if (size < 0 || !in.read(bytes.data(), std::streamsize(bytes.size())))
+    throw Error(where + ": cannot read '" + path + "'");
+  return bytes;
 }
 
 /// One point-data array as the file declares it.
@@ -214,8 +220,9 @@ double element(const unsigned char* p, const std::string& t, int n, bool big) {
 }
 
 /// The bytes of one array's data (header and compression resolved), from `p` on (at most
-/// `avail` bytes).
-std::string array_bytes(const VtiFile& f, const unsigned char* p, std::size_t avail, const std::string& where) {
+/// `avail` bytes): where they lie in `p` when uncompressed, else inflated into `*inflated`.
+std::string_view array_bytes(const VtiFile& f, const unsigned char* p, std::size_t avail, const std::string& where,
+                             std::string* inflated) {
   const int h = f.header_bytes;
   const auto need = [&](std::size_t n) {
     if (n > avail) throw Error(where + ": its data end early (the file is truncated or damaged)");
@@ -224,7 +231,7 @@ std::string array_bytes(const VtiFile& f, const unsigned char* p, std::size_t av
     need(std::size_t(h));
     const std::uint64_t n = read_word(p, h, f.big_endian);
     need(std::size_t(h) + n);
-    return std::string(reinterpret_cast<const char*>(p + h), std::size_t(n));
+    return {reinterpret_cast<const char*>(p + h), std::size_t(n)};
   }
   need(std::size_t(3 * h));
   const std::uint64_t blocks = read_word(p, h, f.big_endian), block = read_word(p + h, h, f.big_endian),
@@ -233,7 +240,8 @@ std::string array_bytes(const VtiFile& f, const unsigned char* p, std::size_t av
   need(std::size_t(3 + blocks) * std::size_t(h));
   if (blocks > 0 && (block > (std::uint64_t(1) << 40) || last > block))
     throw Error(where + ": its compressed data hold a bad block size");
-  std::string out(std::size_t(blocks == 0 ? 0 : (blocks - 1) * block + (last != 0 ? last : block)), '\0');
+  std::string& out = *inflated;
+  out.assign(std::size_t(blocks == 0 ? 0 : (blocks - 1) * block + (last != 0 ? last : block)), '\0');
   std::size_t at = std::size_t(3 + blocks) * std::size_t(h), to = 0;
   for (std::uint64_t b = 0; b < blocks; ++b) {
     const std::uint64_t csize = read_word(p + (3 + b) * std::uint64_t(h), h, f.big_endian);
@@ -248,9 +256,32 @@ std::string array_bytes(const VtiFile& f, const unsigned char* p, std::size_t av
   return out;
 }
 
-/// The values of array `a` (components interleaved), as doubles.
-std::vector<double> array_values(const VtiFile& f, const ArrayInfo& a, const std::string& bytes,
-                                 const std::string& where) {
+/// Values value(0 .. n - 1) of tuples of c components: all into `*first`, or components 0
+/// and 1 into `*first` and `*second`.
+template <class Value>
+void split(std::size_t n, std::size_t c, Value value, std::vector<double>* first, std::vector<double>* second) {
+  // Filled as written (no zeroing pass first: the memory is new, and touched once).
+  first->clear();
+  if (!second) {
+    first->reserve(n);
+    for (std::size_t k = 0; k < n; ++k) first->push_back(value(k));
+    return;
+  }
+  const std::size_t tuples = n / c;
+  second->clear();
+  first->reserve(tuples);
+  second->reserve(tuples);
+  for (std::size_t k = 0; k < tuples; ++k) {
+    first->push_back(value(k * c));
+    second->push_back(value(k * c + 1));
+  }
+}
+
+/// The values of array `a`: all of them (components interleaved) into `*first`, or, with
+/// `second`, the first component of each tuple into `*first` and the second into `*second`
+/// (a vector's u and v, without a buffer of all its components between).
+void array_values(const VtiFile& f, const ArrayInfo& a, const std::string& bytes, const std::string& where,
+                  std::vector<double>* first, std::vector<double>* second = nullptr) {
   const std::size_t want = f.geometry.nodes() * std::size_t(a.components);
   const std::string at = where + ", array '" + a.name + "'";
   std::vector<double> v;
@@ -265,16 +296,17 @@ std::vector<double> array_values(const VtiFile& f, const ArrayInfo& a, const std
       s = end;
     }
   } else {
-    std::string data;
+    std::string_view data;
+    std::string raw, inflated;  // what data may point into besides `bytes`
     if (a.format == "binary") {
-      const std::string raw = base64_decode(a.text.data(), a.text.size(), at);
-      data = array_bytes(f, reinterpret_cast<const unsigned char*>(raw.data()), raw.size(), at);
+      raw = base64_decode(a.text.data(), a.text.size(), at);
+      data = array_bytes(f, reinterpret_cast<const unsigned char*>(raw.data()), raw.size(), at, &inflated);
     } else if (a.format == "appended") {
       if (f.appended_encoding.empty()) throw Error(at + ": format \"appended\" but the file has no <AppendedData>");
       if (f.appended_encoding == "raw") {
         if (f.appended_start + a.offset > bytes.size()) throw Error(at + ": its offset lies past the file's end");
         const auto* p = reinterpret_cast<const unsigned char*>(bytes.data()) + f.appended_start + a.offset;
-        data = array_bytes(f, p, bytes.size() - f.appended_start - a.offset, at);
+        data = array_bytes(f, p, bytes.size() - f.appended_start - a.offset, at, &inflated);
       } else {
         // base64: from the array's offset (in characters) to the next array's or the section's end.
         std::size_t end = bytes.find('<', f.appended_start);
@@ -282,8 +314,8 @@ std::vector<double> array_values(const VtiFile& f, const ArrayInfo& a, const std
         for (const auto& o : f.point_arrays)
           if (o.format == "appended" && o.offset > a.offset) end = std::min(end, f.appended_start + o.offset);
         if (f.appended_start + a.offset > end) throw Error(at + ": its offset lies past the appended data");
-        const std::string raw = base64_decode(bytes.data() + f.appended_start + a.offset, end - f.appended_start - a.offset, at);
-        data = array_bytes(f, reinterpret_cast<const unsigned char*>(raw.data()), raw.size(), at);
+        raw = base64_decode(bytes.data() + f.appended_start + a.offset, end - f.appended_start - a.offset, at);
+        data = array_bytes(f, reinterpret_cast<const unsigned char*>(raw.data()), raw.size(), at, &inflated);
       }
     } else {
       throw Error(at + ": format '" + a.format + "' is not ascii, binary or appended");
@@ -292,27 +324,32 @@ std::vector<double> array_values(const VtiFile& f, const ArrayInfo& a, const std
     if (data.size() != want * std::size_t(eb))
       throw Error(at + ": " + std::to_string(data.size() / std::size_t(eb)) + " values, the grid needs " +
                   std::to_string(want));
-    v.resize(want);
     const auto* p = reinterpret_cast<const unsigned char*>(data.data());
-    // Floats in this machine's byte order: one copy (the common case, and a frame of a
-    // series is read every few steps); anything else element by element.
+    // Floats in this machine's byte order straight from the bytes (the common case, and a
+    // frame of a series is read every few steps); anything else element by element.
     const std::uint16_t probe = 1;
-    unsigned char first = 0;
-    std::memcpy(&first, &probe, 1);
-    const bool native = (first == 1) != f.big_endian;
-    if (native && a.type == "Float64") {
-      std::memcpy(v.data(), p, want * 8);
-    } else if (native && a.type == "Float32") {
-      std::vector<float> tmp(want);  // p may be unaligned for float
-      std::memcpy(tmp.data(), p, want * 4);
-      for (std::size_t k = 0; k < want; ++k) v[k] = double(tmp[k]);
-    } else {
-      for (std::size_t k = 0; k < want; ++k) v[k] = element(p + k * std::size_t(eb), a.type, eb, f.big_endian);
-    }
+    unsigned char low = 0;
+    std::memcpy(&low, &probe, 1);
+    const bool native = (low == 1) != f.big_endian;
+    const auto value = [&](std::size_t k) {
+      if (native && a.type == "Float64") {
+        double d;
+        std::memcpy(&d, p + 8 * k, 8);
+        return d;
+      }
+      if (native && a.type == "Float32") {
+        float x;
+        std::memcpy(&x, p + 4 * k, 4);
+        return double(x);
+      }
+      return element(p + k * std::size_t(eb), a.type, eb, f.big_endian);
+    };
+    split(want, std::size_t(a.components), value, first, second);
+    return;
   }
   if (v.size() != want)
     throw Error(at + ": " + std::to_string(v.size()) + " values, the grid needs " + std::to_string(want));
-  return v;
+  split(want, std::size_t(a.components), [&v](std::size_t k) { return v[k]; }, first, second);
 }
 
 /// The header of a .vti: parses the XML part only (the appended data are not read).
@@ -351,12 +388,11 @@ GridFrame read_vti_frame(const std::string& path, const GridArrays& want, const 
   if (geometry) *geometry = f.geometry;
   const std::vector<const ArrayInfo*> arrays = find_arrays(f, want, where);
   GridFrame frame;
-  const std::size_t n = f.geometry.nodes();
   if (arrays.size() == 2) {
-    frame.u = array_values(f, *arrays[0], bytes, where);
-    frame.v = array_values(f, *arrays[1], bytes, where);
+    array_values(f, *arrays[0], bytes, where, &frame.u);
+    array_values(f, *arrays[1], bytes, where, &frame.v);
   } else {
-    frame = detail::frame_of_vector(array_values(f, *arrays[0], bytes, where), n, std::size_t(arrays[0]->components));
+    array_values(f, *arrays[0], bytes, where, &frame.u, &frame.v);
   }
   return frame;
 }

@@ -46,6 +46,13 @@ struct uses_near_stages : std::false_type {};
 template <class I>
 struct uses_near_stages<I, std::void_t<decltype(I::near_stages)>> : std::bool_constant<I::near_stages> {};
 
+/// Whether an integrator takes the field at times of its own (`velocity(x, y, t)`) rather
+/// than from its step's stage slices: it says so with `static constexpr bool own_times = true`.
+template <class I, class = void>
+struct takes_own_times : std::false_type {};
+template <class I>
+struct takes_own_times<I, std::void_t<decltype(I::own_times)>> : std::bool_constant<I::own_times> {};
+
 /// Forward Euler, order 1: x' = x + dt u(x, t).
 struct Euler {
   static constexpr const char* name = "euler";
@@ -138,6 +145,7 @@ DRIFT_INLINE Vec2<Real> dormand_prince(const Field& f, Vec2<Real> p, Real t, Rea
 struct Dp5 {
   static constexpr const char* name = "dp5";
   static constexpr int order = 5;
+  static constexpr bool own_times = true;
   explicit Dp5(const IntegratorParams&) {}
   template <class Field, class S, class Real>
   DRIFT_INLINE Vec2<Real> increment(const Field& f, const Stages<S>&, Vec2<Real> p, Real t, Real dt) const {
@@ -155,6 +163,7 @@ struct Dp5 {
 struct Rk45 {
   static constexpr const char* name = "rk45";
   static constexpr int order = 5;
+  static constexpr bool own_times = true;
   double tolerance;
   int max_substeps;
   explicit Rk45(const IntegratorParams& p) : tolerance(p.tolerance), max_substeps(p.max_substeps) {}

@@ -330,6 +330,29 @@ struct CudaBackend {
   static void copy_to_device(void* dst, const void* src, std::size_t bytes) {
     if (bytes) cuda_check(cudaMemcpy(dst, src, bytes, cudaMemcpyHostToDevice), "cudaMemcpy H->D");
   }
+  /// The device of the calling thread (a host thread of its own starts on device 0).
+  static int current_device() {
+    int d = 0;
+    cuda_check(cudaGetDevice(&d), "cudaGetDevice");
+    return d;
+  }
+  /// Copies host memory to device memory from a host thread of the caller's own, on
+  /// `device` and a stream of the thread's own (non-blocking: beside the kernels of the
+  /// default stream, which never wait for it), once the work before `after` has finished;
+  /// returns when the copy has arrived. The frames read ahead (grid_engine.hpp) arrive so
+  /// while the steps run.
+  template <class M>
+  static void upload_from_thread(int device, void* dst, const void* src, std::size_t bytes, M& after) {
+    cuda_check(cudaSetDevice(device), "cudaSetDevice (a frame read ahead)");
+    after.wait();
+    if (!bytes) return;
+    cudaStream_t s = nullptr;
+    cuda_check(cudaStreamCreateWithFlags(&s, cudaStreamNonBlocking), "cudaStreamCreate (a frame read ahead)");
+    cudaError_t e = cudaMemcpyAsync(dst, src, bytes, cudaMemcpyHostToDevice, s);
+    if (e == cudaSuccess) e = cudaStreamSynchronize(s);
+    cudaStreamDestroy(s);
+    cuda_check(e, "cudaMemcpyAsync H->D (a frame read ahead)");
+  }
   /// Copies within device memory.
   static void copy_within(void* dst, const void* src, std::size_t bytes) {
     if (bytes) cuda_check(cudaMemcpy(dst, src, bytes, cudaMemcpyDeviceToDevice), "cudaMemcpy D->D");

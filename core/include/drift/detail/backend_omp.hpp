@@ -78,6 +78,13 @@ struct OmpBackend {
     if (bytes) std::memcpy(dst, src, bytes);
   }
   static void copy_to_host_async(void* dst, const void* src, std::size_t bytes) { copy_to_host(dst, src, bytes); }
+  /// The device of the calling thread, and a copy to it from a host thread of the caller's
+  /// own (frames read ahead: grid_engine.hpp): here memory is the host's, and it is a memcpy.
+  static int current_device() { return 0; }
+  template <class M>
+  static void upload_from_thread(int, void* dst, const void* src, std::size_t bytes, M&) {
+    copy_to_device(dst, src, bytes);
+  }
   /// Copies within backend memory.
   static void copy_within(void* dst, const void* src, std::size_t bytes) {
     if (bytes) std::memcpy(dst, src, bytes);

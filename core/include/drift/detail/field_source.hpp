@@ -1,20 +1,31 @@
 // Where an engine's velocity field comes from: the scene's built-in field (chosen by
 // field.type at run time), a user's functor given in code (drift/user_field.hpp) or a
 // gridded field (grid_engine.hpp). Simulation<Real, Backend, Base> calls its source's
-// `prepare(t0, t1)` before a launch of steps over times [t0, t1], then asks it to `visit`
+// `prepare(span)` before a launch of steps (LaunchSpan), then asks it to `visit`
 // the field in the run's precision (`visit_at(t)` to sample it at time t); the kernels are
 // the same for all.
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <type_traits>
 #include <utility>
+#include <vector>
 
 #include "drift/attribute_row.hpp"
 #include "drift/engine.hpp"
 #include "drift/fields.hpp"
 
 namespace drift::detail {
+
+/// What a launch of fused steps asks of its field: the times it spans, the times at which
+/// it makes its stage slices (the same doubles as its StepTable's, empty when the
+/// integrator chooses its own times), and the slots it advances.
+struct LaunchSpan {
+  double t0 = 0, t1 = 0;
+  std::vector<double> stage_times;
+  std::size_t slots = 0;
+};
 
 /// The built-in fields of fields.hpp, picked by name.
 struct BuiltinFieldSource {
@@ -30,9 +41,9 @@ struct BuiltinFieldSource {
   bool visit_at(double, Fn&& fn) const {
     return visit<Real>(std::forward<Fn>(fn));
   }
-  /// Before a launch of steps over times [t0, t1]: nothing to do (a gridded field loads its
-  /// frames here: grid_engine.hpp).
-  void prepare(double, double) const {}
+  /// Before a launch of steps: nothing to do (a gridded field loads its frames here, and
+  /// blends them for the stage times: grid_engine.hpp).
+  void prepare(const LaunchSpan&) const {}
 };
 
 template <class Real, class V>
@@ -104,7 +115,7 @@ struct UserFieldSource {
   bool visit_at(double, Fn&& fn) const {
     return visit<Real>(std::forward<Fn>(fn));
   }
-  void prepare(double, double) const {}
+  void prepare(const LaunchSpan&) const {}
 };
 
 /// The interface an engine of built-in fields implements, with its source.

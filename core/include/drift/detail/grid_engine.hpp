@@ -1,8 +1,10 @@
 // The engine side of a gridded field (drift/grid.hpp): GridFrames holds the frames a run
 // needs in backend memory (two around the current time, more while one launch spans
-// several frame intervals) and reads the next ones ahead on host threads; GridFieldSource
-// hands the kernels a GridField over them; GridEngineBase is the interface a grid engine
-// implements (Simulation<Real, Backend, GridEngineBase<Real, Backend>>).
+// several frame intervals), reads the next ones ahead on host threads that also copy them
+// to the device, and blends the two frames around each stage time once per launch when
+// the launch advances more particles than a frame has nodes; GridFieldSource hands the
+// kernels a GridField over them; GridEngineBase is the interface a grid engine implements
+// (Simulation<Real, Backend, GridEngineBase<Real, Backend>>).
 #pragma once
 
 #include <mpi.h>
@@ -65,15 +67,24 @@ class GridFrames {
   GridFrames(GridSeries series, const Scene& scene, MPI_Comm comm)
       : series_(std::move(series)), layout_(grid_layout<Real>(series_.geometry(), scene)) {
     MPI_Comm_dup(comm, &comm_);
-    const std::size_t need = frame_bytes() * std::min<std::size_t>(series_.frames(), 2);
+    const std::size_t held = std::min<std::size_t>(series_.frames(), 2);
+    const std::size_t need = frame_bytes() * held;
     const std::size_t have = Backend::available_bytes();
+    // Frames read ahead (each in backend memory once read): as many as 512 MiB holds, 1 or
+    // 2, and no more than the memory left beside the two held and one more.
+    if (series_.frames() > 2) {
+      const std::size_t fit = have > need ? (have - need) / std::max<std::size_t>(frame_bytes(), 1) : 0;
+      ahead_count_ = std::clamp<std::size_t>((std::size_t(1) << 29) / std::max<std::size_t>(frame_bytes(), 1), 1, 2);
+      ahead_count_ = std::max<std::size_t>(std::min(ahead_count_, fit > 0 ? fit - 1 : 0), 1);
+    }
     std::string mine;
-    if (need > have)
-      mine = "field: the grid " + series_.geometry().describe() + " needs " + format_mebibytes(need) + " per rank (" +
-             std::to_string(std::min<std::size_t>(series_.frames(), 2)) + " frame(s) of " +
-             format_mebibytes(frame_bytes()) + "), and this rank's " + (Backend::memory_is_host ? "host" : "device") +
-             " has " + format_mebibytes(have) +
-             " free (grids larger than one device are not supported: docs/FIELDS.md)";
+    if (need + ahead_count_ * frame_bytes() > have)
+      mine = "field: the grid " + series_.geometry().describe() + " needs " +
+             format_mebibytes(need + ahead_count_ * frame_bytes()) + " per rank (" + std::to_string(held) +
+             " frame(s) of " + format_mebibytes(frame_bytes()) +
+             (ahead_count_ ? " and " + std::to_string(ahead_count_) + " read ahead" : std::string()) +
+             "), and this rank's " + (Backend::memory_is_host ? "host" : "device") + " has " +
+             format_mebibytes(have) + " free (grids larger than one device are not supported: docs/FIELDS.md)";
     const std::string failure = first_failure(mine, comm_);
     if (!failure.empty()) {
       MPI_Comm_free(&comm_);  // no destructor runs for a constructor that throws
@@ -90,62 +101,30 @@ class GridFrames {
 
   const GridSeries& series() const { return series_; }
   std::size_t frame_bytes() const { return series_.geometry().nodes() * sizeof(Vec2<Real>); }
-  std::size_t resident_bytes() const { return resident_.size() * frame_bytes(); }
+  /// The backend memory the frames take now: those resident, read ahead, blended and spare.
+  std::size_t resident_bytes() const {
+    return (resident_.size() + ahead_.size() + blend_memory_.size() + spare_.size()) * frame_bytes();
+  }
   double wait_seconds() const { return wait_seconds_; }
+  /// Whether every stage slice of the launch prepared last reads one frame (a steady grid,
+  /// or each stage time on a frame or blended for it): its kernels then load each node once.
+  bool single_frame_slices() const { return single_; }
 
-  /// Makes the frames that times [t0, t1] need resident (collective: every rank loads the
-  /// same frames at the same step, and a frame that cannot be read stops every rank with
-  /// exit code 3). Reads the frames after them ahead (read_ahead() of them, each on its own
-  /// thread, so that reading keeps up with steps faster than one frame's read).
-  void prepare(double t0, double t1) {
-    const std::vector<double>& times = series_.times();
-    std::size_t first = 0, last = 0;
-    if (!series_.is_steady()) {
-      check_within(t0, t1);
-      first = bracket(t0);
-      last = std::size_t(std::lower_bound(times.begin(), times.end(), t1) - times.begin());
-      last = std::max(std::min(last, times.size() - 1), first + 1);
-      if (last - first + 1 > std::size_t(kMaxGridFrames))
-        throw Error("field: one launch of steps spans " + std::to_string(last - first) +
-                        " frame intervals of the series, at most " + std::to_string(kMaxGridFrames - 1) +
-                        " are held at once (lower migration.exchange_every or time.dt)",
-                    3);
-    }
-    if (first == first_ && last == last_ && !resident_.empty()) return;
-    // Keep the frames still needed (the others' memory is reused), load the others (those
-    // read ahead when they are).
-    std::vector<Slot> keep;
-    for (auto& s : resident_)
-      if (s.k >= first && s.k <= last)
-        keep.push_back(std::move(s));
-      else
-        spare_.push_back(std::move(s.data));
-    resident_ = std::move(keep);
-    for (std::size_t k = first; k <= last; ++k)
-      if (!find(k)) load(k);
-    std::sort(resident_.begin(), resident_.end(), [](const Slot& a, const Slot& b) { return a.k < b.k; });
-    first_ = first;
-    last_ = last;
-    started_ = true;
-    if (series_.is_steady()) return;
-    // Reads ahead that the run has passed are dropped; the next read_ahead() frames started.
-    while (!ahead_.empty() && ahead_.front().k <= last) {
-      ahead_.front().data.wait();
-      ahead_.pop_front();
-    }
-    std::size_t next = ahead_.empty() ? last + 1 : ahead_.back().k + 1;
-    for (; next < times.size() && next <= last + read_ahead(); ++next) {
-      const GridSeries series = series_;
-      ahead_.push_back({next, std::async(std::launch::async, [series, k = next] { return interleave(series.load(k)); })});
-    }
+  /// Makes the frames that the launch's times [t0, t1] need resident (collective: every
+  /// rank loads the same frames at the same step, and a frame that cannot be read stops
+  /// every rank with exit code 3), then blends them for its stage times (blend_for). Reads
+  /// the frames after them ahead (read_ahead() of them, each on its own thread, so that
+  /// reading keeps up with steps faster than one frame's read).
+  void prepare(const LaunchSpan& span) {
+    load_for(span.t0, span.t1);
+    blend_for(span);
   }
 
-  /// Frames read ahead at most: as many as 1 GiB of host memory holds, 1 to 4.
-  std::size_t read_ahead() const {
-    return std::clamp<std::size_t>((std::size_t(1) << 30) / std::max<std::size_t>(frame_bytes(), 1), 1, 4);
-  }
+  /// Frames read ahead at most.
+  std::size_t read_ahead() const { return ahead_count_; }
 
-  /// The kernels' field over the resident frames (prepare first).
+  /// The kernels' field over the resident frames and those blended for the launch
+  /// (prepare first).
   GridField<Real> view() const {
     GridField<Real> f{};
     f.g = layout_;
@@ -154,6 +133,7 @@ class GridFrames {
       f.frame[i] = thrust::raw_pointer_cast(resident_[i].data.data());
       f.time[i] = series_.times()[resident_[i].k];
     }
+    f.blended = blended_.times.empty() ? nullptr : &blended_;
     return f;
   }
 
@@ -164,7 +144,7 @@ class GridFrames {
   void with_field_at(double t, Fn&& fn) const {
     const std::vector<double>& times = series_.times();
     if (!resident_.empty() && (series_.is_steady() || (t >= times[first_] && t <= times[last_])))
-      return visit_scheme(view(), fn);
+      return visit_scheme<true>(view(), fn);
     std::size_t k = 0;
     if (!series_.is_steady()) {
       check_within(t, t);
@@ -179,7 +159,7 @@ class GridFrames {
       f.frame[i] = thrust::raw_pointer_cast(held[i].data());
       f.time[i] = times[k + std::size_t(i)];
     }
-    visit_scheme(f, fn);
+    visit_scheme<true>(f, fn);
   }
 
   /// Replaces frame k (host arrays): in the series, and in backend memory when resident.
@@ -217,6 +197,105 @@ class GridFrames {
     std::size_t k;
     Frame data;
   };
+  /// A frame read ahead on its own thread, into backend memory.
+  struct Ahead {
+    std::size_t k;
+    std::future<Frame> data;
+  };
+
+  void load_for(double t0, double t1) {
+    const std::vector<double>& times = series_.times();
+    std::size_t first = 0, last = 0;
+    if (!series_.is_steady()) {
+      check_within(t0, t1);
+      first = bracket(t0);
+      last = std::size_t(std::lower_bound(times.begin(), times.end(), t1) - times.begin());
+      last = std::max(std::min(last, times.size() - 1), first + 1);
+      if (last - first + 1 > std::size_t(kMaxGridFrames))
+        throw Error("field: one launch of steps spans " + std::to_string(last - first) +
+                        " frame intervals of the series, at most " + std::to_string(kMaxGridFrames - 1) +
+                        " are held at once (lower migration.exchange_every or time.dt)",
+                    3);
+    }
+    if (first == first_ && last == last_ && !resident_.empty()) return;
+    // Keep the frames still needed (the others' memory is reused), load the others (those
+    // read ahead when they are).
+    std::vector<Slot> keep;
+    for (auto& s : resident_)
+      if (s.k >= first && s.k <= last)
+        keep.push_back(std::move(s));
+      else
+        spare_.push_back(std::move(s.data));
+    resident_ = std::move(keep);
+    for (std::size_t k = first; k <= last; ++k)
+      if (!find(k)) load(k);
+    std::sort(resident_.begin(), resident_.end(), [](const Slot& a, const Slot& b) { return a.k < b.k; });
+    first_ = first;
+    last_ = last;
+    started_ = true;
+    if (series_.is_steady()) return;
+    // Reads ahead that the run has passed are dropped; the next read_ahead() frames started.
+    while (!ahead_.empty() && ahead_.front().k <= last) {
+      keep_memory(std::move(ahead_.front()));
+      ahead_.pop_front();
+    }
+    std::size_t next = ahead_.empty() ? last + 1 : ahead_.back().k + 1;
+    for (; next < times.size() && next <= last + read_ahead(); ++next) {
+      // Each read on a thread of its own, into backend memory the main thread hands it
+      // (a frame the run no longer needs, when there is one), copied there once the work
+      // queued so far, which may still read that memory, has finished.
+      Frame into = spare_frame();
+      auto queued = std::make_shared<typename Backend::Marker>();
+      queued->record();
+      ahead_.push_back({next, std::async(std::launch::async,
+                                         [series = series_, k = next, into = std::move(into), queued,
+                                          device = Backend::current_device()]() mutable {
+                                           const std::vector<Vec2<Real>> uv = interleave(series.load(k));
+                                           Backend::upload_from_thread(device, raw(into), uv.data(),
+                                                                       uv.size() * sizeof(Vec2<Real>),
+                                                                       *queued);
+                                           return std::move(into);
+                                         })});
+    }
+  }
+
+  /// Blends the two resident frames around each of the launch's stage times into a frame of
+  /// its own, once, when the launch advances at least as many slots as a frame has nodes
+  /// (blending a node costs about what one particle's blending at its nodes does) and the
+  /// frames fit: then every stage slice reads one frame. A stage time on a frame needs no
+  /// blend. The velocities are the same to the last bit either way (blend()).
+  void blend_for(const LaunchSpan& span) {
+    blended_.times.clear();
+    blended_.frames.clear();
+    single_ = series_.is_steady();
+    if (single_ || span.stage_times.empty()) return;
+    const GridField<Real> field = view();
+    std::vector<double> need;
+    for (double t : span.stage_times)
+      if (field.around(t).two && std::find(need.begin(), need.end(), t) == need.end()) need.push_back(t);
+    single_ = need.empty();
+    if (single_ || span.slots < series_.geometry().nodes() || need.size() > max_blended()) return;
+    while (blend_memory_.size() < need.size()) {
+      if (Backend::available_bytes() < 2 * frame_bytes()) return;  // no room: blended at each node
+      blend_memory_.push_back(Frame(series_.geometry().nodes()));
+    }
+    for (std::size_t i = 0; i < need.size(); ++i) {
+      Vec2<Real>* out = raw(blend_memory_[i]);
+      thrust::for_each(Backend::policy_nosync(), thrust::counting_iterator<std::size_t>(0),
+                       thrust::counting_iterator<std::size_t>(series_.geometry().nodes()),
+                       BlendKernel<Real>{field.around(need[i]), out});
+      blended_.times.push_back(need[i]);
+      blended_.frames.push_back(out);
+    }
+    single_ = true;
+  }
+  /// Frames blended for one launch at most: as many as 1 GiB holds, at most one a stage
+  /// time of the longest launch.
+  std::size_t max_blended() const {
+    return std::min<std::size_t>((std::size_t(1) << 30) / std::max<std::size_t>(frame_bytes(), 1),
+                                 2 * kMaxFusedSteps + 1);
+  }
+
 
   /// Refuses times [t0, t1] that leave the series' frames (beyond rounding).
   void check_within(double t0, double t1) const {
@@ -233,16 +312,16 @@ class GridFrames {
     const std::size_t k = std::size_t(std::upper_bound(times.begin(), times.end(), t) - times.begin());
     return k == 0 ? 0 : std::min(k - 1, times.size() - 2);
   }
-  /// A frame in backend memory (in the memory of a frame the run no longer needs, when
-  /// there is one: no allocation, and no release that waits for the device).
-  Frame upload(const std::vector<Vec2<Real>>& uv) {
-    Frame f;
-    if (!spare_.empty()) {
-      f = std::move(spare_.back());
-      spare_.pop_back();
-    }
-    return filled(std::move(f), uv);
+  /// Backend memory for a frame: of a frame the run no longer needs, when there is one (no
+  /// allocation, and no release that waits for the device), else new.
+  Frame spare_frame() {
+    if (spare_.empty()) return Frame(series_.geometry().nodes());
+    Frame f = std::move(spare_.back());
+    spare_.pop_back();
+    return f;
   }
+  /// A frame in backend memory holding uv.
+  Frame upload(const std::vector<Vec2<Real>>& uv) { return filled(spare_frame(), uv); }
   /// The same in new memory, for a call that holds the frame only while it runs (with_field_at).
   Frame upload_once(const std::vector<Vec2<Real>>& uv) const { return filled(Frame(), uv); }
   /// f, resized to uv where it differs, holding uv.
@@ -261,13 +340,22 @@ class GridFrames {
       throw Error("field: frame " + std::to_string(k) + " does not exist (the series has " +
                   std::to_string(series_.frames()) + ")");
   }
+  /// Drops the read ahead of frame k (its memory kept for the next), when there is one.
   void drop_ahead(std::size_t k) {
     for (auto a = ahead_.begin(); a != ahead_.end(); ++a)
       if (a->k == k) {
-        a->data.wait();
+        keep_memory(std::move(*a));
         ahead_.erase(a);
         return;
       }
+  }
+  /// Waits for a read ahead the run no longer needs and keeps its memory as spare.
+  void keep_memory(Ahead&& a) {
+    try {
+      spare_.push_back(a.data.get());
+    } catch (const std::exception&) {
+      // a frame the run does not need failed to read: nothing to keep, nothing to say
+    }
   }
   Slot* find(std::size_t k) {
     for (auto& s : resident_)
@@ -279,23 +367,23 @@ class GridFrames {
   /// reading, and the copy to the device) is time the steps wait.
   void load(std::size_t k) {
     const auto start = std::chrono::steady_clock::now();
-    std::vector<Vec2<Real>> uv;
+    Frame frame;
     std::string mine;
     try {
       auto a = std::find_if(ahead_.begin(), ahead_.end(), [k](const Ahead& x) { return x.k == k; });
       if (a != ahead_.end()) {
-        std::future<std::vector<Vec2<Real>>> read = std::move(a->data);
+        std::future<Frame> read = std::move(a->data);
         ahead_.erase(a);
-        uv = read.get();  // rethrows what the read threw
+        frame = read.get();  // rethrows what the read threw
       } else {
-        uv = interleave(series_.load(k));
+        frame = upload(interleave(series_.load(k)));
       }
     } catch (const std::exception& e) {
       mine = e.what();
     }
     const std::string failure = first_failure(mine, comm_);
     if (!failure.empty()) throw Error(failure, started_ ? 3 : 2);
-    resident_.push_back(Slot{k, upload(uv)});
+    resident_.push_back(Slot{k, std::move(frame)});
     if (started_) wait_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
 
@@ -304,13 +392,12 @@ class GridFrames {
   MPI_Comm comm_;
   std::vector<Slot> resident_;
   std::size_t first_ = 0, last_ = 0;
-  /// A frame read ahead on its own thread.
-  struct Ahead {
-    std::size_t k;
-    std::future<std::vector<Vec2<Real>>> data;
-  };
   std::deque<Ahead> ahead_;  ///< by frame, increasing
+  std::size_t ahead_count_ = 0;  ///< read_ahead()
   std::vector<Frame> spare_;  ///< memory of frames no longer resident
+  std::vector<Frame> blend_memory_;  ///< the frames blended for a launch (blend_for)
+  BlendedFrames<Real> blended_;  ///< those of the launch prepared last
+  bool single_ = true;  ///< single_frame_slices()
   double wait_seconds_ = 0;
   bool started_ = false;  ///< the first frames are resident (prepare ran once)
 };
@@ -320,11 +407,18 @@ class GridFrames {
 template <class Real, class Backend>
 struct GridFieldSource {
   std::shared_ptr<GridFrames<Real, Backend>> frames;
-  void prepare(double t0, double t1) const { frames->prepare(t0, t1); }
+  void prepare(const LaunchSpan& span) const { frames->prepare(span); }
+  /// The device's kernels of one-frame slices load each node once and hold fewer registers;
+  /// the host's read the slices' flags at run time (one kernel for both).
   template <class R, class Fn>
   bool visit(Fn&& fn) const {
     static_assert(std::is_same<R, Real>::value, "a grid engine runs in the precision of its frames");
-    visit_scheme(frames->view(), fn);
+    if constexpr (!Backend::memory_is_host)
+      if (frames->single_frame_slices()) {
+        visit_scheme<false>(frames->view(), fn);
+        return true;
+      }
+    visit_scheme<true>(frames->view(), fn);
     return true;
   }
   template <class R, class Fn>
@@ -364,7 +458,9 @@ std::unique_ptr<GridEngine> make_grid_simulation(const Scene& s, MPI_Comm comm, 
   // The first frames now: a frame that cannot be read is an input error (exit code 2),
   // found before the run writes anything.
   const double t = s.t0 + double(setup.restart ? setup.restart->step : 0) * s.dt;
-  frames->prepare(t, t);
+  LaunchSpan first;
+  first.t0 = first.t1 = t;
+  frames->prepare(first);
   using Sim = Simulation<Real, Backend, GridEngineBase<Real, Backend>>;
   return std::make_unique<Sim>(s, comm, gpu_aware, setup.restart, setup.particles,
                                GridFieldSource<Real, Backend>{std::move(frames)});

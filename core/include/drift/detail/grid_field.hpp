@@ -1,12 +1,17 @@
 // The device functor of a gridded field (drift/grid.hpp): frames of (u, v) at the nodes,
 // interleaved as Vec2<Real>, interpolated bilinearly or bicubically in space and linearly
-// in time. The frames live in memory that GridFrames (grid_engine.hpp) holds; this struct
-// only points at them and is copied to the device by value. The scheme is a template
-// argument (Cubic), so that the bilinear kernels hold only the registers they need.
+// in time (the two frames around a time blended at each node, before the interpolation in
+// space). The frames live in memory that GridFrames (grid_engine.hpp) holds; this struct
+// only points at them and is copied to the device by value. The scheme (Cubic) and whether
+// a slice reads one frame or two (Two) are template arguments, so that each kernel holds
+// only the registers it needs.
 #pragma once
 
 #include <cmath>
+#include <cstddef>
+#include <stdexcept>
 #include <type_traits>
+#include <vector>
 
 #include "drift/macros.hpp"
 
@@ -62,26 +67,62 @@ DRIFT_INLINE int grid_cell(Real f, int n, int m, Real* t) {
   return i;
 }
 
-/// One frame of the grid: the velocity at (x, y), bicubic when Cubic, else bilinear.
-template <class Real, bool Cubic = false>
-struct GridFrameView {
-  const Vec2<Real>* uv;
-
-  /// Node (i, j): on the device one vector load through the read-only cache (frames are
-  /// allocated whole, so every node is aligned to its size).
-  DRIFT_INLINE Vec2<Real> node(const GridLayout<Real>& g, int i, int j) const {
-    const std::size_t k = std::size_t(j) * std::size_t(g.nx) + std::size_t(i);
+/// Node k of a frame: on the device one vector load through the read-only cache (frames
+/// are allocated whole, so every node is aligned to its size).
+template <class Real>
+DRIFT_INLINE Vec2<Real> load_node(const Vec2<Real>* uv, std::size_t k) {
 #if defined(__CUDA_ARCH__)
-    if constexpr (std::is_same<Real, double>::value) {
-      const double2 v = __ldg(reinterpret_cast<const double2*>(uv) + k);
-      return {v.x, v.y};
-    } else {
-      const float2 v = __ldg(reinterpret_cast<const float2*>(uv) + k);
-      return {v.x, v.y};
-    }
+  if constexpr (std::is_same<Real, double>::value) {
+    const double2 v = __ldg(reinterpret_cast<const double2*>(uv) + k);
+    return {v.x, v.y};
+  } else {
+    const float2 v = __ldg(reinterpret_cast<const float2*>(uv) + k);
+    return {v.x, v.y};
+  }
 #else
-    return uv[k];
+  return uv[k];
 #endif
+}
+
+/// (1 - w) a + w b: two frames blended at one node, in one rounding order for the kernels
+/// that blend each node they load (TwoFrames) and for BlendKernel, which blends a whole
+/// frame once for a stage time. So both give the same velocity to the last bit.
+template <class Real>
+DRIFT_INLINE Vec2<Real> blend(Vec2<Real> a, Vec2<Real> b, Real w) {
+  const Real s = Real(1) - w;
+  return {fmadd(w, b.x, s * a.x), fmadd(w, b.y, s * a.y)};
+}
+
+/// The nodes of one frame.
+template <class Real>
+struct OneFrame {
+  const Vec2<Real>* uv;
+  DRIFT_INLINE Vec2<Real> operator()(std::size_t k) const { return load_node(uv, k); }
+};
+
+/// The nodes of frame `uv` blended with frame `later` by weight w, when `two`; else of `uv`.
+template <class Real>
+struct TwoFrames {
+  const Vec2<Real>* uv;
+  const Vec2<Real>* later;
+  Real w;
+  bool two;  ///< the same for every particle: a branch without divergence
+  DRIFT_INLINE Vec2<Real> operator()(std::size_t k) const {
+    const Vec2<Real> a = load_node(uv, k);
+    return two ? blend(a, load_node(later, k), w) : a;
+  }
+};
+
+/// The grid's velocity at (x, y) from nodes of one frame (Two = false) or of two frames
+/// blended at each node (Two = true): bicubic when Cubic, else bilinear. The bilinear
+/// kernels of one frame hold the fewest registers, which the device's advance needs most.
+template <class Real, bool Cubic = false, bool Two = false>
+struct GridFrameView {
+  std::conditional_t<Two, TwoFrames<Real>, OneFrame<Real>> nodes;
+
+  /// Node (i, j).
+  DRIFT_INLINE Vec2<Real> node(const GridLayout<Real>& g, int i, int j) const {
+    return nodes(std::size_t(j) * std::size_t(g.nx) + std::size_t(i));
   }
 
   DRIFT_INLINE Vec2<Real> velocity(const GridLayout<Real>& g, Real x, Real y) const {
@@ -143,61 +184,108 @@ struct GridFrameView {
   }
 };
 
-/// The field at one time: frame a, or a and b weighted (1 - w, w).
-template <class Real, bool Cubic = false>
+/// The field at one time: one frame (a frame of the series, or two blended once for this
+/// time: BlendKernel), or two frames blended at each node (Two).
+template <class Real, bool Cubic = false, bool Two = false>
 struct GridSlice {
   GridLayout<Real> g;
-  GridFrameView<Real, Cubic> a, b;
-  Real w;
-  bool two;  ///< the same for every particle: a branch without divergence
-  DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const {
-    const Vec2<Real> p = a.velocity(g, x, y);
-    if (!two) return p;
-    const Vec2<Real> q = b.velocity(g, x, y);
-    const Real s = Real(1) - w;
-    return {fmadd(w, q.x, s * p.x), fmadd(w, q.y, s * p.y)};
+  GridFrameView<Real, Cubic, Two> f;
+  DRIFT_INLINE Vec2<Real> velocity(Real x, Real y) const { return f.velocity(g, x, y); }
+};
+
+/// Frames blended once for the stage times of one launch (GridFrames holds them): at(t)
+/// of a GridField looks here first. Host memory, read on the host only.
+template <class Real>
+struct BlendedFrames {
+  std::vector<double> times;
+  std::vector<const Vec2<Real>*> frames;
+  const Vec2<Real>* find(double t) const {
+    for (std::size_t i = 0; i < times.size(); ++i)
+      if (times[i] == t) return frames[i];
+    return nullptr;
   }
 };
 
 /// A gridded field over the frames resident for a launch: frame[k] at time[k], increasing.
-/// One frame: steady.
-template <class Real, bool Cubic = false>
+/// One frame: steady. Its stage slices (`at`) are of one frame when Two is false: a frame
+/// blended for that time, or the series' frame at it; GridFrames says when every slice of a
+/// launch is. `velocity(x, y, t)` (the integrators that choose their own times) blends at
+/// each node.
+template <class Real, bool Cubic = false, bool Two = true>
 struct GridField {
   GridLayout<Real> g;
   const Vec2<Real>* frame[kMaxGridFrames];
   double time[kMaxGridFrames];
   int count;
+  const BlendedFrames<Real>* blended;  ///< null when none are
 
-  /// The frames around t and the weight of the later one (clamped to the frames held).
-  DRIFT_INLINE GridSlice<Real, Cubic> slice(double t) const {
-    if (count == 1) return {g, {frame[0]}, {frame[0]}, Real(0), false};
+  /// The frames around t (clamped to the frames held): the earlier one, the later one and
+  /// its weight, and whether both count (0 < w < 1; at w = 1 the later one alone).
+  DRIFT_INLINE TwoFrames<Real> around(double t) const {
+    if (count == 1) return {frame[0], frame[0], Real(0), false};
     int k = 0;
     while (k + 2 < count && t >= time[k + 1]) ++k;
     double w = (t - time[k]) / (time[k + 1] - time[k]);
-    w = w < 0 ? 0 : w > 1 ? 1 : w;
-    return {g, {frame[k]}, {frame[k + 1]}, Real(w), w > 0};
+    if (w >= 1) return {frame[k + 1], frame[k + 1], Real(0), false};
+    w = w < 0 ? 0 : w;
+    return {frame[k], frame[k + 1], Real(w), w > 0};
   }
-  DRIFT_INLINE Vec2<Real> velocity(Real x, Real y, Real t) const { return slice(double(t)).velocity(x, y); }
-  GridSlice<Real, Cubic> at(double t) const { return slice(t); }
+  DRIFT_INLINE Vec2<Real> velocity(Real x, Real y, Real t) const {
+    return GridSlice<Real, Cubic, true>{g, {around(double(t))}}.velocity(x, y);
+  }
 
-  /// The same field with scheme C.
-  template <bool C>
-  GridField<Real, C> scheme() const {
-    GridField<Real, C> f{};
+  /// The slice at time t, made on the host for a launch's stages.
+  GridSlice<Real, Cubic, Two> at(double t) const {
+    if (blended)
+      if (const Vec2<Real>* b = blended->find(t)) return single(b);
+    const TwoFrames<Real> n = around(t);
+    if constexpr (Two) {
+      return {g, {n}};
+    } else {
+      if (n.two) throw std::logic_error("grid field: a slice of one frame asked for at a time between frames");
+      return single(n.uv);
+    }
+  }
+
+  /// The same field with scheme C, its slices of two frames or not (T).
+  template <bool C, bool T = Two>
+  GridField<Real, C, T> as() const {
+    GridField<Real, C, T> f{};
     f.g = g;
     for (int k = 0; k < kMaxGridFrames; ++k) f.frame[k] = frame[k], f.time[k] = time[k];
     f.count = count;
+    f.blended = blended;
     return f;
+  }
+
+ private:
+  GridSlice<Real, Cubic, Two> single(const Vec2<Real>* uv) const {
+    GridSlice<Real, Cubic, Two> s{g, {}};
+    if constexpr (Two)
+      s.f.nodes = {uv, uv, Real(0), false};
+    else
+      s.f.nodes = {uv};
+    return s;
   }
 };
 
-/// Calls fn with f as the GridField of the scheme its layout names (bilinear or bicubic).
-template <class Real, class Fn>
+/// Calls fn with f as the GridField of the scheme its layout names (bilinear or bicubic),
+/// with slices of one frame (Two = false) or of two.
+template <bool Two, class Real, class Fn>
 void visit_scheme(const GridField<Real>& f, Fn&& fn) {
   if (f.g.cubic)
-    fn(f.template scheme<true>());
+    fn(f.template as<true, Two>());
   else
-    fn(f);
+    fn(f.template as<false, Two>());
 }
+
+/// Writes frame `n` blended for one time (blend(), as the kernels that blend at each node
+/// do) into out.
+template <class Real>
+struct BlendKernel {
+  TwoFrames<Real> n;
+  Vec2<Real>* out;
+  DRIFT_INLINE void operator()(std::size_t k) const { out[k] = n(k); }
+};
 
 }  // namespace drift::detail

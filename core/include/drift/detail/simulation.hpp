@@ -653,6 +653,26 @@ class Simulation final : public Base {
     }
   }
 
+  /// The start time of the launch's k-th step.
+  double step_start(int k) const { return scene_.t0 + double(step_ + k) * scene_.dt; }
+  /// What a launch of `m` steps asks of the field: its stage times are those make_stages
+  /// gives each step (start, half and end), when the integrator takes its stage slices.
+  detail::LaunchSpan launch_span(int m) const {
+    detail::LaunchSpan span;
+    span.t0 = time();
+    span.t1 = time() + double(m) * scene_.dt;
+    span.slots = store_.slots();
+    bool own = false;
+    IntegratorTypes::visit(scene_.integrator, scene_.integrator_params,
+                           [&](auto i) { own = takes_own_times<decltype(i)>::value; });
+    if (!own)
+      for (int k = 0; k < m; ++k) {
+        const double t = step_start(k), dt = scene_.dt;
+        span.stage_times.insert(span.stage_times.end(), {t, t + 0.5 * dt, t + dt});
+      }
+    return span;
+  }
+
   /// Launches `m` fused steps over all slots; returns the leavers (particles now owned
   /// by another rank). With an exchange in flight (overlap) it completes behind this
   /// advance, whose launch leaves its leavers' slots alone (their owner is another rank,
@@ -674,7 +694,7 @@ class Simulation final : public Base {
       StepTable<S> table{};
       table.count = m;
       for (int k = 0; k < m; ++k) {
-        table.t[k] = scene_.t0 + double(step_ + k) * scene_.dt;
+        table.t[k] = step_start(k);
         table.step[k] = make_stages<Real, Kind>(field, table.t[k], scene_.dt);
       }
       const auto kernel = [&] {  // the store's arrays now (the arrivals may move them)
@@ -740,7 +760,7 @@ class Simulation final : public Base {
       else
         launch_as(field, integrator, kind, std::integral_constant<Track, Track::never>{});
     };
-    this->source_.prepare(time(), time() + double(m) * scene_.dt);
+    this->source_.prepare(launch_span(m));
     bool ok = this->source_.template visit<Real>([&](auto field) {
       IntegratorTypes::visit(scene_.integrator, scene_.integrator_params, [&](auto integrator) {
         // The near slices when the field has them, the integrator uses them and dt allows
