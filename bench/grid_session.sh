@@ -4,7 +4,8 @@
 # against NEW (20 steps), and frames from disk and a two-frame series over 100 steps, each
 # build in turn; then the L2 hit rate of NEW's steady-grid advance (ncu). Binaries are
 # given xz-compressed or plain; results go to OUT/results.tgz.
-#   bench/grid_session.sh CARRY_DIR OUT     (CARRY_DIR: drift-old, drift, test_grid, test_backends)
+#   bench/grid_session.sh CARRY_DIR OUT
+# CARRY_DIR holds drift-old, drift, test_grid and test_backends, and may hold drift-mid.
 set -uo pipefail
 C=$1 OUT=$2
 W=${TMPDIR:-/tmp}/drift-grid-bin R=$OUT/r
@@ -36,6 +37,15 @@ for w in old new; do
       --json "$R/grid-ab/$w-$f-100.json" 2>&1 | tail -n +3 | sed "s/^/$w $f 100 steps: /"
   done
 done >> "$R/grid-ab/summary.txt" 2>&1
+# An earlier build of NEW, when carried (drift-mid): the steady grid and the two-frame series.
+if [ -x "$W/drift-mid" ]; then
+  for c in "grid1024:--field grid --grid 1024" "series1024:--field grid-series --grid 1024"; do
+    name=${c%%:*} args=${c#*:}
+    # shellcheck disable=SC2086
+    "$W/drift-mid" bench step --particles 1e8 --precision float64,float32 --steps 20 --order cells $args \
+      --json "$R/grid-ab/mid-$name-1.json" 2>&1 | tail -n +3 | sed "s/^/mid $name #1: /"
+  done >> "$R/grid-ab/summary.txt" 2>&1
+fi
 cut -c1-140 "$R/grid-ab/summary.txt"
 if command -v ncu >/dev/null; then
   ncu --kernel-name-base demangled -k regex:AdvanceKernel -c 1 \

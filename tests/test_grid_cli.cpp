@@ -74,7 +74,7 @@ TEST_F(GridCli, SampledSeriesRunsCloseToTheAnalyticField) {
                                       " --set field.interpolation=cubic");
   ASSERT_EQ(g.code, 0) << g.output;
   EXPECT_NE(g.output.find("drift: field: grid [0, 1] x [0, 1] (129 x 129 nodes), 17 frames from t = 0.000000 to "
-                          "2.000000, 0.5 MiB per rank held"),
+                          "2.000000, 1.0 MiB per rank held (with the frames read ahead)"),
             std::string::npos)
       << g.output;
   const auto pa = positions(path("a/final.csv")), pg = positions(path("g/final.csv"));

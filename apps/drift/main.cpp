@@ -120,8 +120,9 @@ void print_grid(const drift::Engine& e) {
   const std::vector<double>& t = g->grid_times();
   const std::string frames = t.size() == 1 ? "steady" : std::to_string(t.size()) + " frames from t = " +
                                                             std::to_string(t.front()) + " to " + std::to_string(t.back());
-  std::fprintf(stderr, "drift: field: grid %s, %s, %s per rank held\n", g->grid_geometry().describe().c_str(),
-               frames.c_str(), drift::detail::format_mebibytes(g->grid_bytes()).c_str());
+  std::fprintf(stderr, "drift: field: grid %s, %s, %s per rank held%s\n", g->grid_geometry().describe().c_str(),
+               frames.c_str(), drift::detail::format_mebibytes(g->grid_bytes()).c_str(),
+               t.size() > 2 ? " (with the frames read ahead)" : "");
 }
 
 struct RunArgs {

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstring>
 #include <optional>
+#include <type_traits>
 
 #include "drift/attribute_row.hpp"
 #include "drift/domain.hpp"
@@ -46,6 +47,15 @@ std::optional<Reach> near_stages_reach(const F& field, double dt, bool device) {
     return std::nullopt;
 }
 
+/// The blocks of kCountThreads threads a launch of a kernel over field F asks the device
+/// to fit on one multiprocessor at once (CUDA's launch bounds, which cap its registers): a
+/// field says so with `static constexpr int min_blocks_per_sm`; 1 (no cap) otherwise.
+template <class F, class = void>
+struct field_min_blocks : std::integral_constant<int, 1> {};
+template <class F>
+struct field_min_blocks<F, std::void_t<decltype(F::min_blocks_per_sm)>>
+    : std::integral_constant<int, F::min_blocks_per_sm> {};
+
 /// A distance attribute's word (float64 bits) plus a length, as a word.
 DRIFT_INLINE std::uint64_t plus_length(std::uint64_t w, double len) {
   double d;
@@ -73,6 +83,7 @@ enum class Track { at_run_time, never, always };
 template <class Real, class Field, class Slice, class Integrator, class Update = NoUpdate,
           Track Tracking = Track::at_run_time>
 struct AdvanceKernel {
+  static constexpr int min_blocks_per_sm = field_min_blocks<Field>::value;
   Real *x, *y;
   Real *cx, *cy;  ///< compensation of x and y (Kahan); null when the run does not compensate
   int* dest;

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <thrust/fill.h>
@@ -118,8 +119,16 @@ constexpr int kCountThreads = 256;
 /// (destination << shift | slot(i)) while there is room (`cap` in all); *total counts them
 /// all. A selection with no room for keys (cap 0: a count, such as a relabelling, where
 /// most indices may be selected) counts per block, with one barrier and one atomic.
-template <class F, class Slot>
-__global__ void __launch_bounds__(kCountThreads)
+/// The blocks a functor asks to fit on one multiprocessor (AdvanceKernel::min_blocks_per_sm);
+/// 1 for those that do not say.
+template <class F, class = void>
+struct min_blocks_of : std::integral_constant<int, 1> {};
+template <class F>
+struct min_blocks_of<F, std::void_t<decltype(F::min_blocks_per_sm)>>
+    : std::integral_constant<int, F::min_blocks_per_sm> {};
+
+template <class F, class Slot, int MinBlocks = min_blocks_of<F>::value>
+__global__ void __launch_bounds__(kCountThreads, MinBlocks)
     transform_select_kernel(std::size_t n, F f, Slot slot, std::uint64_t* keys, std::size_t cap,
                             unsigned long long* total, int shift) {
   const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;
@@ -336,14 +345,14 @@ struct CudaBackend {
     cuda_check(cudaGetDevice(&d), "cudaGetDevice");
     return d;
   }
-  /// Copies host memory to device memory from a host thread of the caller's own, on
-  /// `device` and a stream of the thread's own (non-blocking: beside the kernels of the
-  /// default stream, which never wait for it), once the work before `after` has finished;
-  /// returns when the copy has arrived. The frames read ahead (grid_engine.hpp) arrive so
-  /// while the steps run.
+  /// Makes a host thread of the caller's own use `device` (current_device() of the caller).
+  static void use_device(int device) { cuda_check(cudaSetDevice(device), "cudaSetDevice (a frame read ahead)"); }
+  /// Copies host memory to device memory from such a thread, on a stream of the thread's
+  /// own (non-blocking: beside the kernels of the default stream, which never wait for
+  /// it), once the work before `after` has finished; returns when the copy has arrived.
+  /// The frames read ahead (grid_engine.hpp) arrive so while the steps run.
   template <class M>
-  static void upload_from_thread(int device, void* dst, const void* src, std::size_t bytes, M& after) {
-    cuda_check(cudaSetDevice(device), "cudaSetDevice (a frame read ahead)");
+  static void upload_from_thread(void* dst, const void* src, std::size_t bytes, M& after) {
     after.wait();
     if (!bytes) return;
     cudaStream_t s = nullptr;

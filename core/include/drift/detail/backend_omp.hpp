@@ -78,13 +78,10 @@ struct OmpBackend {
     if (bytes) std::memcpy(dst, src, bytes);
   }
   static void copy_to_host_async(void* dst, const void* src, std::size_t bytes) { copy_to_host(dst, src, bytes); }
-  /// The device of the calling thread, and a copy to it from a host thread of the caller's
-  /// own (frames read ahead: grid_engine.hpp): here memory is the host's, and it is a memcpy.
+  /// The device of the calling thread, for a host thread of the caller's own to use too
+  /// (frames read ahead: grid_engine.hpp): here there is only the host.
   static int current_device() { return 0; }
-  template <class M>
-  static void upload_from_thread(int, void* dst, const void* src, std::size_t bytes, M&) {
-    copy_to_device(dst, src, bytes);
-  }
+  static void use_device(int) {}
   /// Copies within backend memory.
   static void copy_within(void* dst, const void* src, std::size_t bytes) {
     if (bytes) std::memcpy(dst, src, bytes);

@@ -197,11 +197,20 @@ class GridFrames {
     std::size_t k;
     Frame data;
   };
-  /// A frame read ahead on its own thread, into backend memory.
+  using Staging = typename Backend::HostBuffer;
+  /// A frame read ahead on its own thread, into backend memory, through `staging`.
   struct Ahead {
     std::size_t k;
     std::future<Frame> data;
+    std::shared_ptr<Staging> staging;
   };
+  /// A pinned host buffer for one read (one of those no read holds, else a new one).
+  std::shared_ptr<Staging> staging_for_read() {
+    for (const auto& b : staging_)
+      if (b.use_count() == 1) return b;
+    staging_.push_back(std::make_shared<Staging>());
+    return staging_.back();
+  }
 
   void load_for(double t0, double t1) {
     const std::vector<double>& times = series_.times();
@@ -242,20 +251,31 @@ class GridFrames {
     std::size_t next = ahead_.empty() ? last + 1 : ahead_.back().k + 1;
     for (; next < times.size() && next <= last + read_ahead(); ++next) {
       // Each read on a thread of its own, into backend memory the main thread hands it
-      // (a frame the run no longer needs, when there is one), copied there once the work
-      // queued so far, which may still read that memory, has finished.
+      // (a frame the run no longer needs, when there is one) through a pinned host buffer
+      // of its own (a copy the device makes alone), copied there once the work queued so
+      // far, which may still read that memory, has finished.
       Frame into = spare_frame();
+      std::shared_ptr<Staging> staging = staging_for_read();
       auto queued = std::make_shared<typename Backend::Marker>();
       queued->record();
-      ahead_.push_back({next, std::async(std::launch::async,
-                                         [series = series_, k = next, into = std::move(into), queued,
-                                          device = Backend::current_device()]() mutable {
-                                           const std::vector<Vec2<Real>> uv = interleave(series.load(k));
-                                           Backend::upload_from_thread(device, raw(into), uv.data(),
-                                                                       uv.size() * sizeof(Vec2<Real>),
-                                                                       *queued);
-                                           return std::move(into);
-                                         })});
+      ahead_.push_back({next,
+                        std::async(std::launch::async,
+                                   [series = series_, k = next, into = std::move(into), staging, queued,
+                                    device = Backend::current_device()]() mutable {
+                                     Backend::use_device(device);
+                                     const GridFrame f = series.load(k);
+                                     const std::size_t bytes = f.u.size() * sizeof(Vec2<Real>);
+                                     if constexpr (Backend::memory_is_host) {
+                                       queued->wait();
+                                       interleave_into(f, raw(into));
+                                     } else {
+                                       auto* host = static_cast<Vec2<Real>*>(staging->reserve(bytes));
+                                       interleave_into(f, host);
+                                       Backend::upload_from_thread(raw(into), host, bytes, *queued);
+                                     }
+                                     return std::move(into);
+                                   }),
+                        staging});
     }
   }
 
@@ -332,8 +352,11 @@ class GridFrames {
   }
   static std::vector<Vec2<Real>> interleave(const GridFrame& f) {
     std::vector<Vec2<Real>> uv(f.u.size());
-    for (std::size_t i = 0; i < uv.size(); ++i) uv[i] = Vec2<Real>{Real(f.u[i]), Real(f.v[i])};
+    interleave_into(f, uv.data());
     return uv;
+  }
+  static void interleave_into(const GridFrame& f, Vec2<Real>* uv) {
+    for (std::size_t i = 0; i < f.u.size(); ++i) uv[i] = Vec2<Real>{Real(f.u[i]), Real(f.v[i])};
   }
   void check_index(std::size_t k) const {
     if (k >= series_.frames())
@@ -393,6 +416,7 @@ class GridFrames {
   std::vector<Slot> resident_;
   std::size_t first_ = 0, last_ = 0;
   std::deque<Ahead> ahead_;  ///< by frame, increasing
+  std::vector<std::shared_ptr<Staging>> staging_;  ///< the reads' pinned buffers, reused
   std::size_t ahead_count_ = 0;  ///< read_ahead()
   std::vector<Frame> spare_;  ///< memory of frames no longer resident
   std::vector<Frame> blend_memory_;  ///< the frames blended for a launch (blend_for)

@@ -213,6 +213,11 @@ struct BlendedFrames {
 /// each node.
 template <class Real, bool Cubic = false, bool Two = true>
 struct GridField {
+  /// The bilinear float64 advance of one-frame slices waits on its node loads, so it asks
+  /// for 4 blocks of 256 threads a multiprocessor (launch bounds: at most 64 registers,
+  /// where it would take 74 and fit 3): more warps to hide that wait, for a few bytes of
+  /// spill. Sm_90 builds of the other kernels of grids spill more than they gain at 4.
+  static constexpr int min_blocks_per_sm = !Cubic && !Two && sizeof(Real) == 8 ? 4 : 1;
   GridLayout<Real> g;
   const Vec2<Real>* frame[kMaxGridFrames];
   double time[kMaxGridFrames];

@@ -26,6 +26,7 @@ struct SlotIsIndex {
 /// k(slot(i)).
 template <class Unpack, class K, class Slot>
 struct ArriveThenAdvance {
+  static constexpr int min_blocks_per_sm = K::min_blocks_per_sm;
   Unpack unpack;
   K k;
   Slot slot;
