@@ -48,10 +48,14 @@ if [ -x "$W/drift-mid" ]; then
 fi
 cut -c1-140 "$R/grid-ab/summary.txt"
 if command -v ncu >/dev/null; then
-  ncu --kernel-name-base demangled -k regex:AdvanceKernel -c 1 \
-    --metrics lts__t_sector_hit_rate.pct,dram__bytes_read.sum,gpu__time_duration.sum,sm__warps_active.avg.pct_of_peak_sustained_active,launch__registers_per_thread \
-    "$W/drift" bench step --particles 1e8 --precision float64 --steps 2 --order cells --field grid --grid 1024 \
-    > "$R/ncu-grid1024.txt" 2>&1 || echo "ncu failed"
-  grep -E "lts__|dram__|gpu__time|warps_active|registers" "$R/ncu-grid1024.txt" | tail -5
+  for c in "grid1024:--field grid --grid 1024" "vortex:--field vortex"; do
+    name=${c%%:*} args=${c#*:}
+    # shellcheck disable=SC2086
+    ncu --kernel-name-base demangled -k regex:AdvanceKernel -c 1 \
+      --metrics lts__t_sector_hit_rate.pct,dram__bytes_read.sum,gpu__time_duration.sum,sm__warps_active.avg.pct_of_peak_sustained_active,launch__registers_per_thread \
+      "$W/drift" bench step --particles 1e8 --precision float64 --steps 2 --order cells $args \
+      > "$R/ncu-$name.txt" 2>&1 || echo "ncu $name failed"
+    grep -E "lts__|dram__|gpu__time|warps_active|registers" "$R/ncu-$name.txt" | tail -5 | sed "s/^/ncu $name: /"
+  done
 fi
 tar czf "$OUT/results.tgz" -C "$R" .

@@ -113,12 +113,6 @@ inline int grid_blocks(std::size_t n, int threads, int per_sm) {
 
 constexpr int kCountThreads = 256;
 
-/// One thread per index: f(i) returns a destination (>= 0) to select i, or -1. Each warp
-/// that selects any places its selections with one atomic on *total (a ballot gives each
-/// lane its place within the warp, so no barrier stops the block), and writes each as
-/// (destination << shift | slot(i)) while there is room (`cap` in all); *total counts them
-/// all. A selection with no room for keys (cap 0: a count, such as a relabelling, where
-/// most indices may be selected) counts per block, with one barrier and one atomic.
 /// The blocks a functor asks to fit on one multiprocessor (AdvanceKernel::min_blocks_per_sm);
 /// 1 for those that do not say.
 template <class F, class = void>
@@ -127,27 +121,48 @@ template <class F>
 struct min_blocks_of<F, std::void_t<decltype(F::min_blocks_per_sm)>>
     : std::integral_constant<int, F::min_blocks_per_sm> {};
 
-template <class F, class Slot, int MinBlocks = min_blocks_of<F>::value>
-__global__ void __launch_bounds__(kCountThreads, MinBlocks)
+/// One thread per index: f(i) returns a destination (>= 0) to select i, or -1. Each warp
+/// that selects any places its selections with one atomic on *total (a ballot gives each
+/// lane its place within the warp, so no barrier stops the block), and writes each as
+/// (destination << shift | slot(i)) while there is room (`cap` in all); *total counts them
+/// all. A selection with no room for keys (cap 0: a count, such as a relabelling, where
+/// most indices may be selected) counts per block, with one barrier and one atomic.
+/// (A macro, not a function: the kernels below pass f on as their parameter, which a
+/// function would take the address of or copy.)
+#define DRIFT_TRANSFORM_SELECT_BODY                                                                      \
+  const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;                           \
+  const int d = i < n ? f(i) : -1;                                                                       \
+  if (cap == 0) { /* the same for the whole launch */                                                    \
+    const int count = __syncthreads_count(d >= 0);                                                       \
+    if (threadIdx.x == 0 && count) atomicAdd(total, (unsigned long long)count);                          \
+    return;                                                                                              \
+  }                                                                                                      \
+  const unsigned mask = __ballot_sync(0xffffffffu, d >= 0);                                              \
+  if (!mask) return; /* the same answer for the whole warp */                                            \
+  const unsigned lane = threadIdx.x % 32;                                                                \
+  const unsigned leader = unsigned(__ffs(int(mask))) - 1;                                                \
+  unsigned long long base = 0;                                                                           \
+  if (lane == leader) base = atomicAdd(total, (unsigned long long)__popc(mask));                         \
+  base = __shfl_sync(0xffffffffu, base, int(leader));                                                    \
+  const unsigned long long pos = base + unsigned(__popc(mask & ((1u << lane) - 1u)));                    \
+  if (d >= 0 && pos < cap) keys[pos] = (std::uint64_t(d) << shift) | std::uint64_t(slot(i));
+
+template <class F, class Slot>
+__global__ void __launch_bounds__(kCountThreads)
     transform_select_kernel(std::size_t n, F f, Slot slot, std::uint64_t* keys, std::size_t cap,
                             unsigned long long* total, int shift) {
-  const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;
-  const int d = i < n ? f(i) : -1;
-  if (cap == 0) {  // the same for the whole launch
-    const int count = __syncthreads_count(d >= 0);
-    if (threadIdx.x == 0 && count) atomicAdd(total, (unsigned long long)count);
-    return;
-  }
-  const unsigned mask = __ballot_sync(0xffffffffu, d >= 0);
-  if (!mask) return;  // the same answer for the whole warp
-  const unsigned lane = threadIdx.x % 32;
-  const unsigned leader = unsigned(__ffs(int(mask))) - 1;
-  unsigned long long base = 0;
-  if (lane == leader) base = atomicAdd(total, (unsigned long long)__popc(mask));
-  base = __shfl_sync(0xffffffffu, base, int(leader));
-  const unsigned long long pos = base + unsigned(__popc(mask & ((1u << lane) - 1u)));
-  if (d >= 0 && pos < cap) keys[pos] = (std::uint64_t(d) << shift) | std::uint64_t(slot(i));
+  DRIFT_TRANSFORM_SELECT_BODY
 }
+/// The same for a functor that asks for MinBlocks blocks a multiprocessor: launch bounds
+/// that cap its registers. (Only there: a minimum of 1 block, which says nothing, still
+/// lets ptxas take more registers than the plain bound, 48 -> 62 for the rotation field.)
+template <class F, class Slot, int MinBlocks>
+__global__ void __launch_bounds__(kCountThreads, MinBlocks)
+    transform_select_kernel_bounded(std::size_t n, F f, Slot slot, std::uint64_t* keys, std::size_t cap,
+                                    unsigned long long* total, int shift) {
+  DRIFT_TRANSFORM_SELECT_BODY
+}
+#undef DRIFT_TRANSFORM_SELECT_BODY
 
 /// Scratch memory for Thrust's algorithms from CUB's caching allocator: a step calls a
 /// dozen algorithms, each of which would otherwise cudaMalloc and cudaFree its
@@ -434,8 +449,13 @@ struct CudaBackend {
     using namespace cuda_detail;
     if (!n) return;
     const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
-    transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part,
-                                                                  shift);
+    constexpr int min_blocks = min_blocks_of<F>::value;
+    if constexpr (min_blocks > 1)
+      transform_select_kernel_bounded<F, Slot, min_blocks>
+          <<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part, shift);
+    else
+      transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part,
+                                                                    shift);
     cuda_check(cudaGetLastError(), "advance kernel launch");
   }
   static std::size_t selected(std::size_t* other = nullptr) {
