@@ -6,6 +6,7 @@
 #include <mpi.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -533,8 +534,8 @@ TEST(GridEngine, CellularFlowKeepsPsiAlongPathsToTheInterpolationsOrder) {
 TEST(GridEngine, ResultsDoNotDependOnTheRankCount) {
   // A series (frames spanning launches) with Kahan compensation off and on, both schemes:
   // every rank count gives the bits of one rank. One rank advances more particles than a
-  // frame has nodes (2000, 33^2) and blends the frames once for each stage time; on three
-  // ranks each particle blends the nodes it loads.
+  // frame has nodes (2000, 33^2) and blends the frames once for each stage time (on the
+  // device: pairs them); on three ranks each particle blends the nodes it loads.
   for (const char* scheme : {"linear", "cubic"})
     for (const char* comp : {"off", "kahan"}) {
       const Scene s = grid_scene({"time.dt=0.01", "time.steps=150", "particles.count=2000",
@@ -739,28 +740,38 @@ void expect_pairs_agree(bool cubic, bool periodic) {
       detail::LaunchSpan span = *launch;
       span.slots = slots;
       held.prepare(span);
-      const bool paired = slots >= geo.nodes();
       EXPECT_FALSE(held.single_frame_slices());
-      // Pairs made for a launch stay while their frames are resident.
-      EXPECT_EQ(held.paired_frames(), !paired && launch == &one ? none : launch == &one ? pairs_of_one : pairs_of_two);
+      // A launch of fewer slots than nodes makes no pair; a pair made stays while both its
+      // frames are resident (the first launch's pair serves the small second launch too).
+      const bool big = slots >= geo.nodes();
+      const std::vector<std::size_t>& expected =
+          launch == &one ? (big ? pairs_of_one : none) : (big ? pairs_of_two : pairs_of_one);
+      EXPECT_EQ(held.paired_frames(), expected);
       const detail::GridField<Real> f = held.view();
       std::mt19937_64 rng(5);
       std::uniform_real_distribution<double> u(0, 1);
       for (double t : span.stage_times) {
         const auto stage = f.at(t);
         const auto stage_cubic = f.template as<true>().at(t);
+        const std::size_t interval = t < 0.3 || (t == 0.3 && launch == &one) ? 0 : 1;
+        const bool paired = std::count(expected.begin(), expected.end(), interval) > 0;
         EXPECT_EQ(stage.f.nodes.shift, paired ? 1 : 0) << "t = " << t;
         EXPECT_EQ(stage.f.nodes.two, t != 0.3) << "t = " << t;
         detail::GridSlice<Real, false, true> own{f.g, {f.around(t, false)}};
         detail::GridSlice<Real, true, true> own_cubic{f.g, {f.around(t, false)}};
         EXPECT_EQ(own.f.nodes.shift, 0);
+        // velocity(x, y, t) of the integrators that choose their times: t in Real.
+        const double tr = double(Real(t));
+        detail::GridSlice<Real, false, true> own_r{f.g, {f.around(tr, false)}};
+        detail::GridSlice<Real, true, true> own_r_cubic{f.g, {f.around(tr, false)}};
         for (int k = 0; k < 500; ++k) {
           const Real x = Real(u(rng)), y = Real(u(rng));
           const Vec2<Real> a = cubic ? stage_cubic.velocity(x, y) : stage.velocity(x, y);
           const Vec2<Real> b = cubic ? own_cubic.velocity(x, y) : own.velocity(x, y);
           const Vec2<Real> c = cubic ? f.template as<true>().velocity(x, y, Real(t)) : f.velocity(x, y, Real(t));
+          const Vec2<Real> d = cubic ? own_r_cubic.velocity(x, y) : own_r.velocity(x, y);
           ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << "t = " << t << " at (" << x << ", " << y << ")";
-          ASSERT_EQ(std::memcmp(&c, &b, sizeof c), 0) << "t = " << t << " at (" << x << ", " << y << ")";
+          ASSERT_EQ(std::memcmp(&c, &d, sizeof c), 0) << "t = " << t << " at (" << x << ", " << y << ")";
         }
       }
     }

@@ -4,9 +4,8 @@
 // to the device, and, when a launch advances more particles than a frame has nodes, either
 // blends the two frames around each stage time once per launch (the host) or interleaves
 // them once per frame interval into a pair that every stage reads (the device: FrameSharing);
-// GridFieldSource hands the
-// kernels a GridField over them; GridEngineBase is the interface a grid engine implements
-// (Simulation<Real, Backend, GridEngineBase<Real, Backend>>).
+// GridFieldSource hands the kernels a GridField over them; GridEngineBase is the interface
+// a grid engine implements (Simulation<Real, Backend, GridEngineBase<Real, Backend>>).
 #pragma once
 
 #include <mpi.h>
