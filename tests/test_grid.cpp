@@ -6,7 +6,6 @@
 #include <mpi.h>
 #include <omp.h>
 
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -534,8 +533,8 @@ TEST(GridEngine, CellularFlowKeepsPsiAlongPathsToTheInterpolationsOrder) {
 TEST(GridEngine, ResultsDoNotDependOnTheRankCount) {
   // A series (frames spanning launches) with Kahan compensation off and on, both schemes:
   // every rank count gives the bits of one rank. One rank advances more particles than a
-  // frame has nodes (2000, 33^2) and blends the frames once for each stage time (on the
-  // device: pairs them); on three ranks each particle blends the nodes it loads.
+  // frame has nodes (2000, 33^2) and blends the frames once for each stage time; on three
+  // ranks each particle blends the nodes it loads.
   for (const char* scheme : {"linear", "cubic"})
     for (const char* comp : {"off", "kahan"}) {
       const Scene s = grid_scene({"time.dt=0.01", "time.steps=150", "particles.count=2000",
@@ -632,11 +631,9 @@ TEST(GridEngine, ASeriesHoldsOnlyTheFramesAroundTheTimeAndSamplesAnyTime) {
   std::vector<double> u0, v0, u, v;
   e->sample_velocity({0.3}, {0.6}, 0.0, &u0, &v0);
   e->advance(100);
-  // Of 21 frames at most 8 in memory on the host: the two around the time, two read ahead,
-  // three blended for the step's stage times (500 particles, 289 nodes) and one spare. At
-  // most 9 on the device, which holds pairs instead of blends: one pair (two frames) and
-  // the memory of another while a launch spans a frame's time.
-  EXPECT_LE(grid->grid_bytes(), 9 * g.nodes() * 2 * sizeof(double));
+  // Of 21 frames at most 8 in memory: the two around the time, two read ahead, three
+  // blended for the step's stage times (500 particles, 289 nodes) and one spare.
+  EXPECT_LE(grid->grid_bytes(), 8 * g.nodes() * 2 * sizeof(double));
   // A time far from the frames held: loaded for the call, the same value.
   e->sample_velocity({0.3}, {0.6}, 0.0, &u, &v);
   EXPECT_EQ(u, u0);
@@ -671,7 +668,7 @@ void expect_blends_agree(bool cubic, bool periodic) {
   std::vector<std::string> sets = {std::string("field.interpolation=\"") + (cubic ? "cubic" : "linear") + "\""};
   if (periodic) sets.push_back("domain.boundary=\"periodic\"");
   const Scene s = grid_scene(sets);
-  detail::GridFrames<Real, OmpBackend> held(series, s, MPI_COMM_SELF, detail::FrameSharing::blends);
+  detail::GridFrames<Real, OmpBackend> held(series, s, MPI_COMM_SELF);
   // One step within a frame interval (3 stage times), and two steps across frame 1's time
   // (5 distinct ones: the end of the first step is the start of the second).
   detail::LaunchSpan one, two;
@@ -705,107 +702,6 @@ void expect_blends_agree(bool cubic, bool periodic) {
       }
     }
   }
-}
-
-/// Two frames held as a pair (GridFrames::pair_for, the device's way) give the velocities
-/// of the frames of their own blended at each node, to the last bit: in both precisions,
-/// bilinear and bicubic, closed and periodic, at stage times between frames and on them,
-/// for launches within a frame interval and across a frame's time. A pair is made only for
-/// a launch of at least as many slots as a frame has nodes, goes when one of its frames
-/// leaves memory, and is dropped when one of its frames is replaced.
-template <class Real>
-void expect_pairs_agree(bool cubic, bool periodic) {
-  const GridGeometry g = unit_grid(periodic ? 16 : 17);
-  GridGeometry gp = g;
-  if (periodic) gp.hx = gp.hy = 1.0 / 16;
-  const GridGeometry& geo = periodic ? gp : g;
-  std::vector<GridFrame> frames;
-  for (double a : {1.0, -0.7, 0.4}) frames.push_back(sample(geo, vortex, a));
-  const GridSeries series = GridSeries::in_memory(geo, {0.0, 0.3, 1.0}, std::move(frames));
-  std::vector<std::string> sets = {std::string("field.interpolation=\"") + (cubic ? "cubic" : "linear") + "\""};
-  if (periodic) sets.push_back("domain.boundary=\"periodic\"");
-  const Scene s = grid_scene(sets);
-  detail::GridFrames<Real, OmpBackend> held(series, s, MPI_COMM_SELF, detail::FrameSharing::pairs);
-  EXPECT_EQ(held.sharing(), detail::FrameSharing::pairs);
-  detail::LaunchSpan one, two;
-  one.t0 = 0.2;
-  one.t1 = 0.3;
-  one.stage_times = {0.2, 0.25, 0.3};
-  two.t0 = 0.25;
-  two.t1 = 0.45;
-  two.stage_times = {0.25, 0.3, 0.35, 0.35, 0.4, 0.45};
-  const std::vector<std::size_t> pairs_of_one = {0}, pairs_of_two = {0, 1}, none = {};
-  for (const detail::LaunchSpan* launch : {&one, &two}) {
-    for (std::size_t slots : {std::size_t(10), std::size_t(geo.nodes())}) {
-      detail::LaunchSpan span = *launch;
-      span.slots = slots;
-      held.prepare(span);
-      EXPECT_FALSE(held.single_frame_slices());
-      // A launch of fewer slots than nodes makes no pair; a pair made stays while both its
-      // frames are resident (the first launch's pair serves the small second launch too).
-      const bool big = slots >= geo.nodes();
-      const std::vector<std::size_t>& expected =
-          launch == &one ? (big ? pairs_of_one : none) : (big ? pairs_of_two : pairs_of_one);
-      EXPECT_EQ(held.paired_frames(), expected);
-      const detail::GridField<Real> f = held.view();
-      std::mt19937_64 rng(5);
-      std::uniform_real_distribution<double> u(0, 1);
-      for (double t : span.stage_times) {
-        const auto stage = f.at(t);
-        const auto stage_cubic = f.template as<true>().at(t);
-        const std::size_t interval = t < 0.3 || (t == 0.3 && launch == &one) ? 0 : 1;
-        const bool paired = std::count(expected.begin(), expected.end(), interval) > 0;
-        EXPECT_EQ(stage.f.nodes.shift, paired ? 1 : 0) << "t = " << t;
-        EXPECT_EQ(stage.f.nodes.two, t != 0.3) << "t = " << t;
-        detail::GridSlice<Real, false, true> own{f.g, {f.around(t, false)}};
-        detail::GridSlice<Real, true, true> own_cubic{f.g, {f.around(t, false)}};
-        EXPECT_EQ(own.f.nodes.shift, 0);
-        // velocity(x, y, t) of the integrators that choose their times: t in Real.
-        const double tr = double(Real(t));
-        detail::GridSlice<Real, false, true> own_r{f.g, {f.around(tr, false)}};
-        detail::GridSlice<Real, true, true> own_r_cubic{f.g, {f.around(tr, false)}};
-        for (int k = 0; k < 500; ++k) {
-          const Real x = Real(u(rng)), y = Real(u(rng));
-          const Vec2<Real> a = cubic ? stage_cubic.velocity(x, y) : stage.velocity(x, y);
-          const Vec2<Real> b = cubic ? own_cubic.velocity(x, y) : own.velocity(x, y);
-          const Vec2<Real> c = cubic ? f.template as<true>().velocity(x, y, Real(t)) : f.velocity(x, y, Real(t));
-          const Vec2<Real> d = cubic ? own_r_cubic.velocity(x, y) : own_r.velocity(x, y);
-          ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << "t = " << t << " at (" << x << ", " << y << ")";
-          ASSERT_EQ(std::memcmp(&c, &d, sizeof c), 0) << "t = " << t << " at (" << x << ", " << y << ")";
-        }
-      }
-    }
-  }
-  // Frames 1 and 2 alone: the pair of 0 and 1 goes, its memory kept; the pair of 1 and 2 stays.
-  const std::size_t two_pairs = held.resident_bytes();
-  detail::LaunchSpan later;
-  later.t0 = 0.5;
-  later.t1 = 0.6;
-  later.stage_times = {0.5, 0.55, 0.6};
-  later.slots = geo.nodes();
-  held.prepare(later);
-  EXPECT_EQ(held.paired_frames(), std::vector<std::size_t>{1});
-  EXPECT_EQ(held.resident_bytes(), two_pairs);  // frame 0's memory and its pair's kept as spare
-  // A replaced frame drops its pairs; the next launch pairs the new frame.
-  held.replace(2, sample(geo, vortex, 0.9));
-  EXPECT_EQ(held.paired_frames(), none);
-  held.prepare(later);
-  EXPECT_EQ(held.paired_frames(), std::vector<std::size_t>{1});
-  const detail::GridField<Real> f = held.view();
-  const detail::GridSlice<Real, false, true> own{f.g, {f.around(0.6, false)}};
-  const detail::GridSlice<Real, false, true> pair{f.g, {f.around(0.6)}};
-  EXPECT_EQ(pair.f.nodes.shift, 1);
-  const Vec2<Real> a = own.velocity(Real(0.3), Real(0.7)), b = pair.velocity(Real(0.3), Real(0.7));
-  EXPECT_EQ(std::memcmp(&a, &b, sizeof a), 0);
-}
-
-TEST(GridEngine, FramesHeldAsPairsGiveTheVelocitiesOfFramesOfTheirOwn) {
-  for (bool cubic : {false, true})
-    for (bool periodic : {false, true}) {
-      SCOPED_TRACE(std::string(cubic ? "cubic" : "linear") + (periodic ? ", periodic" : ", closed"));
-      expect_pairs_agree<double>(cubic, periodic);
-      expect_pairs_agree<float>(cubic, periodic);
-    }
 }
 
 TEST(GridEngine, FramesBlendedOnceGiveTheVelocitiesOfFramesBlendedAtEachNode) {

@@ -1,11 +1,10 @@
 // The engine side of a gridded field (drift/grid.hpp): GridFrames holds the frames a run
 // needs in backend memory (two around the current time, more while one launch spans
 // several frame intervals), reads the next ones ahead on host threads that also copy them
-// to the device, and, when a launch advances more particles than a frame has nodes, either
-// blends the two frames around each stage time once per launch (the host) or interleaves
-// them once per frame interval into a pair that every stage reads (the device: FrameSharing);
-// GridFieldSource hands the kernels a GridField over them; GridEngineBase is the interface
-// a grid engine implements (Simulation<Real, Backend, GridEngineBase<Real, Backend>>).
+// to the device, and blends the two frames around each stage time once per launch when
+// the launch advances more particles than a frame has nodes; GridFieldSource hands the
+// kernels a GridField over them; GridEngineBase is the interface a grid engine implements
+// (Simulation<Real, Backend, GridEngineBase<Real, Backend>>).
 #pragma once
 
 #include <mpi.h>
@@ -61,28 +60,13 @@ struct InterleaveKernel {
   DRIFT_INLINE void operator()(std::size_t i) const { uv[i] = Vec2<Real>{u[i], v[i]}; }
 };
 
-/// How the stages of a launch between two frames read them, when the launch advances at
-/// least as many particles as a frame has nodes (else each stage blends the nodes it loads
-/// from the frames of their own). The velocities are the same to the last bit every way.
-enum class FrameSharing {
-  /// The two frames blended once for each stage time of the launch, into a frame of its own
-  /// (three a step: start, half and end). The host's way: there a particle's second load at
-  /// each node costs more than the blends.
-  blends,
-  /// The two frames interleaved node by node once per frame interval, into a pair that every
-  /// stage time between them reads and blends at its nodes: all stages of all steps of the
-  /// interval load the same nodes, as a steady grid's do. The device's way.
-  pairs,
-};
-
 template <class Real, class Backend>
 class GridFrames {
  public:
   using Frame = typename Backend::template buffer<Vec2<Real>>;
 
-  GridFrames(GridSeries series, const Scene& scene, MPI_Comm comm,
-             FrameSharing sharing = Backend::memory_is_host ? FrameSharing::blends : FrameSharing::pairs)
-      : series_(std::move(series)), layout_(grid_layout<Real>(series_.geometry(), scene)), sharing_(sharing) {
+  GridFrames(GridSeries series, const Scene& scene, MPI_Comm comm)
+      : series_(std::move(series)), layout_(grid_layout<Real>(series_.geometry(), scene)) {
     MPI_Comm_dup(comm, &comm_);
     const std::size_t held = std::min<std::size_t>(series_.frames(), 2);
     const std::size_t need = frame_bytes() * held;
@@ -129,45 +113,30 @@ class GridFrames {
 
   const GridSeries& series() const { return series_; }
   std::size_t frame_bytes() const { return series_.geometry().nodes() * sizeof(Vec2<Real>); }
-  /// The backend memory the frames take now: those resident, read ahead, blended, paired
-  /// (two frames a pair) and spare.
+  /// The backend memory the frames take now: those resident, read ahead, blended and spare.
   std::size_t resident_bytes() const {
-    return (resident_.size() + ahead_.size() + blend_memory_.size() + spare_.size() +
-            2 * (pairs_.size() + spare_pairs_.size())) *
-           frame_bytes();
-  }
-  FrameSharing sharing() const { return sharing_; }
-  /// The frames (the first of each) whose pair is held now.
-  std::vector<std::size_t> paired_frames() const {
-    std::vector<std::size_t> k;
-    for (const auto& p : pairs_) k.push_back(p.k);
-    std::sort(k.begin(), k.end());
-    return k;
+    return (resident_.size() + ahead_.size() + blend_memory_.size() + spare_.size()) * frame_bytes();
   }
   double wait_seconds() const { return wait_seconds_; }
   /// Whether every stage slice of the launch prepared last reads one frame (a steady grid,
   /// or each stage time on a frame or blended for it): its kernels then load each node once.
-  /// (A stage between the frames of a pair reads two.)
   bool single_frame_slices() const { return single_; }
 
   /// Makes the frames that the launch's times [t0, t1] need resident (collective: every
   /// rank loads the same frames at the same step, and a frame that cannot be read stops
-  /// every rank with exit code 3), then blends them for its stage times (blend_for) or
-  /// pairs them (pair_for). Reads the frames after them ahead (read_ahead() of them, each on
-  /// its own thread, so that reading keeps up with steps faster than one frame's read).
+  /// every rank with exit code 3), then blends them for its stage times (blend_for). Reads
+  /// the frames after them ahead (read_ahead() of them, each on its own thread, so that
+  /// reading keeps up with steps faster than one frame's read).
   void prepare(const LaunchSpan& span) {
     load_for(span.t0, span.t1);
-    if (sharing_ == FrameSharing::pairs)
-      pair_for(span);
-    else
-      blend_for(span);
+    blend_for(span);
   }
 
   /// Frames read ahead at most.
   std::size_t read_ahead() const { return ahead_count_; }
 
-  /// The kernels' field over the resident frames, their pairs and the frames blended for
-  /// the launch (prepare first).
+  /// The kernels' field over the resident frames and those blended for the launch
+  /// (prepare first).
   GridField<Real> view() const {
     GridField<Real> f{};
     f.g = layout_;
@@ -175,8 +144,6 @@ class GridFrames {
     for (std::size_t i = 0; i < resident_.size(); ++i) {
       f.frame[i] = thrust::raw_pointer_cast(resident_[i].data.data());
       f.time[i] = series_.times()[resident_[i].k];
-      if (const Slot* p = find_pair(resident_[i].k); p && i + 1 < resident_.size())
-        f.pair[i] = thrust::raw_pointer_cast(p->data.data());
     }
     f.blended = blended_.times.empty() ? nullptr : &blended_;
     return f;
@@ -216,7 +183,6 @@ class GridFrames {
       Backend::copy_to_device(raw(s->data), uv.data(), frame_bytes());
     }
     drop_ahead(k);
-    drop_pairs(k);
   }
   /// Replaces frame k from arrays in backend memory, of the run's precision.
   void replace_device(std::size_t k, const void* u, const void* v) {
@@ -236,7 +202,6 @@ class GridFrames {
     series_.replace(k, std::move(f));  // checks the values
     if (Slot* s = find(k)) Backend::copy_within(raw(s->data), raw(uv), frame_bytes());
     drop_ahead(k);
-    drop_pairs(k);
   }
 
  private:
@@ -283,14 +248,6 @@ class GridFrames {
       else
         spare_.push_back(std::move(s.data));
     resident_ = std::move(keep);
-    // Pairs of frames no longer both resident: their memory kept for the next pairs.
-    for (auto p = pairs_.begin(); p != pairs_.end();)
-      if (p->k < first || p->k + 1 > last) {
-        spare_pairs_.push_back(std::move(p->data));
-        p = pairs_.erase(p);
-      } else {
-        ++p;
-      }
     for (std::size_t k = first; k <= last; ++k)
       if (!find(k)) load(k);
     std::sort(resident_.begin(), resident_.end(), [](const Slot& a, const Slot& b) { return a.k < b.k; });
@@ -375,60 +332,6 @@ class GridFrames {
     }
     single_ = true;
   }
-  /// Interleaves the two resident frames of each frame interval that holds a stage time of
-  /// the launch between its frames into a pair, when the launch advances at least as many
-  /// slots as a frame has nodes (interleaving a node costs about what one particle's loads
-  /// do) and memory has room; a pair is kept while both its frames are resident, so it is
-  /// made once per interval. Every stage time in an interval with a pair reads it (on a
-  /// frame's time, its half of that frame); the others read the frames of their own.
-  void pair_for(const LaunchSpan& span) {
-    blended_.times.clear();
-    blended_.frames.clear();
-    single_ = series_.is_steady();
-    if (single_ || span.stage_times.empty()) return;
-    const GridField<Real> field = view();
-    std::vector<std::size_t> need;  // the first frame of each interval to pair
-    for (double t : span.stage_times)
-      if (field.around(t, false).two) {
-        std::size_t i = 0;
-        while (i + 2 < resident_.size() && t >= field.time[i + 1]) ++i;
-        if (std::find(need.begin(), need.end(), resident_[i].k) == need.end()) need.push_back(resident_[i].k);
-      }
-    single_ = need.empty();
-    if (single_ || span.slots < series_.geometry().nodes()) return;
-    for (std::size_t k : need) {
-      if (find_pair(k)) continue;
-      Frame mem;
-      if (!spare_pairs_.empty()) {
-        mem = std::move(spare_pairs_.back());
-        spare_pairs_.pop_back();
-      } else {
-        if (Backend::available_bytes() < 3 * frame_bytes()) continue;  // no room: blended at each node
-        mem = Frame(2 * series_.geometry().nodes());
-      }
-      TraceSpan t("field: two frames paired");
-      thrust::for_each(Backend::policy_nosync(), thrust::counting_iterator<std::size_t>(0),
-                       thrust::counting_iterator<std::size_t>(series_.geometry().nodes()),
-                       PairKernel<Real>{raw(find(k)->data), raw(find(k + 1)->data), raw(mem)});
-      pairs_.push_back(Slot{k, std::move(mem)});
-    }
-  }
-  /// Drops the pairs that hold frame k (their memory kept for the next).
-  void drop_pairs(std::size_t k) {
-    for (auto p = pairs_.begin(); p != pairs_.end();)
-      if (p->k == k || p->k + 1 == k) {
-        spare_pairs_.push_back(std::move(p->data));
-        p = pairs_.erase(p);
-      } else {
-        ++p;
-      }
-  }
-  const Slot* find_pair(std::size_t k) const {
-    for (const auto& p : pairs_)
-      if (p.k == k) return &p;
-    return nullptr;
-  }
-
   /// Frames blended for one launch at most: as many as 1 GiB holds, at most one a stage
   /// time of the longest launch.
   std::size_t max_blended() const {
@@ -532,7 +435,6 @@ class GridFrames {
 
   GridSeries series_;
   GridLayout<Real> layout_;
-  FrameSharing sharing_;
   MPI_Comm comm_;
   std::vector<Slot> resident_;
   std::size_t first_ = 0, last_ = 0;
@@ -541,8 +443,6 @@ class GridFrames {
   std::size_t ahead_count_ = 0;  ///< read_ahead()
   std::vector<Frame> spare_;  ///< memory of frames no longer resident
   std::vector<Frame> blend_memory_;  ///< the frames blended for a launch (blend_for)
-  std::vector<Slot> pairs_;  ///< pairs of frames k and k + 1, by k (pair_for)
-  std::vector<Frame> spare_pairs_;  ///< memory of pairs no longer held
   BlendedFrames<Real> blended_;  ///< those of the launch prepared last
   bool single_ = true;  ///< single_frame_slices()
   double wait_seconds_ = 0;

@@ -119,18 +119,13 @@ struct OneFrame {
 };
 
 /// The nodes of frame `uv` blended with frame `later` by weight w, when `two`; else of `uv`.
-/// Node k is read at k << shift: 0 for frames of their own, 1 for a pair (two frames
-/// interleaved node by node: `uv` the pair and `later` one node on, so that both frames'
-/// values of a node lie side by side, in one 32-byte sector in float64).
 template <class Real>
 struct TwoFrames {
   const Vec2<Real>* uv;
   const Vec2<Real>* later;
   Real w;
   bool two;  ///< the same for every particle: a branch without divergence
-  int shift;
   DRIFT_INLINE Vec2<Real> operator()(std::size_t k) const {
-    k <<= shift;
     const Vec2<Real> a = load_node(uv, k);
     return two ? blend(a, load_node(later, k), w) : a;
   }
@@ -229,9 +224,8 @@ struct BlendedFrames {
   }
 };
 
-/// A gridded field over the frames resident for a launch: frame[k] at time[k], increasing,
-/// and pair[k], when not null, frames k and k + 1 interleaved (PairKernel), which every
-/// time between them then reads. One frame: steady. Its stage slices (`at`) are of one frame when Two is false: a frame
+/// A gridded field over the frames resident for a launch: frame[k] at time[k], increasing.
+/// One frame: steady. Its stage slices (`at`) are of one frame when Two is false: a frame
 /// blended for that time, or the series' frame at it; GridFrames says when every slice of a
 /// launch is. `velocity(x, y, t)` (the integrators that choose their own times) blends at
 /// each node.
@@ -244,25 +238,20 @@ struct GridField {
   static constexpr int min_blocks_per_sm = !Cubic && !Two && sizeof(Real) == 8 ? 4 : 1;
   GridLayout<Real> g;
   const Vec2<Real>* frame[kMaxGridFrames];
-  const Vec2<Real>* pair[kMaxGridFrames];  ///< of frames k and k + 1, or null
   double time[kMaxGridFrames];
   int count;
   const BlendedFrames<Real>* blended;  ///< null when none are
 
   /// The frames around t (clamped to the frames held): the earlier one, the later one and
-  /// its weight, and whether both count (0 < w < 1; at w = 1 the later one alone). From
-  /// their pair when there is one and `paired`: at w = 0 and w = 1 its half of that frame.
-  DRIFT_INLINE TwoFrames<Real> around(double t, bool paired = true) const {
-    if (count == 1) return {frame[0], frame[0], Real(0), false, 0};
+  /// its weight, and whether both count (0 < w < 1; at w = 1 the later one alone).
+  DRIFT_INLINE TwoFrames<Real> around(double t) const {
+    if (count == 1) return {frame[0], frame[0], Real(0), false};
     int k = 0;
     while (k + 2 < count && t >= time[k + 1]) ++k;
     double w = (t - time[k]) / (time[k + 1] - time[k]);
-    const Vec2<Real>* p = paired ? pair[k] : nullptr;
-    if (w >= 1) return p ? TwoFrames<Real>{p + 1, p + 1, Real(0), false, 1}
-                         : TwoFrames<Real>{frame[k + 1], frame[k + 1], Real(0), false, 0};
+    if (w >= 1) return {frame[k + 1], frame[k + 1], Real(0), false};
     w = w < 0 ? 0 : w;
-    if (p) return {p, p + 1, Real(w), w > 0, 1};
-    return {frame[k], frame[k + 1], Real(w), w > 0, 0};
+    return {frame[k], frame[k + 1], Real(w), w > 0};
   }
   DRIFT_INLINE Vec2<Real> velocity(Real x, Real y, Real t) const {
     return GridSlice<Real, Cubic, true>{g, {around(double(t))}}.velocity(x, y);
@@ -272,10 +261,10 @@ struct GridField {
   GridSlice<Real, Cubic, Two> at(double t) const {
     if (blended)
       if (const Vec2<Real>* b = blended->find(t)) return single(b);
+    const TwoFrames<Real> n = around(t);
     if constexpr (Two) {
-      return {g, {around(t)}};
+      return {g, {n}};
     } else {
-      const TwoFrames<Real> n = around(t, false);  // a frame of its own
       if (n.two) throw std::logic_error("grid field: a slice of one frame asked for at a time between frames");
       return single(n.uv);
     }
@@ -286,7 +275,7 @@ struct GridField {
   GridField<Real, C, T> as() const {
     GridField<Real, C, T> f{};
     f.g = g;
-    for (int k = 0; k < kMaxGridFrames; ++k) f.frame[k] = frame[k], f.pair[k] = pair[k], f.time[k] = time[k];
+    for (int k = 0; k < kMaxGridFrames; ++k) f.frame[k] = frame[k], f.time[k] = time[k];
     f.count = count;
     f.blended = blended;
     return f;
@@ -296,7 +285,7 @@ struct GridField {
   GridSlice<Real, Cubic, Two> single(const Vec2<Real>* uv) const {
     GridSlice<Real, Cubic, Two> s{g, {}};
     if constexpr (Two)
-      s.f.nodes = {uv, uv, Real(0), false, 0};
+      s.f.nodes = {uv, uv, Real(0), false};
     else
       s.f.nodes = {uv};
     return s;
@@ -320,19 +309,6 @@ struct BlendKernel {
   TwoFrames<Real> n;
   Vec2<Real>* out;
   DRIFT_INLINE void operator()(std::size_t k) const { out[k] = n(k); }
-};
-
-/// Writes frames a and b interleaved node by node into out (2 n nodes): a pair, which
-/// every stage between the two frames' times reads (TwoFrames with shift 1).
-template <class Real>
-struct PairKernel {
-  const Vec2<Real>* a;
-  const Vec2<Real>* b;
-  Vec2<Real>* out;
-  DRIFT_INLINE void operator()(std::size_t k) const {
-    out[2 * k] = load_node(a, k);
-    out[2 * k + 1] = load_node(b, k);
-  }
 };
 
 }  // namespace drift::detail

@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
-# One GPU call comparing how a grid series' stages read their frames (docs/BENCHMARKS.md,
-# "Fields on a grid"): `drift bench step` over 1000 steps, 1e8 particles in cell order,
-# float64 and float32, for the steady 1024² grid, a two-frame series in memory and frames
-# from disk every 10 steps, each build in turn; then ncu on the series' advance of the
-# first build; then a second round. The engine's grid tests (test_grid GridEngine.*, when
-# carried) run at 1 and 2 ranks first. Text
-# results go straight to OUT (what a cut-off call has written still comes back), the
-# runs' JSON to OUT/json.tgz.
-#   bench/pairs_session.sh CARRY_DIR OUT BUILD [BUILD ...]
-# CARRY_DIR holds the builds named (drift binaries, xz-compressed or plain) and may hold test_grid.
+# One GPU call comparing builds on a grid series (docs/BENCHMARKS.md, "Fields on a grid"):
+# `drift bench step` over 1000 steps, 1e8 particles in cell order, float64 and float32,
+# for the steady 1024² grid, a two-frame series in memory and frames from disk every 10
+# steps, each build in turn; then ncu on the series' advance of the first build; then a
+# second round. The engine's grid tests (test_grid GridEngine.*, when carried) run at 1
+# and 2 ranks first. Text results go straight to OUT (what a cut-off call has written
+# still comes back), the runs' JSON to OUT/json.tgz.
+#   bench/grid_series_ab.sh CARRY_DIR OUT BUILD [BUILD ...]
+# CARRY_DIR holds the builds named (drift binaries, xz-compressed or plain) and may hold
+# test_grid. Each line of OUT/long.txt: build, field, round, then particles, precision,
+# whole step and advance (particle-steps/s), the rest of the step (ms), bytes a
+# particle-step and the share of the copy roof.
 set -uo pipefail
 C=$1 OUT=$2
 shift 2
