@@ -17,6 +17,8 @@ add_library(drift_core STATIC
   src/release.cpp
   src/run_directory.cpp
   src/scene.cpp
+  src/scene_keys.cpp
+  src/scene_tables.cpp
   src/slice_grid.cpp
   src/timers.cpp
   src/version.cpp
