@@ -1,10 +1,13 @@
-// The drift executable on bad input: one clear message naming the key or file,
-// exit code 2, and no output written. Runs the real binary (no MPI in this process).
+// The drift executable on good and bad input: a run writes what it says, and each bad
+// input gives one clear message naming the key or file, exit code 2, and no output
+// written. Runs the real binary (no MPI in this process). The benchmarks' and the planner's
+// commands are in test_bench_cli.cpp, checkpoints and restarts in test_restart_cli.cpp.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -14,50 +17,18 @@
 #include <string>
 #include <vector>
 
-#include "cli.hpp"
+#include "cli_fixture.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
+using drift::test::Cli;
+using drift::test::csv_rows;
 using drift::test::drift;
 using drift::test::Result;
 using drift::test::shell;
-
-/// The CSV's rows (after the header) as cells.
-std::vector<std::vector<std::string>> csv_rows(const std::string& path, std::string* header) {
-  std::ifstream in(path);
-  std::getline(in, *header);
-  std::vector<std::vector<std::string>> rows;
-  for (std::string line; std::getline(in, line);) {
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
-    rows.push_back(cells);
-  }
-  return rows;
-}
-
-class Cli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("drift-cli-" + std::to_string(::getpid()) + "-" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-    scene_ = (dir_ / "s.toml").string();
-    write(scene_, "[particles]\ncount = 16\n[time]\nsteps = 2\n");
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  static void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
-  std::string out() const { return (dir_ / "out").string(); }
-  /// Runs `drift run` on the scene and expects exit code 2, `message`, and no output directory.
-  void expect_bad(const std::string& extra, const std::string& message) {
-    drift::test::expect_refused("run " + scene_ + " --out " + out() + " " + extra, out(), message);
-  }
-  fs::path dir_;
-  std::string scene_;
-};
+using drift::test::slurp;
 
 TEST_F(Cli, OutOfMemoryNamesTheRank) {
   // Under a 3 GB address-space limit, 9e7 particles in cell order do not fit: the message
@@ -82,183 +53,6 @@ TEST_F(Cli, NonFinitePositionsStopTheRunWithExitCode3) {
   EXPECT_FALSE(fs::exists(out() + "/final.csv"));
 }
 
-TEST_F(Cli, HistogramBenchmarkPrintsEveryMethod) {
-  const std::string json = (dir_ / "h.json").string();
-  const Result r =
-      drift("bench histogram --particles 2000 --cells 10,64 --reps 1 --backend omp --json " + json);
-  ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* m : {"privatized", "atomic", "reduction"}) EXPECT_NE(r.output.find(m), std::string::npos);
-  EXPECT_EQ(r.output.find("MISMATCH"), std::string::npos) << r.output;
-  std::ifstream in(json);
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  EXPECT_NE(text.find("\"counts_agree\": true"), std::string::npos) << text;
-  EXPECT_EQ(text.find("\"counts_agree\": false"), std::string::npos) << text;
-}
-
-TEST_F(Cli, AccuracyBenchmarkWritesConvergingRows) {
-  const std::string csv = (dir_ / "acc.csv").string();
-  const Result r = drift(
-      "bench accuracy --scenes rotation --integrators rk4 --precision float64 --steps 10,20 --particles 50 "
-      "--backend omp --csv " +
-      csv);
-  ASSERT_EQ(r.code, 0) << r.output;
-  std::string header;
-  const auto rows = csv_rows(csv, &header);
-  EXPECT_EQ(
-      header,
-      "scene,integrator,precision,backend,steps,dt,particles,seconds,seconds_per_particle_step,max_error,"
-      "periods,ranks");
-  ASSERT_EQ(rows.size(), 2u);
-  const double ea = std::stod(rows[0][9]), eb = std::stod(rows[1][9]);
-  EXPECT_GT(ea / eb, 12.0) << ea << " " << eb;  // RK4: halving dt divides the error by about 16
-}
-
-// --periods k runs k times the span with the same dt; the vortex returns at every period,
-// and its RK4 error grows slowly (docs/ACCURACY.md: about linearly).
-TEST_F(Cli, AccuracyBenchmarkRunsSeveralPeriods) {
-  const std::string csv = (dir_ / "periods.csv").string();
-  const Result r = drift(
-      "bench accuracy --scenes vortex --integrators rk4 --precision float64 --steps 400 --periods 1,3 "
-      "--particles 20 --backend omp --csv " +
-      csv);
-  ASSERT_EQ(r.code, 0) << r.output;
-  std::string header;
-  const auto rows = csv_rows(csv, &header);
-  ASSERT_EQ(rows.size(), 2u);
-  EXPECT_EQ(rows[0][4], "400");
-  EXPECT_EQ(rows[1][4], "1200");
-  EXPECT_EQ(rows[0][5], rows[1][5]);  // the same dt
-  EXPECT_EQ(rows[1][10], "3");
-  const double e1 = std::stod(rows[0][9]), e3 = std::stod(rows[1][9]);
-  EXPECT_LT(e1, 1e-6);
-  EXPECT_GT(e3, e1);
-  EXPECT_LT(e3, 10 * e1);
-}
-
-// Particles that cross several subdomains (and the periodic box) a step, on 4 ranks:
-// none is lost and each lands where the exact solution says, to rounding, as on 1 rank.
-TEST_F(Cli, AccuracyBenchmarkJumpsAcrossSubdomainsOnFourRanks) {
-  std::string errors[2];
-  for (int np : {1, 4}) {
-    const std::string csv = (dir_ / ("jumps" + std::to_string(np) + ".csv")).string();
-    const Result r =
-        shell(std::string(MPIEXEC) + " --oversubscribe -np " + std::to_string(np) + " " + DRIFT_BIN +
-              " bench accuracy --scenes jumps --integrators rk4 --precision float64 --steps 2,4 "
-              "--particles 300 --backend omp --csv " +
-              csv);
-    ASSERT_EQ(r.code, 0) << r.output;
-    std::string header;
-    const auto rows = csv_rows(csv, &header);
-    ASSERT_EQ(rows.size(), 2u);
-    for (const auto& row : rows) {
-      EXPECT_EQ(row[11], std::to_string(np));
-      EXPECT_LT(std::stod(row[9]), 1e-13) << "dt " << row[5] << " on " << np << " ranks";
-    }
-    errors[np == 1 ? 0 : 1] = rows[0][9] + " " + rows[1][9];
-  }
-  EXPECT_EQ(errors[0], errors[1]);
-}
-
-TEST_F(Cli, AccuracyBenchmarkNamesABadIntegrator) {
-  const Result r = drift("bench accuracy --scenes uniform --integrators rk5 --backend omp");
-  EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("key 'integrator' must be one of"), std::string::npos) << r.output;
-}
-
-/// The largest distance between the positions of two `id,x,y` files with the same ids.
-double max_csv_distance(const std::string& a, const std::string& b) {
-  std::ifstream fa(a), fb(b);
-  std::string la, lb;
-  std::getline(fa, la);
-  std::getline(fb, lb);
-  double worst = -1;
-  while (std::getline(fa, la) && std::getline(fb, lb)) {
-    double ia, xa, ya, ib, xb, yb;
-    std::sscanf(la.c_str(), "%lf,%lf,%lf", &ia, &xa, &ya);
-    std::sscanf(lb.c_str(), "%lf,%lf,%lf", &ib, &xb, &yb);
-    if (ia != ib) return 1e300;
-    worst = std::fmax(worst, std::hypot(xa - xb, ya - yb));
-  }
-  return worst;
-}
-
-TEST_F(Cli, PlanRecommendsARunThatMeetsTheTolerance) {
-  // The vortex returns to its start at t = T, so the run's error is the distance to the start.
-  write(scene_,
-        "[particles]\ncount = 512\nmean = [0.5, 0.75]\nsigma = 0.08\n[field]\ntype = \"vortex\"\n"
-        "period = 8.0\n[time]\ndt = 0.01\nsteps = 800\n[accuracy]\ntolerance = 1e-6\n");
-  const std::string planned = (dir_ / "planned.toml").string();
-  const Result p = drift("plan " + scene_ + " --backend omp --pilot-particles 64 --write " + planned);
-  ASSERT_EQ(p.code, 0) << p.output;
-  EXPECT_NE(p.output.find("<- recommended"), std::string::npos) << p.output;
-  // From the span in one step down, with a verdict for every candidate that lost.
-  EXPECT_NE(p.output.find("searched dt from 8 to "), std::string::npos) << p.output;
-  EXPECT_NE(p.output.find("outside the error model: the pilots left the flow"), std::string::npos) << p.output;
-  EXPECT_NE(p.output.find("outside the error model: the error fell "), std::string::npos) << p.output;
-  EXPECT_NE(p.output.find("error above half the tolerance"), std::string::npos) << p.output;
-  EXPECT_NE(p.output.find("x the recommended cost"), std::string::npos) << p.output;
-  const Result r = drift("run " + planned + " --backend omp --out " + out() +
-                         " --set output.initial_csv=i.csv --set output.final_csv=f.csv");
-  ASSERT_EQ(r.code, 0) << r.output;
-  const double err = max_csv_distance(out() + "/i.csv", out() + "/f.csv");
-  EXPECT_GE(err, 0.0);
-  EXPECT_LE(err, 1e-6) << p.output;
-}
-
-TEST_F(Cli, PlanNeedsATolerance) {
-  const Result r = drift("plan " + scene_ + " --backend omp");
-  EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("drift plan needs accuracy.tolerance > 0 (in the scene or --set)"),
-            std::string::npos)
-      << r.output;
-}
-
-TEST_F(Cli, PlanRefusesBadRangesAndTolerances) {
-  const std::string plan = "plan " + scene_ + " --backend omp --set accuracy.tolerance=1e-6 ";
-  Result r = drift(plan + "--dt-min 0.1 --dt-max 0.01");
-  EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("drift plan: the dt range is empty: --dt-min 0.1 is above --dt-max 0.01"),
-            std::string::npos)
-      << r.output;
-  r = drift(plan + "--dt-min 0.006 --dt-max 0.009");  // between the levels 0.01 and 0.005
-  EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("drift plan: no dt of the search lies within --dt-min 0.006 and --dt-max 0.009 "
-                          "(the span is 0.02)"),
-            std::string::npos)
-      << r.output;
-  r = drift(plan + "--dt-min 0");
-  EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("--dt-min"), std::string::npos) << r.output;
-  r = drift(plan + "--pilot-particles 0");
-  EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("--pilot-particles"), std::string::npos) << r.output;
-  for (const char* bad : {"inf", "nan", "-1e-6"}) {
-    r = drift("plan " + scene_ + " --backend omp --set accuracy.tolerance=" + bad);
-    EXPECT_EQ(r.code, 2) << r.output;
-    EXPECT_NE(r.output.find("key 'accuracy.tolerance' must be a finite number >= 0"), std::string::npos)
-        << r.output;
-  }
-}
-
-TEST_F(Cli, PlanSaysWhenNoCandidateMeetsTheTolerance) {
-  const Result r =
-      drift("plan " + scene_ + " --backend omp --pilot-particles 8 --set accuracy.tolerance=1e-30");
-  EXPECT_EQ(r.code, 3) << r.output;
-  EXPECT_NE(r.output.find("no candidate meets accuracy.tolerance = 1e-30; the most accurate is"),
-            std::string::npos)
-      << r.output;
-}
-
-TEST_F(Cli, HistogramBenchmarkRejectsZeroCells) {
-  const Result r = drift("bench histogram --cells 0 --backend omp");
-  EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("--cells"), std::string::npos) << r.output;
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 TEST_F(Cli, CompensationAutoSaysWhatItChoseAndWhy) {
   write(scene_,
@@ -605,158 +399,6 @@ TEST_F(Cli, InfoNamesBackendsAndMpi) {
   EXPECT_NE(r.output.find("backends built: omp"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("MPI library: "), std::string::npos) << r.output;
 }
-
-#ifdef DRIFT_HAVE_HDF5
-
-class Restart : public Cli {
- protected:
-  void SetUp() override {
-    Cli::SetUp();
-    write(scene_,
-          "[particles]\ncount = 2000\nmean = [0.3, 0.7]\nsigma = 0.08\n[field]\ntype = \"vortex\"\n"
-          "[time]\nsteps = 12\n[output]\nprogress_seconds = 0\n");
-    run_ = (dir_ / "run").string();
-  }
-  /// A run of `steps` steps with a checkpoint every 2 into run_.
-  void checkpointed(int steps) {
-    const Result r = drift("run " + scene_ + " --out " + run_ + " --set time.steps=" + std::to_string(steps) +
-                           " --set checkpoint.every=2 --set checkpoint.keep=3");
-    ASSERT_EQ(r.code, 0) << r.output;
-  }
-  std::string ckpt(int step) const {
-    char name[64];
-    std::snprintf(name, sizeof name, "/checkpoints/checkpoint_%012d.h5", step);
-    return run_ + name;
-  }
-  std::string run_;
-};
-
-TEST_F(Restart, ContinuesBitForBit) {
-  const Result whole = drift("run " + scene_ + " --out " + out() + " --set output.final_csv=f.csv");
-  ASSERT_EQ(whole.code, 0) << whole.output;
-  checkpointed(6);
-  const Result r = drift("run " + scene_ + " --out " + run_ + " --restart " + run_ +
-                         "/checkpoints --set output.final_csv=f.csv");
-  ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_NE(r.output.find("restarting from " + ckpt(6) + ": step 6, 2000 particles"), std::string::npos)
-      << r.output;
-  EXPECT_EQ(slurp(out() + "/f.csv"), slurp(run_ + "/f.csv"));
-  // balance.csv covers the whole run: steps 0..12.
-  std::ifstream in(run_ + "/balance.csv");
-  std::string line;
-  int rows = 0;
-  while (std::getline(in, line)) ++rows;
-  EXPECT_EQ(rows, 1 + 13);
-}
-
-TEST_F(Restart, BadCheckpointsAreRefusedAndNothingIsWritten) {
-  checkpointed(4);
-  const std::string good = ckpt(4), trunc = (dir_ / "trunc.h5").string(), text = (dir_ / "text.h5").string(),
-                    empty = (dir_ / "empty").string();
-  {
-    const std::string bytes = slurp(good);
-    std::ofstream(trunc, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
-  }
-  write(text, "not an HDF5 file\n");
-  fs::create_directories(empty);
-  const auto before = fs::last_write_time(good);
-  const struct {
-    std::string restart, extra, message;
-  } cases[] = {
-      {trunc, "", "checkpoint '" + trunc + "' cannot be opened (truncated or damaged)"},
-      {text, "", "checkpoint '" + text + "' is not an HDF5 file"},
-      {empty, "", "no complete checkpoint in directory '" + empty + "' (looked for checkpoint_<step>.h5)"},
-      {(dir_ / "none.h5").string(), "", "checkpoint '" + (dir_ / "none.h5").string() + "' does not exist"},
-      {good, "--set time.dt=0.02",
-       "checkpoint '" + good + "' was written for another scene (time.dt: 0.01 in the checkpoint, 0.02 now)"},
-      {good, "--set particles.count=2001", "particles.count: 2000 in the checkpoint, 2001 now"},
-      {good, "--set time.steps=3",
-       "time.steps = 3 is below the checkpoint's step 4 (" + good +
-           "): time.steps is the run's last step, so raise it to continue the run"},
-  };
-  for (const auto& c : cases) {
-    SCOPED_TRACE(c.restart + " " + c.extra);
-    expect_bad("--restart " + c.restart + " " + c.extra, c.message);
-    // Into the run's own directory: refused before anything there is touched.
-    const Result r = drift("run " + scene_ + " --out " + run_ + " --restart " + c.restart + " " + c.extra);
-    EXPECT_EQ(r.code, 2) << r.output;
-  }
-  EXPECT_EQ(fs::last_write_time(good), before);
-  EXPECT_TRUE(fs::exists(ckpt(2)));
-}
-
-TEST_F(Restart, AFullDiskStopsTheRunAndKeepsTheLastCheckpoint) {
-  checkpointed(4);
-  // A file-size limit below the next checkpoint (SIGXFSZ ignored, so writes fail with EFBIG).
-  const Result r =
-      shell(std::string(MPIEXEC) + " --mca btl self,tcp -np 2 sh -c \"ulimit -f 64; trap '' XFSZ; exec " +
-            DRIFT_BIN + " run " + scene_ + " --out " + run_ + " --restart " + run_ +
-            "/checkpoints --set checkpoint.every=2\"");
-  EXPECT_EQ(r.code, 3) << r.output;
-  EXPECT_NE(r.output.find("drift: error: cannot write checkpoint '" + ckpt(6) + "': File too large"),
-            std::string::npos)
-      << r.output;
-  EXPECT_NE(r.output.find("the last complete checkpoint is kept"), std::string::npos) << r.output;
-  EXPECT_FALSE(fs::exists(ckpt(6) + ".tmp"));
-  EXPECT_FALSE(fs::exists(ckpt(6)));
-  // The last one is intact: the run continues from it.
-  const Result again = drift("run " + scene_ + " --out " + run_ + " --restart " + run_ + "/checkpoints");
-  EXPECT_EQ(again.code, 0) << again.output;
-  EXPECT_NE(again.output.find("restarting from " + ckpt(4)), std::string::npos) << again.output;
-}
-
-// An HDF5 write that fails on one rank only, halfway through a checkpoint (the fault hook
-// DRIFT_FAULT_HDF5_WRITE: the 5th writing step of rank 1): every rank stops at once (no
-// hang), with exit code 3 and the reason; the last complete checkpoint is kept and resumes.
-TEST_F(Restart, AWriteThatFailsOnOneRankStopsEveryRank) {
-  checkpointed(4);
-  const Result r = shell("timeout 60 " + std::string(MPIEXEC) + " -x DRIFT_FAULT_HDF5_WRITE=5@1 -np 2 " + DRIFT_BIN +
-                         " run " + scene_ + " --out " + run_ + " --restart " + run_ +
-                         "/checkpoints --set checkpoint.every=2");
-  EXPECT_EQ(r.code, 3) << r.output;
-  EXPECT_NE(r.output.find("drift: error: cannot write attribute 'step' to '" + ckpt(6) +
-                          ".tmp': No space left on device; the last complete checkpoint is kept"),
-            std::string::npos)
-      << r.output;
-  EXPECT_FALSE(fs::exists(ckpt(6) + ".tmp"));
-  EXPECT_FALSE(fs::exists(ckpt(6)));
-  const Result again = drift("run " + scene_ + " --out " + run_ + " --restart " + run_ + "/checkpoints");
-  EXPECT_EQ(again.code, 0) << again.output;
-  EXPECT_NE(again.output.find("restarting from " + ckpt(4)), std::string::npos) << again.output;
-}
-
-TEST_F(Restart, ACheckpointDirectoryThatCannotBeMadeIsBadInput) {
-  write((dir_ / "file").string(), "x");
-  expect_bad("--set checkpoint.every=2 --set checkpoint.dir=" + (dir_ / "file" / "sub").string(),
-             "output directory '" + (dir_ / "file" / "sub").string() + "' cannot be created");
-}
-
-TEST_F(Restart, SnapshotsHaveTheDocumentedLayout) {
-  const Result r = drift("run " + scene_ + " --out " + run_ + " --set output.h5_every=5");
-  ASSERT_EQ(r.code, 0) << r.output;
-  if (shell("command -v h5dump").code != 0) GTEST_SKIP() << "h5dump (hdf5-tools) not installed";
-  const Result d = shell("h5dump -H -A " + run_ + "/particles.h5part");
-  ASSERT_EQ(d.code, 0) << d.output;
-  // Steps 0, 5, 10 and the final step 12.
-  for (const char* g : {"GROUP \"Step#0\"", "GROUP \"Step#1\"", "GROUP \"Step#2\"", "GROUP \"Step#3\""})
-    EXPECT_NE(d.output.find(g), std::string::npos) << g << "\n" << d.output;
-  EXPECT_EQ(d.output.find("GROUP \"Step#4\""), std::string::npos);
-  for (const char* item : {"DATASET \"x\"", "DATASET \"y\"", "DATASET \"id\"", "DATASET \"z\"", "ATTRIBUTE \"TimeValue\"",
-                           "ATTRIBUTE \"Step\"", "H5T_IEEE_F64LE", "H5T_STD_U64LE", "( 2000 )"})
-    EXPECT_NE(d.output.find(item), std::string::npos) << item << "\n" << d.output;
-  const Result t = shell("h5dump -a /Step#2/TimeValue " + run_ + "/particles.h5part");
-  EXPECT_NE(t.output.find("(0): 0.1"), std::string::npos) << t.output;
-  // z: zeros (ParaView's H5Part reader takes its third coordinate from it).
-  const Result z = shell("h5dump -d /Step#3/z " + run_ + "/particles.h5part");
-  ASSERT_NE(z.output.find("DATA {"), std::string::npos) << z.output;
-  const std::string values =
-      std::regex_replace(z.output.substr(z.output.find("DATA {")), std::regex("\\([0-9]+\\):"), "");
-  EXPECT_EQ(values.find_first_of("123456789."), std::string::npos) << values.substr(0, 400);
-  EXPECT_EQ(std::count(values.begin(), values.end(), '0'), 2000) << values.substr(0, 400);
-  const std::string xmf = slurp(run_ + "/particles.xdmf2");
-  EXPECT_NE(xmf.find("particles.h5part:/Step#3/x"), std::string::npos) << xmf;
-  EXPECT_NE(xmf.find("<Time Value=\"0.12\"/>"), std::string::npos) << xmf;
-}
 #ifndef DRIFT_HAVE_VIZ
 TEST_F(Cli, RequiredFramesWithoutAViewerAreBadInput) {
   expect_bad("--set viz.every=1 --set viz.required=true",
@@ -772,7 +414,7 @@ TEST_F(Cli, RequiredFramesWithoutAViewerAreBadInput) {
   EXPECT_FALSE(fs::exists(out() + "/pvtu"));
 }
 #endif
-#else
+#ifndef DRIFT_HAVE_HDF5
 TEST_F(Cli, CheckpointsWithoutHdf5AreAClearError) {
   expect_bad("--set checkpoint.every=2", "checkpoint.every needs HDF5, but this build of drift has none");
 }
