@@ -4,15 +4,23 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <future>
 #include <limits>
+#include <memory>
+#include <mutex>
 #include <random>
 #include <set>
+#include <stdexcept>
+#include <string>
+#include <thread>
 #include <vector>
 
 #include "drift/compensation.hpp"
 #include "drift/detail/backend_omp.hpp"
 #include "drift/detail/benchmarks.hpp"
+#include "drift/detail/job_threads.hpp"
 #include "drift/domain.hpp"
 #include "drift/error.hpp"
 #include "drift/initial.hpp"
@@ -529,4 +537,51 @@ TEST(Scene, ShippedScenesAreValid) {
 }
 
 }  // namespace
+TEST(JobThreads, JobsRunOnThreadsThatOutliveThemAndTheirResultsComeThroughFutures) {
+  detail::JobThreads one(1);
+  EXPECT_EQ(one.size(), 1u);
+  // A result, a move-only job, and the same thread for the next job: it did not end.
+  std::unique_ptr<int> owned = std::make_unique<int>(7);
+  std::future<int> a = one.submit([p = std::move(owned)] { return *p * 6; });
+  EXPECT_EQ(a.get(), 42);
+  std::future<std::thread::id> first = one.submit([] { return std::this_thread::get_id(); });
+  const std::thread::id id = first.get();
+  EXPECT_NE(id, std::this_thread::get_id());
+  EXPECT_EQ(one.submit([] { return std::this_thread::get_id(); }).get(), id);
+  // What a job throws comes through its future; the thread runs the next job.
+  std::future<int> bad = one.submit([]() -> int { throw std::runtime_error("cannot read 'f3.vti'"); });
+  try {
+    bad.get();
+    ADD_FAILURE() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "cannot read 'f3.vti'");
+  }
+  // One thread runs its jobs in the order given.
+  std::vector<int> order;
+  std::vector<std::future<void>> done;
+  for (int k = 0; k < 20; ++k) done.push_back(one.submit([&order, k] { order.push_back(k); }));
+  for (auto& d : done) d.get();
+  std::vector<int> expected(20);
+  for (int k = 0; k < 20; ++k) expected[std::size_t(k)] = k;
+  EXPECT_EQ(order, expected);
+  // Two threads give every result; jobs still queued when the threads go are run first.
+  int ran = 0;
+  {
+    std::mutex m;  // before the threads: it outlives the jobs they run on their way out
+    detail::JobThreads two(2);
+    std::vector<std::future<int>> counts;
+    for (int k = 0; k < 10; ++k) counts.push_back(two.submit([k] { return k; }));
+    int sum = 0;
+    for (auto& c : counts) sum += c.get();
+    EXPECT_EQ(sum, 45);
+    for (int k = 0; k < 30; ++k)
+      two.submit([&ran, &m] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        std::lock_guard<std::mutex> l(m);
+        ++ran;
+      });
+  }
+  EXPECT_EQ(ran, 30);
+}
+
 }  // namespace drift::test

@@ -1,10 +1,10 @@
 // The engine side of a gridded field (drift/grid.hpp): GridFrames holds the frames a run
 // needs in backend memory (two around the current time, more while one launch spans
-// several frame intervals), reads the next ones ahead on host threads that also copy them
-// to the device, and blends the two frames around each stage time once per launch when
-// the launch advances more particles than a frame has nodes; GridFieldSource hands the
-// kernels a GridField over them; GridEngineBase is the interface a grid engine implements
-// (Simulation<Real, Backend, GridEngineBase<Real, Backend>>).
+// several frame intervals), reads the next ones ahead on host threads of its own
+// (JobThreads) that also copy them to the device, and blends the two frames around each
+// stage time once per launch when the launch advances more particles than a frame has
+// nodes; GridFieldSource hands the kernels a GridField over them; GridEngineBase is the
+// interface a grid engine implements (Simulation<Real, Backend, GridEngineBase<Real, Backend>>).
 #pragma once
 
 #include <mpi.h>
@@ -25,6 +25,7 @@
 #include "drift/detail/agree.hpp"
 #include "drift/detail/format.hpp"
 #include "drift/detail/grid_field.hpp"
+#include "drift/detail/job_threads.hpp"
 #include "drift/detail/particles.hpp"
 #include "drift/detail/simulation.hpp"
 #include "drift/domain.hpp"
@@ -91,6 +92,8 @@ class GridFrames {
       MPI_Comm_free(&comm_);  // no destructor runs for a constructor that throws
       throw Error(failure, 2);
     }
+    // A reader thread for each frame read ahead, kept for the run.
+    if (ahead_count_ > 0) readers_ = std::make_unique<JobThreads>(ahead_count_);
     // The reads' pinned buffers now, before the steps: pinning memory takes milliseconds,
     // and the CUDA calls of the steps wait while a reader thread does it. (A buffer that
     // cannot be had now is tried again by the read that needs it.)
@@ -125,7 +128,7 @@ class GridFrames {
   /// Makes the frames that the launch's times [t0, t1] need resident (collective: every
   /// rank loads the same frames at the same step, and a frame that cannot be read stops
   /// every rank with exit code 3), then blends them for its stage times (blend_for). Reads
-  /// the frames after them ahead (read_ahead() of them, each on its own thread, so that
+  /// the frames after them ahead (read_ahead() of them, each on a reader thread, so that
   /// reading keeps up with steps faster than one frame's read).
   void prepare(const LaunchSpan& span) {
     load_for(span.t0, span.t1);
@@ -241,7 +244,7 @@ class GridFrames {
     if (first == first_ && last == last_ && !resident_.empty()) return;
     // Keep the frames still needed (the others' memory is reused), load the others (those
     // read ahead when they are).
-    std::vector<Slot> keep;
+    std::deque<Slot> keep;
     for (auto& s : resident_)
       if (s.k >= first && s.k <= last)
         keep.push_back(std::move(s));
@@ -262,17 +265,18 @@ class GridFrames {
     }
     std::size_t next = ahead_.empty() ? last + 1 : ahead_.back().k + 1;
     for (; next < times.size() && next <= last + read_ahead(); ++next) {
-      // Each read on a thread of its own, into backend memory the main thread hands it
-      // (a frame the run no longer needs, when there is one) through a pinned host buffer
-      // of its own (a copy the device makes alone), copied there once the work queued so
-      // far, which may still read that memory, has finished.
+      // Each read on a reader thread (one a frame read ahead, kept for the run), into
+      // backend memory the main thread hands it (a frame the run no longer needs, when
+      // there is one) through a pinned host buffer of its own (a copy the device makes
+      // alone), copied there once the work queued so far, which may still read that
+      // memory, has finished.
       TraceSpan started("field: a read ahead started");
       Frame into = spare_frame();
       std::shared_ptr<Staging> staging = staging_for_read();
       auto queued = std::make_shared<typename Backend::Marker>();
       queued->record();
       ahead_.push_back({next,
-                        std::async(std::launch::async,
+                        readers_->submit(
                                    [series = series_, k = next, into = std::move(into), staging, queued,
                                     device = Backend::current_device()]() mutable {
                                      Backend::use_device(device);
@@ -436,17 +440,21 @@ class GridFrames {
   GridSeries series_;
   GridLayout<Real> layout_;
   MPI_Comm comm_;
-  std::vector<Slot> resident_;
+  // Frames live in deques: a thrust vector's move may throw, so a std::vector that grows
+  // would copy every frame it holds (on the device, an allocation, a copy and a free that
+  // waits for the device) where a deque moves none.
+  std::deque<Slot> resident_;
   std::size_t first_ = 0, last_ = 0;
   std::deque<Ahead> ahead_;  ///< by frame, increasing
   std::vector<std::shared_ptr<Staging>> staging_;  ///< the reads' pinned buffers, reused
   std::size_t ahead_count_ = 0;  ///< read_ahead()
-  std::vector<Frame> spare_;  ///< memory of frames no longer resident
-  std::vector<Frame> blend_memory_;  ///< the frames blended for a launch (blend_for)
+  std::deque<Frame> spare_;  ///< memory of frames no longer resident
+  std::deque<Frame> blend_memory_;  ///< the frames blended for a launch (blend_for)
   BlendedFrames<Real> blended_;  ///< those of the launch prepared last
   bool single_ = true;  ///< single_frame_slices()
   double wait_seconds_ = 0;
   bool started_ = false;  ///< the first frames are resident (prepare ran once)
+  std::unique_ptr<JobThreads> readers_;  ///< the reads ahead's threads (last: they end first)
 };
 
 /// The field source of a grid engine (field_source.hpp): the kernels get the GridField over
