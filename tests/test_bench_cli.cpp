@@ -1,32 +1,22 @@
 // The benchmarks' and the planner's commands of the drift executable: `drift bench
 // histogram`, `drift bench accuracy` and `drift plan`, their outputs and their refusals.
 #include <gtest/gtest.h>
-#include <sys/stat.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
-#include <regex>
-#include <sstream>
+#include <iterator>
 #include <string>
-#include <vector>
 
 #include "cli_fixture.hpp"
 
 namespace {
-
-namespace fs = std::filesystem;
 
 using drift::test::Cli;
 using drift::test::csv_rows;
 using drift::test::drift;
 using drift::test::Result;
 using drift::test::shell;
-using drift::test::slurp;
 
 TEST_F(Cli, HistogramBenchmarkPrintsEveryMethod) {
   const std::string json = (dir_ / "h.json").string();

@@ -3,19 +3,13 @@
 // written. Runs the real binary (no MPI in this process). The benchmarks' and the planner's
 // commands are in test_bench_cli.cpp, checkpoints and restarts in test_restart_cli.cpp.
 #include <gtest/gtest.h>
-#include <sys/stat.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <algorithm>
-#include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <regex>
-#include <sstream>
+#include <iterator>
 #include <string>
-#include <vector>
+#include <utility>
 
 #include "cli_fixture.hpp"
 
@@ -24,7 +18,6 @@ namespace {
 namespace fs = std::filesystem;
 
 using drift::test::Cli;
-using drift::test::csv_rows;
 using drift::test::drift;
 using drift::test::Result;
 using drift::test::shell;

@@ -3,19 +3,13 @@
 // or a write that fails on one rank keeps the last complete checkpoint, and the snapshots
 // have their documented layout.
 #include <gtest/gtest.h>
-#include <sys/stat.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <regex>
-#include <sstream>
 #include <string>
-#include <vector>
 
 #include "cli_fixture.hpp"
 
@@ -24,7 +18,6 @@ namespace {
 namespace fs = std::filesystem;
 
 using drift::test::Cli;
-using drift::test::csv_rows;
 using drift::test::drift;
 using drift::test::Result;
 using drift::test::shell;

@@ -24,7 +24,6 @@ std::string show_number(double v) {
   return os.str();
 }
 
-/// A number as a message shows it: 10 significant digits, no trailing zeros (0.2, 1, 1e-07).
 std::string short_number(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.10g", v);
@@ -546,8 +545,6 @@ const KeyRule* find_rule(const std::string& path) {
   return nullptr;
 }
 
-/// What a message about the unknown key `path` lists: the keys of its table, or, when
-/// the table itself is unknown, the tables and the top-level keys.
 std::string known_under(const std::string& path) {
   const auto dot = path.find('.');
   const std::string prefix = dot == std::string::npos ? "" : path.substr(0, dot + 1);
@@ -576,7 +573,6 @@ void collect_leaves(const toml::table& t, const std::string& prefix,
   }
 }
 
-/// The value of `--set key=text` as a table {v = value}: TOML when it parses, else a string.
 toml::table parse_override_value(const std::string& text) {
   try {
     toml::table t = toml::parse("v = " + text);

@@ -213,7 +213,7 @@ class GridFrames {
     Frame data;
   };
   using Staging = typename Backend::HostBuffer;
-  /// A frame read ahead on its own thread, into backend memory, through `staging`.
+  /// A frame read ahead on a reader thread, into backend memory, through `staging`.
   struct Ahead {
     std::size_t k;
     std::future<Frame> data;
@@ -275,33 +275,31 @@ class GridFrames {
       std::shared_ptr<Staging> staging = staging_for_read();
       auto queued = std::make_shared<typename Backend::Marker>();
       queued->record();
-      ahead_.push_back({next,
-                        readers_->submit(
-                                   [series = series_, k = next, into = std::move(into), staging, queued,
-                                    device = Backend::current_device()]() mutable {
-                                     Backend::use_device(device);
-                                     const GridFrame f = [&] {
-                                       TraceSpan t("field: a frame read (reader thread)");
-                                       return series.load(k);
-                                     }();
-                                     const std::size_t bytes = f.u.size() * sizeof(Vec2<Real>);
-                                     if constexpr (Backend::memory_is_host) {
-                                       queued->wait();
-                                       interleave_into(f, raw(into));
-                                     } else {
-                                       void* room = nullptr;
-                                       {
-                                         TraceSpan t("field: pinned room for a frame (reader thread)", bytes);
-                                         room = staging->reserve(bytes);
-                                       }
-                                       auto* host = static_cast<Vec2<Real>*>(room);
-                                       interleave_into(f, host);
-                                       TraceSpan t("field: a frame copied to the device (reader thread)", bytes);
-                                       Backend::upload_from_thread(raw(into), host, bytes, *queued);
-                                     }
-                                     return std::move(into);
-                                   }),
-                        staging});
+      auto read = [series = series_, k = next, into = std::move(into), staging, queued,
+                   device = Backend::current_device()]() mutable {
+        Backend::use_device(device);
+        const GridFrame f = [&] {
+          TraceSpan t("field: a frame read (reader thread)");
+          return series.load(k);
+        }();
+        const std::size_t bytes = f.u.size() * sizeof(Vec2<Real>);
+        if constexpr (Backend::memory_is_host) {
+          queued->wait();
+          interleave_into(f, raw(into));
+        } else {
+          void* room = nullptr;
+          {
+            TraceSpan t("field: pinned room for a frame (reader thread)", bytes);
+            room = staging->reserve(bytes);
+          }
+          auto* host = static_cast<Vec2<Real>*>(room);
+          interleave_into(f, host);
+          TraceSpan t("field: a frame copied to the device (reader thread)", bytes);
+          Backend::upload_from_thread(raw(into), host, bytes, *queued);
+        }
+        return std::move(into);
+      };
+      ahead_.push_back({next, readers_->submit(std::move(read)), staging});
     }
   }
 
