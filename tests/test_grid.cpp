@@ -655,7 +655,8 @@ TEST(GridEngine, ASeriesHoldsOnlyTheFramesAroundTheTimeAndSamplesAnyTime) {
 /// Two frames blended once for a stage time (GridFrames::blend_for, when a launch advances
 /// at least as many particles as a frame has nodes) give the velocities of the two frames
 /// blended at each node a particle loads, to the last bit: in both precisions, bilinear and
-/// bicubic, closed and periodic. A stage time on a frame reads that frame alone.
+/// bicubic, closed and periodic. A stage time on a frame reads that frame alone. A time
+/// blended for the launch before is kept (the same memory), until a frame is replaced.
 template <class Real>
 void expect_blends_agree(bool cubic, bool periodic) {
   const GridGeometry g = unit_grid(periodic ? 16 : 17);
@@ -678,6 +679,24 @@ void expect_blends_agree(bool cubic, bool periodic) {
   two.t0 = 0.25;
   two.t1 = 0.45;
   two.stage_times = {0.25, 0.3, 0.35, 0.35, 0.4, 0.45};
+  auto check = [&](const detail::LaunchSpan& span, bool blended) {
+    const detail::GridField<Real> f = held.view();
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> u(0, 1);
+    for (double t : span.stage_times) {
+      const auto once = f.at(t);  // blended once when `blended`; at t = 0.3 frame 1 alone
+      EXPECT_EQ(once.f.nodes.two, !blended && t != 0.3) << "t = " << t;
+      detail::GridSlice<Real, false, true> at_nodes{f.g, {f.around(t)}};
+      detail::GridSlice<Real, true, true> at_nodes_cubic{f.g, {f.around(t)}};
+      for (int k = 0; k < 500; ++k) {
+        const Real x = Real(u(rng)), y = Real(u(rng));
+        const Vec2<Real> a = cubic ? f.template as<true>().at(t).velocity(x, y) : once.velocity(x, y);
+        const Vec2<Real> b = cubic ? at_nodes_cubic.velocity(x, y) : at_nodes.velocity(x, y);
+        ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << "t = " << t << " at (" << x << ", " << y << ")";
+      }
+    }
+  };
+  const Vec2<Real>* first_at_025 = nullptr;
   for (const detail::LaunchSpan* launch : {&one, &two}) {
     for (std::size_t slots : {std::size_t(10), std::size_t(geo.nodes())}) {
       detail::LaunchSpan span = *launch;
@@ -685,23 +704,22 @@ void expect_blends_agree(bool cubic, bool periodic) {
       held.prepare(span);
       const bool blended = slots >= geo.nodes();
       EXPECT_EQ(held.single_frame_slices(), blended);
-      const detail::GridField<Real> f = held.view();
-      std::mt19937_64 rng(3);
-      std::uniform_real_distribution<double> u(0, 1);
-      for (double t : span.stage_times) {
-        const auto once = f.at(t);  // blended once when `blended`; at t = 0.3 frame 1 alone
-        EXPECT_EQ(once.f.nodes.two, !blended && t != 0.3) << "t = " << t;
-        detail::GridSlice<Real, false, true> at_nodes{f.g, {f.around(t)}};
-        detail::GridSlice<Real, true, true> at_nodes_cubic{f.g, {f.around(t)}};
-        for (int k = 0; k < 500; ++k) {
-          const Real x = Real(u(rng)), y = Real(u(rng));
-          const Vec2<Real> a = cubic ? f.template as<true>().at(t).velocity(x, y) : once.velocity(x, y);
-          const Vec2<Real> b = cubic ? at_nodes_cubic.velocity(x, y) : at_nodes.velocity(x, y);
-          ASSERT_EQ(std::memcmp(&a, &b, sizeof a), 0) << "t = " << t << " at (" << x << ", " << y << ")";
-        }
+      check(span, blended);
+      if (blended && launch == &one) first_at_025 = held.view().at(0.25).f.nodes.uv;
+      // 0.25, blended for `one`, is kept for `two`
+      if (blended && launch == &two) {
+        EXPECT_EQ(held.view().at(0.25).f.nodes.uv, first_at_025);
       }
     }
   }
+  // A frame replaced: every time blended from it is blended again.
+  held.replace(1, sample(geo, vortex, 2.5));
+  held.replace(0, sample(geo, vortex, -1.5));
+  detail::LaunchSpan span = two;
+  span.slots = geo.nodes();
+  held.prepare(span);
+  EXPECT_TRUE(held.single_frame_slices());
+  check(span, true);
 }
 
 TEST(GridEngine, FramesBlendedOnceGiveTheVelocitiesOfFramesBlendedAtEachNode) {

@@ -185,6 +185,7 @@ class GridFrames {
       const std::vector<Vec2<Real>> uv = interleave(frame);
       Backend::copy_to_device(raw(s->data), uv.data(), frame_bytes());
     }
+    forget_blends();
     drop_ahead(k);
   }
   /// Replaces frame k from arrays in backend memory, of the run's precision.
@@ -204,6 +205,7 @@ class GridFrames {
     for (std::size_t i = 0; i < n; ++i) f.u[i] = double(host[i].x), f.v[i] = double(host[i].y);
     series_.replace(k, std::move(f));  // checks the values
     if (Slot* s = find(k)) Backend::copy_within(raw(s->data), raw(uv), frame_bytes());
+    forget_blends();
     drop_ahead(k);
   }
 
@@ -307,7 +309,10 @@ class GridFrames {
   /// its own, once, when the launch advances at least as many slots as a frame has nodes
   /// (blending a node costs about what one particle's blending at its nodes does) and the
   /// frames fit: then every stage slice reads one frame. A stage time on a frame needs no
-  /// blend. The velocities are the same to the last bit either way (blend()).
+  /// blend, and one blended for the launch before (the start of a step is the end of the
+  /// step before) is kept, not blended again. The times blended from the same two frames
+  /// are written by one pass over the frames. The velocities are the same to the last bit
+  /// either way (blend()).
   void blend_for(const LaunchSpan& span) {
     blended_.times.clear();
     blended_.frames.clear();
@@ -322,18 +327,69 @@ class GridFrames {
     while (blend_memory_.size() < need.size()) {
       if (Backend::available_bytes() < 2 * frame_bytes()) return;  // no room: blended at each node
       blend_memory_.push_back(Frame(series_.geometry().nodes()));
+      blend_keys_.push_back(BlendKey{});
     }
-    TraceSpan t("field: frames blended for the launch");
+    // The memory of each time: the frame that holds it already, else one that holds no
+    // time of this launch.
+    std::vector<int> slot(need.size(), -1);
+    std::vector<bool> taken(blend_memory_.size(), false);
+    std::vector<BlendKey> key(need.size());
     for (std::size_t i = 0; i < need.size(); ++i) {
-      Vec2<Real>* out = raw(blend_memory_[i]);
+      key[i] = blend_key(field.around(need[i]), need[i]);
+      for (std::size_t m = 0; m < blend_keys_.size(); ++m)
+        if (!taken[m] && blend_keys_[m] == key[i]) slot[i] = int(m), taken[m] = true;
+    }
+    std::size_t free_slot = 0;
+    std::vector<std::size_t> todo;
+    for (std::size_t i = 0; i < need.size(); ++i)
+      if (slot[i] < 0) {
+        while (taken[free_slot]) ++free_slot;
+        slot[i] = int(free_slot);
+        taken[free_slot] = true;
+        todo.push_back(i);
+      }
+    TraceSpan t("field: frames blended for the launch");
+    // One pass for each pair of frames, writing up to kMaxBlendOut times.
+    while (!todo.empty()) {
+      const TwoFrames<Real> first = field.around(need[todo.front()]);
+      BlendKernel<Real> kernel{first.uv, first.later, {}, {}, 0};
+      std::vector<std::size_t> rest;
+      for (std::size_t i : todo) {
+        const TwoFrames<Real> n = field.around(need[i]);
+        if (n.uv == first.uv && n.later == first.later && kernel.count < kMaxBlendOut) {
+          kernel.out[kernel.count] = raw(blend_memory_[std::size_t(slot[i])]);
+          kernel.w[kernel.count++] = n.w;
+          blend_keys_[std::size_t(slot[i])] = key[i];
+        } else {
+          rest.push_back(i);
+        }
+      }
       thrust::for_each(Backend::policy_nosync(), thrust::counting_iterator<std::size_t>(0),
-                       thrust::counting_iterator<std::size_t>(series_.geometry().nodes()),
-                       BlendKernel<Real>{field.around(need[i]), out});
+                       thrust::counting_iterator<std::size_t>(series_.geometry().nodes()), kernel);
+      todo = std::move(rest);
+    }
+    for (std::size_t i = 0; i < need.size(); ++i) {
       blended_.times.push_back(need[i]);
-      blended_.frames.push_back(out);
+      blended_.frames.push_back(raw(blend_memory_[std::size_t(slot[i])]));
     }
     single_ = true;
   }
+  /// What a blended frame holds: the time, and the series' frames it was blended from (none:
+  /// k0 = k1 = npos). Replacing a frame forgets them all.
+  struct BlendKey {
+    double t = 0;
+    std::size_t k0 = std::size_t(-1), k1 = std::size_t(-1);
+    bool operator==(const BlendKey& o) const { return t == o.t && k0 == o.k0 && k1 == o.k1; }
+  };
+  BlendKey blend_key(const TwoFrames<Real>& n, double t) const {
+    BlendKey key{t, std::size_t(-1), std::size_t(-1)};
+    for (const Slot& s : resident_) {
+      if (raw(s.data) == n.uv) key.k0 = s.k;
+      if (raw(s.data) == n.later) key.k1 = s.k;
+    }
+    return key;
+  }
+  void forget_blends() { std::fill(blend_keys_.begin(), blend_keys_.end(), BlendKey{}); }
   /// Frames blended for one launch at most: as many as 1 GiB holds, at most one a stage
   /// time of the longest launch.
   std::size_t max_blended() const {
@@ -448,6 +504,7 @@ class GridFrames {
   std::size_t ahead_count_ = 0;  ///< read_ahead()
   std::deque<Frame> spare_;  ///< memory of frames no longer resident
   std::deque<Frame> blend_memory_;  ///< the frames blended for a launch (blend_for)
+  std::vector<BlendKey> blend_keys_;  ///< what each of blend_memory_ holds
   BlendedFrames<Real> blended_;  ///< those of the launch prepared last
   bool single_ = true;  ///< single_frame_slices()
   double wait_seconds_ = 0;

@@ -302,13 +302,22 @@ void visit_scheme(const GridField<Real>& f, Fn&& fn) {
     fn(f.template as<false, Two>());
 }
 
-/// Writes frame `n` blended for one time (blend(), as the kernels that blend at each node
-/// do) into out.
+/// Times one BlendKernel writes at most.
+constexpr int kMaxBlendOut = 4;
+
+/// Writes frames uv and later blended for `count` times (weight w[i] of `later`; blend(), as
+/// the kernels that blend at each node do) into out[i]: each node of the two read once.
 template <class Real>
 struct BlendKernel {
-  TwoFrames<Real> n;
-  Vec2<Real>* out;
-  DRIFT_INLINE void operator()(std::size_t k) const { out[k] = n(k); }
+  const Vec2<Real>* uv;
+  const Vec2<Real>* later;
+  Vec2<Real>* out[kMaxBlendOut];
+  Real w[kMaxBlendOut];
+  int count;
+  DRIFT_INLINE void operator()(std::size_t k) const {
+    const Vec2<Real> a = load_node(uv, k), b = load_node(later, k);
+    for (int i = 0; i < count; ++i) out[i][k] = blend(a, b, w[i]);
+  }
 };
 
 }  // namespace drift::detail
