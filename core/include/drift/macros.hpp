@@ -57,6 +57,27 @@ DRIFT_INLINE Real mul_rn(Real a, Real b) {
 #endif
 }
 
+/// *p for data a kernel reads once (a particle's position in the advance): on the device
+/// with the evict-first hint (`ld.global.cs`), so that the stream of particles leaves in
+/// the caches what every thread reads again (a grid's frames).
+template <class T>
+DRIFT_INLINE T load_once(const T* p) {
+#if defined(__CUDA_ARCH__)
+  return __ldcs(p);
+#else
+  return *p;
+#endif
+}
+/// *p = v for data a kernel writes once, with the same hint (`st.global.cs`).
+template <class T>
+DRIFT_INLINE void store_once(T* p, T v) {
+#if defined(__CUDA_ARCH__)
+  __stcs(p, v);
+#else
+  *p = v;
+#endif
+}
+
 namespace detail {
 /// c0 + x (c1 + x (c2 + ...)) by Horner's rule with fmadd.
 template <class Real>

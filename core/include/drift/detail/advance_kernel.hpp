@@ -161,7 +161,7 @@ struct AdvanceKernel {
   }
   DRIFT_INLINE int relabel_as(std::size_t i, int before, int d) const {
     if (skipped(before)) return -1;
-    if (d != before) dest[i] = d;
+    if (d != before) store_once(dest + i, d);
     return d == rank ? -1 : d;
   }
 
@@ -224,19 +224,19 @@ struct AdvanceKernel {
 
   template <bool Tracked>
   DRIFT_INLINE int advance_as(std::size_t i) const {
-    const int before = dest[i];
+    const int before = load_once(dest + i);
     const bool hole = skipped(before);
-    Vec2<Real> p{x[i], y[i]};
+    Vec2<Real> p{load_once(x + i), load_once(y + i)};
     double len = 0;
     if (cx) {
-      Vec2<Real> c{cx[i], cy[i]};
+      Vec2<Real> c{load_once(cx + i), load_once(cy + i)};
       for (int k = 0; k < steps.count; ++k) {
         p = step<Tracked>(steps.step[k], Real(steps.t[k]), p, c, len);
         if (!hole) update_after(i, k, p);
       }
       if (!hole) {
-        cx[i] = c.x;
-        cy[i] = c.y;
+        store_once(cx + i, c.x);
+        store_once(cy + i, c.y);
       }
     } else {
       for (int k = 0; k < steps.count; ++k) {
@@ -245,8 +245,8 @@ struct AdvanceKernel {
       }
     }
     if (!hole) {  // stored only where it moved: nothing of the start stays live
-      x[i] = p.x;
-      y[i] = p.y;
+      store_once(x + i, p.x);
+      store_once(y + i, p.y);
       if constexpr (Tracked) add_travelled(i, len);
     }
     return relabel(i, before, p);
