@@ -3,8 +3,10 @@
 
 #include <cuda_runtime.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -129,16 +131,15 @@ struct min_blocks_of<F, std::void_t<decltype(F::min_blocks_per_sm)>>
 /// most indices may be selected) counts per block, with one barrier and one atomic.
 /// (A macro, not a function: the kernels below pass f on as their parameter, which a
 /// function would take the address of or copy.)
-#define DRIFT_TRANSFORM_SELECT_BODY                                                                      \
-  const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;                           \
+#define DRIFT_TRANSFORM_SELECT_BODY(done)                                                                \
   const int d = i < n ? f(i) : -1;                                                                       \
   if (cap == 0) { /* the same for the whole launch */                                                    \
     const int count = __syncthreads_count(d >= 0);                                                       \
     if (threadIdx.x == 0 && count) atomicAdd(total, (unsigned long long)count);                          \
-    return;                                                                                              \
+    done;                                                                                                \
   }                                                                                                      \
   const unsigned mask = __ballot_sync(0xffffffffu, d >= 0);                                              \
-  if (!mask) return; /* the same answer for the whole warp */                                            \
+  if (!mask) done; /* the same answer for the whole warp */                                              \
   const unsigned lane = threadIdx.x % 32;                                                                \
   const unsigned leader = unsigned(__ffs(int(mask))) - 1;                                                \
   unsigned long long base = 0;                                                                           \
@@ -151,16 +152,24 @@ template <class F, class Slot>
 __global__ void __launch_bounds__(kCountThreads)
     transform_select_kernel(std::size_t n, F f, Slot slot, std::uint64_t* keys, std::size_t cap,
                             unsigned long long* total, int shift) {
-  DRIFT_TRANSFORM_SELECT_BODY
+  const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;
+  DRIFT_TRANSFORM_SELECT_BODY(return)
 }
 /// The same for a functor that asks for MinBlocks blocks a multiprocessor: launch bounds
 /// that cap its registers. (Only there: a minimum of 1 block, which says nothing, still
 /// lets ptxas take more registers than the plain bound, 48 -> 62 for the rotation field.)
+/// Each block takes `per_thread` runs of kCountThreads consecutive slots in turn, so
+/// that the slots of one block, near each other in the cell order, share what its first
+/// run brought into L1.
 template <class F, class Slot, int MinBlocks>
 __global__ void __launch_bounds__(kCountThreads, MinBlocks)
     transform_select_kernel_bounded(std::size_t n, F f, Slot slot, std::uint64_t* keys, std::size_t cap,
-                                    unsigned long long* total, int shift) {
-  DRIFT_TRANSFORM_SELECT_BODY
+                                    unsigned long long* total, int shift, int per_thread) {
+  for (int r = 0; r < per_thread; ++r) {
+    const std::size_t i = (std::size_t(blockIdx.x) * std::size_t(per_thread) + std::size_t(r)) * kCountThreads +
+                          threadIdx.x;
+    DRIFT_TRANSFORM_SELECT_BODY(continue)
+  }
 }
 #undef DRIFT_TRANSFORM_SELECT_BODY
 
@@ -450,10 +459,15 @@ struct CudaBackend {
     if (!n) return;
     const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
     constexpr int min_blocks = min_blocks_of<F>::value;
-    if constexpr (min_blocks > 1)
+    if constexpr (min_blocks > 1) {
+      static const int per = [] {
+        const char* e = std::getenv("DRIFT_SLOTS_PER_THREAD");
+        return e ? std::max(1, std::atoi(e)) : 1;
+      }();
+      const std::size_t run = std::size_t(kCountThreads) * std::size_t(per);
       transform_select_kernel_bounded<F, Slot, min_blocks>
-          <<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part, shift);
-    else
+          <<<unsigned((n + run - 1) / run), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part, shift, per);
+    } else
       transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part,
                                                                     shift);
     cuda_check(cudaGetLastError(), "advance kernel launch");
