@@ -205,6 +205,10 @@ void expect_cells_as_floor(int n, int m) {
     Real t = -1;
     const int i = detail::grid_cell(f, n, m, &t);
     ASSERT_EQ(i, want_i) << "f = " << f << ", n = " << n << ", m = " << m;
+    // To the bit, but for the sign of a zero offset: at f = -0.0 the reference gives +0.0 and
+    // grid_cell -0.0 in a build for the compiler's default CPU, and the two agree in one for
+    // -march=native; a zero offset weighs the nodes alike either way.
+    if (t == Real(0) && want_t == Real(0)) continue;
     ASSERT_EQ(std::memcmp(&t, &want_t, sizeof t), 0) << "f = " << f << ": t = " << t << ", want " << want_t;
   }
   // A NaN coordinate gives a cell inside the grid (its offset NaN), never an index outside.

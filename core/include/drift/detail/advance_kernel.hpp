@@ -55,6 +55,14 @@ struct field_min_blocks : std::integral_constant<int, 1> {};
 template <class F>
 struct field_min_blocks<F, std::void_t<decltype(F::min_blocks_per_sm)>>
     : std::integral_constant<int, F::min_blocks_per_sm> {};
+/// The most runs of kCountThreads consecutive slots a field asks each block of a device
+/// launch to take in turn (`static constexpr int slot_runs`; 1 otherwise): a field read
+/// from memory (a grid) finds in L1 what a block's earlier runs, near in the cell order,
+/// loaded.
+template <class F, class = void>
+struct field_slot_runs : std::integral_constant<int, 1> {};
+template <class F>
+struct field_slot_runs<F, std::void_t<decltype(F::slot_runs)>> : std::integral_constant<int, F::slot_runs> {};
 
 /// A distance attribute's word (float64 bits) plus a length, as a word.
 DRIFT_INLINE std::uint64_t plus_length(std::uint64_t w, double len) {
@@ -84,6 +92,7 @@ template <class Real, class Field, class Slice, class Integrator, class Update =
           Track Tracking = Track::at_run_time>
 struct AdvanceKernel {
   static constexpr int min_blocks_per_sm = field_min_blocks<Field>::value;
+  static constexpr int slot_runs = field_slot_runs<Field>::value;
   Real *x, *y;
   Real *cx, *cy;  ///< compensation of x and y (Kahan); null when the run does not compensate
   int* dest;

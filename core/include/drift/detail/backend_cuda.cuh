@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -99,8 +98,8 @@ __global__ inline void sum_block_rows(const unsigned long long* partial, int blo
   counts[b] = s;
 }
 
-/// Blocks for a grid-stride kernel: enough to fill the device a few times over.
-inline int grid_blocks(std::size_t n, int threads, int per_sm) {
+/// The current device's multiprocessors (80 where the runtime cannot say), asked once.
+inline int multiprocessors() {
   static int sms = [] {
     int dev = 0, v = 0;
     if (cudaGetDevice(&dev) != cudaSuccess ||
@@ -108,8 +107,13 @@ inline int grid_blocks(std::size_t n, int threads, int per_sm) {
       return 80;
     return v;
   }();
+  return sms;
+}
+
+/// Blocks for a grid-stride kernel: enough to fill the device a few times over.
+inline int grid_blocks(std::size_t n, int threads, int per_sm) {
   const std::size_t need = (n + threads - 1) / threads;
-  const std::size_t cap = std::size_t(sms) * per_sm;
+  const std::size_t cap = std::size_t(multiprocessors()) * per_sm;
   return int(need < 1 ? 1 : (need < cap ? need : cap));
 }
 
@@ -122,6 +126,12 @@ struct min_blocks_of : std::integral_constant<int, 1> {};
 template <class F>
 struct min_blocks_of<F, std::void_t<decltype(F::min_blocks_per_sm)>>
     : std::integral_constant<int, F::min_blocks_per_sm> {};
+/// The most runs of kCountThreads slots a functor asks each block to take
+/// (AdvanceKernel::slot_runs); 1 for those that do not say.
+template <class F, class = void>
+struct slot_runs_of : std::integral_constant<int, 1> {};
+template <class F>
+struct slot_runs_of<F, std::void_t<decltype(F::slot_runs)>> : std::integral_constant<int, F::slot_runs> {};
 
 /// One thread per index: f(i) returns a destination (>= 0) to select i, or -1. Each warp
 /// that selects any places its selections with one atomic on *total (a ballot gives each
@@ -158,19 +168,36 @@ __global__ void __launch_bounds__(kCountThreads)
 /// The same for a functor that asks for MinBlocks blocks a multiprocessor: launch bounds
 /// that cap its registers. (Only there: a minimum of 1 block, which says nothing, still
 /// lets ptxas take more registers than the plain bound, 48 -> 62 for the rotation field.)
-/// Each block takes `per_thread` runs of kCountThreads consecutive slots in turn, so
-/// that the slots of one block, near each other in the cell order, share what its first
-/// run brought into L1.
 template <class F, class Slot, int MinBlocks>
 __global__ void __launch_bounds__(kCountThreads, MinBlocks)
     transform_select_kernel_bounded(std::size_t n, F f, Slot slot, std::uint64_t* keys, std::size_t cap,
-                                    unsigned long long* total, int shift, int per_thread) {
-  for (int r = 0; r < per_thread; ++r) {
-    const std::size_t i = (std::size_t(blockIdx.x) * std::size_t(per_thread) + std::size_t(r)) * kCountThreads +
-                          threadIdx.x;
-    DRIFT_TRANSFORM_SELECT_BODY(continue)
-  }
+                                    unsigned long long* total, int shift) {
+  const std::size_t i = std::size_t(blockIdx.x) * kCountThreads + threadIdx.x;
+  DRIFT_TRANSFORM_SELECT_BODY(return)
 }
+/// The same for a functor that asks for runs of slots (AdvanceKernel::slot_runs): each
+/// block takes `runs` runs of kCountThreads consecutive slots in turn, so that the slots of
+/// a block, near each other in the cell order, find in L1 the grid nodes its earlier runs
+/// loaded. With the plain bound, and (_bounded) with MinBlocks.
+#define DRIFT_TRANSFORM_SELECT_RUNS                                                                    \
+  const std::size_t first = std::size_t(blockIdx.x) * std::size_t(runs) * kCountThreads + threadIdx.x;   \
+  for (int r = 0; r < runs; ++r) {                                                                       \
+    const std::size_t i = first + std::size_t(r) * kCountThreads;                                        \
+    DRIFT_TRANSFORM_SELECT_BODY(continue)                                                                \
+  }
+template <class F, class Slot>
+__global__ void __launch_bounds__(kCountThreads)
+    transform_select_kernel_runs(std::size_t n, F f, Slot slot, std::uint64_t* keys, std::size_t cap,
+                                 unsigned long long* total, int shift, int runs) {
+  DRIFT_TRANSFORM_SELECT_RUNS
+}
+template <class F, class Slot, int MinBlocks>
+__global__ void __launch_bounds__(kCountThreads, MinBlocks)
+    transform_select_kernel_runs_bounded(std::size_t n, F f, Slot slot, std::uint64_t* keys, std::size_t cap,
+                                         unsigned long long* total, int shift, int runs) {
+  DRIFT_TRANSFORM_SELECT_RUNS
+}
+#undef DRIFT_TRANSFORM_SELECT_RUNS
 #undef DRIFT_TRANSFORM_SELECT_BODY
 
 /// Scratch memory for Thrust's algorithms from CUB's caching allocator: a step calls a
@@ -459,17 +486,26 @@ struct CudaBackend {
     if (!n) return;
     const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
     constexpr int min_blocks = min_blocks_of<F>::value;
-    if constexpr (min_blocks > 1) {
-      static const int per = [] {
-        const char* e = std::getenv("DRIFT_SLOTS_PER_THREAD");
-        return e ? std::max(1, std::atoi(e)) : 1;
-      }();
-      const std::size_t run = std::size_t(kCountThreads) * std::size_t(per);
+    constexpr int max_runs = slot_runs_of<F>::value;
+    if constexpr (max_runs > 1) {
+      // As many runs a block as leave 16 blocks a multiprocessor (4 waves of 4), at least 2.
+      const std::size_t fill = std::size_t(multiprocessors()) * 16;
+      const int runs = int(std::clamp<std::size_t>(blocks / std::max<std::size_t>(fill, 1), 2, max_runs));
+      const std::size_t run = std::size_t(kCountThreads) * std::size_t(runs);
+      const unsigned launched = unsigned((n + run - 1) / run);
+      if constexpr (min_blocks > 1)
+        transform_select_kernel_runs_bounded<F, Slot, min_blocks>
+            <<<launched, kCountThreads>>>(n, f, slot, keys, cap, select_total() + part, shift, runs);
+      else
+        transform_select_kernel_runs<<<launched, kCountThreads>>>(n, f, slot, keys, cap, select_total() + part,
+                                                                  shift, runs);
+    } else if constexpr (min_blocks > 1) {
       transform_select_kernel_bounded<F, Slot, min_blocks>
-          <<<unsigned((n + run - 1) / run), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part, shift, per);
-    } else
+          <<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part, shift);
+    } else {
       transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part,
                                                                     shift);
+    }
     cuda_check(cudaGetLastError(), "advance kernel launch");
   }
   static std::size_t selected(std::size_t* other = nullptr) {

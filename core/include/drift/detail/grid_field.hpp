@@ -236,6 +236,9 @@ struct GridField {
   /// where it would take 74 and fit 3): more warps to hide that wait, for a few bytes of
   /// spill. Sm_90 builds of the other kernels of grids spill more than they gain at 4.
   static constexpr int min_blocks_per_sm = !Cubic && !Two && sizeof(Real) == 8 ? 4 : 1;
+  /// Each block of the device's advance takes up to 16 runs of slots in turn: in the cell
+  /// order a block's particles then share the nodes its first runs loaded into L1.
+  static constexpr int slot_runs = 16;
   GridLayout<Real> g;
   const Vec2<Real>* frame[kMaxGridFrames];
   double time[kMaxGridFrames];
