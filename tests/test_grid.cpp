@@ -635,14 +635,15 @@ TEST(GridEngine, ASeriesHoldsOnlyTheFramesAroundTheTimeAndSamplesAnyTime) {
   std::vector<double> u0, v0, u, v;
   e->sample_velocity({0.3}, {0.6}, 0.0, &u0, &v0);
   e->advance(100);
-  // Of 21 frames at most 8 in memory: the two around the time, two read ahead, three
-  // blended for the step's stage times (500 particles, 289 nodes) and one spare.
-  EXPECT_LE(grid->grid_bytes(), 8 * g.nodes() * 2 * sizeof(double));
+  // Of 21 frames at most 10 in memory: the two around the time, those read ahead (2 on the
+  // host, 4 on a device), three blended for the step's stage times (500 particles, 289
+  // nodes) and one spare.
+  EXPECT_LE(grid->grid_bytes(), 10 * g.nodes() * 2 * sizeof(double));
   // A time far from the frames held: loaded for the call, the same value.
   e->sample_velocity({0.3}, {0.6}, 0.0, &u, &v);
   EXPECT_EQ(u, u0);
   EXPECT_EQ(v, v0);
-  // A frame that vanishes before the run reads it (beyond the frames read ahead: up to 2
+  // A frame that vanishes before the run reads it (beyond the frames read ahead: up to 4
   // after the two held) stops the run with exit code 3, on every rank, at the step that
   // needs it.
   MPI_Barrier(MPI_COMM_WORLD);

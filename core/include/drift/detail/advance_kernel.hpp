@@ -117,6 +117,9 @@ struct AdvanceKernel {
   CarriedColumns columns{};
   int user = 0;
   double dt_exact = 0;
+  /// The most runs of slots a device block may take now: slot_runs where the store is in
+  /// the cell order, else 1 (slots in no order share no nodes, and the runs' loop costs).
+  int runs_allowed = 1;
 
   DRIFT_INLINE static double length(Vec2<Real> d) { return sqrt(double(d.x) * double(d.x) + double(d.y) * double(d.y)); }
   /// Adds a path's length to slot i's distance.

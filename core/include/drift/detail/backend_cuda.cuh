@@ -118,6 +118,9 @@ inline int grid_blocks(std::size_t n, int threads, int per_sm) {
 }
 
 constexpr int kCountThreads = 256;
+/// Runs of slots a block takes at the least, when it takes more than one (H100: 2 runs
+/// gain nothing over one on a grid's advance, 4 gain 1-7 %, 16 gain 6-12 %).
+constexpr int kMinSlotRuns = 4;
 
 /// The blocks a functor asks to fit on one multiprocessor (AdvanceKernel::min_blocks_per_sm);
 /// 1 for those that do not say.
@@ -127,7 +130,8 @@ template <class F>
 struct min_blocks_of<F, std::void_t<decltype(F::min_blocks_per_sm)>>
     : std::integral_constant<int, F::min_blocks_per_sm> {};
 /// The most runs of kCountThreads slots a functor asks each block to take
-/// (AdvanceKernel::slot_runs); 1 for those that do not say.
+/// (AdvanceKernel::slot_runs; a functor that asks for more than 1 says in `runs_allowed`
+/// how many it may take at run time); 1 for those that do not say.
 template <class F, class = void>
 struct slot_runs_of : std::integral_constant<int, 1> {};
 template <class F>
@@ -487,24 +491,31 @@ struct CudaBackend {
     const std::size_t blocks = (n + kCountThreads - 1) / kCountThreads;
     constexpr int min_blocks = min_blocks_of<F>::value;
     constexpr int max_runs = slot_runs_of<F>::value;
+    int runs = 1;
     if constexpr (max_runs > 1) {
-      // As many runs a block as leave 16 blocks a multiprocessor (4 waves of 4), at least 2.
+      // As many runs a block as it may take (runs_allowed) and leave 16 blocks a
+      // multiprocessor (4 waves of 4); fewer than kMinSlotRuns gain less than the runs'
+      // loop costs, so those launches take one run a block.
       const std::size_t fill = std::size_t(multiprocessors()) * 16;
-      const int runs = int(std::clamp<std::size_t>(blocks / std::max<std::size_t>(fill, 1), 2, max_runs));
-      const std::size_t run = std::size_t(kCountThreads) * std::size_t(runs);
-      const unsigned launched = unsigned((n + run - 1) / run);
+      runs = int(std::min<std::size_t>(blocks / fill, std::size_t(std::min(max_runs, f.runs_allowed))));
+      if (runs >= kMinSlotRuns) {
+        const std::size_t run = std::size_t(kCountThreads) * std::size_t(runs);
+        const unsigned launched = unsigned((n + run - 1) / run);
+        if constexpr (min_blocks > 1)
+          transform_select_kernel_runs_bounded<F, Slot, min_blocks>
+              <<<launched, kCountThreads>>>(n, f, slot, keys, cap, select_total() + part, shift, runs);
+        else
+          transform_select_kernel_runs<<<launched, kCountThreads>>>(n, f, slot, keys, cap,
+                                                                    select_total() + part, shift, runs);
+      }
+    }
+    if (runs < kMinSlotRuns) {
       if constexpr (min_blocks > 1)
-        transform_select_kernel_runs_bounded<F, Slot, min_blocks>
-            <<<launched, kCountThreads>>>(n, f, slot, keys, cap, select_total() + part, shift, runs);
+        transform_select_kernel_bounded<F, Slot, min_blocks>
+            <<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part, shift);
       else
-        transform_select_kernel_runs<<<launched, kCountThreads>>>(n, f, slot, keys, cap, select_total() + part,
-                                                                  shift, runs);
-    } else if constexpr (min_blocks > 1) {
-      transform_select_kernel_bounded<F, Slot, min_blocks>
-          <<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part, shift);
-    } else {
-      transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap, select_total() + part,
-                                                                    shift);
+        transform_select_kernel<<<unsigned(blocks), kCountThreads>>>(n, f, slot, keys, cap,
+                                                                      select_total() + part, shift);
     }
     cuda_check(cudaGetLastError(), "advance kernel launch");
   }

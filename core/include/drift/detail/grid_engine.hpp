@@ -72,11 +72,15 @@ class GridFrames {
     const std::size_t held = std::min<std::size_t>(series_.frames(), 2);
     const std::size_t need = frame_bytes() * held;
     const std::size_t have = Backend::available_bytes();
-    // Frames read ahead (each in backend memory once read): as many as 512 MiB holds, 1 or
-    // 2, and no more than the memory left beside the two held and one more.
+    // Frames read ahead (each in backend memory once read, each read on a thread of its
+    // own): as many as 512 MiB holds, 1 to 4 on a device (whose host cores only read: a
+    // 1024² frame takes 35-49 ms to read, and the steps between two frames can take less)
+    // and 1 or 2 on the host (whose cores advance the particles), and no more than the
+    // memory left beside the two held and one more.
     if (series_.frames() > 2) {
       const std::size_t fit = have > need ? (have - need) / std::max<std::size_t>(frame_bytes(), 1) : 0;
-      ahead_count_ = std::clamp<std::size_t>((std::size_t(1) << 29) / std::max<std::size_t>(frame_bytes(), 1), 1, 2);
+      constexpr std::size_t most = Backend::memory_is_host ? 2 : 4;
+      ahead_count_ = std::clamp<std::size_t>((std::size_t(1) << 29) / std::max<std::size_t>(frame_bytes(), 1), 1, most);
       ahead_count_ = std::max<std::size_t>(std::min(ahead_count_, fit > 0 ? fit - 1 : 0), 1);
     }
     std::string mine;

@@ -717,6 +717,7 @@ class Simulation final : public Base {
             integrator,    table,         domain_, grid_view_, Real(scene_.dt),  rank_,
             after_exchange};
         if (layout_.distance >= 0) k.travelled = raw(store_.columns[std::size_t(layout_.distance)]);
+        if (order_ == MemoryOrder::cells) k.runs_allowed = K::slot_runs;
         if constexpr (detail::updates<typename Base::Update>) {
           k.update = this->user_update();
           k.columns = store_.carried();
