@@ -337,11 +337,17 @@ class GridFrames {
     // time of this launch.
     std::vector<int> slot(need.size(), -1);
     std::vector<bool> taken(blend_memory_.size(), false);
+    std::vector<TwoFrames<Real>> pair(need.size());
     std::vector<BlendKey> key(need.size());
     for (std::size_t i = 0; i < need.size(); ++i) {
-      key[i] = blend_key(field.around(need[i]), need[i]);
+      pair[i] = field.around(need[i]);
+      key[i] = blend_key(pair[i], need[i]);
       for (std::size_t m = 0; m < blend_keys_.size(); ++m)
-        if (!taken[m] && blend_keys_[m] == key[i]) slot[i] = int(m), taken[m] = true;
+        if (!taken[m] && blend_keys_[m] == key[i]) {
+          slot[i] = int(m);
+          taken[m] = true;
+          break;
+        }
     }
     std::size_t free_slot = 0;
     std::vector<std::size_t> todo;
@@ -353,16 +359,16 @@ class GridFrames {
         todo.push_back(i);
       }
     TraceSpan t("field: frames blended for the launch");
-    // One pass for each pair of frames, writing up to kMaxBlendOut times.
+    // One pass for each pair of frames, writing up to kMaxBlendOut times; `todo` holds the
+    // times still to blend, `rest` those of other pairs (or past kMaxBlendOut) for the next.
     while (!todo.empty()) {
-      const TwoFrames<Real> first = field.around(need[todo.front()]);
+      const TwoFrames<Real>& first = pair[todo.front()];
       BlendKernel<Real> kernel{first.uv, first.later, {}, {}, 0};
       std::vector<std::size_t> rest;
       for (std::size_t i : todo) {
-        const TwoFrames<Real> n = field.around(need[i]);
-        if (n.uv == first.uv && n.later == first.later && kernel.count < kMaxBlendOut) {
+        if (pair[i].uv == first.uv && pair[i].later == first.later && kernel.count < kMaxBlendOut) {
           kernel.out[kernel.count] = raw(blend_memory_[std::size_t(slot[i])]);
-          kernel.w[kernel.count++] = n.w;
+          kernel.w[kernel.count++] = pair[i].w;
           blend_keys_[std::size_t(slot[i])] = key[i];
         } else {
           rest.push_back(i);
